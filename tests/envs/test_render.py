@@ -17,7 +17,7 @@ from PIL import Image
 from cmdash_team.field import FIELD, N_COLOURS, Colour
 from cmdash_team.robot import ERS7
 from cmdash_team.vision.percepts import TEAM_BLUE, Percepts
-from envs.soccer.recording import write_gif
+from envs.soccer.recording import GifRecorder, write_gif
 from envs.soccer.render import COLOUR_RGB, TEAM_RGB, Renderer, format_clock, panel_to_rgb
 from envs.soccer.truth import Truth
 
@@ -229,3 +229,25 @@ def test_write_gif_subsamples_fast_frames(tmp_path: Path) -> None:
         write_gif([], tmp_path / "none.gif", fps=30)
     with pytest.raises(ValueError):
         write_gif([np.zeros((4, 4), dtype=np.uint8)], tmp_path / "bad.gif", fps=30)
+
+
+def test_gif_recorder_streams_frames(tmp_path: Path) -> None:
+    rec = GifRecorder(tmp_path / "rec.gif", fps=30, max_fps=15)
+    assert rec.stride == 2 and rec.duration_ms == 67
+    kept = []
+    for k in range(11):
+        kept.append(rec.wants())
+        # A smaller frame is padded to the first frame's size.
+        rec.add(np.full((12, 16, 3) if k else (12, 20, 3), 20 * k, dtype=np.uint8))
+    assert kept == [k % 2 == 0 for k in range(11)] and len(rec) == 6
+    rec.add(np.zeros((99, 99, 3), dtype=np.uint8))  # dropped by the stride, so never checked
+    with pytest.raises(ValueError):
+        rec.add(np.zeros((13, 20, 3), dtype=np.uint8))
+    assert len(rec) == 6 and rec.wants()
+    path = rec.close()
+    with Image.open(path) as im:
+        assert im.n_frames == 6 and im.size == (20, 12)
+        im.seek(5)
+        assert np.asarray(im.convert("RGB"))[0, 0].tolist() == [200, 200, 200]
+    with pytest.raises(ValueError):
+        GifRecorder(tmp_path / "empty.gif", fps=30).close()
