@@ -8,6 +8,7 @@ os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 
 import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -56,7 +57,7 @@ def make_truth(
 
 
 @pytest.fixture(scope="module")
-def renderer() -> Renderer:
+def renderer() -> Iterator[Renderer]:
     r = Renderer(FIELD, ERS7, "rgb_array", scale_px_per_m=100)
     yield r
     r.close()
@@ -196,6 +197,40 @@ def test_human_mode_shows_window_and_returns_frame() -> None:
     r.close()
     with pytest.raises(RuntimeError):
         r.draw(make_truth(), None, camera_range=2.0)
+
+
+def test_ball_holder_is_ringed(renderer: Renderer) -> None:
+    free = renderer.draw(make_truth(), None, camera_range=0.0)
+    held = renderer.draw(make_truth(holder="red_1"), None, camera_range=0.0)
+    col, row = renderer.world_to_px(-1.0, 1.0)
+    ring = (255, 255, 0)
+    assert near(window(held, col, row, 20), ring, tol=30).sum() > 20
+    assert not near(window(free, col, row, 20), ring, tol=30).any()
+
+
+_HEADLESS_SCRIPT = """
+import os, warnings
+from cmdash_team.field import FIELD
+from cmdash_team.robot import ERS7
+from envs.soccer.render import Renderer
+with warnings.catch_warnings(record=True) as caught:
+    warnings.simplefilter("always")
+    r = Renderer(FIELD, ERS7, "human", scale_px_per_m=20)
+print(os.environ.get("SDL_VIDEODRIVER"), len(caught))
+r.close()
+"""
+
+
+@pytest.mark.parametrize("preset", [None, "offscreen"])
+def test_human_mode_driver_fallback_respects_user_setting(preset: str | None) -> None:
+    env = {k: v for k, v in os.environ.items() if k not in ("SDL_VIDEODRIVER", "DISPLAY", "WAYLAND_DISPLAY")}
+    env["PYTHONPATH"] = str(REPO)
+    if preset:
+        env["SDL_VIDEODRIVER"] = preset
+    out = subprocess.run([sys.executable, "-c", _HEADLESS_SCRIPT], check=True, cwd=REPO, env=env,
+                         capture_output=True, text=True).stdout.split()
+    if sys.platform.startswith("linux"):
+        assert out == (["offscreen", "0"] if preset else ["dummy", "1"])
 
 
 def test_importing_render_does_not_import_pygame() -> None:
