@@ -42,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from cmdash_team.field import N_COLOURS, Colour, FieldSpec
+from cmdash_team.field import N_COLOURS, Colour, FieldSpec, LandmarkKind
 from cmdash_team.geometry import polar_to_point, to_field_frame
 from cmdash_team.robot import RobotSpec
 from cmdash_team.vision.percepts import TEAM_BLUE, TEAM_RED, Percepts
@@ -338,7 +338,7 @@ class Renderer:
         w = max(8, round(2 * f.beacon_radius * s) + 2)
         band = max(4, round(0.06 * s))
         for lm in f.landmarks:
-            if lm.kind != 0:  # LandmarkKind.BEACON
+            if lm.kind != LandmarkKind.BEACON:
                 continue
             cx, cy = self._field_px(np.array([lm.x, lm.y]))
             top = round(cy - 1.5 * band)
