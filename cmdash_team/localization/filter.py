@@ -1,0 +1,481 @@
+"""Monte Carlo localization for a batch of robots, with sensor resetting (Lenser and Veloso 2000).
+
+One :class:`BatchParticleFilter` holds the particles of B robots as a ``(B, N, 3)`` array, so the
+environment updates all robots of a match in one call; :class:`ParticleFilter` is the same thing
+for one robot. Each frame:
+
+1. every particle moves by the robot's odometry plus noise (``motion_model``) and is clamped to
+   the carpet (robots cannot leave it without being removed);
+2. with observations, each particle is weighted by how well it explains the landmark and line
+   percepts (``sensor_model``);
+3. the recovery strategy chosen by ``config.method`` decides how many particles to replace:
+   sensor resetting draws ``N * (1 - p / P)`` of them from the landmark observations when the
+   mean per-landmark likelihood ``p`` falls below ``P``; Augmented MCL injects poses uniform on
+   the carpet with probability ``max(0, 1 - w_fast / w_slow)``; plain MCL never replaces any;
+4. low-variance resampling draws the other particles (``resampling``);
+5. the estimate is the weighted mean (circular in heading) with its covariance and a confidence.
+
+Randomness comes only from one ``numpy.random.Generator`` per robot, consumed in a fixed order
+per frame (motion noise, then Augmented MCL's injection count, the resampling offset, the new
+poses), so a batch of B robots equals B single-robot filters given the same generators.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from cmdash_team.field import FIELD, FieldSpec
+from cmdash_team.localization.config import LocalizationConfig
+from cmdash_team.localization.motion_model import apply_motion
+from cmdash_team.localization.resampling import low_variance_indices
+from cmdash_team.localization.resetting import poses_around, poses_from_landmarks, uniform_poses
+from cmdash_team.localization.sensor_model import (
+    Observations,
+    build_line_grid,
+    landmark_loglik,
+    line_loglik,
+    pack_observations,
+)
+
+RngLike = np.random.Generator | np.random.SeedSequence | int | Sequence[np.random.Generator] | None
+PoseLike = Sequence[float] | np.ndarray
+
+
+@dataclass(frozen=True)
+class PoseEstimates:
+    """The filter's belief for each of B robots after a frame.
+
+    Attributes:
+        pose: ``(B, 3)`` mean pose ``x, y, theta`` (m, m, rad); theta is the circular mean.
+        covariance: ``(B, 3, 3)`` covariance of the particles about the mean (m^2, m rad, rad^2),
+            heading deviations wrapped to [-pi, pi).
+        confidence: ``(B,)`` in [0, 1]: 1 for a tight cloud whose heading agrees and that explains
+            the recent landmarks; 0 for a lost robot. Product of ``exp(-spread / scale)``, the
+            headings' mean resultant length and ``min(1, likelihood / reset_threshold)``.
+        likelihood: ``(B,)`` running mean of the per-landmark observation likelihood (1).
+        n_injected: ``(B,)`` particles replaced this frame by sensor resetting or injection.
+    """
+
+    pose: np.ndarray
+    covariance: np.ndarray
+    confidence: np.ndarray
+    likelihood: np.ndarray
+    n_injected: np.ndarray
+
+
+@dataclass(frozen=True)
+class PoseEstimate:
+    """The filter's belief for one robot (fields as in :class:`PoseEstimates`, without the batch axis)."""
+
+    pose: np.ndarray
+    covariance: np.ndarray
+    confidence: float
+    likelihood: float
+    n_injected: int
+
+
+def make_generators(rng: RngLike, n: int) -> list[np.random.Generator]:
+    """One Generator per robot.
+
+    Args:
+        rng: A sequence of ``n`` Generators (used as they are); a single Generator (used as it is
+            when ``n == 1``, else ``n`` children are spawned from it); an int seed or SeedSequence
+            (``n`` children spawned); or ``None`` (fresh OS entropy).
+        n: Number of robots.
+    """
+    if isinstance(rng, np.random.Generator):
+        return [rng] if n == 1 else list(rng.spawn(n))
+    if rng is None or isinstance(rng, (int, np.integer, np.random.SeedSequence)):
+        ss = rng if isinstance(rng, np.random.SeedSequence) else np.random.SeedSequence(
+            None if rng is None else int(rng))
+        return [np.random.default_rng(s) for s in ss.spawn(n)]
+    gens = list(rng)
+    if len(gens) != n or not all(isinstance(g, np.random.Generator) for g in gens):
+        raise ValueError(f"expected {n} numpy Generators, got {len(gens)} items")
+    return gens
+
+
+class BatchParticleFilter:
+    """Particle filters over ``(x, y, theta)`` for B robots, updated together.
+
+    Args:
+        n_robots: Number of robots B.
+        config: Filter parameters; ``config.method`` selects sensor resetting, MCL or Augmented MCL.
+        rng: Randomness, see :func:`make_generators`.
+        field: The field map (landmark positions, lines, carpet).
+        initial_poses: See :meth:`reset`.
+
+    Example:
+        >>> pf = BatchParticleFilter(8, rng=np.random.default_rng(0))
+        >>> est = pf.update(np.zeros((8, 3)), [None] * 8)
+        >>> est.pose.shape
+        (8, 3)
+    """
+
+    def __init__(self, n_robots: int, config: LocalizationConfig | None = None, rng: RngLike = None,
+                 field: FieldSpec = FIELD, initial_poses: Sequence[PoseLike | None] | np.ndarray | None = None
+                 ) -> None:
+        if int(n_robots) != n_robots or n_robots < 1:
+            raise ValueError(f"n_robots must be a positive integer, got {n_robots!r}")
+        self.config = config if config is not None else LocalizationConfig()
+        self.field = field
+        self.n_robots = b = int(n_robots)
+        self.n_particles = n = int(self.config.n_particles)
+        self._positions = np.ascontiguousarray(field.landmark_positions())
+        self._n_ids = len(self._positions)
+        self._grid = build_line_grid(self.config, field)
+        self._carpet = np.array([field.carpet_half_length, field.carpet_half_width])
+        cfg = self.config
+        self._motion_par = np.array([cfg.odom_trans_noise, cfg.odom_rot_to_trans_noise, cfg.odom_rot_noise,
+                                     cfg.odom_trans_to_rot_noise, cfg.odom_trans_floor, cfg.odom_rot_floor])
+        eps = cfg.landmark_outlier_prob
+        self._lm_par = np.array([cfg.landmark_distance_rel_std, cfg.landmark_distance_floor,
+                                 cfg.landmark_bearing_std, math.log(eps) if eps > 0 else -np.inf,
+                                 math.log1p(-eps)])
+        self._grid_par = np.array([self._grid.x0, self._grid.y0, self._grid.inv_resolution])
+        # Preallocated state and per-frame buffers: a frame allocates only small temporaries.
+        self._particles = np.zeros((b, n, 3))
+        self._weights = np.full((b, n), 1.0 / n)
+        self._noise = np.zeros((b, n, 3))
+        self._ll = np.zeros((b, n))
+        self._p = np.zeros(b)
+        self._ess = np.zeros(b)
+        self._inject = np.zeros((b, n, 3))
+        self._scratch = np.zeros((n, 3))
+        self._offsets = np.zeros(b)
+        self._n_inject = np.zeros(b, dtype=np.int64)
+        self._resample = np.zeros(b, dtype=np.bool_)
+        self._mean = np.zeros((b, 3))
+        self._cov = np.zeros((b, 3, 3))
+        self._resultant = np.zeros(b)
+        self._quality = np.zeros(b)
+        self._w_slow = np.zeros(b)
+        self._w_fast = np.zeros(b)
+        self._avg_started = np.zeros(b, dtype=np.bool_)
+        self._kernels = None
+        if cfg.backend == "numba":
+            # Imported lazily so numpy-only users never pay numba's import and compile time.
+            from cmdash_team.localization import kernels
+
+            self._kernels = kernels
+        self._rngs: list[np.random.Generator] = []
+        self.reset(rng, initial_poses)
+
+    # -- state ------------------------------------------------------------------------------------
+    @property
+    def particles(self) -> np.ndarray:
+        """``(B, N, 3)`` read-only view of the particles."""
+        v = self._particles.view()
+        v.setflags(write=False)
+        return v
+
+    @property
+    def weights(self) -> np.ndarray:
+        """``(B, N)`` read-only view of the normalized weights."""
+        v = self._weights.view()
+        v.setflags(write=False)
+        return v
+
+    @property
+    def generators(self) -> list[np.random.Generator]:
+        """The per-robot Generators (shared, not copies)."""
+        return list(self._rngs)
+
+    def reset(self, rng: RngLike = None, initial_poses: Sequence[PoseLike | None] | np.ndarray | None = None
+              ) -> PoseEstimates:
+        """Reinitialize every robot's particles.
+
+        Args:
+            rng: New randomness (see :func:`make_generators`); ``None`` keeps the current
+                generators if there are any (their streams continue), else uses OS entropy.
+            initial_poses: ``None`` (every robot uniform on the carpet), a ``(B, 3)`` array, or a
+                sequence of B entries each ``None`` (uniform), a pose ``(3,)`` or ``(K, 3)`` pose
+                hypotheses (e.g. both possible re-entry points) to spread the cloud around.
+
+        Returns:
+            The estimates of the new clouds.
+        """
+        if rng is not None or not self._rngs:
+            self._rngs = make_generators(rng, self.n_robots)
+        entries = self._check_initial_poses(initial_poses)
+        for b, pose in enumerate(entries):
+            self._init_robot(b, pose, None, None)
+        return self._estimate(np.zeros(self.n_robots, dtype=np.int64))
+
+    def reset_robot(self, robot: int, pose: PoseLike | None = None, std_xy: float | None = None,
+                    std_theta: float | None = None) -> None:
+        """Reinitialize one robot's cloud, e.g. when it is put back on the field after a penalty.
+
+        Args:
+            robot: Index in the batch.
+            pose: ``None`` (uniform on the carpet), a pose ``(3,)`` or ``(K, 3)`` hypotheses.
+            std_xy: Std per position axis around ``pose`` (m); default ``config.init_pose_std_xy``.
+            std_theta: Heading std around ``pose`` (rad); default ``config.init_pose_std_theta``.
+        """
+        if not (0 <= int(robot) < self.n_robots):
+            raise ValueError(f"robot index {robot} out of range 0..{self.n_robots - 1}")
+        for name, v in (("std_xy", std_xy), ("std_theta", std_theta)):
+            if v is not None and not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
+        self._init_robot(int(robot), self._check_pose_entry(pose, int(robot)), std_xy, std_theta)
+
+    def _check_pose_entry(self, pose: PoseLike | None, b: int) -> np.ndarray | None:
+        if pose is None:
+            return None
+        p = np.asarray(pose, dtype=np.float64)
+        if p.ndim == 1:
+            p = p[None, :]
+        if p.ndim != 2 or p.shape[1] != 3 or len(p) == 0:
+            raise ValueError(f"robot {b}: initial pose must have shape (3,) or (K, 3), got {np.shape(pose)}")
+        if not np.all(np.isfinite(p)):
+            raise ValueError(f"robot {b}: initial pose contains NaN or infinity")
+        return p
+
+    def _check_initial_poses(self, initial_poses: Sequence[PoseLike | None] | np.ndarray | None
+                             ) -> list[np.ndarray | None]:
+        if initial_poses is None:
+            return [None] * self.n_robots
+        if isinstance(initial_poses, np.ndarray) and initial_poses.ndim == 2:
+            if initial_poses.shape != (self.n_robots, 3):
+                raise ValueError(f"initial_poses must have shape ({self.n_robots}, 3), got {initial_poses.shape}")
+            initial_poses = list(initial_poses)
+        if len(initial_poses) != self.n_robots:
+            raise ValueError(f"expected {self.n_robots} initial poses, got {len(initial_poses)}")
+        return [self._check_pose_entry(p, b) for b, p in enumerate(initial_poses)]
+
+    def _init_robot(self, b: int, pose: np.ndarray | None, std_xy: float | None, std_theta: float | None) -> None:
+        cfg, n, rng = self.config, self.n_particles, self._rngs[b]
+        if pose is None:
+            self._particles[b] = uniform_poses(n, rng, self.field)
+            self._quality[b] = 0.0
+        else:
+            sxy = cfg.init_pose_std_xy if std_xy is None else std_xy
+            sth = cfg.init_pose_std_theta if std_theta is None else std_theta
+            self._particles[b] = poses_around(pose, n, rng, sxy, sth)
+            np.clip(self._particles[b, :, 0], -self._carpet[0], self._carpet[0], out=self._particles[b, :, 0])
+            np.clip(self._particles[b, :, 1], -self._carpet[1], self._carpet[1], out=self._particles[b, :, 1])
+            # Told where it is, the robot starts confident; observations will correct that.
+            self._quality[b] = 1.0
+        self._weights[b] = 1.0 / n
+        self._w_slow[b] = self._w_fast[b] = 0.0
+        self._avg_started[b] = False
+
+    # -- the frame --------------------------------------------------------------------------------
+    def update(self, odometry: np.ndarray, percepts: Sequence[object | None]) -> PoseEstimates:
+        """Advance every robot's filter by one frame.
+
+        Args:
+            odometry: ``(B, 3)`` robot-frame odometry deltas ``dx, dy, dtheta`` since the last frame
+                (m, m, rad).
+            percepts: B entries, each a :class:`~cmdash_team.vision.percepts.Percepts` or ``None``
+                for a robot without a camera frame. Only ``landmarks`` and ``line_points`` are used.
+
+        Returns:
+            The new estimates.
+
+        Raises:
+            ValueError: Bad odometry (shape, NaN, infinity) or bad percepts (shape, NaN distance,
+                unknown landmark id, ...). Nothing in the filter, including its random streams,
+                changes when this is raised.
+        """
+        odom = self._check_odometry(odometry)
+        obs = pack_observations(percepts, self.n_robots, self._n_ids, self.config.max_line_points)
+        # Validation is complete: from here on the state changes.
+        for b, rng in enumerate(self._rngs):
+            rng.standard_normal(out=self._noise[b])
+        if self._kernels is not None:
+            self._kernels.phase_a(self._particles, self._weights, odom, self._noise, self._motion_par,
+                                  obs.landmarks, obs.lm_offsets, self._positions, self._lm_par,
+                                  obs.line_points, obs.line_offsets, self._grid.loglik, self._grid_par,
+                                  self._carpet, self._ll, self._p, self._ess)
+        else:
+            self._phase_a_numpy(odom, obs)
+        self._decide(obs)
+        if self._kernels is not None:
+            self._kernels.phase_b(self._particles, self._weights, self._scratch, self._resample, self._offsets,
+                                  self._n_inject, self._inject)
+        else:
+            self._phase_b_numpy()
+        return self._estimate(self._n_inject.copy())
+
+    def _check_odometry(self, odometry: np.ndarray) -> np.ndarray:
+        try:
+            odom = np.asarray(odometry, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"odometry is not numeric: {exc}") from None
+        if odom.shape != (self.n_robots, 3):
+            raise ValueError(f"odometry must have shape ({self.n_robots}, 3), got {odom.shape}")
+        if not np.all(np.isfinite(odom)):
+            bad = np.flatnonzero(~np.isfinite(odom).all(axis=1)).tolist()
+            raise ValueError(f"odometry of robots {bad} contains NaN or infinity")
+        return np.ascontiguousarray(odom)
+
+    def _phase_a_numpy(self, odom: np.ndarray, obs: Observations) -> None:
+        """Reference path of ``kernels.phase_a``: motion, clamp, likelihood, reweighting."""
+        parts, w = self._particles, self._weights
+        apply_motion(parts, odom, self._noise, self.config)
+        np.clip(parts[:, :, 0], -self._carpet[0], self._carpet[0], out=parts[:, :, 0])
+        np.clip(parts[:, :, 1], -self._carpet[1], self._carpet[1], out=parts[:, :, 1])
+        n_lm, n_pt = obs.n_landmarks, obs.n_line_points
+        has_obs = (n_lm + n_pt) > 0
+        self._p[:] = 0.0
+        self._ess[:] = 0.0
+        if not np.any(has_obs):
+            return
+        lm, lm_mask, pts, pts_mask = obs.padded()
+        ll_lm = landmark_loglik(parts, lm, lm_mask, self._positions, self.config)
+        ll = ll_lm + line_loglik(parts, pts, pts_mask, self._grid)
+        per_lm = np.exp(ll_lm / np.maximum(n_lm, 1)[:, None])
+        self._p[:] = np.where(n_lm > 0, np.sum(w * per_lm, axis=1), 0.0)
+        self._ll[:] = ll
+        new_w = w * np.exp(ll - ll.max(axis=1, keepdims=True))
+        tot = new_w.sum(axis=1, keepdims=True)
+        good = (tot > 0) & np.isfinite(tot)
+        new_w = np.where(good, new_w / np.where(good, tot, 1.0), 1.0 / self.n_particles)
+        w[has_obs] = new_w[has_obs]
+        self._ess[has_obs] = 1.0 / np.sum(w[has_obs] ** 2, axis=1)
+
+    def _decide(self, obs: Observations) -> None:
+        """Per robot: how many particles to replace, whether to resample; draw what that needs."""
+        cfg, n = self.config, self.n_particles
+        n_lm = obs.n_landmarks
+        has_lm = n_lm > 0
+        has_obs = has_lm | (obs.n_line_points > 0)
+        a = cfg.reset_likelihood_smoothing
+        self._quality[has_lm] = (1.0 - a) * self._quality[has_lm] + a * self._p[has_lm]
+        self._n_inject[:] = 0
+        if cfg.method == "sensor_resetting":
+            lost = has_lm & (self._quality < cfg.reset_threshold)
+            self._n_inject[lost] = np.rint(n * (1.0 - self._quality[lost] / cfg.reset_threshold)).astype(np.int64)
+        ratio = None
+        if cfg.method == "augmented":
+            start = has_lm & ~self._avg_started
+            # Starting both averages at the first observation (not at 0, as the textbook does)
+            # avoids a warm-up of ~1/alpha_slow frames during which nothing is ever injected.
+            self._w_slow[start] = self._w_fast[start] = self._p[start]
+            self._avg_started |= has_lm
+            upd = has_lm & ~start
+            self._w_slow[upd] += cfg.alpha_slow * (self._p[upd] - self._w_slow[upd])
+            self._w_fast[upd] += cfg.alpha_fast * (self._p[upd] - self._w_fast[upd])
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ratio = np.where(self._w_slow > 0, 1.0 - self._w_fast / self._w_slow, 0.0)
+        if cfg.resample_ess_fraction >= 1.0:
+            self._resample[:] = has_obs
+        else:
+            self._resample[:] = has_obs & (self._ess < cfg.resample_ess_fraction * n)
+        for b in range(self.n_robots):
+            if not has_obs[b]:
+                continue
+            rng = self._rngs[b]
+            if ratio is not None and has_lm[b] and ratio[b] > 0:
+                self._n_inject[b] = rng.binomial(n, min(ratio[b], 1.0))
+            if self._n_inject[b] > 0:
+                self._resample[b] = True
+            if not self._resample[b]:
+                continue
+            self._offsets[b] = rng.random()
+            k = int(self._n_inject[b])
+            if k == 0:
+                continue
+            if cfg.method == "sensor_resetting":
+                self._inject[b, :k] = poses_from_landmarks(obs.robot_landmarks(b), k, rng, self._positions, cfg,
+                                                           self.field)
+            else:
+                self._inject[b, :k] = uniform_poses(k, rng, self.field)
+
+    def _phase_b_numpy(self) -> None:
+        """Reference path of ``kernels.phase_b``: low-variance resampling plus injected poses."""
+        rs = self._resample
+        if not np.any(rs):
+            return
+        n = self.n_particles
+        counts = n - self._n_inject
+        idx = low_variance_indices(self._weights, self._offsets, counts)
+        new = np.take_along_axis(self._particles, idx[:, :, None], axis=1)
+        slot = np.arange(n)[None, :]
+        injected = slot >= counts[:, None]
+        src = np.clip(slot - counts[:, None], 0, n - 1)
+        inj = np.take_along_axis(self._inject, src[:, :, None], axis=1)
+        new = np.where(injected[:, :, None], inj, new)
+        self._particles[rs] = new[rs]
+        self._weights[rs] = 1.0 / n
+
+    def _estimate(self, n_injected: np.ndarray) -> PoseEstimates:
+        if self._kernels is not None:
+            self._kernels.estimate(self._particles, self._weights, self._mean, self._cov, self._resultant)
+        else:
+            self._estimate_numpy()
+        cfg = self.config
+        spread = np.sqrt(np.maximum(self._cov[:, 0, 0] + self._cov[:, 1, 1], 0.0))
+        conf = (np.exp(-spread / cfg.confidence_pos_scale) * self._resultant
+                * np.minimum(1.0, self._quality / cfg.reset_threshold))
+        return PoseEstimates(pose=self._mean.copy(), covariance=self._cov.copy(),
+                             confidence=np.clip(conf, 0.0, 1.0), likelihood=self._quality.copy(),
+                             n_injected=n_injected)
+
+    def _estimate_numpy(self) -> None:
+        """Reference path of ``kernels.estimate``."""
+        w, p = self._weights, self._particles
+        mx = np.sum(w * p[:, :, 0], axis=1)
+        my = np.sum(w * p[:, :, 1], axis=1)
+        sc = np.sum(w * np.cos(p[:, :, 2]), axis=1)
+        ss = np.sum(w * np.sin(p[:, :, 2]), axis=1)
+        mth = np.arctan2(ss, sc)
+        self._mean[:, 0], self._mean[:, 1], self._mean[:, 2] = mx, my, mth
+        self._resultant[:] = np.minimum(np.hypot(sc, ss), 1.0)
+        e = np.stack([p[:, :, 0] - mx[:, None], p[:, :, 1] - my[:, None],
+                      (p[:, :, 2] - mth[:, None] + np.pi) % (2.0 * np.pi) - np.pi], axis=2)
+        self._cov[:] = np.einsum("bn,bni,bnj->bij", w, e, e)
+
+
+class ParticleFilter:
+    """A single robot's particle filter: :class:`BatchParticleFilter` with B = 1.
+
+    Args:
+        config: Filter parameters.
+        rng: A Generator (used as it is), a seed or SeedSequence, or ``None``.
+        field: The field map.
+        initial_pose: ``None`` (uniform on the carpet), a pose ``(3,)`` or ``(K, 3)`` hypotheses.
+    """
+
+    def __init__(self, config: LocalizationConfig | None = None, rng: RngLike = None, field: FieldSpec = FIELD,
+                 initial_pose: PoseLike | None = None) -> None:
+        self._batch = BatchParticleFilter(1, config, rng, field, [initial_pose])
+
+    @property
+    def config(self) -> LocalizationConfig:
+        """The filter's parameters."""
+        return self._batch.config
+
+    @property
+    def particles(self) -> np.ndarray:
+        """``(N, 3)`` read-only view of the particles."""
+        return self._batch.particles[0]
+
+    @property
+    def weights(self) -> np.ndarray:
+        """``(N,)`` read-only view of the weights."""
+        return self._batch.weights[0]
+
+    def reset(self, rng: RngLike = None, initial_pose: PoseLike | None = None) -> PoseEstimate:
+        """Reinitialize; arguments as in the constructor (``rng=None`` keeps the current generator)."""
+        return self._single(self._batch.reset(rng, [initial_pose]))
+
+    def update(self, odometry: PoseLike, percepts: object | None) -> PoseEstimate:
+        """One frame: odometry ``(dx, dy, dtheta)`` (m, m, rad) and a Percepts or ``None``."""
+        try:
+            odom = np.asarray(odometry, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"odometry is not numeric: {exc}") from None
+        if odom.shape != (3,):
+            raise ValueError(f"odometry must have shape (3,), got {odom.shape}")
+        return self._single(self._batch.update(odom[None, :], [percepts]))
+
+    @staticmethod
+    def _single(e: PoseEstimates) -> PoseEstimate:
+        return PoseEstimate(pose=e.pose[0], covariance=e.covariance[0], confidence=float(e.confidence[0]),
+                            likelihood=float(e.likelihood[0]), n_injected=int(e.n_injected[0]))

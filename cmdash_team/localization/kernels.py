@@ -1,0 +1,183 @@
+"""Compiled (numba) twins of the per-frame hot loops in ``filter.py``.
+
+They consume the same random draws as the numpy path (drawn outside, from each robot's
+Generator) and perform the same arithmetic in the same order, so both paths give the same
+particles up to the last bits of summation order; a test compares them. numba pays off here
+because a frame for 8 robots x 100 particles is thousands of tiny array operations in numpy,
+each with microseconds of dispatch overhead, while the loop itself is a few microseconds.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+_TWO_PI = 2.0 * math.pi
+
+
+@numba.njit(cache=True, inline="always")
+def _wrap(a: float) -> float:
+    return (a + math.pi) % _TWO_PI - math.pi
+
+
+@numba.njit(cache=True)
+def _logaddexp(a: float, b: float) -> float:
+    # np.logaddexp semantics (including -inf arguments) for scalars.
+    if a == -np.inf:
+        return b
+    if b == -np.inf:
+        return a
+    if a > b:
+        return a + math.log1p(math.exp(b - a))
+    return b + math.log1p(math.exp(a - b))
+
+
+@numba.njit(cache=True)
+def phase_a(particles, weights, odom, noise, motion, lm_rows, lm_off, positions, lm_par, pts, pt_off,
+            grid, grid_par, carpet, ll_out, p_out, ess_out):  # pragma: no cover - compiled
+    """Motion, clamp, likelihood and reweighting for every robot (see ``filter._phase_a_numpy``).
+
+    ``motion`` = (trans, rot_to_trans, rot, trans_to_rot, trans_floor, rot_floor);
+    ``lm_par`` = (rel_std, floor, bearing_std, log_eps, log1m_eps); ``grid_par`` = (x0, y0, inv_res);
+    ``carpet`` = (half_length, half_width).
+    """
+    n_b, n = weights.shape
+    nx, ny = grid.shape
+    for b in range(n_b):
+        dx0, dy0, dth0 = odom[b, 0], odom[b, 1], odom[b, 2]
+        trans = math.hypot(dx0, dy0)
+        rot = abs(dth0)
+        sxy = motion[0] * trans + motion[1] * rot + motion[4]
+        sth = motion[2] * rot + motion[3] * trans + motion[5]
+        for i in range(n):
+            dx = dx0 + sxy * noise[b, i, 0]
+            dy = dy0 + sxy * noise[b, i, 1]
+            dth = dth0 + sth * noise[b, i, 2]
+            th = particles[b, i, 2]
+            c, s = math.cos(th), math.sin(th)
+            x = particles[b, i, 0] + (c * dx - s * dy)
+            y = particles[b, i, 1] + (s * dx + c * dy)
+            particles[b, i, 0] = min(max(x, -carpet[0]), carpet[0])
+            particles[b, i, 1] = min(max(y, -carpet[1]), carpet[1])
+            particles[b, i, 2] = _wrap(th + dth)
+        m0, m1 = lm_off[b], lm_off[b + 1]
+        q0, q1 = pt_off[b], pt_off[b + 1]
+        n_lm = m1 - m0
+        p_out[b] = 0.0
+        ess_out[b] = 0.0
+        if n_lm == 0 and q1 == q0:
+            continue
+        p = 0.0
+        mx = -np.inf
+        for i in range(n):
+            x, y, th = particles[b, i, 0], particles[b, i, 1], particles[b, i, 2]
+            ll_lm = 0.0
+            for r in range(m0, m1):
+                k = int(lm_rows[r, 0])
+                d_obs, b_obs = lm_rows[r, 1], lm_rows[r, 2]
+                ex = positions[k, 0] - x
+                ey = positions[k, 1] - y
+                sig_d = lm_par[0] * d_obs + lm_par[1]
+                ed = (d_obs - math.sqrt(ex * ex + ey * ey)) / sig_d
+                eb = _wrap(b_obs - (math.atan2(ey, ex) - th)) / lm_par[2]
+                ll_lm += _logaddexp(lm_par[3], lm_par[4] - 0.5 * (ed * ed + eb * eb))
+            ll_ln = 0.0
+            if q1 > q0:
+                c, s = math.cos(th), math.sin(th)
+                for r in range(q0, q1):
+                    px, py = pts[r, 0], pts[r, 1]
+                    fx = x + c * px - s * py
+                    fy = y + s * px + c * py
+                    ix = min(max(int(math.floor((fx - grid_par[0]) * grid_par[2])), 0), nx - 1)
+                    iy = min(max(int(math.floor((fy - grid_par[1]) * grid_par[2])), 0), ny - 1)
+                    ll_ln += grid[ix, iy]
+            if n_lm > 0:
+                p += weights[b, i] * math.exp(ll_lm / n_lm)
+            ll = ll_lm + ll_ln
+            ll_out[b, i] = ll
+            if ll > mx:
+                mx = ll
+        p_out[b] = p
+        tot = 0.0
+        for i in range(n):
+            w = weights[b, i] * math.exp(ll_out[b, i] - mx)
+            weights[b, i] = w
+            tot += w
+        if not (tot > 0.0 and math.isfinite(tot)):
+            for i in range(n):
+                weights[b, i] = 1.0 / n
+        else:
+            for i in range(n):
+                weights[b, i] = weights[b, i] / tot
+        sq = 0.0
+        for i in range(n):
+            sq += weights[b, i] * weights[b, i]
+        ess_out[b] = 1.0 / sq
+
+
+@numba.njit(cache=True)
+def phase_b(particles, weights, scratch, resample, offsets, n_inject, inject):  # pragma: no cover
+    """Low-variance resampling of ``N - n_inject[b]`` particles, then the injected poses."""
+    n_b, n = weights.shape
+    for b in range(n_b):
+        if not resample[b]:
+            continue
+        k_draw = n - n_inject[b]
+        kf = float(max(k_draw, 1))
+        j = 0
+        cum = weights[b, 0] if n > 1 else 1.0
+        for k in range(k_draw):
+            u = min((offsets[b] + k) / kf, 1.0)
+            # Same rule as searchsorted(side="right"): first j with cum[j] > u; the last
+            # cumulative weight counts as exactly 1.
+            while j < n - 1 and cum <= u:
+                j += 1
+                cum = cum + weights[b, j] if j < n - 1 else 1.0
+            scratch[k, 0] = particles[b, j, 0]
+            scratch[k, 1] = particles[b, j, 1]
+            scratch[k, 2] = particles[b, j, 2]
+        for r in range(n - k_draw):
+            scratch[k_draw + r, 0] = inject[b, r, 0]
+            scratch[k_draw + r, 1] = inject[b, r, 1]
+            scratch[k_draw + r, 2] = inject[b, r, 2]
+        for i in range(n):
+            particles[b, i, 0] = scratch[i, 0]
+            particles[b, i, 1] = scratch[i, 1]
+            particles[b, i, 2] = scratch[i, 2]
+            weights[b, i] = 1.0 / n
+
+
+@numba.njit(cache=True)
+def estimate(particles, weights, mean_out, cov_out, resultant_out):  # pragma: no cover - compiled
+    """Weighted mean (circular in theta), covariance and heading resultant length per robot."""
+    n_b, n = weights.shape
+    for b in range(n_b):
+        sx = sy = sc = ss = 0.0
+        for i in range(n):
+            w = weights[b, i]
+            sx += w * particles[b, i, 0]
+            sy += w * particles[b, i, 1]
+            sc += w * math.cos(particles[b, i, 2])
+            ss += w * math.sin(particles[b, i, 2])
+        mth = math.atan2(ss, sc)
+        mean_out[b, 0], mean_out[b, 1], mean_out[b, 2] = sx, sy, mth
+        resultant_out[b] = min(math.hypot(sc, ss), 1.0)
+        for r in range(3):
+            for c in range(3):
+                cov_out[b, r, c] = 0.0
+        for i in range(n):
+            w = weights[b, i]
+            e0 = particles[b, i, 0] - sx
+            e1 = particles[b, i, 1] - sy
+            e2 = _wrap(particles[b, i, 2] - mth)
+            cov_out[b, 0, 0] += w * e0 * e0
+            cov_out[b, 0, 1] += w * e0 * e1
+            cov_out[b, 0, 2] += w * e0 * e2
+            cov_out[b, 1, 1] += w * e1 * e1
+            cov_out[b, 1, 2] += w * e1 * e2
+            cov_out[b, 2, 2] += w * e2 * e2
+        cov_out[b, 1, 0] = cov_out[b, 0, 1]
+        cov_out[b, 2, 0] = cov_out[b, 0, 2]
+        cov_out[b, 2, 1] = cov_out[b, 1, 2]
