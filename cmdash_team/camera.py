@@ -1,0 +1,327 @@
+"""Pinhole model of the ERS-7 head camera: pixel <-> ray <-> ground point, and the image horizon.
+
+Frames (all right-handed, SI units):
+
+* robot frame: origin at the body centre on the ground, +x ahead, +y left, +z up;
+* camera frame: origin at the lens, axes ``forward`` (the optical axis), ``left`` and ``up``;
+* image: continuous pixel coordinates ``(u, v)`` with the centre of pixel ``(col, row)`` at
+  ``u = col, v = row``; ``u`` grows to the right and ``v`` downwards, as in the stored image.
+
+The camera sits ``forward`` metres ahead of the body centre at ``height`` metres; the head pan
+turns it about the vertical axis through the lens (the neck-to-lens offset of the real head is a
+few centimetres and is folded into ``forward``). The head tilt plus a walk pitch wobble turn it
+about its left axis, and a walk roll wobble about its optical axis. Every function is vectorized:
+pixel arrays broadcast, and :func:`camera_frames` builds the cameras of many robots at once.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cmdash_team.robot import ERS7, RobotSpec
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    """Parameters of the head camera (SI units; defaults from ``RobotSpec`` / FACTS.md).
+
+    Attributes:
+        image_width: Image width (pixels).
+        image_height: Image height (pixels).
+        fov_horizontal: Horizontal field of view, edge to edge (rad).
+        fov_vertical: Vertical field of view, edge to edge (rad).
+        height: Height of the lens above the ground when standing (m, estimate).
+        forward: Distance of the lens ahead of the body centre (m, estimate).
+        tilt: Default head tilt of the optical axis (rad, negative = looking down).
+        roll_amplitude: Amplitude of the walk's roll wobble of the camera (rad).
+        pitch_amplitude: Amplitude of the walk's pitch wobble of the camera (rad).
+        wobble_frequency: Step frequency of the walk that drives the wobble (Hz).
+    """
+
+    image_width: int = ERS7.image_width
+    image_height: int = ERS7.image_height
+    fov_horizontal: float = ERS7.fov_horizontal
+    fov_vertical: float = ERS7.fov_vertical
+    height: float = ERS7.camera_height
+    forward: float = ERS7.camera_forward
+    tilt: float = ERS7.camera_tilt
+    roll_amplitude: float = math.radians(3.0)
+    pitch_amplitude: float = math.radians(2.0)
+    wobble_frequency: float = 2.0
+
+    @classmethod
+    def from_robot(cls, spec: RobotSpec, **overrides: float) -> "CameraConfig":
+        """Camera parameters taken from a robot spec, with optional overrides."""
+        base = dict(
+            image_width=spec.image_width,
+            image_height=spec.image_height,
+            fov_horizontal=spec.fov_horizontal,
+            fov_vertical=spec.fov_vertical,
+            height=spec.camera_height,
+            forward=spec.camera_forward,
+            tilt=spec.camera_tilt,
+        )
+        base.update(overrides)
+        return cls(**base)
+
+    # -- intrinsics ---------------------------------------------------------------------------------
+    @property
+    def fx(self) -> float:
+        """Horizontal focal length (pixels): half the width over tan of half the FOV."""
+        return (self.image_width / 2.0) / math.tan(self.fov_horizontal / 2.0)
+
+    @property
+    def fy(self) -> float:
+        """Vertical focal length (pixels)."""
+        return (self.image_height / 2.0) / math.tan(self.fov_vertical / 2.0)
+
+    @property
+    def cx(self) -> float:
+        """u of the optical axis (pixels): the middle between the two centre columns."""
+        return (self.image_width - 1) / 2.0
+
+    @property
+    def cy(self) -> float:
+        """v of the optical axis (pixels)."""
+        return (self.image_height - 1) / 2.0
+
+
+def walk_wobble(config: CameraConfig, time: np.ndarray | float, walking: np.ndarray | float = 1.0,
+                phase: np.ndarray | float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Roll and pitch wobble of the camera caused by the trot.
+
+    The roll follows the step cycle and the pitch twice its frequency (each step dips the head),
+    so the horizon rocks in the image as it does on the walking AIBO.
+
+    Args:
+        config: Camera parameters (amplitudes and step frequency).
+        time: Simulated time (s).
+        walking: Fraction of the full walk speed, 0 when standing (no wobble).
+        phase: Per-robot phase offset (rad), so that robots do not rock in lockstep.
+
+    Returns:
+        ``(roll, pitch)`` in radians, broadcast over the inputs.
+    """
+    w = 2.0 * math.pi * config.wobble_frequency * np.asarray(time, dtype=np.float64) + np.asarray(phase)
+    amp = np.clip(np.asarray(walking, dtype=np.float64), 0.0, 1.0)
+    return amp * config.roll_amplitude * np.sin(w), amp * config.pitch_amplitude * np.sin(2.0 * w)
+
+
+def rotation_matrices(yaw: np.ndarray | float, pitch: np.ndarray | float,
+                      roll: np.ndarray | float) -> np.ndarray:
+    """Rotations whose columns are the camera's forward, left and up axes.
+
+    ``R = Rz(yaw) @ Ry(-pitch) @ Rx(roll)``: roll about the optical axis (positive lifts the left
+    axis), then pitch about the left axis (positive looks up), then yaw about the vertical.
+
+    Returns:
+        ``(..., 3, 3)`` matrices mapping camera-frame vectors to the parent frame.
+    """
+    yaw, pitch, roll = np.broadcast_arrays(*(np.asarray(a, dtype=np.float64) for a in (yaw, pitch, roll)))
+    cz, sz = np.cos(yaw), np.sin(yaw)
+    cp, sp = np.cos(pitch), np.sin(pitch)
+    cr, sr = np.cos(roll), np.sin(roll)
+    # Columns of Ry(-pitch) @ Rx(roll): forward = (cp, 0, sp); left = (-sp*sr, cr, cp*sr);
+    # up = (-sp*cr, -sr, cp*cr). Then rotate each by the yaw.
+    f = np.stack([cp, np.zeros_like(cp), sp], axis=-1)
+    lft = np.stack([-sp * sr, cr, cp * sr], axis=-1)
+    up = np.stack([-sp * cr, -sr, cp * cr], axis=-1)
+    out = np.empty(yaw.shape + (3, 3))
+    for k, col in enumerate((f, lft, up)):
+        out[..., 0, k] = cz * col[..., 0] - sz * col[..., 1]
+        out[..., 1, k] = sz * col[..., 0] + cz * col[..., 1]
+        out[..., 2, k] = col[..., 2]
+    return out
+
+
+@dataclass(frozen=True)
+class Horizon:
+    """The image of the horizontal plane through the lens: a straight line in the image.
+
+    Attributes:
+        point: ``(u, v)`` of a point on the line (pixels).
+        direction: Unit vector ``(du, dv)`` along the line, left to right for an upright camera.
+        down: Unit vector ``(du, dv)`` normal to the line, pointing towards the ground's side.
+        valid: False when the camera looks straight up or down and the line does not exist.
+    """
+
+    point: np.ndarray
+    direction: np.ndarray
+    down: np.ndarray
+    valid: bool
+
+    @property
+    def angle(self) -> float:
+        """Angle of the line in the image (rad, positive = right end lower, clockwise on screen)."""
+        return float(math.atan2(self.direction[1], self.direction[0]))
+
+    def row_at(self, u: np.ndarray | float) -> np.ndarray:
+        """v of the line at columns ``u`` (pixels); ``inf`` where the line is vertical."""
+        du, dv = self.direction
+        u = np.asarray(u, dtype=np.float64)
+        if abs(du) < 1e-12:
+            return np.full(u.shape, np.inf)
+        return self.point[1] + (u - self.point[0]) * dv / du
+
+    def depth_below(self, u: np.ndarray | float, v: np.ndarray | float) -> np.ndarray:
+        """Signed distance (pixels) of image points below the line (negative above it)."""
+        return (np.asarray(u) - self.point[0]) * self.down[0] + (np.asarray(v) - self.point[1]) * self.down[1]
+
+
+@dataclass(frozen=True)
+class CameraView:
+    """The camera at one head pose, in the robot frame.
+
+    Attributes:
+        config: Intrinsic and mounting parameters.
+        rotation: ``(3, 3)`` camera-to-robot rotation (columns forward, left, up).
+        position: ``(3,)`` lens position in the robot frame (m).
+        pan: Head pan (rad). tilt, roll, pitch: The other angles that built ``rotation`` (rad).
+    """
+
+    config: CameraConfig
+    rotation: np.ndarray
+    position: np.ndarray
+    pan: float = 0.0
+    tilt: float = 0.0
+    roll: float = 0.0
+    pitch: float = 0.0
+
+    # -- pixels <-> rays ---------------------------------------------------------------------------
+    def pixel_to_camera(self, u: np.ndarray | float, v: np.ndarray | float) -> np.ndarray:
+        """Camera-frame ray directions ``(forward=1, left, up)`` through pixels (not normalized)."""
+        c = self.config
+        u = np.asarray(u, dtype=np.float64)
+        v = np.asarray(v, dtype=np.float64)
+        u, v = np.broadcast_arrays(u, v)
+        return np.stack([np.ones_like(u), (c.cx - u) / c.fx, (c.cy - v) / c.fy], axis=-1)
+
+    def pixel_to_ray(self, u: np.ndarray | float, v: np.ndarray | float) -> np.ndarray:
+        """Unit ray directions in the robot frame through pixels ``(u, v)``; shape ``(..., 3)``."""
+        d = self.pixel_to_camera(u, v) @ self.rotation.T
+        return d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+    def ray_to_pixel(self, d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Pixels of robot-frame directions.
+
+        Returns:
+            ``(u, v, in_front)``; ``u, v`` are NaN where the direction points behind the lens.
+        """
+        c = self.config
+        cam = np.asarray(d, dtype=np.float64) @ self.rotation  # components along forward, left, up
+        front = cam[..., 0] > 1e-9
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = np.where(front, c.cx - c.fx * cam[..., 1] / cam[..., 0], np.nan)
+            v = np.where(front, c.cy - c.fy * cam[..., 2] / cam[..., 0], np.nan)
+        return u, v, front
+
+    def point_to_pixel(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Pixels of robot-frame 3D points ``(..., 3)``; see :meth:`ray_to_pixel`."""
+        return self.ray_to_pixel(np.asarray(points, dtype=np.float64) - self.position)
+
+    def in_image(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Whether continuous pixel coordinates fall inside the image."""
+        c = self.config
+        u = np.asarray(u)
+        v = np.asarray(v)
+        return (u >= -0.5) & (u < c.image_width - 0.5) & (v >= -0.5) & (v < c.image_height - 0.5)
+
+    # -- ground plane ------------------------------------------------------------------------------
+    def pixel_to_ground(self, u: np.ndarray | float, v: np.ndarray | float,
+                        z: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """Intersect pixel rays with the horizontal plane at height ``z``.
+
+        Args:
+            u: Pixel columns. v: Pixel rows.
+            z: Height of the plane (m): 0 for the ground, the ball radius for the ball's centre.
+
+        Returns:
+            ``(points, valid)``: ``(..., 2)`` robot-frame points (NaN where invalid) and whether
+            the ray meets the plane in front of the lens.
+        """
+        d = self.pixel_to_ray(u, v)
+        dz = d[..., 2]
+        dh = z - self.position[2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = dh / dz
+        valid = (t > 0) & np.isfinite(t)
+        t = np.where(valid, t, np.nan)
+        pts = self.position[:2] + d[..., :2] * t[..., None]
+        return pts, valid
+
+    def ground_to_pixel(self, points: np.ndarray, z: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Pixels of robot-frame points ``(..., 2)`` at height ``z``; see :meth:`ray_to_pixel`."""
+        p = np.asarray(points, dtype=np.float64)
+        p3 = np.concatenate([p, np.full(p.shape[:-1] + (1,), float(z))], axis=-1)
+        return self.point_to_pixel(p3)
+
+    # -- horizon -----------------------------------------------------------------------------------
+    def horizon(self) -> Horizon:
+        """The image line of rays parallel to the ground (the horizon at infinity)."""
+        c = self.config
+        # Ray (1, (cx-u)/fx, (cy-v)/fy) is horizontal where its z component vanishes:
+        # r0 + r1 (cx - u)/fx + r2 (cy - v)/fy = 0, with (r0, r1, r2) the rotation's last row.
+        r0, r1, r2 = self.rotation[2]
+        grad = np.array([-r1 / c.fx, -r2 / c.fy])  # gradient of the ray's z along (u, v)
+        norm = float(np.hypot(*grad))
+        if norm < 1e-12:
+            return Horizon(np.array([c.cx, c.cy]), np.array([1.0, 0.0]), np.array([0.0, 1.0]), False)
+        down = -grad / norm
+        # Turned back 90 deg on screen from "down": left to right for an upright camera.
+        direction = np.array([down[1], -down[0]])
+        # Closest point of the line to the image centre.
+        g0 = r0 + r1 * 0.0 + r2 * 0.0  # z component at the centre pixel
+        point = np.array([c.cx, c.cy]) - grad * g0 / norm**2
+        return Horizon(point, direction, down, True)
+
+
+@dataclass(frozen=True)
+class Camera:
+    """The ERS-7 camera model: builds :class:`CameraView` objects for head poses.
+
+    Attributes:
+        config: Camera parameters.
+    """
+
+    config: CameraConfig = field(default_factory=CameraConfig)
+
+    def view(self, pan: float = 0.0, tilt: float | None = None, roll: float = 0.0,
+             pitch: float = 0.0) -> CameraView:
+        """The camera at head pan ``pan`` and tilt ``tilt`` (default: ``config.tilt``), in the robot
+        frame, with walk wobble ``roll`` and ``pitch`` (rad)."""
+        tilt = self.config.tilt if tilt is None else float(tilt)
+        rot = rotation_matrices(pan, tilt + pitch, roll)
+        pos = np.array([self.config.forward, 0.0, self.config.height])
+        return CameraView(self.config, rot, pos, float(pan), float(tilt), float(roll), float(pitch))
+
+
+def camera_frames(config: CameraConfig, poses: np.ndarray, pans: np.ndarray,
+                  tilts: np.ndarray | float | None = None, rolls: np.ndarray | float = 0.0,
+                  pitches: np.ndarray | float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Lens positions and camera-to-field rotations of many robots at once.
+
+    Args:
+        config: Camera parameters.
+        poses: ``(n, 3)`` field-frame robot poses ``x, y, theta``.
+        pans: ``(n,)`` head pans (rad).
+        tilts: ``(n,)`` head tilts (rad), default ``config.tilt``.
+        rolls: ``(n,)`` roll wobble (rad). pitches: ``(n,)`` pitch wobble (rad).
+
+    Returns:
+        ``(origins, rotations)``: ``(n, 3)`` field-frame lens positions (m) and ``(n, 3, 3)``
+        rotations whose columns are the forward, left and up axes in the field frame.
+    """
+    poses = np.asarray(poses, dtype=np.float64).reshape(-1, 3)
+    n = len(poses)
+    pans = np.broadcast_to(np.asarray(pans, dtype=np.float64), (n,))
+    tilts = np.broadcast_to(np.asarray(config.tilt if tilts is None else tilts, dtype=np.float64), (n,))
+    rolls = np.broadcast_to(np.asarray(rolls, dtype=np.float64), (n,))
+    pitches = np.broadcast_to(np.asarray(pitches, dtype=np.float64), (n,))
+    rot = rotation_matrices(poses[:, 2] + pans, tilts + pitches, rolls)
+    c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+    origins = np.stack([poses[:, 0] + c * config.forward, poses[:, 1] + s * config.forward,
+                        np.full(n, config.height)], axis=-1)
+    return origins, rot

@@ -1,0 +1,586 @@
+"""Synthesized segmented images: what CMVision would output on each robot's camera.
+
+Every pixel's ray is cast into a 3D scene built from the field map and the robots' true poses:
+
+* the ground: green carpet with white lines (``FieldSpec.line_segments()`` and the centre circle),
+  black beyond the carpet; nothing (the ``background`` colour, black) above the field;
+* the orange ball (a sphere), the yellow and sky-blue goals (posts, crossbar, sides and back as
+  boxes, ``goal_height`` high), the four beacons (cylinders: white base, then the landmark's
+  ``bottom_colour`` and ``top_colour`` bands);
+* robots as white boxes (``RobotSpec`` footprint and height) whose lowest part (legs and the dark
+  underside) and the ground shadow around them classify BLACK, with a uniform band on each face:
+  the red team's classifies RED, the blue team's dark blue classifies mostly BLACK (a fixed
+  per-cell hash, ``blue_black_fraction`` of the cells) and the rest BLUE. That is the problem the
+  CMDash'07 report describes, reproduced on purpose: blue robots and shadows look alike.
+
+Two implementations compute the same image: a numba kernel (:mod:`envs.soccer.imaging_kernels`)
+and a vectorized numpy reference (:func:`render_reference`); a test compares them pixel for pixel.
+The detector only needs the pixels of its scan grid (:mod:`cmdash_team.vision.grid`), so the
+fast path renders just those; the full 208 x 160 image is there for display and ``obs_mode="pixels"``.
+Per-pixel misclassification noise is applied afterwards from a ``numpy.random.Generator``.
+
+Typical use, once per frame::
+
+    imager = Imager(n_robots=8)
+    scene = imager.scene(poses, teams, head_pans, active, ball_xy)
+    grids = imager.render_grids(scene, rng)        # (8, rows, cols) uint8 for the detector
+    images = imager.render_images(scene, rng)      # (8, 160, 208) uint8 full images
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cmdash_team.camera import CameraConfig, camera_frames
+from cmdash_team.field import FIELD, N_COLOURS, Colour, FieldSpec
+from cmdash_team.robot import ERS7, RobotSpec
+from cmdash_team.vision.grid import ScanGridConfig, grid_pixels
+from envs.soccer import imaging_kernels as K
+
+assert (K.C_GREEN, K.C_WHITE, K.C_ORANGE, K.C_RED, K.C_BLUE, K.C_BLACK) == (
+    Colour.GREEN, Colour.WHITE, Colour.ORANGE, Colour.RED, Colour.BLUE, Colour.BLACK)
+
+
+@dataclass(frozen=True)
+class ImagingConfig:
+    """Appearance of the synthesized scene (SI units).
+
+    Attributes:
+        camera: Camera intrinsics and mounting.
+        grid: The detector's scan grid (for the fast path).
+        leg_height: Height below which a robot (legs, dark underside) classifies BLACK (m).
+        uniform_bottom: Lower edge of the uniform band on a robot's faces (m).
+        uniform_top: Upper edge of the uniform band (m).
+        uniform_fraction: The band covers this central fraction of each face's width.
+        shadow_margin: The black shadow on the ground extends this far around the footprint (m).
+        blue_black_fraction: Fraction of the dark-blue uniform that classifies BLACK, not BLUE.
+        blue_cell: Size of the surface cells over which the blue/black choice is constant (m).
+        goal_wall_thickness: Thickness of the goals' sides and back (m).
+        background: Colour of rays that hit nothing (above the field).
+        off_carpet: Colour of the ground beyond the carpet.
+        noise_rate: Probability that a pixel's class is replaced by a random class.
+        backend: ``"numba"`` (the compiled kernel) or ``"numpy"`` (the reference).
+    """
+
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    grid: ScanGridConfig = field(default_factory=ScanGridConfig)
+    leg_height: float = 0.08
+    uniform_bottom: float = 0.10
+    uniform_top: float = 0.20
+    uniform_fraction: float = 0.8
+    shadow_margin: float = 0.03
+    blue_black_fraction: float = 0.8
+    blue_cell: float = 0.02
+    goal_wall_thickness: float = 0.03
+    background: int = int(Colour.BLACK)
+    off_carpet: int = int(Colour.BLACK)
+    noise_rate: float = 0.0
+    backend: str = "numba"
+
+
+@dataclass
+class Scene:
+    """One frame's scene and cameras as plain arrays (see :func:`build_scene`).
+
+    Attributes:
+        origins: ``(n, 3)`` lens positions (field frame, m). rotations: ``(n, 3, 3)`` camera axes.
+        params: Packed float parameters (``imaging_kernels.P_*``).
+        robots: ``(m, 6)`` active robots ``x, y, cos, sin, half_length, half_width``.
+        teams: ``(m,)`` team of each active robot. cam_self: ``(n,)`` own robot index or -1.
+        ball: ``(4,)`` ``x, y, z, r`` (``r = 0``: no ball).
+        boxes, box_col, box_grp: Goal parts, their colours and goal indices. n_goals: Goal count.
+        cyls, cyl_cols: Beacons and their band colours.
+        segs: Line segments. bboxes: Per-camera image boxes of the objects.
+        config: The imaging config used.
+    """
+
+    origins: np.ndarray
+    rotations: np.ndarray
+    params: np.ndarray
+    robots: np.ndarray
+    teams: np.ndarray
+    cam_self: np.ndarray
+    ball: np.ndarray
+    boxes: np.ndarray
+    box_col: np.ndarray
+    box_grp: np.ndarray
+    n_goals: int
+    cyls: np.ndarray
+    cyl_cols: np.ndarray
+    segs: np.ndarray
+    bboxes: np.ndarray
+    config: ImagingConfig
+
+    @property
+    def n_cameras(self) -> int:
+        """Number of cameras (robots, active or not) in the frame."""
+        return len(self.origins)
+
+    def kernel_args(self) -> tuple:
+        """The scene arrays in the kernels' argument order (after the pixel arrays)."""
+        return (self.origins, self.rotations, self.params, self.robots, self.teams, self.cam_self,
+                self.ball, self.boxes, self.box_col, self.box_grp, self.n_goals, self.cyls,
+                self.cyl_cols, self.segs, self.bboxes)
+
+
+def _static_geometry(fs: FieldSpec, cfg: ImagingConfig) -> tuple[np.ndarray, ...]:
+    """Goal boxes and beacon cylinders of the field (they never move)."""
+    boxes, cols, grps = [], [], []
+    th, pr, gh = cfg.goal_wall_thickness, fs.post_radius, fs.goal_height
+    gw = fs.goal_width / 2
+    for g, (sgn, colour) in enumerate(((-1.0, Colour.YELLOW), (1.0, Colour.SKYBLUE))):
+        x_line = sgn * fs.half_length
+        x_back = sgn * (fs.half_length + fs.goal_depth)
+        parts = [
+            (x_line - pr, x_line + pr, gw - pr, gw + pr, 0.0, gh),  # +y post
+            (x_line - pr, x_line + pr, -gw - pr, -gw + pr, 0.0, gh),  # -y post
+            (x_line - pr, x_line + pr, -gw, gw, gh - 2 * pr, gh),  # crossbar
+            (min(x_back, x_back + sgn * th), max(x_back, x_back + sgn * th), -gw - pr, gw + pr, 0.0, gh),
+            (min(x_line, x_back), max(x_line, x_back), gw, gw + th, 0.0, gh),  # +y side
+            (min(x_line, x_back), max(x_line, x_back), -gw - th, -gw, 0.0, gh),  # -y side
+        ]
+        boxes += parts
+        cols += [int(colour)] * len(parts)
+        grps += [g] * len(parts)
+    beacons = [lm for lm in fs.landmarks if lm.kind.name == "BEACON"]
+    cyls = np.array([(lm.x, lm.y, lm.radius) for lm in beacons], dtype=np.float64).reshape(-1, 3)
+    cyl_cols = np.array([(int(Colour.WHITE), int(lm.bottom_colour), int(lm.top_colour)) for lm in beacons],
+                        dtype=np.int64).reshape(-1, 3)
+    return (np.array(boxes, dtype=np.float64), np.array(cols, dtype=np.int64), np.array(grps, dtype=np.int64),
+            2, cyls, cyl_cols)
+
+
+def _project_bboxes(cam: CameraConfig, origins: np.ndarray, rotations: np.ndarray,
+                    corners: np.ndarray) -> np.ndarray:
+    """Conservative image boxes of objects given their 3D bounding-box corners.
+
+    A convex object in front of the lens projects inside the convex hull of its corners'
+    projections, so a pixel outside that box cannot see it. Objects straddling the lens plane get
+    the whole image; objects entirely behind it get an empty box.
+
+    Args:
+        cam: Camera intrinsics. origins: ``(n, 3)``. rotations: ``(n, 3, 3)``.
+        corners: ``(o, 8, 3)`` corners of each object's bounding box (field frame).
+
+    Returns:
+        ``(n, o, 4)`` boxes ``umin, umax, vmin, vmax`` (pixels).
+    """
+    n, o = len(origins), len(corners)
+    out = np.empty((n, o, 4))
+    if o == 0:
+        return out
+    rel = corners[None, :, :, :] - origins[:, None, None, :]  # (n, o, 8, 3)
+    camc = np.einsum("nocj,njk->nock", rel, rotations)  # components along forward, left, up
+    f = camc[..., 0]
+    front = f > 1e-6
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = cam.cx - cam.fx * camc[..., 1] / f
+        v = cam.cy - cam.fy * camc[..., 2] / f
+    all_front = front.all(axis=-1)
+    any_front = front.any(axis=-1)
+    pad = 2.0  # pixels of slack for rounding
+    big = 1e9
+    out[..., 0] = np.where(all_front, np.nanmin(np.where(front, u, np.inf), axis=-1) - pad, -big)
+    out[..., 1] = np.where(all_front, np.nanmax(np.where(front, u, -np.inf), axis=-1) + pad, big)
+    out[..., 2] = np.where(all_front, np.nanmin(np.where(front, v, np.inf), axis=-1) - pad, -big)
+    out[..., 3] = np.where(all_front, np.nanmax(np.where(front, v, -np.inf), axis=-1) + pad, big)
+    # Entirely behind the lens: an empty box (umin > umax).
+    out[~any_front] = (big, -big, big, -big)
+    return out
+
+
+def _box_corners(xmin, xmax, ymin, ymax, zmin, zmax) -> np.ndarray:
+    """``(..., 8, 3)`` corners of axis-aligned boxes given broadcastable bounds."""
+    xs = np.stack([xmin, xmax], -1)
+    ys = np.stack([ymin, ymax], -1)
+    zs = np.stack([zmin, zmax], -1)
+    idx = np.array([(a, b, c) for a in (0, 1) for b in (0, 1) for c in (0, 1)])
+    return np.stack([xs[..., idx[:, 0]], ys[..., idx[:, 1]], zs[..., idx[:, 2]]], axis=-1)
+
+
+def build_scene(poses: np.ndarray, teams: np.ndarray, head_pans: np.ndarray, active: np.ndarray,
+                ball: np.ndarray | None, *, config: ImagingConfig | None = None, field_spec: FieldSpec = FIELD,
+                robot: RobotSpec = ERS7, tilts: np.ndarray | float | None = None,
+                rolls: np.ndarray | float = 0.0, pitches: np.ndarray | float = 0.0) -> Scene:
+    """Gather one frame's scene into the kernels' arrays.
+
+    Args:
+        poses: ``(n, 3)`` true field-frame poses of all robots.
+        teams: ``(n,)`` 0 for red, 1 for blue.
+        head_pans: ``(n,)`` head pans (rad).
+        active: ``(n,)`` bool; penalized robots are off the field: not drawn, and their cameras
+            see nothing of them (their own images are still rendered).
+        ball: ``(2,)`` ball position on the ground (m), or ``None`` when there is no ball.
+        config: Imaging parameters. field_spec: Field map. robot: Robot body spec.
+        tilts: ``(n,)`` head tilts (rad), default the camera config's tilt.
+        rolls: ``(n,)`` camera roll wobble (rad). pitches: ``(n,)`` pitch wobble (rad).
+
+    Returns:
+        The :class:`Scene`.
+    """
+    cfg = config or ImagingConfig()
+    cam = cfg.camera
+    poses = np.asarray(poses, dtype=np.float64).reshape(-1, 3)
+    n = len(poses)
+    teams = np.asarray(teams, dtype=np.int64).reshape(n)
+    active = np.asarray(active, dtype=bool).reshape(n)
+    origins, rots = camera_frames(cam, poses, head_pans, tilts, rolls, pitches)
+    idx = np.flatnonzero(active)
+    hl, hw = robot.body_length / 2, robot.body_width / 2
+    act = poses[idx]
+    robots = np.stack([act[:, 0], act[:, 1], np.cos(act[:, 2]), np.sin(act[:, 2]),
+                       np.full(len(idx), hl), np.full(len(idx), hw)], axis=-1).reshape(-1, 6)
+    cam_self = np.full(n, -1, dtype=np.int64)
+    cam_self[idx] = np.arange(len(idx))
+    if ball is None:
+        ball_arr = np.array([0.0, 0.0, 0.0, 0.0])
+    else:
+        bx, by = np.asarray(ball, dtype=np.float64).reshape(2)
+        ball_arr = np.array([bx, by, field_spec.ball_radius, field_spec.ball_radius])
+    boxes, box_col, box_grp, n_goals, cyls, cyl_cols = _static_geometry(field_spec, cfg)
+    # Object bounding boxes: robots (footprint + shadow margin), ball, goals, beacons.
+    m = len(idx)
+    ext = np.hypot(hl + cfg.shadow_margin, hw + cfg.shadow_margin)  # rotation-proof half extent
+    rc = _box_corners(robots[:, 0] - ext, robots[:, 0] + ext, robots[:, 1] - ext, robots[:, 1] + ext,
+                      np.zeros(m), np.full(m, robot.body_height))
+    r = ball_arr[3]
+    bc = _box_corners(*(np.array([v]) for v in (ball_arr[0] - r, ball_arr[0] + r, ball_arr[1] - r,
+                                                   ball_arr[1] + r, 0.0, 2 * r)))
+    gc = []
+    for g in range(n_goals):
+        b = boxes[box_grp == g]
+        gc.append(_box_corners(b[:, 0].min(), b[:, 1].max(), b[:, 2].min(), b[:, 3].max(),
+                               b[:, 4].min(), b[:, 5].max()))
+    top = field_spec.beacon_white_height + 2 * field_spec.beacon_band_height
+    cc = _box_corners(cyls[:, 0] - cyls[:, 2], cyls[:, 0] + cyls[:, 2], cyls[:, 1] - cyls[:, 2],
+                      cyls[:, 1] + cyls[:, 2], np.zeros(len(cyls)), np.full(len(cyls), top))
+    corners = np.concatenate([rc.reshape(-1, 8, 3), bc.reshape(-1, 8, 3),
+                              np.stack(gc).reshape(-1, 8, 3), cc.reshape(-1, 8, 3)])
+    bboxes = _project_bboxes(cam, origins, rots, corners)
+    params = np.zeros(K.N_PARAMS)
+    params[K.P_FX], params[K.P_FY], params[K.P_CX], params[K.P_CY] = cam.fx, cam.fy, cam.cx, cam.cy
+    params[K.P_CARPET_HL] = field_spec.carpet_half_length
+    params[K.P_CARPET_HW] = field_spec.carpet_half_width
+    params[K.P_HALF_LINE] = field_spec.line_width / 2
+    params[K.P_CIRCLE_R] = field_spec.centre_circle_radius
+    params[K.P_ROBOT_H] = robot.body_height
+    params[K.P_LEG_H] = cfg.leg_height
+    params[K.P_UNI_Z0], params[K.P_UNI_Z1] = cfg.uniform_bottom, cfg.uniform_top
+    params[K.P_UNI_FRAC] = cfg.uniform_fraction
+    params[K.P_SHADOW] = cfg.shadow_margin
+    params[K.P_BLUE_BLACK], params[K.P_BLUE_CELL] = cfg.blue_black_fraction, cfg.blue_cell
+    params[K.P_BEACON_Z0] = field_spec.beacon_white_height
+    params[K.P_BEACON_Z1] = field_spec.beacon_white_height + field_spec.beacon_band_height
+    params[K.P_BEACON_Z2] = top
+    params[K.P_BACKGROUND], params[K.P_OFF_CARPET] = cfg.background, cfg.off_carpet
+    return Scene(origins, rots, params, np.ascontiguousarray(robots), teams[idx].copy(), cam_self, ball_arr,
+                 boxes, box_col, box_grp, n_goals, cyls, cyl_cols, field_spec.line_segments(), bboxes, cfg)
+
+
+# -- the numpy reference -------------------------------------------------------------------------------
+def _slab(o, d, lo, hi):
+    """Entry/exit parameters of rays through the slab ``lo <= x <= hi`` (the kernel's arithmetic)."""
+    zero = d == 0.0
+    safe = np.where(zero, 1.0, d)
+    t1 = (lo - o) / safe
+    t2 = (hi - o) / safe
+    lo_t = np.where(t1 > t2, t2, t1)
+    hi_t = np.where(t1 > t2, t1, t2)
+    inside = (o >= lo) & (o <= hi)
+    lo_t = np.where(zero, -np.inf, lo_t)
+    hi_t = np.where(zero, np.inf, hi_t)
+    miss = zero & ~inside
+    return lo_t, hi_t, miss
+
+
+def _blue_is_black(lx, ly, z, cell, frac):
+    ix = np.floor(lx / cell).astype(np.int64)
+    iy = np.floor(ly / cell).astype(np.int64)
+    iz = np.floor(z / cell).astype(np.int64)
+    h = ((ix * 73856093) ^ (iy * 19349663) ^ (iz * 83492791)) & 0xFFFFFF
+    h = ((h * 2654435761) >> 12) & 0x3FF
+    return h < np.int64(frac * 1024.0)
+
+
+def render_reference(us: np.ndarray, vs: np.ndarray, scene: Scene) -> np.ndarray:
+    """Pure-numpy rendering of pixels ``(us, vs)`` (``(n, P)``, -1 = outside) of every camera.
+
+    The same arithmetic as the numba kernel, vectorized over all rays: the slow, readable
+    definition of the image that the kernel is tested against.
+    """
+    (origins, rots, prm, robots, teams, cam_self, ball, boxes, box_col, box_grp, n_goals, cyls,
+     cyl_cols, segs, bboxes) = scene.kernel_args()
+    n, npx = us.shape
+    m = len(robots)
+    u = us.astype(np.float64)
+    v = vs.astype(np.float64)
+    a = (prm[K.P_CX] - u) / prm[K.P_FX]
+    b = (prm[K.P_CY] - v) / prm[K.P_FY]
+    R = rots[:, None]
+    dx = R[..., 0, 0] + R[..., 0, 1] * a + R[..., 0, 2] * b
+    dy = R[..., 1, 0] + R[..., 1, 1] * a + R[..., 1, 2] * b
+    dz = R[..., 2, 0] + R[..., 2, 1] * a + R[..., 2, 2] * b
+    ox, oy, oz = (np.broadcast_to(origins[:, k, None], (n, npx)) for k in range(3))
+    best = np.full((n, npx), np.inf)
+    colour = np.full((n, npx), int(prm[K.P_BACKGROUND]), dtype=np.int64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ground = dz < 0.0
+        best = np.where(ground, -oz / dz, best)
+
+        def inbox(k):
+            bb = bboxes[:, k, None, :]
+            return (bb[..., 0] <= u) & (u <= bb[..., 1]) & (bb[..., 2] <= v) & (v <= bb[..., 3])
+
+        if ball[3] > 0.0:
+            qx, qy, qz = ox - ball[0], oy - ball[1], oz - ball[2]
+            aq = dx * dx + dy * dy + dz * dz
+            bq = qx * dx + qy * dy + qz * dz
+            cq = qx * qx + qy * qy + qz * qz - ball[3] * ball[3]
+            disc = bq * bq - aq * cq
+            t = (-bq - np.sqrt(np.maximum(disc, 0.0))) / aq
+            hit = inbox(m) & (disc >= 0.0) & (t > 0.0) & (t < best)
+            best = np.where(hit, t, best)
+            colour = np.where(hit, K.C_ORANGE, colour)
+            ground &= ~hit
+        for k in range(len(boxes)):
+            tn = np.full((n, npx), -np.inf)
+            tf = np.full((n, npx), np.inf)
+            miss = np.zeros((n, npx), dtype=bool)
+            for ax, (o, d) in enumerate(((ox, dx), (oy, dy), (oz, dz))):
+                t1, t2, mz = _slab(o, d, boxes[k, 2 * ax], boxes[k, 2 * ax + 1])
+                tn = np.where(t1 > tn, t1, tn)
+                tf = np.where(t2 < tf, t2, tf)
+                miss |= mz
+            hit = inbox(m + 1 + box_grp[k]) & ~miss & (tn <= tf) & (tn > 0.0) & (tn < best)
+            best = np.where(hit, tn, best)
+            colour = np.where(hit, box_col[k], colour)
+            ground &= ~hit
+        for k in range(len(cyls)):
+            qx, qy = ox - cyls[k, 0], oy - cyls[k, 1]
+            aq = dx * dx + dy * dy
+            bq = qx * dx + qy * dy
+            cq = qx * qx + qy * qy - cyls[k, 2] * cyls[k, 2]
+            disc = bq * bq - aq * cq
+            t = (-bq - np.sqrt(np.maximum(disc, 0.0))) / aq
+            z = oz + t * dz
+            hit = (inbox(m + 1 + n_goals + k) & (aq > 0.0) & (disc >= 0.0) & (t > 0.0) & (t < best)
+                   & (z >= 0.0) & (z <= prm[K.P_BEACON_Z2]))
+            c = np.where(z < prm[K.P_BEACON_Z0], cyl_cols[k, 0],
+                         np.where(z < prm[K.P_BEACON_Z1], cyl_cols[k, 1], cyl_cols[k, 2]))
+            best = np.where(hit, t, best)
+            colour = np.where(hit, c, colour)
+            ground &= ~hit
+        for j in range(m):
+            c, s, hl, hw = robots[j, 2], robots[j, 3], robots[j, 4], robots[j, 5]
+            rx, ry = ox - robots[j, 0], oy - robots[j, 1]
+            lox, loy = c * rx + s * ry, -s * rx + c * ry
+            ldx, ldy = c * dx + s * dy, -s * dx + c * dy
+            tn = np.full((n, npx), -np.inf)
+            tf = np.full((n, npx), np.inf)
+            face = np.full((n, npx), -1)
+            miss = np.zeros((n, npx), dtype=bool)
+            for ax, (o, d, lo, hi) in enumerate(((lox, ldx, -hl, hl), (loy, ldy, -hw, hw),
+                                                 (oz, dz, 0.0, prm[K.P_ROBOT_H]))):
+                t1, t2, mz = _slab(o, d, lo, hi)
+                upd = t1 > tn
+                tn = np.where(upd, t1, tn)
+                face = np.where(upd, ax, face)
+                tf = np.where(t2 < tf, t2, tf)
+                miss |= mz
+            hit = ((cam_self != j)[:, None] & inbox(j) & ~miss & (tn <= tf) & (tn > 0.0) & (tn < best))
+            lx, ly, z = lox + tn * ldx, loy + tn * ldy, oz + tn * dz
+            band = ((prm[K.P_UNI_Z0] <= z) & (z <= prm[K.P_UNI_Z1])
+                    & (((face == 0) & (np.abs(ly) <= prm[K.P_UNI_FRAC] * hw))
+                       | ((face == 1) & (np.abs(lx) <= prm[K.P_UNI_FRAC] * hl))))
+            if teams[j] == 0:
+                uni = np.full((n, npx), K.C_RED)
+            else:
+                finite = np.isfinite(lx) & np.isfinite(ly) & np.isfinite(z)
+                blk = _blue_is_black(np.where(finite, lx, 0.0), np.where(finite, ly, 0.0),
+                                     np.where(finite, z, 0.0), prm[K.P_BLUE_CELL], prm[K.P_BLUE_BLACK])
+                uni = np.where(blk, K.C_BLACK, K.C_BLUE)
+            c_r = np.where(z < prm[K.P_LEG_H], K.C_BLACK, np.where(band, uni, K.C_WHITE))
+            best = np.where(hit, tn, best)
+            colour = np.where(hit, c_r, colour)
+            ground &= ~hit
+        # Ground colours.
+        gx, gy = ox + best * dx, oy + best * dy
+        off = (np.abs(gx) > prm[K.P_CARPET_HL]) | (np.abs(gy) > prm[K.P_CARPET_HW])
+        gcol = np.full((n, npx), K.C_GREEN, dtype=np.int64)
+        shadow = np.zeros((n, npx), dtype=bool)
+        for j in range(m):
+            c, s = robots[j, 2], robots[j, 3]
+            rx, ry = gx - robots[j, 0], gy - robots[j, 1]
+            shadow |= ((cam_self != j)[:, None] & inbox(j)
+                       & (np.abs(c * rx + s * ry) <= robots[j, 4] + prm[K.P_SHADOW])
+                       & (np.abs(-s * rx + c * ry) <= robots[j, 5] + prm[K.P_SHADOW]))
+        hlw = prm[K.P_HALF_LINE]
+        white = np.zeros((n, npx), dtype=bool)
+        for x0, y0, x1, y1 in segs:
+            ex, ey = x1 - x0, y1 - y0
+            tt = ((gx - x0) * ex + (gy - y0) * ey) / (ex * ex + ey * ey)
+            tt = np.minimum(np.maximum(tt, 0.0), 1.0)
+            qx, qy = gx - (x0 + tt * ex), gy - (y0 + tt * ey)
+            white |= qx * qx + qy * qy <= hlw * hlw
+        white |= np.abs(np.sqrt(gx * gx + gy * gy) - prm[K.P_CIRCLE_R]) <= hlw
+        gcol = np.where(shadow, K.C_BLACK, np.where(white, K.C_WHITE, K.C_GREEN))
+        gcol = np.where(off, int(prm[K.P_OFF_CARPET]), gcol)
+        colour = np.where(ground, gcol, colour)
+    colour = np.where(us < 0, 0, colour)
+    return colour.astype(np.uint8)
+
+
+# -- rendering front ends ------------------------------------------------------------------------------
+def _render(us: np.ndarray, vs: np.ndarray, scene: Scene, out: np.ndarray | None, backend: str) -> np.ndarray:
+    n = scene.n_cameras
+    us2 = np.ascontiguousarray(us.reshape(n, -1), dtype=np.int32)
+    vs2 = np.ascontiguousarray(vs.reshape(n, -1), dtype=np.int32)
+    if backend == "numpy":
+        res = render_reference(us2, vs2, scene).reshape(us.shape)
+        if out is not None:
+            out[...] = res
+            return out
+        return res
+    if backend != "numba":
+        raise ValueError(f"unknown imaging backend {backend!r}; expected 'numba' or 'numpy'")
+    if out is None:
+        out = np.empty(us.shape, dtype=np.uint8)
+    K.render_kernel(us2, vs2, *scene.kernel_args(), out.reshape(n, -1))
+    return out
+
+
+def apply_noise(images: np.ndarray, rng: np.random.Generator, rate: float) -> np.ndarray:
+    """Replace each pixel's class, with probability ``rate``, by a random class (in place).
+
+    Pixels outside the image (class UNKNOWN on a scan grid) stay untouched only if the noise
+    happens to draw UNKNOWN; the detector treats UNKNOWN and invalid samples alike.
+    """
+    if rate <= 0.0:
+        return images
+    flip = rng.random(images.shape) < rate
+    k = int(flip.sum())
+    if k:
+        images[flip] = rng.integers(1, N_COLOURS, size=k, dtype=np.uint8)
+    return images
+
+
+class Imager:
+    """Renders every robot's segmented image for a frame, with preallocated buffers.
+
+    Args:
+        n_robots: Number of cameras (all robots, active or not).
+        config: Imaging parameters (``config.backend`` picks numba or numpy).
+        field_spec: Field map. robot: Robot spec.
+    """
+
+    def __init__(self, n_robots: int, config: ImagingConfig | None = None, field_spec: FieldSpec = FIELD,
+                 robot: RobotSpec = ERS7) -> None:
+        self.config = config or ImagingConfig()
+        self.field = field_spec
+        self.robot = robot
+        self.n = int(n_robots)
+        cam = self.config.camera
+        h, w = cam.image_height, cam.image_width
+        vv, uu = np.mgrid[0:h, 0:w]
+        self._full_us = np.ascontiguousarray(np.broadcast_to(uu.astype(np.int32), (self.n, h, w)))
+        self._full_vs = np.ascontiguousarray(np.broadcast_to(vv.astype(np.int32), (self.n, h, w)))
+        self._images = np.zeros((self.n, h, w), dtype=np.uint8)
+        self._grids = np.zeros((self.n,) + self.config.grid.shape(cam), dtype=np.uint8)
+
+    def scene(self, poses: np.ndarray, teams: np.ndarray, head_pans: np.ndarray, active: np.ndarray,
+              ball: np.ndarray | None, *, tilts: np.ndarray | float | None = None,
+              rolls: np.ndarray | float = 0.0, pitches: np.ndarray | float = 0.0) -> Scene:
+        """Build the frame's :class:`Scene` (see :func:`build_scene`)."""
+        return build_scene(poses, teams, head_pans, active, ball, config=self.config, field_spec=self.field,
+                           robot=self.robot, tilts=tilts, rolls=rolls, pitches=pitches)
+
+    def grid_pixels(self, scene: Scene) -> tuple[np.ndarray, np.ndarray]:
+        """``(us, vs)``: ``(n, rows, cols)`` pixels of each camera's scan grid."""
+        return grid_pixels(self.config.camera, self.config.grid, scene.rotations)
+
+    def render_images(self, scene: Scene, rng: np.random.Generator | None = None,
+                      backend: str | None = None) -> np.ndarray:
+        """Full ``(n, H, W)`` uint8 images of all cameras (a view into a reused buffer: copy it
+        to keep it past the next call)."""
+        _render(self._full_us, self._full_vs, scene, self._images, backend or self.config.backend)
+        if rng is not None:
+            apply_noise(self._images, rng, self.config.noise_rate)
+        return self._images
+
+    def render_grids(self, scene: Scene, rng: np.random.Generator | None = None,
+                     backend: str | None = None) -> np.ndarray:
+        """``(n, rows, cols)`` uint8 scan-grid samples of all cameras (the fast path; 0 outside
+        the image). The buffer is reused by the next call."""
+        us, vs = self.grid_pixels(scene)
+        _render(us, vs, scene, self._grids, backend or self.config.backend)
+        if rng is not None:
+            apply_noise(self._grids, rng, self.config.noise_rate)
+            self._grids[us < 0] = 0
+        return self._grids
+
+    def render_image(self, scene: Scene, index: int, backend: str | None = None) -> np.ndarray:
+        """A fresh full image of camera ``index`` for display (noise-free)."""
+        h, w = self._images.shape[1:]
+        vv, uu = np.mgrid[0:h, 0:w]
+        sub = Scene(**{**scene.__dict__, "origins": scene.origins[index:index + 1],
+                       "rotations": scene.rotations[index:index + 1],
+                       "cam_self": scene.cam_self[index:index + 1],
+                       "bboxes": scene.bboxes[index:index + 1]})
+        return _render(uu[None].astype(np.int32), vv[None].astype(np.int32), sub, None,
+                       backend or self.config.backend)[0]
+
+
+def render_images(poses: np.ndarray, teams: np.ndarray, head_pans: np.ndarray, active: np.ndarray,
+                  ball: np.ndarray | None, rng: np.random.Generator | None = None,
+                  config: ImagingConfig | None = None, **scene_kw) -> np.ndarray:
+    """One-shot convenience: full images of all robots (allocates; use :class:`Imager` per frame)."""
+    imager = Imager(len(np.asarray(poses).reshape(-1, 3)), config)
+    return imager.render_images(imager.scene(poses, teams, head_pans, active, ball, **scene_kw), rng).copy()
+
+
+def benchmark(repeats: int = 50, n_robots: int = 8, seed: int = 0,
+              config: ImagingConfig | None = None) -> dict[str, float]:
+    """Time the renderer for one frame of ``n_robots`` cameras in a random scene.
+
+    Not a test: call it by hand (``python -m envs.soccer.imaging``). Times are the median over
+    ``repeats`` frames, in milliseconds, after a warm-up call that compiles the kernel.
+
+    Returns:
+        ``{"scene_ms", "grid_numba_ms", "full_numba_ms", "grid_numpy_ms", "full_numpy_ms"}``.
+    """
+    rng = np.random.default_rng(seed)
+    fs = FIELD
+    poses = np.column_stack([rng.uniform(-fs.half_length, fs.half_length, n_robots),
+                             rng.uniform(-fs.half_width, fs.half_width, n_robots),
+                             rng.uniform(-math.pi, math.pi, n_robots)])
+    teams = np.arange(n_robots) % 2
+    pans = rng.uniform(-1.0, 1.0, n_robots)
+    active = np.ones(n_robots, dtype=bool)
+    ball = rng.uniform(-1.0, 1.0, 2)
+    imager = Imager(n_robots, config)
+
+    def timed(fn, reps):
+        fn()
+        ts = []
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            fn()
+            ts.append(time.perf_counter() - t0)
+        return 1000.0 * float(np.median(ts))
+
+    res = {"scene_ms": timed(lambda: imager.scene(poses, teams, pans, active, ball), repeats)}
+    scene = imager.scene(poses, teams, pans, active, ball)
+    res["grid_numba_ms"] = timed(lambda: imager.render_grids(scene, backend="numba"), repeats)
+    res["full_numba_ms"] = timed(lambda: imager.render_images(scene, backend="numba"), max(3, repeats // 5))
+    res["grid_numpy_ms"] = timed(lambda: imager.render_grids(scene, backend="numpy"), 3)
+    res["full_numpy_ms"] = timed(lambda: imager.render_images(scene, backend="numpy"), 1)
+    return res
+
+
+if __name__ == "__main__":  # pragma: no cover - manual benchmark
+    for key, val in benchmark().items():
+        print(f"{key:>15s}: {val:8.3f}")

@@ -1,0 +1,277 @@
+"""Numba kernel of the segmented-image synthesizer (see :mod:`envs.soccer.imaging`).
+
+One loop over cameras and their pixels; every ray is tested against the objects whose image
+bounding box contains the pixel, and the nearest hit decides the symbolic colour. The arithmetic
+mirrors :func:`envs.soccer.imaging.render_reference` operation for operation, so the two agree
+bit for bit (a test checks it pixel for pixel). ``error_model="numpy"`` makes a division by zero
+give infinity as in numpy instead of raising.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# Indices into the packed parameter vector; imaging.py builds it with the same layout.
+P_FX, P_FY, P_CX, P_CY = 0, 1, 2, 3
+P_CARPET_HL, P_CARPET_HW, P_HALF_LINE, P_CIRCLE_R = 4, 5, 6, 7
+P_ROBOT_H, P_LEG_H, P_UNI_Z0, P_UNI_Z1, P_UNI_FRAC, P_SHADOW = 8, 9, 10, 11, 12, 13
+P_BLUE_BLACK, P_BLUE_CELL = 14, 15
+P_BEACON_Z0, P_BEACON_Z1, P_BEACON_Z2 = 16, 17, 18
+P_BACKGROUND, P_OFF_CARPET = 19, 20
+N_PARAMS = 21
+
+# Colour codes used by the kernel (cmdash_team.field.Colour values, duplicated as plain ints
+# because numba cannot read an IntEnum; imaging.py asserts they match).
+C_GREEN, C_WHITE, C_ORANGE, C_RED, C_BLUE, C_BLACK = 1, 2, 3, 7, 8, 9
+
+
+@njit(cache=True, inline="always")
+def blue_is_black(lx: float, ly: float, z: float, cell: float, frac: float) -> bool:
+    """Whether a point of a dark-blue uniform classifies black: a fixed hash of its surface cell."""
+    ix = np.int64(math.floor(lx / cell))
+    iy = np.int64(math.floor(ly / cell))
+    iz = np.int64(math.floor(z / cell))
+    h = ((ix * 73856093) ^ (iy * 19349663) ^ (iz * 83492791)) & 0xFFFFFF
+    h = ((h * 2654435761) >> 12) & 0x3FF
+    return h < np.int64(frac * 1024.0)
+
+
+@njit(cache=True, error_model="numpy")
+def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, boxes, box_col,
+                  box_grp, n_goals, cyls, cyl_cols, segs, bboxes, out):  # pragma: no cover - compiled
+    """Fill ``out[i, p]`` with the symbolic colour seen by camera ``i`` through pixel ``p``.
+
+    Args:
+        us, vs: ``(n, P)`` int32 pixel columns/rows; ``us < 0`` marks a sample outside the image.
+        origins: ``(n, 3)`` lens positions. rots: ``(n, 3, 3)`` camera-to-field rotations.
+        params: Packed float parameters (``P_*`` indices).
+        robots: ``(m, 6)`` active robots ``x, y, cos, sin, half_length, half_width``.
+        teams: ``(m,)`` 0 red, 1 blue. cam_self: ``(n,)`` index of each camera's own robot or -1.
+        ball: ``(4,)`` ``x, y, z, r``; ``r <= 0`` means no ball.
+        boxes: ``(k, 6)`` goal parts ``xmin, xmax, ymin, ymax, zmin, zmax``; box_col: their colours;
+            box_grp: their goal index. n_goals: number of goals.
+        cyls: ``(b, 3)`` beacons ``x, y, r``; cyl_cols: ``(b, 3)`` white, bottom, top colours.
+        segs: ``(s, 4)`` line segments. bboxes: ``(n, m + 1 + n_goals + b, 4)`` per-camera image
+            boxes ``umin, umax, vmin, vmax`` of robots, ball, goals, beacons.
+        out: ``(n, P)`` uint8 output.
+    """
+    n, npx = us.shape
+    m = robots.shape[0]
+    nb = cyls.shape[0]
+    nk = boxes.shape[0]
+    ns = segs.shape[0]
+    fx = params[P_FX]
+    fy = params[P_FY]
+    cx = params[P_CX]
+    cy = params[P_CY]
+    hlw = params[P_HALF_LINE]
+    hlw2 = hlw * hlw
+    rh = params[P_ROBOT_H]
+    margin = params[P_SHADOW]
+    br = ball[3]
+    br2 = br * br
+    inf = np.inf
+    for i in range(n):
+        ox = origins[i, 0]
+        oy = origins[i, 1]
+        oz = origins[i, 2]
+        me = cam_self[i]
+        for p in range(npx):
+            ui = us[i, p]
+            if ui < 0:
+                out[i, p] = 0
+                continue
+            u = float(ui)
+            v = float(vs[i, p])
+            a = (cx - u) / fx
+            b = (cy - v) / fy
+            dx = rots[i, 0, 0] + rots[i, 0, 1] * a + rots[i, 0, 2] * b
+            dy = rots[i, 1, 0] + rots[i, 1, 1] * a + rots[i, 1, 2] * b
+            dz = rots[i, 2, 0] + rots[i, 2, 1] * a + rots[i, 2, 2] * b
+            best = inf
+            colour = np.int64(params[P_BACKGROUND])
+            ground = False
+            if dz < 0.0:
+                best = -oz / dz
+                ground = True
+            # Ball.
+            if br > 0.0:
+                bb = bboxes[i, m]
+                if bb[0] <= u <= bb[1] and bb[2] <= v <= bb[3]:
+                    qx = ox - ball[0]
+                    qy = oy - ball[1]
+                    qz = oz - ball[2]
+                    aq = dx * dx + dy * dy + dz * dz
+                    bq = qx * dx + qy * dy + qz * dz
+                    cq = qx * qx + qy * qy + qz * qz - br2
+                    disc = bq * bq - aq * cq
+                    if disc >= 0.0:
+                        t = (-bq - math.sqrt(disc)) / aq
+                        if t > 0.0 and t < best:
+                            best = t
+                            colour = C_ORANGE
+                            ground = False
+            # Goals: axis-aligned boxes.
+            for k in range(nk):
+                bb = bboxes[i, m + 1 + box_grp[k]]
+                if not (bb[0] <= u <= bb[1] and bb[2] <= v <= bb[3]):
+                    continue
+                tn = -inf
+                tf = inf
+                hit = True
+                for ax in range(3):
+                    o = ox if ax == 0 else (oy if ax == 1 else oz)
+                    d = dx if ax == 0 else (dy if ax == 1 else dz)
+                    lo = boxes[k, 2 * ax]
+                    hi = boxes[k, 2 * ax + 1]
+                    if d == 0.0:
+                        if o < lo or o > hi:
+                            hit = False
+                    else:
+                        t1 = (lo - o) / d
+                        t2 = (hi - o) / d
+                        if t1 > t2:
+                            t1, t2 = t2, t1
+                        if t1 > tn:
+                            tn = t1
+                        if t2 < tf:
+                            tf = t2
+                if hit and tn <= tf and tn > 0.0 and tn < best:
+                    best = tn
+                    colour = box_col[k]
+                    ground = False
+            # Beacons: vertical cylinders with a white base and two bands.
+            for k in range(nb):
+                bb = bboxes[i, m + 1 + n_goals + k]
+                if not (bb[0] <= u <= bb[1] and bb[2] <= v <= bb[3]):
+                    continue
+                qx = ox - cyls[k, 0]
+                qy = oy - cyls[k, 1]
+                aq = dx * dx + dy * dy
+                bq = qx * dx + qy * dy
+                cq = qx * qx + qy * qy - cyls[k, 2] * cyls[k, 2]
+                disc = bq * bq - aq * cq
+                if aq > 0.0 and disc >= 0.0:
+                    t = (-bq - math.sqrt(disc)) / aq
+                    if t > 0.0 and t < best:
+                        z = oz + t * dz
+                        if z >= 0.0 and z <= params[P_BEACON_Z2]:
+                            best = t
+                            ground = False
+                            if z < params[P_BEACON_Z0]:
+                                colour = cyl_cols[k, 0]
+                            elif z < params[P_BEACON_Z1]:
+                                colour = cyl_cols[k, 1]
+                            else:
+                                colour = cyl_cols[k, 2]
+            # Other robots: boxes in their own frames.
+            for j in range(m):
+                if j == me:
+                    continue
+                bb = bboxes[i, j]
+                if not (bb[0] <= u <= bb[1] and bb[2] <= v <= bb[3]):
+                    continue
+                c = robots[j, 2]
+                s = robots[j, 3]
+                hl = robots[j, 4]
+                hw = robots[j, 5]
+                rx = ox - robots[j, 0]
+                ry = oy - robots[j, 1]
+                lox = c * rx + s * ry
+                loy = -s * rx + c * ry
+                ldx = c * dx + s * dy
+                ldy = -s * dx + c * dy
+                tn = -inf
+                tf = inf
+                face = -1
+                hit = True
+                for ax in range(3):
+                    o = lox if ax == 0 else (loy if ax == 1 else oz)
+                    d = ldx if ax == 0 else (ldy if ax == 1 else dz)
+                    lo = -hl if ax == 0 else (-hw if ax == 1 else 0.0)
+                    hi = hl if ax == 0 else (hw if ax == 1 else rh)
+                    if d == 0.0:
+                        if o < lo or o > hi:
+                            hit = False
+                    else:
+                        t1 = (lo - o) / d
+                        t2 = (hi - o) / d
+                        if t1 > t2:
+                            t1, t2 = t2, t1
+                        if t1 > tn:
+                            tn = t1
+                            face = ax
+                        if t2 < tf:
+                            tf = t2
+                if hit and tn <= tf and tn > 0.0 and tn < best:
+                    best = tn
+                    ground = False
+                    lx = lox + tn * ldx
+                    ly = loy + tn * ldy
+                    z = oz + tn * dz
+                    if z < params[P_LEG_H]:
+                        colour = C_BLACK
+                    elif (params[P_UNI_Z0] <= z <= params[P_UNI_Z1]
+                          and ((face == 0 and abs(ly) <= params[P_UNI_FRAC] * hw)
+                               or (face == 1 and abs(lx) <= params[P_UNI_FRAC] * hl))):
+                        if teams[j] == 0:
+                            colour = C_RED
+                        elif blue_is_black(lx, ly, z, params[P_BLUE_CELL], params[P_BLUE_BLACK]):
+                            colour = C_BLACK
+                        else:
+                            colour = C_BLUE
+                    else:
+                        colour = C_WHITE
+            if ground:
+                gx = ox + best * dx
+                gy = oy + best * dy
+                if abs(gx) > params[P_CARPET_HL] or abs(gy) > params[P_CARPET_HW]:
+                    colour = np.int64(params[P_OFF_CARPET])
+                else:
+                    colour = C_GREEN
+                    shadow = False
+                    for j in range(m):
+                        if j == me:
+                            continue
+                        bb = bboxes[i, j]
+                        if not (bb[0] <= u <= bb[1] and bb[2] <= v <= bb[3]):
+                            continue
+                        c = robots[j, 2]
+                        s = robots[j, 3]
+                        rx = gx - robots[j, 0]
+                        ry = gy - robots[j, 1]
+                        if (abs(c * rx + s * ry) <= robots[j, 4] + margin
+                                and abs(-s * rx + c * ry) <= robots[j, 5] + margin):
+                            shadow = True
+                            break
+                    if shadow:
+                        colour = C_BLACK
+                    else:
+                        for k in range(ns):
+                            x0 = segs[k, 0]
+                            y0 = segs[k, 1]
+                            x1 = segs[k, 2]
+                            y1 = segs[k, 3]
+                            # Exact early reject: farther than a half line width from the
+                            # segment's bounding box means farther from the segment.
+                            if gx < min(x0, x1) - hlw or gx > max(x0, x1) + hlw:
+                                continue
+                            if gy < min(y0, y1) - hlw or gy > max(y0, y1) + hlw:
+                                continue
+                            ex = x1 - x0
+                            ey = y1 - y0
+                            tt = ((gx - x0) * ex + (gy - y0) * ey) / (ex * ex + ey * ey)
+                            tt = min(max(tt, 0.0), 1.0)
+                            qx = gx - (x0 + tt * ex)
+                            qy = gy - (y0 + tt * ey)
+                            if qx * qx + qy * qy <= hlw2:
+                                colour = C_WHITE
+                                break
+                        if colour == C_GREEN:
+                            r = math.sqrt(gx * gx + gy * gy)
+                            if abs(r - params[P_CIRCLE_R]) <= hlw:
+                                colour = C_WHITE
+            out[i, p] = colour
