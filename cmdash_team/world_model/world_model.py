@@ -1,0 +1,367 @@
+"""The world model of one robot: robot models, the ball, teammates' reports, and the hierarchy.
+
+Everything is in the field frame, projected with the robot's own pose estimate; nothing here
+knows the simulator's truth. Each quantity keeps its estimates by source, and a query picks the
+most informative one in the order of the report's section 4: own recent vision, then teammates'
+reports (if newer than the own memory), then own older memory carried forward by prediction.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+
+import numpy as np
+
+from cmdash_team.messaging.message import BallReport, RobotReport, TeamMessage
+from cmdash_team.vision.percepts import TEAM_BLUE, TEAM_RED, TEAM_UNKNOWN, Percepts
+from cmdash_team.world_model.ball import BallModel, roll
+from cmdash_team.world_model.config import WorldModelConfig
+from cmdash_team.world_model.estimates import Estimate, Source, TeammateInfo
+from cmdash_team.world_model.robot_models import RobotModel, RobotTracker
+from cmdash_team.world_model.view import ViewWedge
+
+
+class WorldModel:
+    """What one robot believes about the robots and the ball around it.
+
+    Args:
+        team: The robot's own team, ``TEAM_RED`` (0) or ``TEAM_BLUE`` (1); decides who is an opponent.
+        robot_id: The robot's index within its team (its own messages are ignored if echoed back).
+        config: Parameters; ``WorldModelConfig()`` if omitted.
+    """
+
+    def __init__(self, team: int, robot_id: int = 0, config: WorldModelConfig | None = None) -> None:
+        if team not in (TEAM_RED, TEAM_BLUE):
+            raise ValueError(f"team must be TEAM_RED (0) or TEAM_BLUE (1), got {team!r}")
+        self.team = team
+        self.robot_id = robot_id
+        self.config = cfg = config if config is not None else WorldModelConfig()
+        self._tracker = RobotTracker(cfg)
+        self._ball = BallModel(cfg)
+        self._view = ViewWedge(cfg.fov_horizontal / 2 - cfg.fov_margin)
+        self._detections: list[tuple[float, float, int]] = []
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget everything (a new episode)."""
+        self._tracker.reset()
+        self._ball.reset()
+        self._messages: dict[int, TeamMessage] = {}
+        self._time = 0.0
+        self._pose = (0.0, 0.0, 0.0)
+        self._confidence = 0.0
+        self._started = False
+
+    # -- per frame ----------------------------------------------------------------------------------
+    def update(self, time: float, pose_estimate: Sequence[float] | np.ndarray, pose_confidence: float,
+               percepts: Percepts, teammate_messages: Iterable[TeamMessage] = ()) -> None:
+        """Fold one camera frame and the newly received team messages into the model.
+
+        Args:
+            time: Frame time (s); must not go backwards between resets.
+            pose_estimate: The robot's own pose estimate ``(x, y, theta)`` (m, rad).
+            pose_confidence: Localization confidence in [0, 1]; low confidence widens uncertainties.
+            percepts: This frame's detections (robot frame).
+            teammate_messages: Messages delivered since the last frame (decoded).
+
+        Raises:
+            ValueError: ``time`` went backwards, or the pose is not finite.
+        """
+        cfg = self.config
+        time = float(time)
+        if self._started and time < self._time:
+            raise ValueError(f"world model time went backwards ({time} < {self._time}); call reset() first")
+        if isinstance(pose_estimate, np.ndarray):
+            pose_estimate = pose_estimate.tolist()
+        px, py, pth = (float(v) for v in pose_estimate)
+        if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(pth)):
+            raise ValueError(f"pose estimate must be finite, got {(px, py, pth)}")
+        self._started = True
+        self._time = time
+        self._pose = (px, py, pth)
+        self._confidence = conf = min(1.0, max(0.0, float(pose_confidence)))
+        self._view.set(px, py, pth + percepts.head_pan)
+
+        # Robots: project the detections into the field frame with the own pose estimate.
+        det = self._detections
+        det.clear()
+        if len(percepts.robots):
+            off = cfg.robot_distance_offset
+            for d, b, t in percepts.robots.tolist():
+                a = pth + b
+                d += off
+                det.append((px + d * math.cos(a), py + d * math.sin(a), int(t)))
+        self._tracker.update(time, det, self._view)
+
+        # Ball: predict to now, then fuse the sighting, or count the frames it should have been seen.
+        ball = self._ball
+        ball.predict(time)
+        ball.seen = False
+        if percepts.ball is not None:
+            d, b = percepts.ball
+            a = pth + b
+            sigma = cfg.ball_meas_sigma + cfg.ball_meas_sigma_per_m * d
+            pose_sigma = (1.0 - conf) * cfg.pose_sigma_at_zero_confidence
+            ball.measure(px + d * math.cos(a), py + d * math.sin(a), sigma * sigma + pose_sigma * pose_sigma)
+        elif ball.valid:
+            if ball.age > cfg.ball_memory_timeout:
+                ball.valid = False
+            elif (self._view.contains(ball.x, ball.y, cfg.view_range_min, cfg.ball_view_range)
+                  and self.ball_occluded_by() is None):
+                # Negative information: it should be visible and is not, so the memory is wrong.
+                ball.missed_in_view += 1
+                if ball.missed_in_view >= cfg.ball_lost_frames:
+                    ball.valid = False
+
+        for msg in teammate_messages:
+            if msg.sender == self.robot_id:
+                continue
+            old = self._messages.get(msg.sender)
+            if old is None or msg.time >= old.time:  # a late, older message must not replace a newer one
+                self._messages[msg.sender] = msg
+
+    # -- state --------------------------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        """Time of the latest update (s)."""
+        return self._time
+
+    @property
+    def pose(self) -> np.ndarray:
+        """``(3,)`` the pose estimate of the latest update (m, rad)."""
+        return np.array(self._pose)
+
+    @property
+    def pose_confidence(self) -> float:
+        """Localization confidence of the latest update, in [0, 1]."""
+        return self._confidence
+
+    @property
+    def opponent_team(self) -> int:
+        """The other team's colour."""
+        return TEAM_BLUE if self.team == TEAM_RED else TEAM_RED
+
+    @property
+    def robots(self) -> list[RobotModel]:
+        """The own robot models (section 4.1), as a new list."""
+        return list(self._tracker.models)
+
+    @property
+    def ball(self) -> BallModel:
+        """The own ball filter (own vision and its prediction); see :meth:`best_ball` for the hierarchy."""
+        return self._ball
+
+    # -- the hierarchy: ball ------------------------------------------------------------------------
+    def _pose_sigma(self, confidence: float) -> float:
+        return (1.0 - confidence) * self.config.pose_sigma_at_zero_confidence
+
+    def own_ball_estimate(self) -> Estimate | None:
+        """The own ball filter as an estimate (``VISION`` or ``MEMORY``), or ``None`` if it has none."""
+        b = self._ball
+        if not b.valid:
+            return None
+        return Estimate(b.position, b.velocity, b.age, b.uncertainty, b.source)
+
+    def teammate_ball_estimates(self) -> list[Estimate]:
+        """Teammates' ball reports younger than ``teammate_max_age``, rolled forward to now."""
+        cfg, now = self.config, self._time
+        out = []
+        for msg in self._messages.values():
+            rep = msg.ball
+            if rep is None:
+                continue
+            dt = max(0.0, now - msg.time)
+            age = dt + rep.age
+            if age > cfg.teammate_max_age:
+                continue
+            x, y, vx, vy = roll(rep.position[0], rep.position[1], rep.velocity[0], rep.velocity[1], dt,
+                                cfg.ball_deceleration)
+            sigma = rep.std + self._pose_sigma(msg.pose_confidence) + cfg.report_sigma_growth * dt
+            out.append(Estimate(np.array((x, y)), np.array((vx, vy)), age, sigma, Source.TEAMMATE,
+                                sender=msg.sender))
+        return out
+
+    def ball_estimates(self) -> list[Estimate]:
+        """Every ball estimate, own and teammates', unordered."""
+        own = self.own_ball_estimate()
+        return ([own] if own is not None else []) + self.teammate_ball_estimates()
+
+    def best_ball(self) -> Estimate | None:
+        """The most informative ball estimate, or ``None`` if nobody knows where the ball is.
+
+        Own recent vision wins; otherwise the teammates' report with the lowest uncertainty, if it
+        is newer than the own memory; otherwise the own memory.
+        """
+        own = self.own_ball_estimate()
+        if own is not None and own.source == Source.VISION:
+            return own
+        reports = self.teammate_ball_estimates()
+        best = min(reports, key=lambda e: e.uncertainty) if reports else None
+        if best is not None and (own is None or best.age < own.age):
+            return best
+        return own
+
+    def ball_occluded_by(self) -> RobotModel | None:
+        """The robot model now standing where the ball was last seen, or ``None``.
+
+        Answers section 5's case "the ball was last seen where a robot now stands": the ball is
+        not seen this frame, and a model seen no earlier than the ball's last sighting lies within
+        one modelled radius of the last-seen ball position. The nearest such model is returned.
+        """
+        b = self._ball
+        if b.seen or b.last_seen == -math.inf:
+            return None
+        r2 = self.config.modelled_radius ** 2
+        sx, sy = b._seen_x, b._seen_y
+        best, best_d2 = None, r2
+        for m in self._tracker.models:
+            if m.last_seen < b.last_seen:
+                continue
+            d2 = (m.x - sx) ** 2 + (m.y - sy) ** 2
+            if d2 <= best_d2:
+                best, best_d2 = m, d2
+        return best
+
+    # -- the hierarchy: robots ----------------------------------------------------------------------
+    def teammates(self, max_age: float | None = None) -> dict[int, TeammateInfo]:
+        """What teammates' latest messages say about themselves, by sender id.
+
+        Args:
+            max_age: Drop messages older than this (s); ``teammate_max_age`` if omitted.
+        """
+        limit = self.config.teammate_max_age if max_age is None else max_age
+        out = {}
+        for sid, msg in self._messages.items():
+            age = max(0.0, self._time - msg.time)
+            if age <= limit:
+                out[sid] = TeammateInfo(sid, np.array(msg.pose), msg.pose_confidence, age, msg.role, msg.intent,
+                                        msg.comm)
+        return out
+
+    def robot_estimates(self, include_reports: bool = True) -> list[Estimate]:
+        """One estimate per robot believed to be on the field (other than this one).
+
+        Own models seen recently come first; then teammates' own poses and the robots their
+        messages report; then own older models. A later candidate closer than the match distance
+        to an earlier one is the same robot and is dropped, except that a teammate's report
+        replaces an own older model when the report is newer.
+
+        Args:
+            include_reports: Also use teammates' messages (False: own models only).
+        """
+        cfg, now = self.config, self._time
+        pose_sigma = self._pose_sigma(self._confidence)
+        vision, memory = [], []
+        for m in self._tracker.models:
+            e = Estimate(m.position, m.velocity, m.age, cfg.robot_sigma + cfg.robot_sigma_growth * m.age + pose_sigma,
+                         Source.VISION if m.age <= cfg.vision_recent_age else Source.MEMORY, m.team, model=m)
+            (vision if e.source == Source.VISION else memory).append(e)
+        if not include_reports:
+            return vision + memory
+        match2 = cfg.match_distance ** 2
+        own_x, own_y = self._pose[0], self._pose[1]
+
+        def near(e: Estimate, others: list[Estimate]) -> bool:
+            p = e.position
+            return any((p[0] - o.position[0]) ** 2 + (p[1] - o.position[1]) ** 2 < match2 for o in others)
+
+        reports: list[Estimate] = []
+        msgs = [m for m in self._messages.values() if now - m.time <= cfg.teammate_max_age]
+        # Teammates' own poses first: a robot knows where it is better than others see it.
+        for msg in msgs:
+            age = max(0.0, now - msg.time)
+            sigma = self._pose_sigma(msg.pose_confidence) + cfg.robot_sigma_growth * age
+            reports.append(Estimate(np.array(msg.pose[:2]), None, age, sigma, Source.TEAMMATE, self.team,
+                                    sender=msg.sender))
+        for msg in msgs:
+            dt = max(0.0, now - msg.time)
+            sender_sigma = self._pose_sigma(msg.pose_confidence)
+            for r in msg.robots:
+                age = dt + r.age
+                if age > cfg.teammate_max_age:
+                    continue
+                p = np.array(r.position)
+                if (p[0] - own_x) ** 2 + (p[1] - own_y) ** 2 < match2:
+                    continue  # that is this robot, as the teammate sees it
+                e = Estimate(p, None if r.velocity is None else np.array(r.velocity), age,
+                             cfg.robot_sigma + cfg.robot_sigma_growth * age + sender_sigma, Source.TEAMMATE,
+                             r.team, sender=msg.sender)
+                if not near(e, reports):
+                    reports.append(e)
+        out = list(vision)
+        out += [e for e in reports if not near(e, vision)]
+        for e in memory:
+            p = e.position
+            clash = [o for o in out if o.source == Source.TEAMMATE
+                     and (p[0] - o.position[0]) ** 2 + (p[1] - o.position[1]) ** 2 < match2]
+            if not clash:
+                out.append(e)
+            elif all(o.age >= e.age for o in clash):
+                # Own memory is newer than every report of that robot: it is the better estimate.
+                out = [o for o in out if all(o is not c for c in clash)]
+                out.append(e)
+        return out
+
+    def nearest_in_corridor(self, length: float, half_width: float, *, heading: float | None = None,
+                            teams: Iterable[int] | None = None, include_reports: bool = True) -> Estimate | None:
+        """The nearest robot whose centre lies in a corridor ahead of this robot.
+
+        The corridor starts at the robot's position and runs ``length`` along ``heading``, reaching
+        ``half_width`` to each side of its axis (measured to robot centres, so include the radii
+        of both robots in ``half_width``).
+
+        Args:
+            length: Corridor length (m).
+            half_width: Half the corridor width (m).
+            heading: Field-frame direction of the corridor (rad); the pose heading if omitted.
+            teams: Team colours to consider (e.g. ``(opponent, TEAM_UNKNOWN)``); all if omitted.
+            include_reports: Also consider teammates' reports (see :meth:`robot_estimates`).
+
+        Returns:
+            The estimate with the smallest distance along the corridor, or ``None``.
+        """
+        px, py, pth = self._pose
+        h = pth if heading is None else heading
+        c, s = math.cos(h), math.sin(h)
+        allowed = None if teams is None else set(teams)
+        best, best_a = None, math.inf
+        for e in self.robot_estimates(include_reports):
+            if allowed is not None and e.team not in allowed:
+                continue
+            dx, dy = e.position[0] - px, e.position[1] - py
+            ahead = dx * c + dy * s
+            if 0.0 < ahead <= length and abs(dy * c - dx * s) <= half_width and ahead < best_a:
+                best, best_a = e, ahead
+        return best
+
+    def nearest_opponent_ahead(self, length: float, half_width: float, include_unknown: bool = True,
+                               heading: float | None = None) -> Estimate | None:
+        """The nearest opponent (or unknown-colour robot) in the corridor ahead (see :meth:`nearest_in_corridor`)."""
+        teams = (self.opponent_team, TEAM_UNKNOWN) if include_unknown else (self.opponent_team,)
+        return self.nearest_in_corridor(length, half_width, heading=heading, teams=teams)
+
+    # -- messages -----------------------------------------------------------------------------------
+    def to_message(self, role: int = 0, intent: int = 0, comm: Sequence[float] = (), max_robots: int = 4) -> TeamMessage:
+        """This robot's message for its teammates: pose, own ball estimate and freshest robot models.
+
+        Only own estimates are sent, never relayed teammates' reports, so no report echoes around the
+        team and ages stay honest.
+
+        Args:
+            role: Role to announce.
+            intent: Intent to announce.
+            comm: Learned communication vector (values in [-1, 1]).
+            max_robots: Most robot models to include (the freshest first).
+        """
+        b = self._ball
+        ball = None
+        if b.valid:
+            ball = BallReport((b.x, b.y), (b.vx, b.vy), b.age, b.uncertainty + self._pose_sigma(self._confidence))
+        models = sorted(self._tracker.models, key=lambda m: m.age)[:max_robots]
+        robots = []
+        for m in models:
+            v = m.velocity
+            robots.append(RobotReport((m.x, m.y), None if v is None else (float(v[0]), float(v[1])), m.team, m.age))
+        return TeamMessage(sender=self.robot_id, time=self._time, pose=self._pose, pose_confidence=self._confidence,
+                           ball=ball, robots=tuple(robots), role=int(role), intent=int(intent), comm=tuple(comm))
