@@ -1,0 +1,1 @@
+"""The simulated world: physics, referee, cameras, radio, observation and action codecs, the env."""

@@ -1,0 +1,93 @@
+"""The motion action: its space, its layout, and validation of what agents send.
+
+A motion action is a float32 vector in [-1, 1]:
+
+====  ===========  =================================================================
+idx   name         meaning
+====  ===========  =================================================================
+0     forward      fraction of the fast-walk speed; + forward (0.41 m/s), - back (0.29)
+1     sideways     fraction of the sideways speed (0.20 m/s); + to the robot's left
+2     turn         fraction of the turn rate (3.7 rad/s); + counter-clockwise
+3     head_pan     target head pan as a fraction of +-88 deg; + to the left
+4     kick         > 0.5 fires a kick when the ball is in the kick zone (or held)
+5     kick_type    < -1/3 right head kick, > 1/3 left head kick, otherwise forward kick
+6     grab         > 0 grabs the ball under the chin when it is in reach, and holds it
+7..   comm         ``comm_dim`` message floats carried to teammates by the radio
+====  ===========  =================================================================
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+from gymnasium import spaces
+
+MOTION_FIELDS = ("forward", "sideways", "turn", "head_pan", "kick", "kick_type", "grab")
+N_MOTION = len(MOTION_FIELDS)
+KICK_THRESHOLD = 0.5
+KICK_TYPE_SPLIT = 1.0 / 3.0
+GRAB_THRESHOLD = 0.0
+
+FORWARD_KICK, LEFT_HEAD_KICK, RIGHT_HEAD_KICK = 0, 1, 2
+
+
+def motion_space(comm_dim: int) -> spaces.Box:
+    """The motion action space for ``comm_dim`` message floats."""
+    n = N_MOTION + comm_dim
+    return spaces.Box(low=-1.0, high=1.0, shape=(n,), dtype=np.float32)
+
+
+class ActionValidator:
+    """Turns an agent -> action dict into one ``(n, dim)`` array, or refuses it whole.
+
+    Bad input raises ``ValueError`` naming the agent and the problem, before anything in the
+    world changes. Finite values outside [-1, 1] are clipped; the first clip of an episode warns.
+    """
+
+    def __init__(self, dim: int) -> None:
+        self.dim = dim
+        self.warned = False
+
+    def reset(self) -> None:
+        """Start a new episode: the next clip warns again."""
+        self.warned = False
+
+    def __call__(self, actions: object, agents: list[str], out: np.ndarray) -> np.ndarray:
+        """Validate ``actions`` for the live ``agents`` into ``out`` (rows in ``agents`` order)."""
+        if not isinstance(actions, dict):
+            raise ValueError(f"actions must be a dict of agent -> action, got {type(actions).__name__}")
+        if len(actions) != len(agents) or any(a not in actions for a in agents):
+            missing = [a for a in agents if a not in actions]
+            unknown = [a for a in actions if a not in agents]
+            parts = []
+            if missing:
+                parts.append(f"missing actions for {missing}")
+            if unknown:
+                parts.append(f"actions for unknown or finished agents {unknown}")
+            raise ValueError("; ".join(parts) + f" (live agents: {agents})")
+        clipped = False
+        for i, agent in enumerate(agents):
+            a = actions[agent]
+            arr = np.asarray(a)
+            if arr.dtype.kind not in "fiu":
+                raise ValueError(f"action for {agent} must be numeric (float), got dtype {arr.dtype}")
+            if arr.shape != (self.dim,):
+                raise ValueError(f"action for {agent} must have shape ({self.dim},), got {arr.shape}")
+            if not np.all(np.isfinite(arr)):
+                raise ValueError(f"action for {agent} contains NaN or infinity: {arr.tolist()}")
+            out[i] = arr
+            # Compare in float32, the space's dtype, so a float32 value at the bound is in range.
+            f32 = arr.astype(np.float32)
+            if np.any(f32 > 1.0) or np.any(f32 < -1.0):
+                clipped = True
+        if clipped:
+            np.clip(out, -1.0, 1.0, out=out)
+            if not self.warned:
+                self.warned = True
+                warnings.warn(
+                    "an action outside [-1, 1] was clipped (this warning is shown once per episode)",
+                    RuntimeWarning,
+                    stacklevel=3,
+                )
+        return out

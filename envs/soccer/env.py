@@ -1,0 +1,523 @@
+"""The soccer ParallelEnv: one step is one 30 Hz camera frame of every robot.
+
+See :mod:`envs.soccer_v0` for the env card (agents, spaces, arguments, versions). The order of
+work inside :meth:`SoccerEnv.step` follows DESIGN.md: validate actions, apply motor commands,
+step the physics once (in fixed sub-steps), referee, cameras, observations and rewards.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import EzPickle
+from pettingzoo import ParallelEnv
+
+from cmdash_team.field import FIELD, FieldSpec
+from cmdash_team.robot import ERS7, RobotSpec
+from cmdash_team.vision.percepts import TEAM_RED, Percepts
+from envs.soccer.actions import ActionValidator, motion_space
+from envs.soccer.config import (
+    GAME_STATES,
+    TEAMS,
+    GeometricCameraConfig,
+    OdometryConfig,
+    PhysicsConfig,
+    RefereeConfig,
+    RewardConfig,
+)
+from envs.soccer.geometric_camera import FrameDetections, GeometricCamera
+from envs.soccer.motion import MotorSystem
+from envs.soccer.observations import (
+    Layout,
+    detections_layout,
+    global_state_layout,
+    state_layout,
+)
+from envs.soccer.physics import World
+from envs.soccer.referee import Referee
+from envs.soccer.rewards import RewardFunction
+from envs.soccer.truth import Truth
+
+OBS_MODES = ("detections", "state")
+VISIONS = ("geometric",)
+ACTION_MODES = ("motion",)
+RESET_OPTIONS = ("positions", "ball", "ball_velocity", "kickoff", "game_state")
+
+
+def _resolve_obs_modes(obs_mode: str | dict, agents: list[str]) -> dict[str, str]:
+    """Per-agent observation modes from a mode name or a map of team names / agents to modes."""
+    if isinstance(obs_mode, str):
+        modes = dict.fromkeys(agents, obs_mode)
+    elif isinstance(obs_mode, dict):
+        modes = {}
+        for key in obs_mode:
+            if key not in TEAMS and key not in agents:
+                raise ValueError(f"obs_mode key {key!r} is neither a team ('red', 'blue') nor an agent of {agents}")
+        for a in agents:
+            team = a.split("_")[0]
+            mode = obs_mode.get(a, obs_mode.get(team))
+            if mode is None:
+                raise ValueError(f"obs_mode map gives no mode for {a}")
+            modes[a] = mode
+    else:
+        raise ValueError(f"obs_mode must be a mode name or a dict, got {type(obs_mode).__name__}")
+    for a, m in modes.items():
+        if m not in OBS_MODES:
+            raise ValueError(f"unknown obs_mode {m!r} for {a}; expected one of {OBS_MODES}")
+    return modes
+
+
+class SoccerEnv(ParallelEnv, EzPickle):
+    """Two teams of simulated AIBO robots playing the 2007 Four-Legged League game.
+
+    All arguments are keyword-only; see :mod:`envs.soccer_v0` for their meaning.
+    """
+
+    metadata = {"name": "soccer_v0", "render_modes": ["human", "rgb_array"], "render_fps": 30,
+                "is_parallelizable": True}
+
+    def __init__(
+        self,
+        *,
+        team_size: int = 4,
+        obs_mode: str | dict[str, str] = "detections",
+        vision: str = "geometric",
+        action_mode: str = "motion",
+        comm_dim: int = 0,
+        half_duration_s: float = 600.0,
+        halves: int = 2,
+        end_on_goal: bool = False,
+        max_cycles: int | None = None,
+        render_mode: str | None = None,
+        field: FieldSpec = FIELD,
+        robot: RobotSpec = ERS7,
+        physics: PhysicsConfig = PhysicsConfig(),
+        referee: RefereeConfig = RefereeConfig(),
+        camera: GeometricCameraConfig = GeometricCameraConfig(),
+        odometry: OdometryConfig = OdometryConfig(),
+        rewards: RewardConfig = RewardConfig(),
+    ) -> None:
+        EzPickle.__init__(
+            self, team_size=team_size, obs_mode=obs_mode, vision=vision, action_mode=action_mode,
+            comm_dim=comm_dim, half_duration_s=half_duration_s, halves=halves, end_on_goal=end_on_goal,
+            max_cycles=max_cycles, render_mode=render_mode, field=field, robot=robot, physics=physics,
+            referee=referee, camera=camera, odometry=odometry, rewards=rewards,
+        )
+        if not isinstance(team_size, int) or isinstance(team_size, bool) or not 1 <= team_size <= 5:
+            raise ValueError(f"team_size must be an integer from 1 to 5, got {team_size!r}")
+        if vision not in VISIONS:
+            raise ValueError(f"unknown vision {vision!r}; available: {VISIONS}")
+        if action_mode not in ACTION_MODES:
+            raise ValueError(f"unknown action_mode {action_mode!r}; available: {ACTION_MODES}")
+        if not isinstance(comm_dim, int) or isinstance(comm_dim, bool) or not 0 <= comm_dim <= 64:
+            raise ValueError(f"comm_dim must be an integer from 0 to 64, got {comm_dim!r}")
+        if not (isinstance(half_duration_s, (int, float)) and math.isfinite(half_duration_s) and half_duration_s > 0):
+            raise ValueError(f"half_duration_s must be a positive number of seconds, got {half_duration_s!r}")
+        if not isinstance(halves, int) or halves < 1:
+            raise ValueError(f"halves must be an integer >= 1, got {halves!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        if max_cycles is None:
+            # The whole game plus room for stoppages; the game normally ends (terminates) first.
+            max_cycles = int(math.ceil(halves * half_duration_s * robot.frame_rate * 1.5)) + 300
+        if not isinstance(max_cycles, int) or max_cycles < 1:
+            raise ValueError(f"max_cycles must be a positive integer, got {max_cycles!r}")
+
+        self.team_size = team_size
+        self.vision = vision
+        self.action_mode = action_mode
+        self.comm_dim = comm_dim
+        self.half_duration = float(half_duration_s)
+        self.halves = halves
+        self.end_on_goal = bool(end_on_goal)
+        self.max_cycles = max_cycles
+        self.render_mode = render_mode
+        self.field = field
+        self.robot = robot
+        self.physics_config = physics
+        self.referee_config = referee
+        self.camera_config = camera
+        self.odometry_config = odometry
+        self.reward_config = rewards
+
+        self.possible_agents = [f"{t}_{i}" for t in TEAMS for i in range(team_size)]
+        self.agents: list[str] = []
+        self.n = len(self.possible_agents)
+        self._index = {a: i for i, a in enumerate(self.possible_agents)}
+        self.obs_modes = _resolve_obs_modes(obs_mode, self.possible_agents)
+        self.team = np.array([0] * team_size + [1] * team_size)
+
+        n_comm_in = comm_dim * (team_size - 1)
+        self.layouts: dict[str, Layout] = {
+            "detections": detections_layout(self.n, len(field.landmarks), camera.max_line_points, n_comm_in),
+            "state": state_layout(team_size, n_comm_in),
+        }
+        self.state_layout = global_state_layout(self.n)
+        self.observation_spaces = {a: self.layouts[self.obs_modes[a]].space() for a in self.possible_agents}
+        self.action_spaces = {a: motion_space(comm_dim) for a in self.possible_agents}
+        self.state_space = self.state_layout.space()
+        self._groups = {
+            m: np.array([self._index[a] for a in self.possible_agents if self.obs_modes[a] == m], dtype=np.intp)
+            for m in OBS_MODES
+        }
+        self._validator = ActionValidator(self.action_spaces[self.possible_agents[0]].shape[0])
+        self._act = np.zeros((self.n, self._validator.dim))
+        self._camera = GeometricCamera(self.n, self.team, field, robot, camera)
+        self._rewards = RewardFunction(rewards, self.team, field)
+        self._referee = Referee(self.possible_agents, team_size, field, robot, referee, self.half_duration,
+                                halves, self.end_on_goal)
+        self._motor = MotorSystem(self.n, robot, physics, odometry)
+        self._world: World | None = None
+        self._seed_seq: np.random.SeedSequence | None = None
+        self._renderer = None
+        self._detections: FrameDetections | None = None
+        self.cycle = 0
+
+    # -- spaces -----------------------------------------------------------------------------------
+    def observation_space(self, agent: str) -> spaces.Space:
+        return self.observation_spaces[agent]
+
+    def action_space(self, agent: str) -> spaces.Space:
+        return self.action_spaces[agent]
+
+    def layout(self, agent: str) -> Layout:
+        """The observation layout of ``agent`` (use ``layout.decode(obs)`` to read an observation)."""
+        return self.layouts[self.obs_modes[agent]]
+
+    # -- reset ------------------------------------------------------------------------------------
+    def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
+        """Start a new game; ``options`` may place the scene (see the env card)."""
+        placement = self._check_options(options or {})
+        if seed is not None:
+            self._seed_seq = np.random.SeedSequence(seed)
+        elif self._seed_seq is None:
+            self._seed_seq = np.random.SeedSequence()
+        else:
+            # Unseeded resets continue deterministically from the last seed.
+            self._seed_seq = self._seed_seq.spawn(1)[0]
+        children = self._seed_seq.spawn(4)
+        self._rng_physics, self._rng_camera, self._rng_odometry, self._rng_radio = (
+            np.random.Generator(np.random.PCG64(c)) for c in children
+        )
+        self._world = World(self.n, self.field, self.robot, self.physics_config)
+        self._motor.reset()
+        self._validator.reset()
+        self._rewards.reset()
+        ref = self._referee
+        ref.reset(placement["kickoff"])
+        self.agents = list(self.possible_agents)
+        self.cycle = 0
+        placed = placement["positions"] or placement["ball"] is not None
+        if placed:
+            ref.start(self._world, placement["game_state"] or "playing", place=True)
+            for agent, pose in placement["positions"].items():
+                self._world.place_robot(self._index[agent], pose)
+            if placement["ball"] is not None:
+                self._world.place_ball(placement["ball"], placement["ball_velocity"])
+        else:
+            ref.start(self._world, placement["game_state"], place=True)
+        ref.last_touch_time = ref.time
+        self._ball_rel = self._ball_in_robot_frames()
+        self._detections = self._camera.observe(self._world.poses, self._motor.head_pan, ref.active,
+                                                self._world.ball, self._rng_camera)
+        obs = self._observations()
+        infos = {a: {"reward_terms": dict.fromkeys(self.reward_config.terms(), 0.0), "events": ()} for a in self.agents}
+        return obs, infos
+
+    def _check_options(self, options: dict) -> dict:
+        """Validate reset options completely before anything changes."""
+        if not isinstance(options, dict):
+            raise ValueError(f"options must be a dict, got {type(options).__name__}")
+        unknown = [k for k in options if k not in RESET_OPTIONS]
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {unknown}; known: {RESET_OPTIONS}")
+        out: dict[str, Any] = {"positions": {}, "ball": None, "ball_velocity": (0.0, 0.0), "kickoff": "red",
+                               "game_state": None}
+        for agent, pose in (options.get("positions") or {}).items():
+            if agent not in self._index:
+                raise ValueError(f"positions: unknown agent {agent!r}; agents are {self.possible_agents}")
+            p = np.asarray(pose, dtype=np.float64)
+            if p.shape != (3,) or not np.all(np.isfinite(p)):
+                raise ValueError(f"positions[{agent!r}] must be three finite numbers (x, y, theta), got {pose!r}")
+            if not self.field.on_carpet(p[0], p[1]):
+                raise ValueError(f"positions[{agent!r}] = {pose!r} is off the carpet")
+            out["positions"][agent] = p
+        for key in ("ball", "ball_velocity"):
+            if key in options:
+                v = np.asarray(options[key], dtype=np.float64)
+                if v.shape != (2,) or not np.all(np.isfinite(v)):
+                    raise ValueError(f"{key} must be two finite numbers, got {options[key]!r}")
+                if key == "ball" and not self.field.on_carpet(v[0], v[1]):
+                    raise ValueError(f"ball {options[key]!r} is off the carpet")
+                out[key] = v
+        if "kickoff" in options:
+            if options["kickoff"] not in TEAMS:
+                raise ValueError(f"kickoff must be 'red' or 'blue', got {options['kickoff']!r}")
+            out["kickoff"] = options["kickoff"]
+        if "game_state" in options:
+            if options["game_state"] not in GAME_STATES[:4]:
+                raise ValueError(f"game_state must be one of {GAME_STATES[:4]}, got {options['game_state']!r}")
+            out["game_state"] = options["game_state"]
+        return out
+
+    # -- step -------------------------------------------------------------------------------------
+    def step(self, actions: dict[str, np.ndarray]) -> tuple[dict, dict, dict, dict, dict]:
+        """Advance one 1/30 s frame with every live agent's action."""
+        if not self.agents:
+            raise RuntimeError("step() called on a finished episode; call reset() first")
+        world, ref, motor = self._world, self._referee, self._motor
+        act = self._validator(actions, self.agents, self._act)
+        events = ref.events
+        events.clear()
+        self._penalized_before = ~ref.active
+
+        # Motor commands; penalized robots and robots in set/initial do not walk.
+        holding = np.zeros(self.n, dtype=bool)
+        if world.holder >= 0:
+            holding[world.holder] = True
+        walk_world = motor.command(act, ref.can_walk, holding, world.poses)
+        kicked = self._kicks_and_grabs(act) if ref.state == "playing" else ()
+
+        world.step(walk_world)
+        self._ball_rel = self._ball_in_robot_frames()
+        ref.update(world, walk_world, self._ball_rel, self.robot.frame_dt)
+        for i in np.flatnonzero(~ref.active):
+            motor.stop(i)
+        self.cycle += 1
+
+        active = ref.active
+        motor.update_odometry(active, self._rng_odometry)
+        self._detections = self._camera.observe(world.poses, motor.head_pan, active, world.ball, self._rng_camera)
+        obs = self._observations()
+
+        ev = tuple(events)
+        rewards, terms = self._rewards(ev, kicked, world, ref, self._penalized_before, self.agents)
+        done = ref.finished
+        trunc = self.cycle >= self.max_cycles and not done
+        terminations = dict.fromkeys(self.agents, done)
+        truncations = dict.fromkeys(self.agents, trunc)
+        infos = {a: {"reward_terms": terms[a], "events": ev} for a in self.agents}
+        if done or trunc:
+            self.agents = []
+        if self.render_mode == "human":
+            self.render()
+        return obs, rewards, terminations, truncations, infos
+
+    def _ball_in_robot_frames(self) -> np.ndarray:
+        w = self._world
+        d = w.ball[None, :] - w.poses[:, :2]
+        c, s = np.cos(w.poses[:, 2]), np.sin(w.poses[:, 2])
+        return np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], axis=1)
+
+    def _kicks_and_grabs(self, act: np.ndarray) -> tuple[int, ...]:
+        """Fire kicks and take or release the ball; returns the robots whose kick hit the ball."""
+        world, motor, ref, p = self._world, self._motor, self._referee, self.physics_config
+        active = ref.active
+        rel = self._ball_rel
+        dist = np.hypot(rel[:, 0], rel[:, 1])
+        kicking = motor.kick_requests(act, active)
+        kicked: tuple[int, ...] = ()
+        if kicking.any():
+            in_zone = motor.ball_in_zone(rel, p.kick_reach, p.kick_half_width)
+            if world.holder >= 0:
+                in_zone[:] = False
+                in_zone[world.holder] = True
+            hitters = np.flatnonzero(kicking & in_zone)
+            for i in np.flatnonzero(kicking):
+                kind, v = motor.kick_velocity(int(i), float(act[i, 5]), world.poses[i], self._rng_physics)
+                if len(hitters) and i == hitters[np.argmin(dist[hitters])]:
+                    world.kick_ball(v)
+                    kicked = (int(i),)
+                    ref.events.append({"type": "kick", "time": round(ref.time, 6), "agent": self.possible_agents[i],
+                                       "kind": ("forward", "left_head", "right_head")[kind],
+                                       "speed": round(float(np.hypot(*v)), 4)})
+        wants = motor.grab_requests(act) & active & (motor.kick_timer <= 0.0)
+        if world.holder >= 0:
+            if not wants[world.holder]:
+                world.release_ball()
+        elif wants.any() and not kicked:
+            reach = motor.ball_in_zone(rel, p.grab_reach, p.grab_half_width) & wants
+            if reach.any():
+                cand = np.flatnonzero(reach)
+                i = int(cand[np.argmin(dist[cand])])
+                world.grab_ball(i)
+                ref.events.append({"type": "grab", "time": round(ref.time, 6), "agent": self.possible_agents[i]})
+        return kicked
+
+    # -- observations -----------------------------------------------------------------------------
+    def _observations(self) -> dict[str, np.ndarray]:
+        out: dict[str, np.ndarray] = {}
+        for mode, idx in self._groups.items():
+            if len(idx) == 0:
+                continue
+            layout = self.layouts[mode]
+            rows = np.zeros((len(idx), layout.size), dtype=np.float32)
+            self._write_game_blocks(layout, rows, idx)
+            if mode == "detections":
+                self._write_detections(layout, rows, idx)
+            else:
+                self._write_state(layout, rows, idx)
+            np.clip(rows, layout.low, layout.high, out=rows)
+            for r, i in enumerate(idx):
+                out[self.possible_agents[i]] = rows[r]
+        return {a: out[a] for a in self.possible_agents}
+
+    def _write_game_blocks(self, layout: Layout, rows: np.ndarray, idx: np.ndarray) -> None:
+        ref, motor, world = self._referee, self._motor, self._world
+        team = self.team[idx]
+        layout.view(rows, "game_state")[:, GAME_STATES.index(ref.state)] = 1.0
+        pl = ref.penalty_left[idx]
+        layout.view(rows, "penalized")[:] = pl > 0
+        layout.view(rows, "penalty_left")[:] = pl / max(self.referee_config.removal_duration, 1e-9)
+        layout.view(rows, "own_kickoff")[:] = np.array(TEAMS)[team] == ref.kickoff_team
+        score = np.array([ref.score["red"], ref.score["blue"]], dtype=np.float32)
+        sc = layout.view(rows, "score")
+        sc[:, 0] = score[team]
+        sc[:, 1] = score[1 - team]
+        layout.view(rows, "clock")[:] = ref.clock / self.half_duration
+        layout.view(rows, "half")[:] = (ref.half - 1) / max(1, self.halves - 1)
+        layout.view(rows, "odometry")[:] = motor.odometry[idx]
+        layout.view(rows, "head_pan")[:] = motor.head_pan[idx]
+        layout.view(rows, "holding")[:] = idx == world.holder
+        layout.view(rows, "kicking")[:] = motor.kick_timer[idx] > 0
+        layout.view(rows, "hold_time")[:] = ref.hold_time[idx]
+
+    def _write_detections(self, layout: Layout, rows: np.ndarray, idx: np.ndarray) -> None:
+        d = self._detections
+        layout.view(rows, "ball")[:] = d.ball[idx]
+        rb = d.robots[idx]  # (m, n, 4)
+        key = np.where(rb[..., 0] > 0, rb[..., 1], np.inf)
+        order = np.argsort(key, axis=1, kind="stable")
+        rb = np.take_along_axis(rb, order[..., None], axis=1)
+        slots = layout.view(rows, "robots")
+        slots[..., 0:3] = rb[..., 0:3]
+        seen = rb[..., 0] > 0
+        mine = (rb[..., 3] == TEAM_RED) == (self.team[idx][:, None] == 0)
+        slots[..., 3] = seen & mine
+        slots[..., 4] = seen & ~mine
+        layout.view(rows, "landmarks")[:] = d.landmarks[idx]
+        layout.view(rows, "lines")[:] = d.lines[idx]
+
+    def _robot_features(self, flip: np.ndarray) -> np.ndarray:
+        """``(n_viewers, n, 8)`` robot features in each viewer's team frame (``flip`` per viewer)."""
+        w, ref = self._world, self._referee
+        f = np.zeros((self.n, 8))
+        f[:, 0] = w.poses[:, 0] / 3.0
+        f[:, 1] = w.poses[:, 1] / 2.0
+        f[:, 2] = np.cos(w.poses[:, 2])
+        f[:, 3] = np.sin(w.poses[:, 2])
+        f[:, 4:6] = w.velocities[:, :2]
+        f[:, 6] = w.velocities[:, 2] / 4.0
+        f[:, 7] = ~ref.active
+        f[~ref.active, :7] = 0.0
+        sign = np.where(flip, -1.0, 1.0)[:, None, None]
+        out = np.broadcast_to(f, (len(flip), self.n, 8)).copy()
+        out[..., [0, 1, 2, 3, 4, 5]] *= sign
+        return out
+
+    def _write_state(self, layout: Layout, rows: np.ndarray, idx: np.ndarray) -> None:
+        w, k = self._world, self.team_size
+        flip = self.team[idx] == 1
+        feats = self._robot_features(flip)
+        for r, i in enumerate(idx):
+            t = self.team[i]
+            own = np.arange(t * k, (t + 1) * k)
+            mates = own[own != i]
+            opp = np.arange((1 - t) * k, (2 - t) * k)
+            layout.view(rows[r], "self")[:] = feats[r, i]
+            if len(mates):
+                layout.view(rows[r], "teammates")[:] = feats[r, mates]
+            layout.view(rows[r], "opponents")[:] = feats[r, opp]
+        sign = np.where(flip, -1.0, 1.0)[:, None]
+        ball = np.array([w.ball[0] / 3.0, w.ball[1] / 2.0, w.ball_velocity[0], w.ball_velocity[1]])
+        layout.view(rows, "ball_state")[:] = ball[None, :] * sign
+
+    def state(self) -> np.ndarray:
+        """Ground truth in the field frame (see ``state_space``), for centralized critics."""
+        if self._world is None:
+            raise RuntimeError("state() called before reset()")
+        L, ref, w = self.state_layout, self._referee, self._world
+        out = np.zeros(L.size, dtype=np.float32)
+        L.view(out, "robots")[:] = self._robot_features(np.zeros(1, dtype=bool))[0]
+        L.view(out, "ball_state")[:] = (w.ball[0] / 3.0, w.ball[1] / 2.0, w.ball_velocity[0], w.ball_velocity[1])
+        L.view(out, "game_state")[GAME_STATES.index(ref.state)] = 1.0
+        L.view(out, "score")[:] = (ref.score["red"], ref.score["blue"])
+        L.view(out, "clock")[...] = ref.clock / self.half_duration
+        L.view(out, "kickoff_red")[...] = ref.kickoff_team == "red"
+        np.clip(out, L.low, L.high, out=out)
+        return out
+
+    # -- inspection and the referee's hand ----------------------------------------------------------
+    def truth(self) -> Truth:
+        """A snapshot of the true world; policies never see it."""
+        if self._world is None:
+            raise RuntimeError("truth() called before reset()")
+        w, ref = self._world, self._referee
+        return Truth(
+            agents=tuple(self.possible_agents),
+            poses=w.poses.copy(),
+            velocities=w.velocities.copy(),
+            head_pans=self._motor.head_pan.copy(),
+            ball=w.ball.copy(),
+            ball_velocity=w.ball_velocity.copy(),
+            ball_holder=self.possible_agents[w.holder] if w.holder >= 0 else None,
+            penalized={a: float(ref.penalty_left[i]) for i, a in enumerate(self.possible_agents) if ref.penalty_left[i] > 0},
+            penalty_reasons={a: ref.penalty_reason[i] for i, a in enumerate(self.possible_agents) if ref.penalty_left[i] > 0},
+            score=dict(ref.score),
+            game_state=ref.state,
+            kickoff_team=ref.kickoff_team,
+            half=ref.half,
+            clock=float(ref.clock),
+            time=float(ref.time),
+            cycle=self.cycle,
+        )
+
+    def percepts(self, agent: str) -> Percepts:
+        """What ``agent``'s camera detected in the last frame (for debugging and rendering)."""
+        if self._detections is None:
+            raise RuntimeError("percepts() called before reset()")
+        return self._detections.percepts(self._agent_index(agent))
+
+    def place(self, agent: str, pose: tuple[float, float, float]) -> None:
+        """Move a robot between steps as a referee's hand would; the robot is not told."""
+        if self._world is None:
+            raise RuntimeError("place() called before reset()")
+        i = self._agent_index(agent)
+        p = np.asarray(pose, dtype=np.float64)
+        if p.shape != (3,) or not np.all(np.isfinite(p)):
+            raise ValueError(f"pose for {agent} must be three finite numbers (x, y, theta), got {pose!r}")
+        if not self.field.on_carpet(p[0], p[1]):
+            raise ValueError(f"pose {pose!r} for {agent} is off the carpet")
+        self._world.place_robot(i, p)
+        self._ball_rel = self._ball_in_robot_frames()
+
+    def _agent_index(self, agent: str) -> int:
+        if agent not in self._index:
+            raise ValueError(f"unknown agent {agent!r}; agents are {self.possible_agents}")
+        return self._index[agent]
+
+    # -- rendering --------------------------------------------------------------------------------
+    def render(self) -> np.ndarray | None:
+        """Draw the field (``rgb_array`` returns the frame; ``human`` shows a window)."""
+        if self.render_mode is None:
+            import warnings
+
+            warnings.warn("render() called with render_mode=None; pass render_mode to the env", stacklevel=2)
+            return None
+        if self._world is None:
+            raise RuntimeError("render() called before reset()")
+        if self._renderer is None:
+            from envs.soccer.render import Renderer
+
+            self._renderer = Renderer(self.field, self.robot, self.render_mode)
+        percepts = {a: self._detections.percepts(i) for i, a in enumerate(self.possible_agents)}
+        frame = self._renderer.draw(self.truth(), percepts, self.camera_config.robot_range)
+        return frame if self.render_mode == "rgb_array" else None
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

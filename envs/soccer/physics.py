@@ -1,0 +1,277 @@
+"""The pymunk world: carpet walls, goals, beacons, robots and the ball.
+
+This module is the env's narrow adapter to the physics engine. Nothing outside it touches a
+pymunk object: the env sends arrays of commands in and reads arrays of state out (read in bulk
+with ``pymunk.batch``), so the rest of the simulator is plain numpy.
+
+Robots use pymunk's control-body pattern: each robot is a dynamic body tied to a kinematic
+"control" body by a pivot joint and a gear joint with no positional correction and a capped
+force. Setting the control body's velocity asks the walk for that velocity; the capped force is
+what lets robots push each other and be pushed.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pymunk
+import pymunk.batch as pbatch
+
+from cmdash_team.field import FieldSpec
+from cmdash_team.robot import RobotSpec
+from envs.soccer.config import PhysicsConfig
+
+_FIELDS = (
+    pbatch.BodyFields.ANGLE
+    | pbatch.BodyFields.POSITION
+    | pbatch.BodyFields.VELOCITY
+    | pbatch.BodyFields.ANGULAR_VELOCITY
+)
+_LAYOUT = pbatch.get_body_layout(_FIELDS)
+_STRIDE = _LAYOUT.float_stride
+_OFF_ANGLE = _LAYOUT.fields[pbatch.BodyFields.ANGLE][0]
+_OFF_POS = _LAYOUT.fields[pbatch.BodyFields.POSITION][0]
+_OFF_VEL = _LAYOUT.fields[pbatch.BodyFields.VELOCITY][0]
+_OFF_ANGVEL = _LAYOUT.fields[pbatch.BodyFields.ANGULAR_VELOCITY][0]
+
+# Collision types, so the ball can be told apart in contact queries.
+_CT_ROBOT, _CT_BALL, _CT_WALL = 1, 2, 3
+
+
+class PhysicsFault(RuntimeError):
+    """The physics state became invalid (NaN or infinite). This is a bug, not bad input."""
+
+
+class World:
+    """The physical world of one match.
+
+    All state is exposed as numpy arrays refreshed after every :meth:`step`:
+    ``poses`` (n, 3), ``velocities`` (n, 3), ``ball`` (2,), ``ball_velocity`` (2,).
+
+    Args:
+        n_robots: Number of robots (both teams).
+        field: The field map.
+        robot: The robot body spec.
+        config: Physics parameters.
+    """
+
+    def __init__(self, n_robots: int, field: FieldSpec, robot: RobotSpec, config: PhysicsConfig) -> None:
+        self.n = n_robots
+        self.field = field
+        self.robot = robot
+        self.config = config
+        self.frame_dt = robot.frame_dt
+        self.sub_dt = self.frame_dt / config.substeps
+        self.poses = np.zeros((n_robots, 3))
+        self.velocities = np.zeros((n_robots, 3))
+        self.ball = np.zeros(2)
+        self.ball_velocity = np.zeros(2)
+        self.holder: int = -1  # index of the robot holding the ball, -1 for none
+        self._buffer = pbatch.Buffer()
+        self._build()
+
+    # -- construction -----------------------------------------------------------------------------
+    def _build(self) -> None:
+        f, c = self.field, self.config
+        space = pymunk.Space()
+        space.iterations = 10
+        self.space = space
+        static = space.static_body
+
+        # Outer walls: thick segments just beyond the carpet, so nothing leaves the world.
+        t = c.wall_thickness / 2
+        ex = f.carpet_half_length + c.wall_margin + t
+        ey = f.carpet_half_width + c.wall_margin + t
+        corners = [(-ex, -ey), (ex, -ey), (ex, ey), (-ex, ey)]
+        for a, b in zip(corners, corners[1:] + corners[:1]):
+            self._add_static(pymunk.Segment(static, a, b, t))
+
+        # Goals: two posts on the goal line and a three-sided box behind it.
+        gt = c.goal_wall_thickness / 2
+        hw = f.goal_width / 2
+        for s in (-1.0, 1.0):
+            gx = s * f.half_length
+            back = s * (f.half_length + f.goal_depth)
+            for y in (-hw, hw):
+                self._add_static(pymunk.Circle(static, f.post_radius, (gx, y)))
+                self._add_static(pymunk.Segment(static, (gx, y), (back, y), gt))
+            self._add_static(pymunk.Segment(static, (back, -hw), (back, hw), gt))
+
+        # Beacons: cylinders beside the field.
+        for lm in f.landmarks:
+            if lm.kind == 0:  # LandmarkKind.BEACON
+                self._add_static(pymunk.Circle(static, lm.radius, (lm.x, lm.y)))
+
+        # Robots and their control bodies.
+        r = self.robot
+        self.bodies: list[pymunk.Body] = []
+        self.controls: list[pymunk.Body] = []
+        size = (r.body_length, r.body_width)
+        corner = 0.02
+        moment = pymunk.moment_for_box(r.mass, size)
+        for _ in range(self.n):
+            body = pymunk.Body(r.mass, moment)
+            shape = pymunk.Poly.create_box(body, (size[0] - 2 * corner, size[1] - 2 * corner), corner)
+            shape.friction = c.robot_friction
+            shape.elasticity = c.robot_elasticity
+            shape.collision_type = _CT_ROBOT
+            control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+            pivot = pymunk.PivotJoint(control, body, (0, 0), (0, 0))
+            pivot.max_bias = 0.0
+            pivot.max_force = c.robot_drive_force
+            gear = pymunk.GearJoint(control, body, 0.0, 1.0)
+            gear.max_bias = 0.0
+            gear.max_force = c.robot_drive_torque
+            space.add(body, shape, control, pivot, gear)
+            self.bodies.append(body)
+            self.controls.append(control)
+
+        ball = pymunk.Body(c.ball_mass, pymunk.moment_for_circle(c.ball_mass, 0, f.ball_radius))
+        ball_shape = pymunk.Circle(ball, f.ball_radius)
+        ball_shape.friction = c.ball_friction
+        ball_shape.elasticity = c.ball_elasticity
+        ball_shape.collision_type = _CT_BALL
+        space.add(ball, ball_shape)
+        self.ball_body = ball
+        self.ball_shape = ball_shape
+
+        # Row of each body in the bulk read (pymunk's iteration order, static body included).
+        buf = self._buffer
+        buf.clear()
+        pbatch.get_space_bodies(space, pbatch.BodyFields.BODY_ID, buf)
+        ids = np.frombuffer(buf.int_buf(), dtype=np.int64)
+        order = {int(body_id): row for row, body_id in enumerate(ids)}
+        self._robot_rows = np.array([order[b.id] for b in self.bodies], dtype=np.intp)
+        self._ball_row = order[ball.id]
+        self._n_rows = len(ids)
+        self.read_state()
+
+    def _add_static(self, shape: pymunk.Shape) -> None:
+        shape.friction = 0.5
+        shape.elasticity = 0.5
+        shape.collision_type = _CT_WALL
+        self.space.add(shape)
+
+    # -- commands ---------------------------------------------------------------------------------
+    def place_robot(self, i: int, pose: tuple[float, float, float] | np.ndarray) -> None:
+        """Teleport robot ``i`` to ``pose`` and stop it (a referee's hand)."""
+        x, y, th = (float(v) for v in pose)
+        for b in (self.bodies[i], self.controls[i]):
+            b.position = (x, y)
+            b.angle = th
+            b.velocity = (0.0, 0.0)
+            b.angular_velocity = 0.0
+        self.space.reindex_shapes_for_body(self.bodies[i])
+        self.poses[i] = (x, y, th)
+        self.velocities[i] = 0.0
+        if self.holder == i:
+            self.release_ball()
+
+    def place_ball(self, xy: tuple[float, float] | np.ndarray, velocity: tuple[float, float] | np.ndarray = (0.0, 0.0)) -> None:
+        """Put the ball at ``xy`` with ``velocity`` (m/s, capped), releasing any hold."""
+        self.holder = -1
+        self.ball_shape.sensor = False
+        v = self._cap_ball_speed(np.asarray(velocity, dtype=np.float64))
+        self.ball_body.position = (float(xy[0]), float(xy[1]))
+        self.ball_body.velocity = (float(v[0]), float(v[1]))
+        self.ball_body.angular_velocity = 0.0
+        self.space.reindex_shapes_for_body(self.ball_body)
+        self.ball[:] = xy
+        self.ball_velocity[:] = v
+
+    def grab_ball(self, i: int) -> None:
+        """Robot ``i`` takes the ball under its chin; the ball stops colliding while held."""
+        self.holder = i
+        self.ball_shape.sensor = True
+        self._snap_held_ball()
+
+    def release_ball(self, extra_velocity: np.ndarray | None = None) -> None:
+        """Drop a held ball in front of its holder, optionally with a kick's velocity added."""
+        if self.holder < 0:
+            return
+        i = self.holder
+        self._snap_held_ball()
+        v = self.velocities[i, :2].copy()
+        if extra_velocity is not None:
+            v = v + extra_velocity
+        self.holder = -1
+        self.place_ball(self.ball.copy(), v)
+
+    def kick_ball(self, velocity: np.ndarray) -> None:
+        """Set the ball's velocity (capped); a held ball is released first."""
+        if self.holder >= 0:
+            self.release_ball(velocity)
+            return
+        v = self._cap_ball_speed(np.asarray(velocity, dtype=np.float64))
+        self.ball_body.velocity = (float(v[0]), float(v[1]))
+        self.ball_velocity[:] = v
+
+    def _cap_ball_speed(self, v: np.ndarray) -> np.ndarray:
+        speed = math.hypot(v[0], v[1])
+        if speed > self.config.ball_max_speed:
+            v = v * (self.config.ball_max_speed / speed)
+        return v
+
+    def _snap_held_ball(self) -> None:
+        i = self.holder
+        x, y, th = self.poses[i]
+        d = self.robot.chin_offset
+        bx, by = x + d * math.cos(th), y + d * math.sin(th)
+        self.ball_body.position = (bx, by)
+        self.ball_body.velocity = (float(self.velocities[i, 0]), float(self.velocities[i, 1]))
+        self.ball[:] = (bx, by)
+        self.ball_velocity[:] = self.velocities[i, :2]
+
+    # -- stepping ---------------------------------------------------------------------------------
+    def step(self, walk_world: np.ndarray) -> None:
+        """Advance one camera frame.
+
+        Args:
+            walk_world: ``(n, 3)`` commanded velocities ``vx, vy, omega`` in the field frame.
+        """
+        controls = self.controls
+        for i in range(self.n):
+            c = controls[i]
+            c.velocity = (walk_world[i, 0], walk_world[i, 1])
+            c.angular_velocity = walk_world[i, 2]
+        space = self.space
+        for _ in range(self.config.substeps):
+            space.step(self.sub_dt)
+        self.read_state()
+        self._roll_ball()
+        if self.holder >= 0:
+            self._snap_held_ball()
+
+    def _roll_ball(self) -> None:
+        """Carpet rolling friction: a constant deceleration, applied once per frame."""
+        vx, vy = self.ball_velocity
+        speed = math.hypot(vx, vy)
+        if speed == 0.0:
+            return
+        new = max(0.0, speed - self.config.ball_rolling_decel * self.frame_dt)
+        new = min(new, self.config.ball_max_speed)
+        k = new / speed
+        self.ball_velocity *= k
+        self.ball_body.velocity = (vx * k, vy * k)
+
+    def read_state(self) -> None:
+        """Refresh the state arrays from pymunk in one bulk read, and check them for NaN."""
+        buf = self._buffer
+        buf.clear()
+        pbatch.get_space_bodies(self.space, _FIELDS, buf)
+        data = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(self._n_rows, _STRIDE)
+        rows = data[self._robot_rows]
+        self.poses[:, 0:2] = rows[:, _OFF_POS : _OFF_POS + 2]
+        # pymunk lets angles grow without bound; the world reports them wrapped to [-pi, pi).
+        self.poses[:, 2] = (rows[:, _OFF_ANGLE] + np.pi) % (2 * np.pi) - np.pi
+        self.velocities[:, 0:2] = rows[:, _OFF_VEL : _OFF_VEL + 2]
+        self.velocities[:, 2] = rows[:, _OFF_ANGVEL]
+        b = data[self._ball_row]
+        self.ball[:] = b[_OFF_POS : _OFF_POS + 2]
+        self.ball_velocity[:] = b[_OFF_VEL : _OFF_VEL + 2]
+        if not (np.isfinite(data).all()):
+            raise PhysicsFault(
+                "NaN or infinity in the physics state after a step; this is a simulator bug, "
+                f"please report it with the seed and actions (robots: {self.poses.tolist()}, ball: {self.ball.tolist()})"
+            )

@@ -1,0 +1,392 @@
+"""The referee: game states, kick-offs, goals, ball-out placement, penalties, halves and the clock.
+
+Rules follow FACTS.md (the 2007 league, as written down in the SPL 2008 rules). The referee
+reads the world's state arrays after each physics frame and acts on the world only the way a
+human referee would: by placing the ball and picking up, parking and putting back robots.
+Every decision is recorded as an event dict in :attr:`Referee.events`; the env clears the list
+at the start of each frame.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from cmdash_team.field import FieldSpec
+from cmdash_team.robot import RobotSpec
+from envs.soccer.config import RefereeConfig
+from envs.soccer.physics import World
+
+# Kick-off formations for a team attacking +x, slot 0 is the goalie. Rows: x, y (m).
+_KICKING = np.array([(-2.45, 0.0), (-0.25, 0.0), (-0.7, 0.9), (-1.5, -0.4), (-0.7, -0.9)])
+_DEFENDING = np.array([(-2.45, 0.0), (-0.65, 0.0), (-1.1, 0.9), (-1.6, -0.4), (-1.1, -0.9)])
+_PARK_Y = 2.75  # parked robots wait outside the walls, where nothing can reach them
+_PARK_SPACING = 0.5
+
+
+def kickoff_formation(team_size: int, kicking: bool, attack_sign: float) -> np.ndarray:
+    """Kick-off poses ``(team_size, 3)`` for one team.
+
+    With one robot per team the lone robot (the ``*_0`` goalie by the naming contract) takes the
+    striker's spot, so one-on-one games start at the ball.
+    """
+    base = _KICKING if kicking else _DEFENDING
+    slots = base[1:2] if team_size == 1 else base[:team_size]
+    poses = np.zeros((team_size, 3))
+    poses[:, 0] = slots[:, 0] * attack_sign
+    poses[:, 1] = slots[:, 1] * attack_sign
+    poses[:, 2] = 0.0 if attack_sign > 0 else math.pi
+    return poses
+
+
+class Referee:
+    """Runs the game for one episode.
+
+    Args:
+        agents: Agent names, red team first.
+        team_size: Robots per team.
+        field: The field map.
+        robot: The robot spec (footprint for touches).
+        config: Rules and timings.
+        half_duration: Seconds of play per half.
+        halves: Number of halves.
+        end_on_goal: Finish the game at the first goal.
+    """
+
+    def __init__(self, agents: list[str], team_size: int, field: FieldSpec, robot: RobotSpec,
+                 config: RefereeConfig, half_duration: float, halves: int, end_on_goal: bool) -> None:
+        self.agents = agents
+        self.n = len(agents)
+        self.k = team_size
+        self.field = field
+        self.robot = robot
+        self.config = config
+        self.half_duration = half_duration
+        self.halves = halves
+        self.end_on_goal = end_on_goal
+        self.team = np.array([0] * team_size + [1] * team_size)
+        self.team_names = ("red", "blue")
+        self.goalie = np.array([i % team_size == 0 for i in range(self.n)])
+        self.attack_sign = np.where(self.team == 0, 1.0, -1.0)
+        self.reset("red")
+
+    # -- state ------------------------------------------------------------------------------------
+    def reset(self, kickoff_team: str) -> None:
+        """Back to the start of a game."""
+        self.state = "initial"
+        self.state_time = 0.0
+        self.time = 0.0
+        self.half = 1
+        self.clock = self.half_duration
+        self.score = {"red": 0, "blue": 0}
+        self.kickoff_team = kickoff_team
+        self.first_kickoff_team = kickoff_team
+        self.kickoff_pending = False
+        self.penalty_left = np.zeros(self.n)
+        self.penalty_reason: list[str] = [""] * self.n
+        self.hold_time = np.zeros(self.n)
+        self.push_time = np.zeros(self.n)
+        self.last_touch_team = -1
+        self.last_touch_time = 0.0
+        self.touching = np.zeros(self.n, dtype=bool)
+        self.events: list[dict] = []
+
+    @property
+    def active(self) -> np.ndarray:
+        """Robots on the field (not serving a removal)."""
+        return self.penalty_left <= 0.0
+
+    @property
+    def can_walk(self) -> np.ndarray:
+        """Robots whose walk commands are obeyed this frame."""
+        if self.state in ("initial", "set", "finished"):
+            return np.zeros(self.n, dtype=bool)
+        return self.active
+
+    @property
+    def finished(self) -> bool:
+        return self.state == "finished"
+
+    def _event(self, kind: str, **data: object) -> None:
+        self.events.append({"type": kind, "time": round(self.time, 6), **data})
+
+    # -- placement --------------------------------------------------------------------------------
+    def formation(self) -> np.ndarray:
+        """Kick-off poses of all robots for the current kick-off team."""
+        poses = np.zeros((self.n, 3))
+        for t, name in enumerate(self.team_names):
+            sl = slice(t * self.k, (t + 1) * self.k)
+            sign = 1.0 if t == 0 else -1.0
+            poses[sl] = kickoff_formation(self.k, name == self.kickoff_team, sign)
+        return poses
+
+    def park_pose(self, i: int) -> tuple[float, float, float]:
+        """Where robot ``i`` waits out a removal: its own spot outside the walls."""
+        side = 1.0 if self.team[i] == 0 else -1.0
+        x = (i % self.k - (self.k - 1) / 2) * _PARK_SPACING
+        return (x, side * _PARK_Y, 0.0)
+
+    def place_for_kickoff(self, world: World) -> None:
+        """Put every active robot at its kick-off spot and the ball on the centre spot."""
+        poses = self.formation()
+        for i in range(self.n):
+            if self.active[i]:
+                world.place_robot(i, poses[i])
+        world.place_ball((0.0, 0.0))
+        self.kickoff_pending = self.config.kickoff_rule
+        self.last_touch_time = self.time
+        self.hold_time[:] = 0.0
+        self.push_time[:] = 0.0
+
+    def start(self, world: World, state: str | None = None, place: bool = True) -> None:
+        """Begin the game in ``state`` (default: the config's start state)."""
+        state = state or self.config.start_state
+        self.state = state
+        self.state_time = 0.0
+        if place:
+            self.place_for_kickoff(world)
+        else:
+            self.kickoff_pending = False
+            self.last_touch_time = self.time
+        if state == "ready" and self.config.auto_place_ready:
+            self._enter_set(world, place=place)
+
+    def _enter_ready(self, world: World) -> None:
+        self.state = "ready"
+        self.state_time = 0.0
+        world.place_ball((0.0, 0.0))
+        if self.config.auto_place_ready:
+            self._enter_set(world, place=True)
+
+    def _enter_set(self, world: World, place: bool) -> None:
+        if place:
+            self.place_for_kickoff(world)
+        self.state = "set"
+        self.state_time = 0.0
+        if self.config.set_duration <= 0.0:
+            self._enter_playing()
+
+    def _enter_playing(self) -> None:
+        self.state = "playing"
+        self.state_time = 0.0
+        self.last_touch_time = self.time
+        self._event("playing", kickoff_team=self.kickoff_team)
+
+    def _restart(self, world: World, kickoff_team: str) -> None:
+        self.kickoff_team = kickoff_team
+        self._enter_ready(world)
+
+    def penalize(self, world: World, i: int, reason: str) -> None:
+        """Remove robot ``i`` for the standard removal time."""
+        if world.holder == i:
+            world.release_ball()
+        self.penalty_left[i] = self.config.removal_duration
+        self.penalty_reason[i] = reason
+        self.hold_time[i] = 0.0
+        self.push_time[i] = 0.0
+        world.place_robot(i, self.park_pose(i))
+        self._event("penalty", agent=self.agents[i], reason=reason, duration=self.config.removal_duration)
+
+    def reentry_pose(self, world: World, i: int) -> tuple[float, float, float]:
+        """On the halfway line at the side line farthest from the ball, clear of other robots."""
+        f = self.field
+        side = -1.0 if world.ball[1] > 0 else 1.0
+        y = side * f.half_width
+        theta = -side * math.pi / 2  # facing into the field
+        own = -self.attack_sign[i]  # towards the robot's own goal
+        others = world.poses[self.active & (np.arange(self.n) != i), :2]
+        x = 0.0
+        for _ in range(12):
+            if len(others) == 0 or np.min(np.hypot(others[:, 0] - x, others[:, 1] - y)) >= self.config.reentry_clearance:
+                break
+            x += own * self.config.reentry_clearance
+        return (x, y, theta)
+
+    # -- the per-frame rules ----------------------------------------------------------------------
+    def update(self, world: World, walk_world: np.ndarray, ball_rel: np.ndarray, dt: float) -> None:
+        """Apply the rules after one physics frame.
+
+        Args:
+            world: The world, already stepped.
+            walk_world: ``(n, 3)`` field-frame walk commands of this frame (for pushing).
+            ball_rel: ``(n, 2)`` the ball in each robot's frame, after the step.
+            dt: Frame length (s).
+        """
+        self.time += dt
+        self.state_time += dt
+        cfg = self.config
+        state = self.state
+        if state == "initial":
+            if self.state_time >= cfg.initial_duration:
+                self._enter_ready(world)
+            return
+        if state == "ready":
+            if self.state_time >= cfg.ready_duration:
+                self._enter_set(world, place=True)
+            return
+        if state == "set":
+            if self.state_time >= cfg.set_duration:
+                self._enter_playing()
+            return
+        if state != "playing":
+            return
+
+        self.clock = max(0.0, self.clock - dt)
+        self._serve_penalties(world, dt)
+        self._track_touches(ball_rel)
+        if self._check_ball(world):
+            return
+        self._check_fouls(world, walk_world, dt)
+        if cfg.game_stuck and self.time - self.last_touch_time >= cfg.game_stuck_limit:
+            self._event("game_stuck", seconds=cfg.game_stuck_limit)
+            other = "blue" if self.kickoff_team == "red" else "red"
+            self._restart(world, other)
+            return
+        if self.clock <= 0.0:
+            self._end_half(world)
+
+    def _serve_penalties(self, world: World, dt: float) -> None:
+        serving = self.penalty_left > 0.0
+        if not serving.any():
+            return
+        self.penalty_left[serving] -= dt
+        for i in np.flatnonzero(serving & (self.penalty_left <= 1e-9)):
+            self.penalty_left[i] = 0.0
+            pose = self.reentry_pose(world, i)
+            world.place_robot(i, pose)
+            self._event("reentry", agent=self.agents[i], pose=[round(v, 4) for v in pose])
+            self.penalty_reason[i] = ""
+
+    def _track_touches(self, ball_rel: np.ndarray) -> None:
+        r = self.robot
+        reach = self.field.ball_radius + 0.015
+        touching = (
+            (np.abs(ball_rel[:, 0]) <= r.body_length / 2 + reach)
+            & (np.abs(ball_rel[:, 1]) <= r.body_width / 2 + reach)
+            & self.active
+        )
+        self.touching = touching
+        if touching.any():
+            idx = np.flatnonzero(touching)
+            self.last_touch_team = int(self.team[idx[-1]])
+            self.last_touch_time = self.time
+
+    def _check_ball(self, world: World) -> bool:
+        """Goals and ball out; returns True when play restarted."""
+        f = self.field
+        bx, by = world.ball
+        r = f.ball_radius
+        if self.kickoff_pending and math.hypot(bx, by) > f.centre_circle_radius + r:
+            self.kickoff_pending = False
+        over_goal_line = abs(bx) > f.half_length + r
+        if over_goal_line and abs(by) < f.goal_width / 2:
+            scorer = "red" if bx > 0 else "blue"
+            conceder = "blue" if scorer == "red" else "red"
+            if self.kickoff_pending:
+                self._event("goal_disallowed", team=scorer, reason="kickoff")
+                self._restart(world, conceder)
+                return True
+            self.score[scorer] += 1
+            self._event("goal", team=scorer, score=dict(self.score))
+            if self.end_on_goal:
+                self._finish()
+                return True
+            self._restart(world, conceder)
+            return True
+        if not self.config.ball_out:
+            return False
+        if abs(by) > f.half_width + r:
+            # Side line: onto the throw-in line, 1 m back towards the last toucher's own goal.
+            back = 1.0 if self.last_touch_team < 0 else -self._attack_sign_of(self.last_touch_team)
+            x = float(np.clip(bx + back * 1.0, -f.throw_in_x, f.throw_in_x))
+            y = math.copysign(f.throw_in_y, by)
+            self._ball_out(world, "side", (x, y))
+            return True
+        if over_goal_line:
+            end_sign = 1.0 if bx > 0 else -1.0
+            attacker = 0 if end_sign > 0 else 1  # red attacks +x
+            y = math.copysign(f.throw_in_y, by)
+            if self.last_touch_team == attacker:
+                xy = (0.0, y)
+            else:
+                xy = (end_sign * f.throw_in_x, y)
+            self._ball_out(world, "end", xy)
+            return True
+        return False
+
+    def _attack_sign_of(self, team: int) -> float:
+        return 1.0 if team == 0 else -1.0
+
+    def _ball_out(self, world: World, line: str, xy: tuple[float, float]) -> None:
+        world.place_ball(xy)
+        self.kickoff_pending = False
+        self.last_touch_time = self.time
+        last = self.team_names[self.last_touch_team] if self.last_touch_team >= 0 else None
+        self._event("ball_out", line=line, last_touch=last, placed=[round(xy[0], 4), round(xy[1], 4)])
+
+    def _check_fouls(self, world: World, walk_world: np.ndarray, dt: float) -> None:
+        cfg, f = self.config, self.field
+        poses = world.poses
+        active = self.active
+        # Ball holding.
+        if world.holder >= 0:
+            i = world.holder
+            self.hold_time[i] += dt
+            in_area = bool(f.in_penalty_area(self.team_names[self.team[i]], poses[i, 0], poses[i, 1]))
+            limit = cfg.goalie_holding_limit if (self.goalie[i] and in_area) else cfg.ball_holding_limit
+            if cfg.ball_holding and self.hold_time[i] > limit:
+                self.penalize(world, i, "ball_holding")
+        not_holding = np.ones(self.n, dtype=bool)
+        if world.holder >= 0:
+            not_holding[world.holder] = False
+        self.hold_time[not_holding] = 0.0
+
+        for i in range(self.n):
+            if not active[i]:
+                continue
+            name = self.team_names[self.team[i]]
+            if cfg.leaving_field and not f.on_carpet(poses[i, 0], poses[i, 1]):
+                self.penalize(world, i, "leaving_field")
+            elif cfg.illegal_defender and not self.goalie[i] and f.in_penalty_area(name, poses[i, 0], poses[i, 1]):
+                self.penalize(world, i, "illegal_defender")
+        if cfg.pushing:
+            self._check_pushing(world, walk_world, dt)
+
+    def _check_pushing(self, world: World, walk_world: np.ndarray, dt: float) -> None:
+        cfg = self.config
+        active = self.active
+        p = world.poses[:, :2]
+        d = p[None, :, :] - p[:, None, :]  # d[i, j] = p[j] - p[i]
+        dist = np.hypot(d[..., 0], d[..., 1])
+        opp = self.team[:, None] != self.team[None, :]
+        contact = (dist < cfg.pushing_contact_distance) & opp & active[:, None] & active[None, :]
+        if not contact.any():
+            self.push_time[:] = 0.0
+            return
+        with np.errstate(invalid="ignore", divide="ignore"):
+            towards = (walk_world[:, None, 0] * d[..., 0] + walk_world[:, None, 1] * d[..., 1]) / dist
+        pushing = (contact & (towards > cfg.pushing_min_speed)).any(axis=1)
+        self.push_time = np.where(pushing, self.push_time + dt, 0.0)
+        ball_d = np.hypot(p[:, 0] - world.ball[0], p[:, 1] - world.ball[1])
+        ball_d = np.where(active, ball_d, np.inf)
+        nearest = int(np.argmin(ball_d))
+        for i in np.flatnonzero(self.push_time > cfg.pushing_limit):
+            if i == nearest and ball_d[i] <= cfg.pushing_exempt_radius:
+                continue
+            self.penalize(world, i, "pushing")
+
+    def _end_half(self, world: World) -> None:
+        self._event("half_end", half=self.half, score=dict(self.score))
+        if self.half >= self.halves:
+            self._finish()
+            return
+        self.half += 1
+        self.clock = self.half_duration
+        second = "blue" if self.first_kickoff_team == "red" else "red"
+        self._restart(world, second if self.half % 2 == 0 else self.first_kickoff_team)
+
+    def _finish(self) -> None:
+        self.state = "finished"
+        self.state_time = 0.0
+        self._event("game_end", score=dict(self.score))
