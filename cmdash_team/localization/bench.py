@@ -144,12 +144,14 @@ def run_scenario(method: str = "sensor_resetting", seed: int = 0, frames: int = 
 def _report(seeds: int) -> None:
     for backend in ("numba", "numpy"):
         print(f"bench 8 robots x 100 particles, {backend}: {bench_localization(backend=backend):.3f} ms/frame")
-    print("synthetic stand + kidnap 1.5 m at frame 150 (30 Hz), frames to settle (err < tol for 15 frames):")
+    print("synthetic robot standing, head scanning, 30 Hz; frames until the error stays under the tolerance"
+          " for 15 frames;\n  converge: from a uniform cloud; recover: started at the known pose, moved 1.5 m at"
+          " frame 150 without being told")
     for method in METHODS:
         conv, rec = [], []
         for seed in range(seeds):
-            r = run_scenario(method, seed)
-            c = r.settle_frame(0, 0.15, math.radians(10))
+            c = run_scenario(method, seed, kidnap_frame=-1, frames=150).settle_frame(0, 0.15, math.radians(10))
+            r = run_scenario(method, seed, known_start=True)
             k = r.settle_frame(r.kidnap_frame, 0.3)
             conv.append(np.inf if c is None else c)
             rec.append(np.inf if k is None else k - r.kidnap_frame)

@@ -63,7 +63,7 @@ class LocalizationConfig:
     odom_rot_to_trans_noise: float = 0.02
     odom_rot_noise: float = 0.15
     odom_trans_to_rot_noise: float = 0.2
-    odom_trans_floor: float = 0.004
+    odom_trans_floor: float = 0.008
     odom_rot_floor: float = 0.008
     landmark_bearing_std: float = math.radians(6.0)
     landmark_distance_rel_std: float = 0.15
@@ -71,7 +71,7 @@ class LocalizationConfig:
     landmark_outlier_prob: float = 0.02
     line_point_std: float = 0.08
     line_outlier_prob: float = 0.2
-    line_point_weight: float = 0.5
+    line_point_weight: float = 0.2
     max_line_points: int = 12
     grid_resolution: float = 0.02
     grid_margin: float = 1.0
@@ -79,7 +79,7 @@ class LocalizationConfig:
     reset_likelihood_smoothing: float = 0.5
     alpha_slow: float = 0.001
     alpha_fast: float = 0.1
-    resample_ess_fraction: float = 1.0
+    resample_ess_fraction: float = 0.5
     init_pose_std_xy: float = 0.15
     init_pose_std_theta: float = math.radians(10.0)
     confidence_pos_scale: float = 0.3
