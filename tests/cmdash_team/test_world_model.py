@@ -1,0 +1,474 @@
+"""The world model: robot models (report 4.1), velocities (4.2), the simple alternative, the view
+wedge, the ball filter, teammates' reports, the estimate hierarchy, occlusion and behaviour queries."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from cmdash_team.geometry import point_to_polar, to_robot_frame
+from cmdash_team.messaging import BallReport, RobotReport, TeamMessage, decode, encode
+from cmdash_team.vision.percepts import TEAM_BLUE, TEAM_RED, TEAM_UNKNOWN, Percepts
+from cmdash_team.world_model import Source, ViewWedge, WorldModel, WorldModelConfig, roll
+
+DT = 1.0 / 30.0
+ORIGIN = (0.0, 0.0, 0.0)
+
+
+def percepts(pose, robots=(), ball=None, head_pan=0.0, rng=None, sd=0.0, sb=0.0) -> Percepts:
+    """Percepts of field-frame robots ``(x, y, team)`` and ball ``(x, y)`` seen from ``pose``."""
+    pose = np.asarray(pose, dtype=float)
+    rows = []
+    for x, y, team in robots:
+        d, b = point_to_polar(to_robot_frame(pose, np.array([x, y])))
+        if rng is not None:
+            d, b = d + rng.normal(0.0, sd), b + rng.normal(0.0, sb)
+        rows.append((float(d), float(b), team))
+    p = Percepts(robots=np.array(rows, dtype=float).reshape(-1, 3), head_pan=head_pan)
+    if ball is not None:
+        d, b = point_to_polar(to_robot_frame(pose, np.array(ball)))
+        p.ball = (float(d), float(b))
+    return p
+
+
+def test_two_detections_in_consecutive_frames_make_one_model():
+    wm = WorldModel(TEAM_RED)
+    wm.update(0.0, ORIGIN, 1.0, percepts(ORIGIN, [(1.0, 0.0, TEAM_BLUE)]))
+    wm.update(DT, ORIGIN, 1.0, percepts(ORIGIN, [(1.03, 0.02, TEAM_BLUE)]))
+    assert len(wm.robots) == 1
+    m = wm.robots[0]
+    assert m.history_len == 2 and m.team == TEAM_BLUE
+    assert 1.0 <= m.position[0] <= 1.03 and 0.0 <= m.position[1] <= 0.02
+
+
+def test_detections_are_projected_with_the_pose_estimate():
+    pose = (1.0, -0.5, math.pi / 2)  # looking along +y
+    wm = WorldModel(TEAM_RED)
+    wm.update(0.0, pose, 1.0, Percepts(robots=np.array([[0.8, 0.0, TEAM_RED]])))
+    np.testing.assert_allclose(wm.robots[0].position, (1.0, 0.3), atol=1e-12)
+
+
+def test_model_leaves_after_ten_frames_in_view_without_detection():
+    wm = WorldModel(TEAM_RED)
+    wm.update(0.0, ORIGIN, 1.0, percepts(ORIGIN, [(1.0, 0.0, TEAM_BLUE)]))
+    for k in range(1, 10):
+        wm.update(k * DT, ORIGIN, 1.0, Percepts())
+        assert len(wm.robots) == 1, f"gone after only {k} frames"
+        assert wm.robots[0].ttl == 10 - k
+    wm.update(10 * DT, ORIGIN, 1.0, Percepts())
+    assert wm.robots == []
+
+
+def test_model_out_of_view_survives_until_its_timeout():
+    wm = WorldModel(TEAM_RED)
+    wm.update(0.0, ORIGIN, 1.0, percepts(ORIGIN, [(1.0, 0.0, TEAM_BLUE)]))
+    away = Percepts(head_pan=math.radians(80))  # the model is now 80 deg off the camera axis
+    t = DT
+    while t < 3.95:
+        wm.update(t, ORIGIN, 1.0, away)
+        t += DT
+    assert len(wm.robots) == 1 and wm.robots[0].ttl == 10
+    assert wm.robots[0].in_view is False
+    wm.update(4.01, ORIGIN, 1.0, away)
+    assert wm.robots == []
+
+
+def test_every_match_resets_the_timeout_and_the_ttl():
+    wm = WorldModel(TEAM_RED)
+    wm.update(0.0, ORIGIN, 1.0, percepts(ORIGIN, [(1.0, 0.0, TEAM_BLUE)]))
+    for k in range(1, 6):
+        wm.update(k * DT, ORIGIN, 1.0, Percepts())
+    wm.update(6 * DT, ORIGIN, 1.0, percepts(ORIGIN, [(1.0, 0.0, TEAM_BLUE)]))
+    assert wm.robots[0].ttl == 10
+    away = Percepts(head_pan=math.radians(80))
+    wm.update(3.9, ORIGIN, 1.0, away)
+    wm.update(4.1, ORIGIN, 1.0, away)  # 4.1 - 0.2 < 4 s since the last match
+    assert len(wm.robots) == 1
+
+
+def test_models_outside_the_range_limit_keep_their_lives():
+    wm = WorldModel(TEAM_RED)
+    wm.update(0.0, ORIGIN, 1.0, percepts(ORIGIN, [(2.0, 0.0, TEAM_BLUE), (0.15, 0.0, TEAM_RED)]))
+    for k in range(1, 20):
+        wm.update(k * DT, ORIGIN, 1.0, Percepts())
+    assert len(wm.robots) == 2  # beyond the detector's range, and too close for its feet to show
+
+
+def test_two_robots_side_by_side_stay_two_models():
+    wm = WorldModel(TEAM_RED)
+    robots = [(1.0, -0.2, TEAM_BLUE), (1.0, 0.2, TEAM_BLUE)]  # 0.4 m apart: within the 0.6 m match distance
+    for k in range(5):
+        wm.update(k * DT, ORIGIN, 1.0, percepts(ORIGIN, robots))
+    assert len(wm.robots) == 2
+    assert sorted(m.history_len for m in wm.robots) == [5, 5]
+
+
+def _two_models(first, second):
+    wm = WorldModel(TEAM_RED)
+    wm.update(0.0, ORIGIN, 1.0, percepts(ORIGIN, [first, second]))
+    return wm
+
+
+def test_match_prefers_the_agreeing_team_colour_over_distance():
+    wm = _two_models((1.0, 0.0, TEAM_RED), (1.0, 0.4, TEAM_BLUE))
+    red, blue = sorted(wm.robots, key=lambda m: m.team)
+    wm.update(DT, ORIGIN, 1.0, percepts(ORIGIN, [(1.0, 0.15, TEAM_BLUE)]))  # nearer the red model
+    assert blue.history_len == 2 and red.history_len == 1
+
+
+def test_match_prefers_the_clearly_nearer_model():
+    wm = _two_models((1.0, 0.0, TEAM_BLUE), (1.0, 0.4, TEAM_BLUE))
+    a, b = sorted(wm.robots, key=lambda m: m.y)
+    wm.update(DT, ORIGIN, 1.0, percepts(ORIGIN, [(1.0, 0.3, TEAM_BLUE)]))
+    assert b.history_len == 2 and a.history_len == 1
+
+
+def test_equal_distance_longer_history_wins_and_a_tie_keeps_the_first():
+    wm = _two_models((1.0, 0.0, TEAM_BLUE), (1.0, 0.4, TEAM_BLUE))
+    first, second = wm.robots
+    # Equidistant detection, equal histories: the first candidate stays the best.
+    wm.update(DT, ORIGIN, 1.0, percepts(ORIGIN, [(1.0, 0.2, TEAM_BLUE)]))
+    assert first.history_len == 2 and second.history_len == 1
+    # Give the second model a longer history, then detect equidistant again: the longer one wins.
+    wm2 = _two_models((1.0, 0.0, TEAM_BLUE), (1.0, 0.4, TEAM_BLUE))
+    first, second = wm2.robots
+    for k in (1, 2):
+        wm2.update(k * DT, ORIGIN, 1.0, percepts(ORIGIN, [(1.0, 0.0, TEAM_BLUE), (1.0, 0.4, TEAM_BLUE)]))
+    wm2.update(3 * DT, ORIGIN, 1.0, percepts(ORIGIN, [(1.0, 0.45, TEAM_BLUE)]))  # second leads by 1 sample
+    assert second.history_len == 4
+    first_len = first.history_len
+    wm2.update(4 * DT, ORIGIN, 1.0, percepts(ORIGIN, [(1.0, 0.21, TEAM_BLUE)]))  # ~equidistant
+    assert second.history_len == 5 and first.history_len == first_len
+
+
+def test_model_team_follows_the_majority_of_detections():
+    wm = WorldModel(TEAM_RED)
+    for k, team in enumerate((TEAM_BLUE, TEAM_UNKNOWN, TEAM_RED, TEAM_BLUE)):
+        wm.update(k * DT, ORIGIN, 1.0, percepts(ORIGIN, [(1.0, 0.0, team)]))
+    assert len(wm.robots) == 1 and wm.robots[0].team == TEAM_BLUE
+
+
+def test_no_velocity_before_ten_positions_and_none_out_of_view():
+    wm = WorldModel(TEAM_RED)
+    for k in range(9):
+        wm.update(k * DT, ORIGIN, 1.0, percepts(ORIGIN, [(1.0, -0.1 + 0.2 * k * DT, TEAM_BLUE)]))
+        assert wm.robots[0].velocity is None
+    wm.update(9 * DT, ORIGIN, 1.0, percepts(ORIGIN, [(1.0, -0.1 + 0.2 * 9 * DT, TEAM_BLUE)]))
+    v = wm.robots[0].velocity
+    assert v is not None and v.shape == (2,)
+    np.testing.assert_allclose(v, (0.0, 0.2), atol=1e-9)
+    wm.update(10 * DT, ORIGIN, 1.0, Percepts(head_pan=math.radians(80)))
+    assert wm.robots[0].velocity is None
+    assert wm.robots[0].velocity_estimate() is not None  # the fit is still there for those who want it
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_walking_robot_velocity_within_20_percent_and_15_degrees_after_one_second(seed):
+    rng = np.random.default_rng(seed)
+    wm = WorldModel(TEAM_RED)
+    speed, heading = 0.2, math.pi / 2  # left to right as seen from the robot: across the view
+    for k in range(31):
+        t = k * DT
+        x, y = 1.0, -0.1 + speed * t
+        wm.update(t, ORIGIN, 1.0, percepts(ORIGIN, [(x, y, TEAM_BLUE)], rng=rng, sd=0.03, sb=math.radians(1.0)))
+    assert len(wm.robots) == 1
+    v = wm.robots[0].velocity
+    assert v is not None
+    assert abs(np.hypot(*v) - speed) <= 0.2 * speed
+    err = abs(math.remainder(math.atan2(v[1], v[0]) - heading, 2 * math.pi))
+    assert math.degrees(err) <= 15.0
+    # The fitted lines predict ahead.
+    p = wm.robots[0].predict(1.5)
+    assert abs(p[1] - (-0.1 + speed * 1.5)) < 0.05
+
+
+def test_history_is_a_bounded_ring_buffer_and_fits_stay_exact_over_long_tracks():
+    cfg = WorldModelConfig(history_capacity=30)
+    wm = WorldModel(TEAM_RED, config=cfg)
+    pose = (-2.0, 0.0, 0.0)
+    n = 400
+    for k in range(n):
+        t = 100.0 + k * DT
+        x = -1.0 + 0.1 * math.sin(0.3 * t)
+        wm.update(t, pose, 1.0, percepts(pose, [(x, 0.05 * k * DT, TEAM_BLUE)]))
+    m = wm.robots[0]
+    assert m.history_len == 30
+    t, x, y = m.history()
+    assert len(t) == 30 and np.all(np.diff(t) > 0) and t[-1] == pytest.approx(100.0 + (n - 1) * DT)
+    bx = np.polyfit(t, x, 1)[0]
+    by = np.polyfit(t, y, 1)[0]
+    np.testing.assert_allclose(m.velocity, (bx, by), atol=1e-9)
+
+
+def test_a_long_gap_starts_a_fresh_history():
+    wm = WorldModel(TEAM_RED)
+    for k in range(12):
+        wm.update(k * DT, ORIGIN, 1.0, percepts(ORIGIN, [(1.0, 0.0, TEAM_BLUE)]))
+    away = Percepts(head_pan=math.radians(80))
+    wm.update(1.0, ORIGIN, 1.0, away)
+    wm.update(2.0, ORIGIN, 1.0, percepts(ORIGIN, [(1.2, 0.1, TEAM_BLUE)]))
+    assert len(wm.robots) == 1 and wm.robots[0].history_len == 1
+
+
+def test_simple_alternative_clears_models_in_view():
+    cfg = WorldModelConfig(robot_model_mode="simple")
+    wm = WorldModel(TEAM_RED, config=cfg)
+    wm.update(0.0, ORIGIN, 1.0, percepts(ORIGIN, [(1.0, 0.0, TEAM_BLUE), (0.0, 1.0, TEAM_RED)], head_pan=0.0))
+    ids = {m.id for m in wm.robots}
+    assert len(ids) == 2
+    # The robot in view has moved: its old model at (1, 0) is cleared at once, with no time-to-live,
+    # and replaced by the new detection; the model at (0, 1), 90 deg off the camera axis, stays.
+    wm.update(DT, ORIGIN, 1.0, percepts(ORIGIN, [(1.05, 0.3, TEAM_BLUE)]))
+    positions = sorted(tuple(np.round(m.position, 3)) for m in wm.robots)
+    assert positions == [(0.0, 1.0), (1.05, 0.3)]
+    assert all(m.history_len == 1 and m.velocity is None for m in wm.robots)
+    wm.update(2 * DT, ORIGIN, 1.0, Percepts())
+    assert [tuple(np.round(m.position, 3)) for m in wm.robots] == [(0.0, 1.0)]
+    # The tracking mode keeps the undetected model for its ten lives.
+    wm2 = WorldModel(TEAM_RED)
+    wm2.update(0.0, ORIGIN, 1.0, percepts(ORIGIN, [(1.0, 0.0, TEAM_BLUE)]))
+    wm2.update(DT, ORIGIN, 1.0, Percepts())
+    assert len(wm2.robots) == 1
+
+
+def test_simple_alternative_models_time_out_out_of_view():
+    wm = WorldModel(TEAM_RED, config=WorldModelConfig(robot_model_mode="simple"))
+    wm.update(0.0, ORIGIN, 1.0, percepts(ORIGIN, [(1.0, 0.0, TEAM_BLUE)]))
+    away = Percepts(head_pan=math.radians(80))
+    wm.update(3.9, ORIGIN, 1.0, away)
+    assert len(wm.robots) == 1
+    wm.update(4.1, ORIGIN, 1.0, away)
+    assert wm.robots == []
+
+
+def test_view_wedge():
+    v = ViewWedge(math.radians(25))
+    v.set(1.0, 1.0, math.pi / 2)
+    assert v.contains(1.0, 2.0, 0.3, 1.2)
+    assert not v.contains(1.0, 0.0, 0.3, 1.2)  # behind
+    assert not v.contains(1.0, 1.2, 0.3, 1.2)  # too close
+    assert not v.contains(1.0, 2.3, 0.3, 1.2)  # too far
+    assert v.contains(1.0 + 0.4 * math.tan(math.radians(24)), 1.4, 0.3, 1.2)
+    assert not v.contains(1.0 + 0.4 * math.tan(math.radians(26)), 1.4, 0.3, 1.2)
+
+
+def test_config_is_validated():
+    with pytest.raises(ValueError, match="robot_model_mode"):
+        WorldModelConfig(robot_model_mode="fancy")
+    with pytest.raises(ValueError, match="ttl_frames"):
+        WorldModelConfig(ttl_frames=0)
+    with pytest.raises(ValueError, match="model_timeout"):
+        replace(WorldModelConfig(), model_timeout=float("nan"))
+    assert WorldModelConfig().modelled_radius == pytest.approx(0.3)
+    assert WorldModelConfig().match_distance == pytest.approx(0.6)
+
+
+def test_update_rejects_bad_input():
+    wm = WorldModel(TEAM_BLUE)
+    with pytest.raises(ValueError, match="finite"):
+        wm.update(0.0, (0.0, float("nan"), 0.0), 1.0, Percepts())
+    wm.update(1.0, ORIGIN, 1.0, Percepts())
+    with pytest.raises(ValueError, match="backwards"):
+        wm.update(0.5, ORIGIN, 1.0, Percepts())
+    wm.reset()
+    wm.update(0.5, ORIGIN, 1.0, Percepts())
+    with pytest.raises(ValueError, match="team"):
+        WorldModel(TEAM_UNKNOWN)
+
+
+# -- ball, teammates and the hierarchy ---------------------------------------------------------
+
+
+def ball_message(sender, time, ball_xy, age=0.1, velocity=(0.0, 0.0), std=0.05, pose=(-1.0, 1.0, 0.0), conf=0.9):
+    return TeamMessage(sender=sender, time=time, pose=pose, pose_confidence=conf,
+                       ball=BallReport(ball_xy, velocity, age, std))
+
+
+def test_roll_decelerates_and_stops_without_reversing():
+    x, y, vx, vy = roll(0.0, 0.0, 1.0, 0.0, 0.5, 0.5)
+    assert (x, vx) == pytest.approx((0.5 - 0.0625, 0.75))
+    x, y, vx, vy = roll(0.0, 0.0, 0.3, 0.4, 10.0, 0.5)  # stops after 1 s, 0.25 m along (0.6, 0.8)
+    assert (x, y, vx, vy) == pytest.approx((0.15, 0.2, 0.0, 0.0))
+
+
+def test_ball_filter_tracks_a_rolling_ball_and_predicts_it_to_rest():
+    rng = np.random.default_rng(1)
+    cfg = WorldModelConfig(ball_deceleration=0.5)
+    wm = WorldModel(TEAM_RED, config=cfg)
+    pose = (-1.0, 0.0, 0.0)
+    bx, by, bvx, bvy = -0.5, -0.3, 0.6, 0.3
+    for k in range(30):
+        t = k * DT
+        noisy = (bx + rng.normal(0, 0.01), by + rng.normal(0, 0.01))
+        wm.update(t, pose, 1.0, percepts(pose, ball=noisy))
+        bx, by, bvx, bvy = roll(bx, by, bvx, bvy, DT, 0.5)
+    b = wm.ball
+    assert b.source == Source.VISION and b.age == 0.0
+    np.testing.assert_allclose(b.velocity, (bvx, bvy), atol=0.05)
+    assert b.uncertainty < 0.05  # below the 6.5 cm std of one measurement at this range
+    # Look away: the filter rolls the ball on and brings it to rest where the truth stops.
+    look_away = Percepts(head_pan=math.radians(88))
+    t = 30 * DT
+    for _ in range(90):
+        wm.update(t, pose, 1.0, look_away)
+        t += DT
+    bx, by, _, _ = roll(bx, by, bvx, bvy, 10.0, 0.5)
+    assert b.source == Source.MEMORY and b.valid
+    np.testing.assert_allclose(b.position, (bx, by), atol=0.08)
+    np.testing.assert_allclose(b.velocity, (0.0, 0.0), atol=1e-12)
+    assert b.uncertainty > 0.1  # it has not been seen for 3 s
+
+
+def test_ball_seen_in_a_new_place_restarts_the_track():
+    wm = WorldModel(TEAM_RED)
+    for k in range(10):
+        wm.update(k * DT, ORIGIN, 1.0, percepts(ORIGIN, ball=(1.0, 0.0)))
+    wm.update(10 * DT, ORIGIN, 1.0, percepts(ORIGIN, ball=(1.5, 0.6)))
+    np.testing.assert_allclose(wm.ball.position, (1.5, 0.6), atol=1e-9)
+
+
+def test_teammate_ball_report_is_used_when_the_own_ball_is_not_seen():
+    wm = WorldModel(TEAM_RED, robot_id=1)
+    wm.update(0.0, ORIGIN, 1.0, Percepts(), [ball_message(2, 0.0, (2.0, -1.0))])
+    assert wm.own_ball_estimate() is None
+    best = wm.best_ball()
+    assert best is not None and best.source == Source.TEAMMATE and best.sender == 2
+    np.testing.assert_allclose(best.position, (2.0, -1.0))
+    assert best.age == pytest.approx(0.1)
+    # The report ages with the receiver's clock, and is dropped past teammate_max_age.
+    wm.update(1.0, ORIGIN, 1.0, Percepts())
+    assert wm.best_ball().age == pytest.approx(1.1)
+    wm.update(2.0, ORIGIN, 1.0, Percepts())
+    assert wm.best_ball() is None
+
+
+def test_own_vision_wins_over_a_teammate_report_when_the_ball_is_seen():
+    wm = WorldModel(TEAM_RED, robot_id=1)
+    msg = ball_message(2, 0.0, (2.0, -1.0), age=0.0, std=0.01, conf=1.0)
+    wm.update(0.0, ORIGIN, 1.0, percepts(ORIGIN, ball=(1.0, 0.2)), [msg])
+    best = wm.best_ball()
+    assert best.source == Source.VISION
+    np.testing.assert_allclose(best.position, (1.0, 0.2))
+    assert len(wm.ball_estimates()) == 2
+
+
+def test_newer_teammate_report_beats_own_old_memory_and_older_one_does_not():
+    wm = WorldModel(TEAM_RED, robot_id=0)
+    wm.update(0.0, ORIGIN, 1.0, percepts(ORIGIN, ball=(1.0, 0.0)))
+    away = Percepts(head_pan=math.radians(88))
+    wm.update(1.0, ORIGIN, 1.0, away, [ball_message(3, 0.2, (0.5, 0.5), age=0.5)])  # seen at -0.3: older
+    assert wm.best_ball().source == Source.MEMORY
+    wm.update(1.2, ORIGIN, 1.0, away, [ball_message(3, 1.1, (0.5, 0.5), age=0.0)])  # seen at 1.1: newer
+    best = wm.best_ball()
+    assert best.source == Source.TEAMMATE and best.age == pytest.approx(0.1)
+
+
+def test_teammate_ball_report_is_rolled_forward_to_now():
+    wm = WorldModel(TEAM_RED, config=WorldModelConfig(ball_deceleration=0.5))
+    wm.update(0.5, ORIGIN, 1.0, Percepts(), [ball_message(2, 0.0, (0.0, 0.0), velocity=(1.0, 0.0), age=0.0)])
+    np.testing.assert_allclose(wm.best_ball().position, (0.5 - 0.0625, 0.0))
+
+
+def test_echoed_own_message_and_late_older_messages_are_ignored():
+    wm = WorldModel(TEAM_RED, robot_id=2)
+    wm.update(0.0, ORIGIN, 1.0, Percepts(), [ball_message(2, 0.0, (1.0, 1.0))])
+    assert wm.best_ball() is None
+    wm.update(0.1, ORIGIN, 1.0, Percepts(), [ball_message(3, 0.1, (1.0, 1.0))])
+    wm.update(0.2, ORIGIN, 1.0, Percepts(), [ball_message(3, 0.05, (-1.0, -1.0))])
+    np.testing.assert_allclose(wm.best_ball().position, (1.0, 1.0))
+
+
+def test_ball_in_view_but_unseen_is_dropped_after_the_lost_frames():
+    cfg = WorldModelConfig(ball_lost_frames=15)
+    wm = WorldModel(TEAM_RED, config=cfg)
+    wm.update(0.0, ORIGIN, 1.0, percepts(ORIGIN, ball=(1.0, 0.0)))
+    for k in range(1, 15):
+        wm.update(k * DT, ORIGIN, 1.0, Percepts())
+        assert wm.ball.valid
+    wm.update(15 * DT, ORIGIN, 1.0, Percepts())
+    assert not wm.ball.valid and wm.best_ball() is None
+
+
+def test_ball_occluded_by_the_robot_now_standing_where_it_was_last_seen():
+    wm = WorldModel(TEAM_RED)
+    ball = (1.0, 0.0)
+    # A blue robot walks up to the ball and stands on it; the ball disappears under it.
+    for k in range(10):
+        robot = (1.0, 0.6 - 0.06 * k, TEAM_BLUE)
+        wm.update(k * DT, ORIGIN, 1.0, percepts(ORIGIN, [robot], ball=ball))
+        assert wm.ball_occluded_by() is None  # the ball is seen
+    for k in range(10, 40):
+        wm.update(k * DT, ORIGIN, 1.0, percepts(ORIGIN, [(1.0, 0.05, TEAM_BLUE)]))
+    occluder = wm.ball_occluded_by()
+    assert occluder is not None and occluder is wm.robots[0] and occluder.team == TEAM_BLUE
+    assert wm.ball.valid  # occluded, not lost: the memory stays
+    np.testing.assert_allclose(wm.ball.last_seen_position, ball, atol=1e-3)
+    # Nobody where the ball was: no occluder.
+    wm2 = WorldModel(TEAM_RED)
+    wm2.update(0.0, ORIGIN, 1.0, percepts(ORIGIN, [(1.0, 0.8, TEAM_BLUE)], ball=ball))
+    wm2.update(DT, ORIGIN, 1.0, percepts(ORIGIN, [(1.0, 0.8, TEAM_BLUE)]))
+    assert wm2.ball_occluded_by() is None
+
+
+def test_robot_estimates_merge_own_models_with_teammates_reports():
+    wm = WorldModel(TEAM_RED, robot_id=0)
+    msg = TeamMessage(
+        sender=1, time=0.0, pose=(-1.0, 1.0, 0.0), pose_confidence=1.0,
+        robots=(RobotReport((1.02, 0.0), (0.1, 0.0), TEAM_BLUE, 0.0),  # the robot this one sees too
+                RobotReport((2.0, -1.0), None, TEAM_BLUE, 0.2),  # one only the teammate sees
+                RobotReport((0.05, 0.0), None, TEAM_RED, 0.0)),  # this robot, as the teammate sees it
+    )
+    wm.update(0.0, ORIGIN, 1.0, percepts(ORIGIN, [(1.0, 0.0, TEAM_BLUE)]), [msg])
+    est = wm.robot_estimates()
+    by_source = sorted((e.source, round(float(e.position[0]), 2)) for e in est)
+    assert by_source == [(Source.VISION, 1.0), (Source.TEAMMATE, -1.0), (Source.TEAMMATE, 2.0)]
+    assert len(wm.robot_estimates(include_reports=False)) == 1
+    mates = wm.teammates()
+    assert list(mates) == [1] and tuple(mates[1].pose) == (-1.0, 1.0, 0.0)
+
+
+def test_teammate_report_replaces_own_old_memory_of_a_robot():
+    wm = WorldModel(TEAM_RED, robot_id=0)
+    wm.update(0.0, ORIGIN, 1.0, percepts(ORIGIN, [(1.0, 0.0, TEAM_BLUE)]))
+    away = Percepts(head_pan=math.radians(80))
+    msg = TeamMessage(sender=1, time=1.9, pose=(-1.0, 1.0, 0.0), pose_confidence=1.0,
+                      robots=(RobotReport((1.2, 0.1), None, TEAM_BLUE, 0.0),))
+    wm.update(2.0, ORIGIN, 1.0, away, [msg])
+    est = [e for e in wm.robot_estimates() if e.team == TEAM_BLUE]
+    assert len(est) == 1 and est[0].source == Source.TEAMMATE
+    np.testing.assert_allclose(est[0].position, (1.2, 0.1))
+
+
+def test_nearest_opponent_in_the_corridor_ahead():
+    wm = WorldModel(TEAM_RED)
+    robots = [(0.8, 0.4, TEAM_BLUE), (1.0, 0.05, TEAM_RED), (1.1, -0.1, TEAM_BLUE), (0.5, 0.0, TEAM_UNKNOWN)]
+    wm.update(0.0, ORIGIN, 1.0, percepts(ORIGIN, robots))
+    e = wm.nearest_opponent_ahead(1.5, 0.3, include_unknown=False)
+    np.testing.assert_allclose(e.position, (1.1, -0.1), atol=1e-9)
+    e = wm.nearest_opponent_ahead(1.5, 0.3)
+    np.testing.assert_allclose(e.position, (0.5, 0.0), atol=1e-9)
+    assert wm.nearest_in_corridor(1.5, 0.3, teams=(TEAM_RED,)).team == TEAM_RED
+    assert wm.nearest_in_corridor(1.5, 0.3, heading=math.pi) is None
+    assert wm.nearest_opponent_ahead(1.0, 0.3, include_unknown=False) is None
+
+
+def test_message_from_the_world_model_round_trips_into_a_teammate():
+    a = WorldModel(TEAM_BLUE, robot_id=0)
+    for k in range(12):
+        a.update(k * DT, ORIGIN, 0.8, percepts(ORIGIN, [(1.0, -0.2 + 0.2 * k * DT, TEAM_RED)], ball=(0.7, 0.1)))
+    msg = a.to_message(role=2, intent=1, comm=(0.5, -0.25))
+    data = encode(msg)
+    assert len(data) <= 128
+    b = WorldModel(TEAM_BLUE, robot_id=1)
+    b.update(12 * DT, (-1.0, 0.0, 0.0), 1.0, Percepts(head_pan=math.radians(80)), [decode(data)])
+    best = b.best_ball()
+    assert best.source == Source.TEAMMATE
+    np.testing.assert_allclose(best.position, (0.7, 0.1), atol=0.01)
+    mate = b.teammates()[0]
+    assert (mate.role, mate.intent, mate.comm) == (2, 1, (0.5, -0.25))
+    reported = [e for e in b.robot_estimates() if e.team == TEAM_RED]
+    assert len(reported) == 1 and reported[0].velocity is not None
+    np.testing.assert_allclose(reported[0].velocity, (0.0, 0.2), atol=0.01)
