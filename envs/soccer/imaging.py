@@ -92,9 +92,13 @@ class Scene:
         robots: ``(m, 6)`` active robots ``x, y, cos, sin, half_length, half_width``.
         teams: ``(m,)`` team of each active robot. cam_self: ``(n,)`` own robot index or -1.
         ball: ``(4,)`` ``x, y, z, r`` (``r = 0``: no ball).
-        boxes, box_col, box_grp: Goal parts, their colours and goal indices. n_goals: Goal count.
+        boxes, box_col: Goal parts (posts, crossbar, sides, back) and their colours.
         cyls, cyl_cols: Beacons and their band colours.
-        segs: Line segments. bboxes: Per-camera image boxes of the objects.
+        segs: Line segments.
+        bboxes: ``(n, o, 4)`` per-camera image boxes of the objects, numbered ball (0), goal
+            boxes, beacons, robots.
+        vis_idx: ``(n, o)`` per camera, ascending numbers of the objects whose box meets the
+            image, padded with -1. n_vis: ``(n,)`` how many.
         config: The imaging config used.
     """
 
@@ -107,12 +111,12 @@ class Scene:
     ball: np.ndarray
     boxes: np.ndarray
     box_col: np.ndarray
-    box_grp: np.ndarray
-    n_goals: int
     cyls: np.ndarray
     cyl_cols: np.ndarray
     segs: np.ndarray
     bboxes: np.ndarray
+    vis_idx: np.ndarray
+    n_vis: np.ndarray
     config: ImagingConfig
 
     @property
@@ -123,8 +127,8 @@ class Scene:
     def kernel_args(self) -> tuple:
         """The scene arrays in the kernels' argument order (after the pixel arrays)."""
         return (self.origins, self.rotations, self.params, self.robots, self.teams, self.cam_self,
-                self.ball, self.boxes, self.box_col, self.box_grp, self.n_goals, self.cyls,
-                self.cyl_cols, self.segs, self.bboxes)
+                self.ball, self.boxes, self.box_col, self.cyls, self.cyl_cols, self.segs, self.bboxes,
+                self.vis_idx, self.n_vis)
 
 
 def _static_geometry(fs: FieldSpec, cfg: ImagingConfig) -> tuple[np.ndarray, ...]:
@@ -241,8 +245,8 @@ def build_scene(poses: np.ndarray, teams: np.ndarray, head_pans: np.ndarray, act
     else:
         bx, by = np.asarray(ball, dtype=np.float64).reshape(2)
         ball_arr = np.array([bx, by, field_spec.ball_radius, field_spec.ball_radius])
-    boxes, box_col, box_grp, n_goals, cyls, cyl_cols = _static_geometry(field_spec, cfg)
-    # Object bounding boxes: robots (footprint + shadow margin), ball, goals, beacons.
+    boxes, box_col, _, _, cyls, cyl_cols = _static_geometry(field_spec, cfg)
+    # Object bounding boxes: ball, goal boxes, beacons, robots (footprint + shadow margin).
     m = len(idx)
     ext = np.hypot(hl + cfg.shadow_margin, hw + cfg.shadow_margin)  # rotation-proof half extent
     rc = _box_corners(robots[:, 0] - ext, robots[:, 0] + ext, robots[:, 1] - ext, robots[:, 1] + ext,
@@ -250,17 +254,24 @@ def build_scene(poses: np.ndarray, teams: np.ndarray, head_pans: np.ndarray, act
     r = ball_arr[3]
     bc = _box_corners(*(np.array([v]) for v in (ball_arr[0] - r, ball_arr[0] + r, ball_arr[1] - r,
                                                    ball_arr[1] + r, 0.0, 2 * r)))
-    gc = []
-    for g in range(n_goals):
-        b = boxes[box_grp == g]
-        gc.append(_box_corners(b[:, 0].min(), b[:, 1].max(), b[:, 2].min(), b[:, 3].max(),
-                               b[:, 4].min(), b[:, 5].max()))
+    gc = _box_corners(boxes[:, 0], boxes[:, 1], boxes[:, 2], boxes[:, 3], boxes[:, 4], boxes[:, 5])
     top = field_spec.beacon_white_height + 2 * field_spec.beacon_band_height
     cc = _box_corners(cyls[:, 0] - cyls[:, 2], cyls[:, 0] + cyls[:, 2], cyls[:, 1] - cyls[:, 2],
                       cyls[:, 1] + cyls[:, 2], np.zeros(len(cyls)), np.full(len(cyls), top))
-    corners = np.concatenate([rc.reshape(-1, 8, 3), bc.reshape(-1, 8, 3),
-                              np.stack(gc).reshape(-1, 8, 3), cc.reshape(-1, 8, 3)])
+    corners = np.concatenate([bc.reshape(-1, 8, 3), gc.reshape(-1, 8, 3), cc.reshape(-1, 8, 3),
+                              rc.reshape(-1, 8, 3)])
     bboxes = _project_bboxes(cam, origins, rots, corners)
+    # Objects whose box meets the image, per camera, in ascending order (the kernel's tie rule).
+    meets = ((bboxes[..., 0] <= cam.image_width) & (bboxes[..., 1] >= -1.0)
+             & (bboxes[..., 2] <= cam.image_height) & (bboxes[..., 3] >= -1.0))
+    if ball is None:
+        meets[:, 0] = False
+    # A camera sits inside its own robot's box and never sees it.
+    own = np.flatnonzero(cam_self >= 0)
+    meets[own, 1 + len(boxes) + len(cyls) + cam_self[own]] = False
+    n_vis = meets.sum(axis=1).astype(np.int64)
+    order = np.argsort(~meets, axis=1, kind="stable")
+    vis_idx = np.where(np.arange(meets.shape[1])[None] < n_vis[:, None], order, -1).astype(np.int64)
     params = np.zeros(K.N_PARAMS)
     params[K.P_FX], params[K.P_FY], params[K.P_CX], params[K.P_CY] = cam.fx, cam.fy, cam.cx, cam.cy
     params[K.P_CARPET_HL] = field_spec.carpet_half_length
@@ -278,7 +289,7 @@ def build_scene(poses: np.ndarray, teams: np.ndarray, head_pans: np.ndarray, act
     params[K.P_BEACON_Z2] = top
     params[K.P_BACKGROUND], params[K.P_OFF_CARPET] = cfg.background, cfg.off_carpet
     return Scene(origins, rots, params, np.ascontiguousarray(robots), teams[idx].copy(), cam_self, ball_arr,
-                 boxes, box_col, box_grp, n_goals, cyls, cyl_cols, field_spec.line_segments(), bboxes, cfg)
+                 boxes, box_col, cyls, cyl_cols, field_spec.line_segments(), bboxes, vis_idx, n_vis, cfg)
 
 
 # -- the numpy reference -------------------------------------------------------------------------------
@@ -312,8 +323,9 @@ def render_reference(us: np.ndarray, vs: np.ndarray, scene: Scene) -> np.ndarray
     The same arithmetic as the numba kernel, vectorized over all rays: the slow, readable
     definition of the image that the kernel is tested against.
     """
-    (origins, rots, prm, robots, teams, cam_self, ball, boxes, box_col, box_grp, n_goals, cyls,
-     cyl_cols, segs, bboxes) = scene.kernel_args()
+    (origins, rots, prm, robots, teams, cam_self, ball, boxes, box_col, cyls, cyl_cols, segs, bboxes,
+     _, _) = scene.kernel_args()
+    o_box, o_cyl, o_rob = 1, 1 + len(boxes), 1 + len(boxes) + len(cyls)
     n, npx = us.shape
     m = len(robots)
     u = us.astype(np.float64)
@@ -342,7 +354,7 @@ def render_reference(us: np.ndarray, vs: np.ndarray, scene: Scene) -> np.ndarray
             cq = qx * qx + qy * qy + qz * qz - ball[3] * ball[3]
             disc = bq * bq - aq * cq
             t = (-bq - np.sqrt(np.maximum(disc, 0.0))) / aq
-            hit = inbox(m) & (disc >= 0.0) & (t > 0.0) & (t < best)
+            hit = inbox(0) & (disc >= 0.0) & (t > 0.0) & (t < best)
             best = np.where(hit, t, best)
             colour = np.where(hit, K.C_ORANGE, colour)
             ground &= ~hit
@@ -355,7 +367,7 @@ def render_reference(us: np.ndarray, vs: np.ndarray, scene: Scene) -> np.ndarray
                 tn = np.where(t1 > tn, t1, tn)
                 tf = np.where(t2 < tf, t2, tf)
                 miss |= mz
-            hit = inbox(m + 1 + box_grp[k]) & ~miss & (tn <= tf) & (tn > 0.0) & (tn < best)
+            hit = inbox(o_box + k) & ~miss & (tn <= tf) & (tn > 0.0) & (tn < best)
             best = np.where(hit, tn, best)
             colour = np.where(hit, box_col[k], colour)
             ground &= ~hit
@@ -367,7 +379,7 @@ def render_reference(us: np.ndarray, vs: np.ndarray, scene: Scene) -> np.ndarray
             disc = bq * bq - aq * cq
             t = (-bq - np.sqrt(np.maximum(disc, 0.0))) / aq
             z = oz + t * dz
-            hit = (inbox(m + 1 + n_goals + k) & (aq > 0.0) & (disc >= 0.0) & (t > 0.0) & (t < best)
+            hit = (inbox(o_cyl + k) & (aq > 0.0) & (disc >= 0.0) & (t > 0.0) & (t < best)
                    & (z >= 0.0) & (z <= prm[K.P_BEACON_Z2]))
             c = np.where(z < prm[K.P_BEACON_Z0], cyl_cols[k, 0],
                          np.where(z < prm[K.P_BEACON_Z1], cyl_cols[k, 1], cyl_cols[k, 2]))
@@ -391,7 +403,7 @@ def render_reference(us: np.ndarray, vs: np.ndarray, scene: Scene) -> np.ndarray
                 face = np.where(upd, ax, face)
                 tf = np.where(t2 < tf, t2, tf)
                 miss |= mz
-            hit = ((cam_self != j)[:, None] & inbox(j) & ~miss & (tn <= tf) & (tn > 0.0) & (tn < best))
+            hit = ((cam_self != j)[:, None] & inbox(o_rob + j) & ~miss & (tn <= tf) & (tn > 0.0) & (tn < best))
             lx, ly, z = lox + tn * ldx, loy + tn * ldy, oz + tn * dz
             band = ((prm[K.P_UNI_Z0] <= z) & (z <= prm[K.P_UNI_Z1])
                     & (((face == 0) & (np.abs(ly) <= prm[K.P_UNI_FRAC] * hw))
@@ -415,7 +427,7 @@ def render_reference(us: np.ndarray, vs: np.ndarray, scene: Scene) -> np.ndarray
         for j in range(m):
             c, s = robots[j, 2], robots[j, 3]
             rx, ry = gx - robots[j, 0], gy - robots[j, 1]
-            shadow |= ((cam_self != j)[:, None] & inbox(j)
+            shadow |= ((cam_self != j)[:, None] & inbox(o_rob + j)
                        & (np.abs(c * rx + s * ry) <= robots[j, 4] + prm[K.P_SHADOW])
                        & (np.abs(-s * rx + c * ry) <= robots[j, 5] + prm[K.P_SHADOW]))
         hlw = prm[K.P_HALF_LINE]
@@ -529,7 +541,8 @@ class Imager:
         sub = Scene(**{**scene.__dict__, "origins": scene.origins[index:index + 1],
                        "rotations": scene.rotations[index:index + 1],
                        "cam_self": scene.cam_self[index:index + 1],
-                       "bboxes": scene.bboxes[index:index + 1]})
+                       "bboxes": scene.bboxes[index:index + 1],
+                       "vis_idx": scene.vis_idx[index:index + 1], "n_vis": scene.n_vis[index:index + 1]})
         return _render(uu[None].astype(np.int32), vv[None].astype(np.int32), sub, None,
                        backend or self.config.backend)[0]
 

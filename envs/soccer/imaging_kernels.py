@@ -28,7 +28,7 @@ N_PARAMS = 21
 C_GREEN, C_WHITE, C_ORANGE, C_RED, C_BLUE, C_BLACK = 1, 2, 3, 7, 8, 9
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def blue_is_black(lx: float, ly: float, z: float, cell: float, frac: float) -> bool:
     """Whether a point of a dark-blue uniform classifies black: a fixed hash of its surface cell."""
     ix = np.int64(math.floor(lx / cell))
@@ -39,10 +39,25 @@ def blue_is_black(lx: float, ly: float, z: float, cell: float, frac: float) -> b
     return h < np.int64(frac * 1024.0)
 
 
+@njit(cache=True)
+def inbox(bboxes, i: int, k: int, u: float, v: float) -> bool:
+    """Whether pixel (u, v) lies in object k's image box for camera i.
+
+    Indexing, not slicing, because array views in a hot loop cost reference counting; and a
+    plain function (LLVM inlines it) rather than numba's IR inlining, which measured 6x slower.
+    """
+    if bboxes[i, k, 0] > u or u > bboxes[i, k, 1]:
+        return False
+    return bboxes[i, k, 2] <= v and v <= bboxes[i, k, 3]
+
+
 @njit(cache=True, error_model="numpy")
 def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, boxes, box_col,
-                  box_grp, n_goals, cyls, cyl_cols, segs, bboxes, out):  # pragma: no cover - compiled
+                  cyls, cyl_cols, segs, bboxes, vis_idx, n_vis, out):  # pragma: no cover - compiled
     """Fill ``out[i, p]`` with the symbolic colour seen by camera ``i`` through pixel ``p``.
+
+    Objects are numbered ball (0), goal boxes (1..k), beacons (k+1..k+b), robots (k+b+1..);
+    on equal distances the lower number wins, as in the numpy reference.
 
     Args:
         us, vs: ``(n, P)`` int32 pixel columns/rows; ``us < 0`` marks a sample outside the image.
@@ -51,18 +66,20 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
         robots: ``(m, 6)`` active robots ``x, y, cos, sin, half_length, half_width``.
         teams: ``(m,)`` 0 red, 1 blue. cam_self: ``(n,)`` index of each camera's own robot or -1.
         ball: ``(4,)`` ``x, y, z, r``; ``r <= 0`` means no ball.
-        boxes: ``(k, 6)`` goal parts ``xmin, xmax, ymin, ymax, zmin, zmax``; box_col: their colours;
-            box_grp: their goal index. n_goals: number of goals.
+        boxes: ``(k, 6)`` goal parts ``xmin, xmax, ymin, ymax, zmin, zmax``; box_col: colours.
         cyls: ``(b, 3)`` beacons ``x, y, r``; cyl_cols: ``(b, 3)`` white, bottom, top colours.
-        segs: ``(s, 4)`` line segments. bboxes: ``(n, m + 1 + n_goals + b, 4)`` per-camera image
-            boxes ``umin, umax, vmin, vmax`` of robots, ball, goals, beacons.
+        segs: ``(s, 4)`` line segments.
+        bboxes: ``(n, 1 + k + b + m, 4)`` per-camera image boxes ``umin, umax, vmin, vmax``.
+        vis_idx: ``(n, 1 + k + b + m)`` per camera, the ascending numbers of the objects whose
+            box meets the image (padding after ``n_vis[i]``). n_vis: ``(n,)`` their count.
         out: ``(n, P)`` uint8 output.
     """
     n, npx = us.shape
-    m = robots.shape[0]
-    nb = cyls.shape[0]
     nk = boxes.shape[0]
+    nb = cyls.shape[0]
     ns = segs.shape[0]
+    o_cyl = 1 + nk
+    o_rob = 1 + nk + nb
     fx = params[P_FX]
     fy = params[P_FY]
     cx = params[P_CX]
@@ -78,7 +95,17 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
         ox = origins[i, 0]
         oy = origins[i, 1]
         oz = origins[i, 2]
+        r00 = rots[i, 0, 0]
+        r01 = rots[i, 0, 1]
+        r02 = rots[i, 0, 2]
+        r10 = rots[i, 1, 0]
+        r11 = rots[i, 1, 1]
+        r12 = rots[i, 1, 2]
+        r20 = rots[i, 2, 0]
+        r21 = rots[i, 2, 1]
+        r22 = rots[i, 2, 2]
         me = cam_self[i]
+        nv = n_vis[i]
         for p in range(npx):
             ui = us[i, p]
             if ui < 0:
@@ -88,19 +115,22 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
             v = float(vs[i, p])
             a = (cx - u) / fx
             b = (cy - v) / fy
-            dx = rots[i, 0, 0] + rots[i, 0, 1] * a + rots[i, 0, 2] * b
-            dy = rots[i, 1, 0] + rots[i, 1, 1] * a + rots[i, 1, 2] * b
-            dz = rots[i, 2, 0] + rots[i, 2, 1] * a + rots[i, 2, 2] * b
+            dx = r00 + r01 * a + r02 * b
+            dy = r10 + r11 * a + r12 * b
+            dz = r20 + r21 * a + r22 * b
             best = inf
             colour = np.int64(params[P_BACKGROUND])
             ground = False
             if dz < 0.0:
                 best = -oz / dz
                 ground = True
-            # Ball.
-            if br > 0.0:
-                bb = bboxes[i, m]
-                if bb[0] <= u <= bb[1] and bb[2] <= v <= bb[3]:
+            for q in range(nv):
+                obj = vis_idx[i, q]
+                if not inbox(bboxes, i, obj, u, v):
+                    continue
+                if obj == 0:
+                    if br <= 0.0:
+                        continue
                     qx = ox - ball[0]
                     qy = oy - ball[1]
                     qz = oz - ball[2]
@@ -114,117 +144,108 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
                             best = t
                             colour = C_ORANGE
                             ground = False
-            # Goals: axis-aligned boxes.
-            for k in range(nk):
-                bb = bboxes[i, m + 1 + box_grp[k]]
-                if not (bb[0] <= u <= bb[1] and bb[2] <= v <= bb[3]):
-                    continue
-                tn = -inf
-                tf = inf
-                hit = True
-                for ax in range(3):
-                    o = ox if ax == 0 else (oy if ax == 1 else oz)
-                    d = dx if ax == 0 else (dy if ax == 1 else dz)
-                    lo = boxes[k, 2 * ax]
-                    hi = boxes[k, 2 * ax + 1]
-                    if d == 0.0:
-                        if o < lo or o > hi:
-                            hit = False
-                    else:
-                        t1 = (lo - o) / d
-                        t2 = (hi - o) / d
-                        if t1 > t2:
-                            t1, t2 = t2, t1
-                        if t1 > tn:
-                            tn = t1
-                        if t2 < tf:
-                            tf = t2
-                if hit and tn <= tf and tn > 0.0 and tn < best:
-                    best = tn
-                    colour = box_col[k]
-                    ground = False
-            # Beacons: vertical cylinders with a white base and two bands.
-            for k in range(nb):
-                bb = bboxes[i, m + 1 + n_goals + k]
-                if not (bb[0] <= u <= bb[1] and bb[2] <= v <= bb[3]):
-                    continue
-                qx = ox - cyls[k, 0]
-                qy = oy - cyls[k, 1]
-                aq = dx * dx + dy * dy
-                bq = qx * dx + qy * dy
-                cq = qx * qx + qy * qy - cyls[k, 2] * cyls[k, 2]
-                disc = bq * bq - aq * cq
-                if aq > 0.0 and disc >= 0.0:
-                    t = (-bq - math.sqrt(disc)) / aq
-                    if t > 0.0 and t < best:
-                        z = oz + t * dz
-                        if z >= 0.0 and z <= params[P_BEACON_Z2]:
-                            best = t
-                            ground = False
-                            if z < params[P_BEACON_Z0]:
-                                colour = cyl_cols[k, 0]
-                            elif z < params[P_BEACON_Z1]:
-                                colour = cyl_cols[k, 1]
-                            else:
-                                colour = cyl_cols[k, 2]
-            # Other robots: boxes in their own frames.
-            for j in range(m):
-                if j == me:
-                    continue
-                bb = bboxes[i, j]
-                if not (bb[0] <= u <= bb[1] and bb[2] <= v <= bb[3]):
-                    continue
-                c = robots[j, 2]
-                s = robots[j, 3]
-                hl = robots[j, 4]
-                hw = robots[j, 5]
-                rx = ox - robots[j, 0]
-                ry = oy - robots[j, 1]
-                lox = c * rx + s * ry
-                loy = -s * rx + c * ry
-                ldx = c * dx + s * dy
-                ldy = -s * dx + c * dy
-                tn = -inf
-                tf = inf
-                face = -1
-                hit = True
-                for ax in range(3):
-                    o = lox if ax == 0 else (loy if ax == 1 else oz)
-                    d = ldx if ax == 0 else (ldy if ax == 1 else dz)
-                    lo = -hl if ax == 0 else (-hw if ax == 1 else 0.0)
-                    hi = hl if ax == 0 else (hw if ax == 1 else rh)
-                    if d == 0.0:
-                        if o < lo or o > hi:
-                            hit = False
-                    else:
-                        t1 = (lo - o) / d
-                        t2 = (hi - o) / d
-                        if t1 > t2:
-                            t1, t2 = t2, t1
-                        if t1 > tn:
-                            tn = t1
-                            face = ax
-                        if t2 < tf:
-                            tf = t2
-                if hit and tn <= tf and tn > 0.0 and tn < best:
-                    best = tn
-                    ground = False
-                    lx = lox + tn * ldx
-                    ly = loy + tn * ldy
-                    z = oz + tn * dz
-                    if z < params[P_LEG_H]:
-                        colour = C_BLACK
-                    elif (params[P_UNI_Z0] <= z <= params[P_UNI_Z1]
-                          and ((face == 0 and abs(ly) <= params[P_UNI_FRAC] * hw)
-                               or (face == 1 and abs(lx) <= params[P_UNI_FRAC] * hl))):
-                        if teams[j] == 0:
-                            colour = C_RED
-                        elif blue_is_black(lx, ly, z, params[P_BLUE_CELL], params[P_BLUE_BLACK]):
-                            colour = C_BLACK
+                elif obj < o_cyl:
+                    k = obj - 1
+                    tn = -inf
+                    tf = inf
+                    hit = True
+                    for ax in range(3):
+                        o = ox if ax == 0 else (oy if ax == 1 else oz)
+                        d = dx if ax == 0 else (dy if ax == 1 else dz)
+                        lo = boxes[k, 2 * ax]
+                        hi = boxes[k, 2 * ax + 1]
+                        if d == 0.0:
+                            if o < lo or o > hi:
+                                hit = False
                         else:
-                            colour = C_BLUE
-                    else:
-                        colour = C_WHITE
+                            t1 = (lo - o) / d
+                            t2 = (hi - o) / d
+                            if t1 > t2:
+                                t1, t2 = t2, t1
+                            if t1 > tn:
+                                tn = t1
+                            if t2 < tf:
+                                tf = t2
+                    if hit and tn <= tf and tn > 0.0 and tn < best:
+                        best = tn
+                        colour = box_col[k]
+                        ground = False
+                elif obj < o_rob:
+                    k = obj - o_cyl
+                    qx = ox - cyls[k, 0]
+                    qy = oy - cyls[k, 1]
+                    aq = dx * dx + dy * dy
+                    bq = qx * dx + qy * dy
+                    cq = qx * qx + qy * qy - cyls[k, 2] * cyls[k, 2]
+                    disc = bq * bq - aq * cq
+                    if aq > 0.0 and disc >= 0.0:
+                        t = (-bq - math.sqrt(disc)) / aq
+                        if t > 0.0 and t < best:
+                            z = oz + t * dz
+                            if z >= 0.0 and z <= params[P_BEACON_Z2]:
+                                best = t
+                                ground = False
+                                if z < params[P_BEACON_Z0]:
+                                    colour = cyl_cols[k, 0]
+                                elif z < params[P_BEACON_Z1]:
+                                    colour = cyl_cols[k, 1]
+                                else:
+                                    colour = cyl_cols[k, 2]
+                else:
+                    j = obj - o_rob
+                    if j == me:
+                        continue
+                    c = robots[j, 2]
+                    s = robots[j, 3]
+                    hl = robots[j, 4]
+                    hw = robots[j, 5]
+                    rx = ox - robots[j, 0]
+                    ry = oy - robots[j, 1]
+                    lox = c * rx + s * ry
+                    loy = -s * rx + c * ry
+                    ldx = c * dx + s * dy
+                    ldy = -s * dx + c * dy
+                    tn = -inf
+                    tf = inf
+                    face = -1
+                    hit = True
+                    for ax in range(3):
+                        o = lox if ax == 0 else (loy if ax == 1 else oz)
+                        d = ldx if ax == 0 else (ldy if ax == 1 else dz)
+                        lo = -hl if ax == 0 else (-hw if ax == 1 else 0.0)
+                        hi = hl if ax == 0 else (hw if ax == 1 else rh)
+                        if d == 0.0:
+                            if o < lo or o > hi:
+                                hit = False
+                        else:
+                            t1 = (lo - o) / d
+                            t2 = (hi - o) / d
+                            if t1 > t2:
+                                t1, t2 = t2, t1
+                            if t1 > tn:
+                                tn = t1
+                                face = ax
+                            if t2 < tf:
+                                tf = t2
+                    if hit and tn <= tf and tn > 0.0 and tn < best:
+                        best = tn
+                        ground = False
+                        lx = lox + tn * ldx
+                        ly = loy + tn * ldy
+                        z = oz + tn * dz
+                        if z < params[P_LEG_H]:
+                            colour = C_BLACK
+                        elif (params[P_UNI_Z0] <= z <= params[P_UNI_Z1]
+                              and ((face == 0 and abs(ly) <= params[P_UNI_FRAC] * hw)
+                                   or (face == 1 and abs(lx) <= params[P_UNI_FRAC] * hl))):
+                            if teams[j] == 0:
+                                colour = C_RED
+                            elif blue_is_black(lx, ly, z, params[P_BLUE_CELL], params[P_BLUE_BLACK]):
+                                colour = C_BLACK
+                            else:
+                                colour = C_BLUE
+                        else:
+                            colour = C_WHITE
             if ground:
                 gx = ox + best * dx
                 gy = oy + best * dy
@@ -233,11 +254,10 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
                 else:
                     colour = C_GREEN
                     shadow = False
-                    for j in range(m):
-                        if j == me:
-                            continue
-                        bb = bboxes[i, j]
-                        if not (bb[0] <= u <= bb[1] and bb[2] <= v <= bb[3]):
+                    for q in range(nv):
+                        obj = vis_idx[i, q]
+                        j = obj - o_rob
+                        if j < 0 or j == me or not inbox(bboxes, i, obj, u, v):
                             continue
                         c = robots[j, 2]
                         s = robots[j, 3]
