@@ -16,7 +16,7 @@ for one robot. Each frame:
 5. the estimate is the weighted mean (circular in heading) with its covariance and a confidence.
 
 Randomness comes only from one ``numpy.random.Generator`` per robot, consumed in a fixed order
-per frame (motion noise, then Augmented MCL's injection count, the resampling offset, the new
+per frame (motion noise, then Augmented MCL's injection coins, the resampling offset, the new
 poses), so a batch of B robots equals B single-robot filters given the same generators.
 """
 
@@ -371,8 +371,12 @@ class BatchParticleFilter:
             if not has_obs[b]:
                 continue
             rng = self._rngs[b]
-            if ratio is not None and has_lm[b] and ratio[b] > 0:
-                self._n_inject[b] = rng.binomial(n, min(ratio[b], 1.0))
+            if ratio is not None and has_lm[b]:
+                # One uniform per particle on every landmark frame (Thrun's per-sample coin), not
+                # a binomial only when the ratio is positive: the draws must not depend on the sign
+                # of a difference of two nearly equal averages, or the last-bit differences between
+                # the numpy and numba paths would fork the random streams.
+                self._n_inject[b] = int(np.count_nonzero(rng.random(n) < ratio[b]))
             if self._n_inject[b] > 0:
                 self._resample[b] = True
             if not self._resample[b]:

@@ -69,7 +69,7 @@ def distance_to_lines(field: FieldSpec, x: np.ndarray, y: np.ndarray) -> np.ndar
     for x0, y0, x1, y1 in field.line_segments():
         vx, vy = x1 - x0, y1 - y0
         t = np.clip(((x - x0) * vx + (y - y0) * vy) / (vx * vx + vy * vy), 0.0, 1.0)
-        np.minimum(best, np.hypot(x - (x0 + t * vx), y - (y0 + t * vy)), out=best)
+        best = np.minimum(best, np.hypot(x - (x0 + t * vx), y - (y0 + t * vy)))
     # Lines are painted with a width; a point anywhere on the paint is a perfect match.
     return np.maximum(best - field.line_width / 2, 0.0)
 

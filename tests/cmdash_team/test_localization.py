@@ -1,0 +1,364 @@
+"""Unit tests of the Monte Carlo localization: models, resampling, validation, determinism, batching."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from cmdash_team.field import FIELD, N_LANDMARKS
+from cmdash_team.geometry import wrap_angle
+from cmdash_team.localization import (
+    METHODS,
+    BatchParticleFilter,
+    LocalizationConfig,
+    ParticleFilter,
+    make_generators,
+)
+from cmdash_team.localization.bench import _walk, bench_localization
+from cmdash_team.localization.resampling import low_variance_indices
+from cmdash_team.localization.resetting import poses_from_landmarks
+from cmdash_team.localization.sensor_model import (
+    build_line_grid,
+    distance_to_lines,
+    landmark_loglik,
+    line_loglik,
+    pack_observations,
+)
+from cmdash_team.localization.synthetic import synthetic_percepts
+from cmdash_team.vision.percepts import Percepts
+
+HX, HY = FIELD.carpet_half_length, FIELD.carpet_half_width
+
+
+@pytest.fixture(scope="module")
+def walk():
+    """A short synthetic run of 4 wandering robots: truth, odometry and percepts per frame."""
+    return _walk(4, 120, np.random.default_rng(11))
+
+
+def _state(pf: BatchParticleFilter):
+    return (pf.particles.copy(), pf.weights.copy(), [g.bit_generator.state for g in pf.generators])
+
+
+# -- config ----------------------------------------------------------------------------------------
+def test_config_rejects_unknown_method_and_bad_values():
+    with pytest.raises(ValueError, match="method"):
+        LocalizationConfig(method="kalman")
+    with pytest.raises(ValueError, match="backend"):
+        LocalizationConfig(backend="cuda")
+    with pytest.raises(ValueError, match="n_particles"):
+        LocalizationConfig(n_particles=0)
+    with pytest.raises(ValueError, match="landmark_bearing_std"):
+        LocalizationConfig(landmark_bearing_std=float("nan"))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        LocalizationConfig().n_particles = 5
+
+
+# -- sensor model ------------------------------------------------------------------------------------
+def test_line_distance_and_grid():
+    half_w = FIELD.line_width / 2
+    # On the halfway line, on the side line, on the centre circle: distance 0.
+    assert distance_to_lines(FIELD, np.array([0.0, 1.0, 0.18]), np.array([1.0, 1.8, 0.0])) == pytest.approx(0.0)
+    # (1.0, 0.5): nearest is the centre circle.
+    d = distance_to_lines(FIELD, np.array(1.0), np.array(0.5))
+    assert d == pytest.approx(math.hypot(1.0, 0.5) - FIELD.centre_circle_radius - half_w)
+    grid = build_line_grid(LocalizationConfig())
+    rng = np.random.default_rng(0)
+    x, y = rng.uniform(-HX, HX, 500), rng.uniform(-HY, HY, 500)
+    nx, ny = grid.distance.shape
+    ix = np.clip(np.floor((x - grid.x0) * grid.inv_resolution).astype(int), 0, nx - 1)
+    iy = np.clip(np.floor((y - grid.y0) * grid.inv_resolution).astype(int), 0, ny - 1)
+    # A cell's value is its centre's distance: within half a cell diagonal of the exact one.
+    assert np.abs(grid.distance[ix, iy] - distance_to_lines(FIELD, x, y)).max() <= 0.02 * math.sqrt(0.5) + 1e-9
+    # Off-grid points read the edge cells rather than failing.
+    assert np.isfinite(grid.lookup(np.array([50.0, -50.0]), np.array([0.0, 90.0]))).all()
+
+
+def test_true_pose_explains_percepts_better_than_a_shifted_one():
+    rng = np.random.default_rng(3)
+    pose = np.array([-1.0, 0.5, 0.8])
+    cfg = LocalizationConfig()
+    grid, positions = build_line_grid(cfg), FIELD.landmark_positions()
+    # Two particles: the truth and a pose 0.45 m and 6 deg away.
+    parts = np.array([[pose, pose + [0.4, -0.2, 0.1]]])
+    wins = 0
+    for t in range(20):
+        pc = synthetic_percepts(pose, rng, head_pan=0.8 * math.sin(t))
+        o = pack_observations([pc], 1, N_LANDMARKS, cfg.max_line_points)
+        lm, lm_mask, pts, pts_mask = o.padded()
+        ll = landmark_loglik(parts, lm, lm_mask, positions, cfg) + line_loglik(parts, pts, pts_mask, grid)
+        wins += ll[0, 0] > ll[0, 1]
+    assert wins >= 18
+
+
+# -- resampling ----------------------------------------------------------------------------------
+def test_low_variance_resampling():
+    n = 10
+    w = np.zeros((3, n))
+    w[0, 4] = 1.0
+    w[1] = 1.0 / n
+    w[2, [1, 7]] = 0.5
+    idx = low_variance_indices(w, np.array([0.3, 0.5, 0.99]), np.array([n, n, 4]))
+    assert (idx[0] == 4).all()
+    assert (idx[1] == np.arange(n)).all()
+    assert sorted(idx[2, :4].tolist()) == [1, 1, 7, 7]
+    assert ((idx >= 0) & (idx < n)).all()
+
+
+def test_resampling_kernel_matches_numpy():
+    pytest.importorskip("numba")
+    from cmdash_team.localization import kernels
+
+    rng = np.random.default_rng(5)
+    b, n = 6, 50
+    w = rng.random((b, n)) ** 4
+    w[2, :] = 0.0
+    w[2, 17] = 1.0
+    w /= w.sum(axis=1, keepdims=True)
+    parts = rng.random((b, n, 3))
+    off = rng.random(b)
+    n_inj = np.array([0, 3, 0, n, 49, 10])
+    inject = rng.random((b, n, 3)) + 10.0
+    p_nb, w_nb = parts.copy(), w.copy()
+    kernels.phase_b(p_nb, w_nb, np.zeros((n, 3)), np.ones(b, dtype=bool), off, n_inj, inject)
+    idx = low_variance_indices(w, off, n - n_inj)
+    for r in range(b):
+        k = n - n_inj[r]
+        np.testing.assert_array_equal(p_nb[r, :k], parts[r, idx[r, :k]])
+        np.testing.assert_array_equal(p_nb[r, k:], inject[r, : n - k])
+    assert np.allclose(w_nb, 1.0 / n)
+
+
+# -- sensor resetting samples ----------------------------------------------------------------------
+def test_poses_from_one_and_two_landmarks():
+    cfg = LocalizationConfig()
+    rng = np.random.default_rng(2)
+    pos = FIELD.landmark_positions()
+    truth = np.array([0.3, -0.4, 2.0])
+
+    def observe(ids):
+        d = np.hypot(pos[ids, 0] - truth[0], pos[ids, 1] - truth[1])
+        b = wrap_angle(np.arctan2(pos[ids, 1] - truth[1], pos[ids, 0] - truth[0]) - truth[2])
+        return np.stack([np.array(ids, float), d, b], axis=1)
+
+    one = poses_from_landmarks(observe([0]), 400, rng, pos, cfg, FIELD)
+    assert one.shape == (400, 3) and FIELD.on_carpet(one[:, 0], one[:, 1]).all()
+    # Every sample sees landmark 0 at about the observed distance and bearing.
+    d = np.hypot(pos[0, 0] - one[:, 0], pos[0, 1] - one[:, 1])
+    b = wrap_angle(np.arctan2(pos[0, 1] - one[:, 1], pos[0, 0] - one[:, 0]) - one[:, 2])
+    d_true = observe([0])[0, 1]
+    assert np.median(np.abs(d - d_true)) < 0.2 * d_true
+    assert np.median(np.abs(wrap_angle(b - observe([0])[0, 2]))) < 3 * cfg.landmark_bearing_std
+    two = poses_from_landmarks(observe([0, 1, 4]), 400, rng, pos, cfg, FIELD)
+    err = np.hypot(two[:, 0] - truth[0], two[:, 1] - truth[1])
+    err_one = np.hypot(one[:, 0] - truth[0], one[:, 1] - truth[1])
+    # Two or more landmarks pin the pose down: most samples lie near the truth, far nearer than
+    # on one landmark's circle.
+    assert np.median(err) < 0.45
+    assert np.median(err) < 0.25 * np.median(err_one)
+    assert np.median(np.abs(wrap_angle(two[:, 2] - truth[2]))) < math.radians(10)
+    # Contradictory detections (nothing on the carpet explains them) still give carpet poses.
+    odd = poses_from_landmarks(np.array([[0.0, 0.5, 0.0], [3.0, 0.5, 0.0]]), 50, rng, pos, cfg, FIELD)
+    assert odd.shape == (50, 3) and FIELD.on_carpet(odd[:, 0], odd[:, 1]).all()
+
+
+# -- validation ----------------------------------------------------------------------------------
+@pytest.mark.parametrize("bad", [
+    "nan_distance", "unknown_id", "negative_id", "fractional_id", "negative_distance", "lm_shape",
+    "line_nan", "line_shape", "odom_nan", "odom_inf", "odom_shape", "count", "type",
+])
+def test_bad_observations_raise_and_leave_state_unchanged(bad):
+    pf = BatchParticleFilter(2, LocalizationConfig(), rng=1)
+    pose = np.array([0.5, 0.2, 0.1])
+    good = synthetic_percepts(pose, np.random.default_rng(0))
+    odom = np.zeros((2, 3))
+    lm = np.array([[0.0, 1.0, 0.2]])
+    percepts: list = [good, Percepts(landmarks=lm.copy())]
+    if bad == "nan_distance":
+        percepts[1].landmarks[0, 1] = np.nan
+    elif bad == "unknown_id":
+        percepts[1].landmarks[0, 0] = N_LANDMARKS
+    elif bad == "negative_id":
+        percepts[1].landmarks[0, 0] = -1
+    elif bad == "fractional_id":
+        percepts[1].landmarks[0, 0] = 1.5
+    elif bad == "negative_distance":
+        percepts[1].landmarks[0, 1] = -0.5
+    elif bad == "lm_shape":
+        percepts[1] = Percepts(landmarks=np.zeros((2, 2)))
+    elif bad == "line_nan":
+        percepts[1] = Percepts(line_points=np.array([[1.0, np.nan]]))
+    elif bad == "line_shape":
+        percepts[1] = Percepts(line_points=np.zeros((3, 3)))
+    elif bad == "odom_nan":
+        odom[1, 2] = np.nan
+    elif bad == "odom_inf":
+        odom[0, 0] = np.inf
+    elif bad == "odom_shape":
+        odom = np.zeros((3, 3))
+    elif bad == "count":
+        percepts = percepts[:1]
+    elif bad == "type":
+        percepts[0] = "beacon"
+    twin = BatchParticleFilter(2, LocalizationConfig(), rng=1)
+    before = _state(pf)
+    with pytest.raises(ValueError):
+        pf.update(odom, percepts)
+    after = _state(pf)
+    np.testing.assert_array_equal(before[0], after[0])
+    np.testing.assert_array_equal(before[1], after[1])
+    assert before[2] == after[2]
+    # The failed call left no trace: the next good frame gives what an untouched twin gives.
+    good2 = [good, None]
+    np.testing.assert_array_equal(pf.update(np.zeros((2, 3)), good2).pose, twin.update(np.zeros((2, 3)), good2).pose)
+
+
+def test_error_names_the_robot():
+    pf = BatchParticleFilter(3, rng=0)
+    bad = Percepts(landmarks=np.array([[42.0, 1.0, 0.0]]))
+    with pytest.raises(ValueError, match=r"robot 2: unknown landmark id"):
+        pf.update(np.zeros((3, 3)), [None, None, bad])
+    single = ParticleFilter(rng=0)
+    with pytest.raises(ValueError, match="NaN"):
+        single.update([0.0, np.nan, 0.0], None)
+    with pytest.raises(ValueError, match="shape"):
+        single.update([0.0, 0.0], None)
+
+
+# -- determinism and batching -------------------------------------------------------------------------
+@pytest.mark.parametrize("method", METHODS)
+def test_same_seed_same_particles(walk, method):
+    _, odom, perc = walk
+    cfg = LocalizationConfig(method=method)
+    a, b = BatchParticleFilter(4, cfg, rng=7), BatchParticleFilter(4, cfg, rng=7)
+    c = BatchParticleFilter(4, cfg, rng=8)
+    for t in range(60):
+        a.update(odom[t], perc[t])
+        b.update(odom[t], perc[t])
+        c.update(odom[t], perc[t])
+    np.testing.assert_array_equal(a.particles, b.particles)
+    assert not np.array_equal(a.particles, c.particles)
+    # reset with the same seed replays exactly.
+    a.reset(rng=7)
+    b.reset(rng=7)
+    for t in range(20):
+        a.update(odom[t], perc[t])
+    for t in range(20):
+        b.update(odom[t], perc[t])
+    np.testing.assert_array_equal(a.particles, b.particles)
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_batch_equals_single_robot_filters(walk, method):
+    _, odom, perc = walk
+    cfg = LocalizationConfig(method=method)
+    batch = BatchParticleFilter(4, cfg, rng=[np.random.default_rng(100 + i) for i in range(4)])
+    singles = [ParticleFilter(cfg, np.random.default_rng(100 + i)) for i in range(4)]
+    for t in range(90):
+        est = batch.update(odom[t], perc[t])
+        for i, s in enumerate(singles):
+            e = s.update(odom[t][i], perc[t][i])
+            np.testing.assert_array_equal(e.pose, est.pose[i])
+    for i, s in enumerate(singles):
+        np.testing.assert_array_equal(s.particles, batch.particles[i])
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_numba_matches_numpy_reference(walk, method):
+    pytest.importorskip("numba")
+    _, odom, perc = walk
+    fast = BatchParticleFilter(4, LocalizationConfig(method=method, backend="numba"), rng=3)
+    ref = BatchParticleFilter(4, LocalizationConfig(method=method, backend="numpy"), rng=3)
+    for t in range(120):
+        ef, er = fast.update(odom[t], perc[t]), ref.update(odom[t], perc[t])
+        np.testing.assert_allclose(fast.particles, ref.particles, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(fast.weights, ref.weights, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(ef.pose, er.pose, atol=1e-9)
+        np.testing.assert_allclose(ef.covariance, er.covariance, atol=1e-9)
+        np.testing.assert_allclose(ef.confidence, er.confidence, atol=1e-9)
+        np.testing.assert_array_equal(ef.n_injected, er.n_injected)
+
+
+def test_generators():
+    g = np.random.default_rng(0)
+    assert make_generators(g, 1)[0] is g
+    assert len(make_generators(g, 3)) == 3
+    assert len(make_generators(np.random.SeedSequence(1), 2)) == 2
+    with pytest.raises(ValueError):
+        make_generators([np.random.default_rng(0)], 2)
+
+
+# -- initialization and robustness ---------------------------------------------------------------------
+def test_initialization_uniform_and_around_poses():
+    cfg = LocalizationConfig(n_particles=400)
+    pf = BatchParticleFilter(3, cfg, rng=0, initial_poses=[None, (1.0, -0.5, 0.3), [(0.0, 1.8, -1.57),
+                                                                                    (0.0, -1.8, 1.57)]])
+    p = pf.particles
+    assert p[0, :, 0].std() > 1.2 and p[0, :, 1].std() > 0.8  # uniform over 6 x 4 m
+    np.testing.assert_allclose(p[1].mean(axis=0), [1.0, -0.5, 0.3], atol=0.05)
+    # Two hypotheses share the cloud (the re-entry point on either side line).
+    assert abs((p[2, :, 1] > 0).mean() - 0.5) < 0.01
+    assert FIELD.on_carpet(p[..., 0], p[..., 1]).all()
+    pf.reset_robot(0, (2.0, 0.0, 0.0), std_xy=0.01, std_theta=0.01)
+    np.testing.assert_allclose(pf.particles[0].mean(axis=0), [2.0, 0.0, 0.0], atol=0.01)
+    with pytest.raises(ValueError):
+        pf.reset_robot(5)
+    with pytest.raises(ValueError):
+        BatchParticleFilter(2, cfg, rng=0, initial_poses=[None, (np.nan, 0.0, 0.0)])
+    with pytest.raises(ValueError):
+        BatchParticleFilter(2, cfg, rng=0, initial_poses=np.zeros((3, 3)))
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_never_nan_never_off_carpet(method):
+    rng = np.random.default_rng(9)
+    b = 4
+    pf = BatchParticleFilter(b, LocalizationConfig(method=method), rng=4)
+    pose = np.array([[2.9, 1.9, 0.5], [-2.9, -1.9, 3.0], [0.0, 0.0, 0.0], [1.0, -1.0, -2.0]])
+    for t in range(300):
+        # Wild odometry (a robot "walking" off the carpet at 3 m/s, spinning) and contradictory,
+        # random percepts: the cloud must stay finite and on the carpet regardless.
+        odom = rng.normal(0.0, [0.1, 0.1, 0.5], (b, 3))
+        odom[0] = [0.1, 0.0, 0.0]
+        percepts = []
+        for r in range(b):
+            if t % 3 == 0:
+                percepts.append(synthetic_percepts(pose[r], rng, rng.uniform(-1.5, 1.5)))
+            elif t % 3 == 1:
+                m = rng.integers(0, 4)
+                percepts.append(Percepts(landmarks=np.stack([rng.integers(0, N_LANDMARKS, m).astype(float),
+                                                             rng.uniform(0, 8, m), rng.uniform(-4, 4, m)], 1),
+                                         line_points=rng.uniform(-3, 3, (rng.integers(0, 30), 2))))
+            else:
+                percepts.append(None)
+        est = pf.update(odom, percepts)
+        p = pf.particles
+        assert np.isfinite(p).all() and np.isfinite(pf.weights).all()
+        assert (np.abs(p[..., 0]) <= HX).all() and (np.abs(p[..., 1]) <= HY).all()
+        assert (np.abs(p[..., 2]) <= math.pi).all()
+        assert np.isfinite(est.pose).all() and np.isfinite(est.covariance).all()
+        assert ((est.confidence >= 0) & (est.confidence <= 1)).all()
+        assert np.allclose(pf.weights.sum(axis=1), 1.0)
+
+
+def test_estimate_and_confidence(walk):
+    truth, odom, perc = walk
+    pf = BatchParticleFilter(4, rng=0)
+    first = pf.update(odom[0], [None] * 4)
+    assert (first.confidence < 0.05).all()  # a uniform cloud knows nothing
+    for t in range(1, 120):
+        est = pf.update(odom[t], perc[t])
+    err = np.hypot(*(est.pose[:, :2] - truth[119][:, :2]).T)
+    assert (err < 0.2).all()
+    assert (est.confidence > 0.5).all()
+    # Covariance is symmetric positive semi-definite.
+    np.testing.assert_allclose(est.covariance, np.swapaxes(est.covariance, 1, 2))
+    assert (np.linalg.eigvalsh(est.covariance) > -1e-12).all()
+
+
+def test_bench_runs():
+    ms = bench_localization(n_robots=2, n_particles=20, frames=10, repeats=1)
+    assert ms > 0 and math.isfinite(ms)
