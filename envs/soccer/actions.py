@@ -66,23 +66,24 @@ class ActionValidator:
             if unknown:
                 parts.append(f"actions for unknown or finished agents {unknown}")
             raise ValueError("; ".join(parts) + f" (live agents: {agents})")
-        clipped = False
         for i, agent in enumerate(agents):
-            a = actions[agent]
-            arr = np.asarray(a)
+            arr = actions[agent]
+            if not isinstance(arr, np.ndarray):
+                arr = np.asarray(arr)
             if arr.dtype.kind not in "fiu":
                 raise ValueError(f"action for {agent} must be numeric (float), got dtype {arr.dtype}")
             if arr.shape != (self.dim,):
                 raise ValueError(f"action for {agent} must have shape ({self.dim},), got {arr.shape}")
-            if not np.all(np.isfinite(arr)):
-                raise ValueError(f"action for {agent} contains NaN or infinity: {arr.tolist()}")
             out[i] = arr
-            # Compare in float32, the space's dtype, so a float32 value at the bound is in range.
-            f32 = arr.astype(np.float32)
-            if np.any(f32 > 1.0) or np.any(f32 < -1.0):
-                clipped = True
+        rows = out[: len(agents)]
+        if not np.isfinite(rows).all():
+            bad = agents[int(np.flatnonzero(~np.isfinite(rows).all(axis=1))[0])]
+            raise ValueError(f"action for {bad} contains NaN or infinity: {np.asarray(actions[bad]).tolist()}")
+        # Compare in float32, the space's dtype, so a float32 value at the bound is in range.
+        f32 = rows.astype(np.float32)
+        clipped = bool((f32 > 1.0).any() or (f32 < -1.0).any())
         if clipped:
-            np.clip(out, -1.0, 1.0, out=out)
+            np.clip(rows, -1.0, 1.0, out=rows)
             if not self.warned:
                 self.warned = True
                 warnings.warn(

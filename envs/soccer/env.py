@@ -8,6 +8,7 @@ step the physics once (in fixed sub-steps), referee, cameras, observations and r
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Any
 
 import numpy as np
@@ -233,7 +234,9 @@ class SoccerEnv(ParallelEnv, EzPickle):
             raise ValueError(f"options must be a dict, got {type(options).__name__}")
         unknown = [k for k in options if k not in RESET_OPTIONS]
         if unknown:
-            raise ValueError(f"unknown reset option(s) {unknown}; known: {RESET_OPTIONS}")
+            # PettingZoo's API test passes an arbitrary key and expects reset to accept it, so an
+            # unknown key is a warning, not an error; known keys are checked strictly below.
+            warnings.warn(f"ignoring unknown reset option(s) {unknown}; known: {RESET_OPTIONS}", stacklevel=3)
         out: dict[str, Any] = {"positions": {}, "ball": None, "ball_velocity": (0.0, 0.0), "kickoff": "red",
                                "game_state": None}
         for agent, pose in (options.get("positions") or {}).items():
@@ -503,8 +506,6 @@ class SoccerEnv(ParallelEnv, EzPickle):
     def render(self) -> np.ndarray | None:
         """Draw the field (``rgb_array`` returns the frame; ``human`` shows a window)."""
         if self.render_mode is None:
-            import warnings
-
             warnings.warn("render() called with render_mode=None; pass render_mode to the env", stacklevel=2)
             return None
         if self._world is None:

@@ -76,6 +76,12 @@ class GifRecorder:
         """Whether the next :meth:`add` keeps its frame (so the caller need not draw it otherwise)."""
         return self._added % self.stride == 0
 
+    def skip(self) -> None:
+        """Count a captured frame that the caller did not draw because :meth:`wants` was False."""
+        if self.wants():
+            raise ValueError("skip() called for a frame the GIF keeps; draw it and add() it instead")
+        self._added += 1
+
     def add(self, frame: np.ndarray) -> None:
         """Add the next captured frame (kept or dropped by the stride).
 

@@ -342,14 +342,14 @@ class Referee:
             not_holding[world.holder] = False
         self.hold_time[not_holding] = 0.0
 
-        for i in range(self.n):
-            if not active[i]:
-                continue
-            name = self.team_names[self.team[i]]
-            if cfg.leaving_field and not f.on_carpet(poses[i, 0], poses[i, 1]):
-                self.penalize(world, i, "leaving_field")
-            elif cfg.illegal_defender and not self.goalie[i] and f.in_penalty_area(name, poses[i, 0], poses[i, 1]):
-                self.penalize(world, i, "illegal_defender")
+        off = ~f.on_carpet(poses[:, 0], poses[:, 1]) if cfg.leaving_field else np.zeros(self.n, dtype=bool)
+        illegal = np.zeros(self.n, dtype=bool)
+        if cfg.illegal_defender:
+            for t, name in enumerate(self.team_names):
+                illegal |= (self.team == t) & f.in_penalty_area(name, poses[:, 0], poses[:, 1])
+            illegal &= ~self.goalie
+        for i in np.flatnonzero(active & (off | illegal)):
+            self.penalize(world, int(i), "leaving_field" if off[i] else "illegal_defender")
         if cfg.pushing:
             self._check_pushing(world, walk_world, dt)
 

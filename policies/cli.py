@@ -1,0 +1,88 @@
+"""The ``cmdash-team`` command: match, bench (and more as the project grows)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from policies.registry import names
+
+
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not v > 0 or v != v or v == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return v
+
+
+def _team_size(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if not 1 <= v <= 5:
+        raise argparse.ArgumentTypeError(f"team size must be 1..5, got {v}")
+    return v
+
+
+def _cmd_match(args: argparse.Namespace) -> int:
+    from policies.arena.match import play_match
+
+    for side in (args.red, args.blue):
+        if side not in names():
+            print(f"error: unknown policy {side!r}; known: {', '.join(names())}", file=sys.stderr)
+            return 2
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    gif = out / "match.gif" if args.gif else None
+    result = play_match(args.red, args.blue, seed=args.seed, gif=gif, half_duration_s=args.half_duration,
+                        halves=args.halves, team_size=args.team_size)
+    path = result.write(out / "result.json")
+    print(f"{result.red} (red) {result.score['red']} - {result.score['blue']} {result.blue} (blue); "
+          f"winner: {result.winner}; {result.cycles} steps in {result.wall_time:.1f} s")
+    print(f"events: {json.dumps(result.event_counts)}")
+    print(f"wrote {path}" + (f" and {gif}" if gif else ""))
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from policies.bench import run_bench
+
+    run_bench(steps=args.steps, pistonball=not args.no_pistonball, out=sys.stdout)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="cmdash-team", description="CMDash'07 robot soccer: matches, benchmarks.")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    m = sub.add_parser("match", help="play one match and write its result as JSON (and a GIF)")
+    m.add_argument("--red", required=True, help=f"red team policy ({', '.join(names())})")
+    m.add_argument("--blue", required=True, help="blue team policy")
+    m.add_argument("--seed", type=int, default=0, help="env and policy seed (default 0)")
+    m.add_argument("--half-duration", type=_positive_float, default=600.0, help="seconds per half (default 600)")
+    m.add_argument("--halves", type=int, default=2, help="number of halves (default 2)")
+    m.add_argument("--team-size", type=_team_size, default=4, help="robots per team, 1..5 (default 4)")
+    m.add_argument("--out", required=True, help="output directory for result.json (and match.gif)")
+    m.add_argument("--gif", action="store_true", help="also write an animated GIF of the match")
+    m.set_defaults(func=_cmd_match)
+
+    b = sub.add_parser("bench", help="env steps per second per observation mode, against pistonball")
+    b.add_argument("--steps", type=int, default=3000, help="env steps per measurement (default 3000)")
+    b.add_argument("--no-pistonball", action="store_true", help="skip the PettingZoo pistonball reference")
+    b.set_defaults(func=_cmd_bench)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

@@ -1,0 +1,37 @@
+"""``make(name, **kwargs)``: policies by name."""
+
+from __future__ import annotations
+
+from typing import Callable
+
+from policies.base import Policy
+from policies.scripted import ChaserPolicy, RandomPolicy, StillPolicy
+
+_REGISTRY: dict[str, Callable[..., Policy]] = {
+    "still": StillPolicy,
+    "random": RandomPolicy,
+    "chaser": ChaserPolicy,
+}
+
+
+def names() -> list[str]:
+    """Registered policy names."""
+    return sorted(_REGISTRY)
+
+
+def make(name: str, **kwargs) -> Policy:
+    """A new policy instance by registry name.
+
+    Raises:
+        ValueError: for an unknown name (the message lists the known ones).
+    """
+    if not isinstance(name, str) or name not in _REGISTRY:
+        raise ValueError(f"unknown policy {name!r}; known policies: {', '.join(names())}")
+    return _REGISTRY[name](**kwargs)
+
+
+def register(name: str, factory: Callable[..., Policy]) -> None:
+    """Add a policy factory under ``name`` (refuses to overwrite an existing one)."""
+    if name in _REGISTRY:
+        raise ValueError(f"policy {name!r} is already registered")
+    _REGISTRY[name] = factory

@@ -1,0 +1,142 @@
+"""Scripted baselines: ``still``, ``random`` and ``chaser``.
+
+``chaser`` is the simplest sensible soccer player: it reads only its own camera detections,
+walks to the ball it sees (turning to search when it sees none, towards where it last saw it),
+lines up so that the opponent goal is behind the ball, and kicks.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cmdash_team.field import FIELD
+from envs.soccer.actions import N_MOTION
+from envs.soccer.config import GAME_STATES
+from policies.base import BasePolicy
+
+PLAYING = GAME_STATES.index("playing")
+READY = GAME_STATES.index("ready")
+_GOAL_ID = {lm.name: lm.id for lm in FIELD.landmarks}
+OPPONENT_GOAL = {"red": _GOAL_ID["goal_skyblue"], "blue": _GOAL_ID["goal_yellow"]}
+OWN_GOAL = {"red": _GOAL_ID["goal_yellow"], "blue": _GOAL_ID["goal_skyblue"]}
+
+
+class StillPolicy(BasePolicy):
+    """Stands still, head straight."""
+
+    name = "still"
+
+    def act(self, agent: str, observation: np.ndarray) -> np.ndarray:
+        return np.zeros(self._space(agent).shape, dtype=np.float32)
+
+
+class RandomPolicy(BasePolicy):
+    """Uniform random actions from its own seeded Generator."""
+
+    name = "random"
+
+    def act(self, agent: str, observation: np.ndarray) -> np.ndarray:
+        sp = self._space(agent)
+        return self.rng.uniform(sp.low, sp.high).astype(np.float32)
+
+
+@dataclass
+class _ChaserMemory:
+    last_ball_bearing: float = 0.0
+    frames_since_ball: int = 10_000
+    frames_since_goal: int = 10_000
+    orbit: float = 1.0
+    extra: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class ChaserConfig:
+    """Constants of the chaser, with units.
+
+    Attributes:
+        approach_gain: Turn command per radian of ball bearing (unitless).
+        near_ball: Distance at which the robot starts lining up a kick (m).
+        kick_distance: Ball distance under which a kick can hit (m).
+        kick_bearing: Ball bearing under which a kick can hit (rad).
+        goal_aligned: Opponent goal bearing under which the robot kicks (rad).
+        lost_after: Frames without the ball before searching by turning (frames).
+        give_up_goal: Frames without seeing the goal before kicking anyway (frames).
+    """
+
+    approach_gain: float = 1.5
+    near_ball: float = 0.45
+    kick_distance: float = 0.30
+    kick_bearing: float = 0.25
+    goal_aligned: float = 0.45
+    lost_after: int = 15
+    give_up_goal: int = 90
+
+
+class ChaserPolicy(BasePolicy):
+    """Walks to the ball it sees and kicks it towards the opponent goal."""
+
+    name = "chaser"
+
+    def __init__(self, config: ChaserConfig = ChaserConfig()) -> None:
+        super().__init__()
+        self.config = config
+        self.memory: dict[str, _ChaserMemory] = {}
+
+    def reset(self, seed: int | None = None) -> None:
+        super().reset(seed)
+        self.memory.clear()
+
+    def act(self, agent: str, observation: np.ndarray) -> np.ndarray:
+        sp = self._space(agent)
+        action = np.zeros(sp.shape, dtype=np.float32)
+        layout = self.layouts[agent]
+        o = layout.decode(observation)
+        mem = self.memory.setdefault(agent, _ChaserMemory(orbit=1.0 if int(agent.rsplit("_", 1)[1]) % 2 else -1.0))
+        if o["penalized"] > 0.5 or np.argmax(o["game_state"]) != PLAYING:
+            return action
+        c = self.config
+        team = agent.split("_")[0]
+        ball_seen, ball_d, ball_b = o["ball"]
+        goal = o["landmarks"][OPPONENT_GOAL[team]]
+        if goal[0] > 0.5:
+            mem.frames_since_goal = 0
+        else:
+            mem.frames_since_goal += 1
+        if ball_seen > 0.5:
+            mem.frames_since_ball = 0
+            mem.last_ball_bearing = float(ball_b)
+            action[3] = np.clip(ball_b / (88 * math.pi / 180), -1, 1)
+            if ball_d > c.near_ball:
+                action[0] = 1.0 if abs(ball_b) < 0.6 else 0.3
+                action[2] = np.clip(c.approach_gain * ball_b, -1, 1)
+                return action
+            aligned = goal[0] > 0.5 and abs(goal[2]) < c.goal_aligned
+            if aligned or mem.frames_since_goal > c.give_up_goal:
+                action[0] = 0.6
+                action[2] = np.clip(2.0 * ball_b, -1, 1)
+                action[1] = np.clip(2.0 * math.sin(ball_b) * ball_d, -1, 1)
+                if ball_d < c.kick_distance and abs(ball_b) < c.kick_bearing:
+                    action[4] = 1.0
+                return action
+            # Orbit the ball: step sideways and turn back towards it, until the goal shows.
+            if goal[0] > 0.5:
+                mem.orbit = -1.0 if goal[2] > 0 else 1.0
+            action[1] = mem.orbit * 0.8
+            action[2] = np.clip(2.0 * ball_b - mem.orbit * 0.35, -1, 1)
+            action[0] = np.clip(2.0 * (ball_d - 0.25), -0.5, 0.5)
+            return action
+        mem.frames_since_ball += 1
+        if mem.frames_since_ball < c.lost_after:
+            # Just lost it: keep turning towards where it was, head following.
+            action[2] = np.clip(c.approach_gain * mem.last_ball_bearing, -1, 1)
+            action[0] = 0.3
+        else:
+            action[2] = 0.6 if mem.last_ball_bearing >= 0 else -0.6
+            action[3] = math.sin(mem.frames_since_ball / 10.0)
+        return action
+
+
+__all__ = ["StillPolicy", "RandomPolicy", "ChaserPolicy", "ChaserConfig", "N_MOTION"]
