@@ -141,6 +141,53 @@ def run_scenario(method: str = "sensor_resetting", seed: int = 0, frames: int = 
     return ScenarioResult(pos_err, head_err, kidnap_frame)
 
 
+def run_walk_scenario(method: str = "sensor_resetting", seed: int = 0, n_robots: int = 8, frames: int = 600,
+                      kidnap_frame: int = 300, kidnap_distance: float = 1.5,
+                      config: LocalizationConfig | None = None) -> np.ndarray:
+    """Robots wandering with their heads scanning, each shoved ``kidnap_distance`` towards the centre.
+
+    Every filter starts around its robot's true pose (kick-off placement knowledge); odometry is
+    the commanded motion while the real motion differs by 10 % noise; at ``kidnap_frame`` every
+    robot is moved without being told.
+
+    Returns:
+        ``(frames, n_robots)`` position errors (m).
+    """
+    cfg = dataclasses.replace(config or LocalizationConfig(), method=method)
+    world, filt = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2))
+    poses = np.stack([world.uniform(-2.3, 2.3, n_robots), world.uniform(-1.4, 1.4, n_robots),
+                      world.uniform(-np.pi, np.pi, n_robots)], axis=1)
+    pf = BatchParticleFilter(n_robots, cfg, rng=filt, initial_poses=poses.copy())
+    cmd = np.zeros((n_robots, 3))
+    phase = world.uniform(0, 2 * np.pi, n_robots)
+    errors = np.zeros((frames, n_robots))
+    for t in range(frames):
+        cmd += 0.05 * (world.uniform(-1, 1, (n_robots, 3)) * [0.35, 0.15, 1.5] - cmd)
+        delta = cmd * DT
+        poses = compose(poses, delta * (1 + 0.1 * world.standard_normal((n_robots, 3))))
+        if t == kidnap_frame:
+            towards_centre = -poses[:, :2] / np.maximum(np.linalg.norm(poses[:, :2], axis=1, keepdims=True), 1e-9)
+            poses[:, :2] += kidnap_distance * towards_centre
+        poses[:, 0] = np.clip(poses[:, 0], -2.8, 2.8)
+        poses[:, 1] = np.clip(poses[:, 1], -1.8, 1.8)
+        pan = 1.2 * np.sin(2 * np.pi * t * DT / 2.0 + phase)
+        est = pf.update(delta, [synthetic_percepts(poses[b], world, pan[b]) for b in range(n_robots)])
+        errors[t] = np.hypot(est.pose[:, 0] - poses[:, 0], est.pose[:, 1] - poses[:, 1])
+    return errors
+
+
+def recovery_frames(errors: np.ndarray, start: int, tol: float = 0.3, hold: int = 15) -> np.ndarray:
+    """Per robot, frames after ``start`` until the error stays under ``tol`` for ``hold`` frames (inf: never)."""
+    out = np.full(errors.shape[1], np.inf)
+    for b in range(errors.shape[1]):
+        ok = errors[start:, b] <= tol
+        for t in range(len(ok) - hold + 1):
+            if ok[t:t + hold].all():
+                out[b] = t
+                break
+    return out
+
+
 def _report(seeds: int) -> None:
     for backend in ("numba", "numpy"):
         print(f"bench 8 robots x 100 particles, {backend}: {bench_localization(backend=backend):.3f} ms/frame")
@@ -159,6 +206,14 @@ def _report(seeds: int) -> None:
         print(f"  {method:17s} converge (<0.15 m, <10 deg): median {np.median(conv_a):6.1f} frames, "
               f"max {conv_a.max():6.1f};  recover (<0.3 m): median {np.median(rec_a):6.1f} frames, "
               f"max {rec_a.max():6.1f}, failed {int(np.isinf(rec_a).sum())}/{seeds}")
+    print("synthetic walk, 8 robots, each moved 1.5 m at frame 300 without being told; position error (m) over"
+          " frames 30-300, frames to recover (< 0.3 m for 15 frames) within 300:")
+    for method in METHODS:
+        runs = [run_walk_scenario(method, seed) for seed in range(max(1, seeds // 4))]
+        pre = np.concatenate([e[30:300].ravel() for e in runs])
+        rec = np.concatenate([recovery_frames(e, 300) for e in runs])
+        print(f"  {method:17s} error median {np.median(pre):.3f}, p95 {np.percentile(pre, 95):.3f};  recover median "
+              f"{np.median(rec):6.1f}, p90 {np.quantile(rec, 0.9, method='higher'):6.1f}, failed {int(np.isinf(rec).sum())}/{len(rec)}")
 
 
 if __name__ == "__main__":
