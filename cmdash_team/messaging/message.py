@@ -33,6 +33,7 @@ import math
 import struct
 from dataclasses import dataclass
 from enum import IntEnum
+from typing import NamedTuple
 
 import numpy as np
 
@@ -53,6 +54,8 @@ _ANGLE_SCALE = 1e4  # int16 units per radian: 0.1 mrad
 # Headings use codes -31415..31415 only: +-pi (31416) would decode to an angle just outside
 # [-pi, pi] that wraps to the opposite code, and a decoded message must re-encode to the same bytes.
 _ANGLE_MAX = 31415
+# encode() never writes -32768, so seeing it means the bytes were not made by encode().
+_BEYOND = "team message {} has a value outside the encodable range"
 
 
 class Role(IntEnum):
@@ -109,9 +112,8 @@ class MessageConfig:
 DEFAULT_MESSAGE_CONFIG = MessageConfig()
 
 
-@dataclass(frozen=True)
-class BallReport:
-    """A sender's own ball estimate, in the field frame.
+class BallReport(NamedTuple):
+    """A sender's own ball estimate, in the field frame (a named tuple: cheap to build on decode).
 
     Attributes:
         position: ``(x, y)`` (m).
@@ -126,9 +128,8 @@ class BallReport:
     std: float
 
 
-@dataclass(frozen=True)
-class RobotReport:
-    """One of the sender's robot models, in the field frame.
+class RobotReport(NamedTuple):
+    """One of the sender's robot models, in the field frame (a named tuple: cheap to build on decode).
 
     Attributes:
         position: ``(x, y)`` (m).
@@ -179,43 +180,58 @@ def encoded_size(has_ball: bool, n_robots: int, comm_dim: int) -> int:
 
 
 # -- encoding ------------------------------------------------------------------------------------
+# Field names are templates formatted with an index only when raising: encode() runs for every
+# message a robot sends, and building a name string per value would cost more than the packing.
 
 
-def _int(value: object, name: str, lo: int, hi: int) -> int:
+def _int(value: object, what: str, lo: int, hi: int, i: int = 0) -> int:
     # bool is an int subclass, but a True sender id is a bug, not an id.
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise ValueError(f"{name} must be an int, got {type(value).__name__} {value!r}")
+    if type(value) is not int and (isinstance(value, bool) or not isinstance(value, (int, np.integer))):
+        raise ValueError(f"{what.format(i)} must be an int, got {type(value).__name__} {value!r}")
     if not lo <= value <= hi:
-        raise ValueError(f"{name} must be in {lo}..{hi}, got {value}")
+        raise ValueError(f"{what.format(i)} must be in {lo}..{hi}, got {value}")
     return int(value)
 
 
-def _real(value: object, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{name} must be a real number, got {type(value).__name__} {value!r}")
-    x = float(value)
-    if not math.isfinite(x):
-        raise ValueError(f"{name} must be finite, got {x}")
-    return x
+def _real(value: object, what: str, i: int = 0) -> float:
+    if type(value) is float:
+        if value - value == 0.0:  # NaN and infinities give NaN
+            return value
+    elif not isinstance(value, bool) and isinstance(value, (int, np.integer, np.floating)):
+        x = float(value)
+        if math.isfinite(x):
+            return x
+    else:
+        raise ValueError(f"{what.format(i)} must be a real number, got {type(value).__name__} {value!r}")
+    raise ValueError(f"{what.format(i)} must be finite, got {value}")
 
 
-def _vector(value: object, n: int, name: str) -> list[float]:
-    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != n:  # type: ignore[arg-type]
-        raise ValueError(f"{name} must be a sequence of {n} numbers, got {value!r}")
-    return [_real(v, f"{name}[{i}]") for i, v in enumerate(value)]  # type: ignore[union-attr]
+def _vector(value: object, n: int, what: str, i: int = 0) -> tuple[float, ...]:
+    if type(value) is not tuple:
+        if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
+            raise ValueError(f"{what.format(i)} must be a sequence of {n} numbers, got {value!r}")
+        value = tuple(value)  # type: ignore[arg-type]
+    if len(value) != n:
+        raise ValueError(f"{what.format(i)} must be a sequence of {n} numbers, got {value!r}")
+    for v in value:
+        if type(v) is not float or v - v != 0.0:
+            # Slow path, for ints, numpy scalars and errors; the formatted name has no braces left.
+            return tuple(_real(w, f"{what.format(i)}[{k}]") for k, w in enumerate(value))
+    return value
 
 
-def _fixed(value: float, scale: float, name: str) -> int:
+def _fixed(value: float, scale: float, what: str, i: int = 0) -> int:
     q = round(value * scale)
     if not -_I16 <= q <= _I16:
-        raise ValueError(f"{name} = {value} is outside the encodable range +-{_I16 / scale:g}")
+        raise ValueError(f"{what.format(i)} = {value} is outside the encodable range +-{_I16 / scale:g}")
     return q
 
 
-def _saturated(value: float, scale: float, name: str) -> int:
-    if value < 0:
-        raise ValueError(f"{name} must be >= 0, got {value}")
-    return min(round(value * scale), _U16)
+def _saturated(value: object, scale: float, what: str, i: int = 0) -> int:
+    x = _real(value, what, i)
+    if x < 0:
+        raise ValueError(f"{what.format(i)} must be >= 0, got {x}")
+    return min(round(x * scale), _U16)
 
 
 def encode(message: TeamMessage, config: MessageConfig = DEFAULT_MESSAGE_CONFIG) -> bytes:
@@ -260,46 +276,47 @@ def encode(message: TeamMessage, config: MessageConfig = DEFAULT_MESSAGE_CONFIG)
                          f"({len(robots)} robots, {len(comm)} comm floats)")
 
     wrapped = (theta + math.pi) % (2.0 * math.pi) - math.pi
-    parts = [_HEADER.pack(
-        VERSION, sender, role, intent, _FLAG_BALL if message.ball is not None else 0, len(robots), len(comm),
-        round(time * 1000), _fixed(x, 1000, "pose x"), _fixed(y, 1000, "pose y"),
+    out = bytearray(size)
+    _HEADER.pack_into(
+        out, 0, VERSION, sender, role, intent, _FLAG_BALL if message.ball is not None else 0, len(robots),
+        len(comm), round(time * 1000), _fixed(x, 1000, "pose x"), _fixed(y, 1000, "pose y"),
         max(-_ANGLE_MAX, min(_ANGLE_MAX, round(wrapped * _ANGLE_SCALE))), round(conf * 255),
-    )]
-    if message.ball is not None:
-        b = message.ball
+    )
+    offset = _HEADER.size
+    b = message.ball
+    if b is not None:
         if not isinstance(b, BallReport):
             raise ValueError(f"ball must be a BallReport or None, got {type(b).__name__}")
         bx, by = _vector(b.position, 2, "ball.position")
         bvx, bvy = _vector(b.velocity, 2, "ball.velocity")
-        parts.append(_BALL.pack(
-            _fixed(bx, 1000, "ball x"), _fixed(by, 1000, "ball y"),
+        _BALL.pack_into(
+            out, offset, _fixed(bx, 1000, "ball x"), _fixed(by, 1000, "ball y"),
             _fixed(bvx, 1000, "ball vx"), _fixed(bvy, 1000, "ball vy"),
-            _saturated(_real(b.age, "ball.age"), 1000, "ball.age"),
-            _saturated(_real(b.std, "ball.std"), 1000, "ball.std"),
-        ))
+            _saturated(b.age, 1000, "ball.age"), _saturated(b.std, 1000, "ball.std"),
+        )
+        offset += _BALL.size
     for i, r in enumerate(robots):
         if not isinstance(r, RobotReport):
             raise ValueError(f"robots[{i}] must be a RobotReport, got {type(r).__name__}")
-        rx, ry = _vector(r.position, 2, f"robots[{i}].position")
+        rx, ry = _vector(r.position, 2, "robots[{}].position", i)
         if r.velocity is None:
-            rvx = rvy = 0
-            flags = 0
+            rvx = rvy = flags = 0
         else:
-            vx, vy = _vector(r.velocity, 2, f"robots[{i}].velocity")
-            rvx, rvy = _fixed(vx, 1000, f"robots[{i}] vx"), _fixed(vy, 1000, f"robots[{i}] vy")
+            vx, vy = _vector(r.velocity, 2, "robots[{}].velocity", i)
+            rvx, rvy = _fixed(vx, 1000, "robots[{}] vx", i), _fixed(vy, 1000, "robots[{}] vy", i)
             flags = _FLAG_VELOCITY
-        team = _int(r.team, f"robots[{i}].team", -1, 1)
-        parts.append(_ROBOT.pack(
-            _fixed(rx, 1000, f"robots[{i}] x"), _fixed(ry, 1000, f"robots[{i}] y"), rvx, rvy,
-            _saturated(_real(r.age, f"robots[{i}].age"), 1000, f"robots[{i}].age"), team, flags,
-        ))
+        _ROBOT.pack_into(
+            out, offset, _fixed(rx, 1000, "robots[{}] x", i), _fixed(ry, 1000, "robots[{}] y", i), rvx, rvy,
+            _saturated(r.age, 1000, "robots[{}].age", i), _int(r.team, "robots[{}].team", -1, 1, i), flags,
+        )
+        offset += _ROBOT.size
     if comm:
-        values = [_real(v, f"comm[{i}]") for i, v in enumerate(comm)]
+        values = [_real(v, "comm[{}]", i) for i, v in enumerate(comm)]
         for i, v in enumerate(values):
             if not -1.0 <= v <= 1.0:
                 raise ValueError(f"comm[{i}] must be in [-1, 1], got {v}")
-        parts.append(struct.pack(f"<{len(values)}e", *values))
-    return b"".join(parts)
+        struct.pack_into(f"<{len(values)}e", out, offset, *values)
+    return bytes(out)
 
 
 # -- decoding ------------------------------------------------------------------------------------
@@ -347,14 +364,16 @@ def decode(data: bytes | bytearray | memoryview, config: MessageConfig = DEFAULT
     ball = None
     if has_ball:
         bx, by, bvx, bvy, age, std = _BALL.unpack_from(data, offset)
-        _check_i16("ball", bx, by, bvx, bvy)
+        if min(bx, by, bvx, bvy) == -_I16 - 1:
+            raise ValueError(_BEYOND.format("ball"))
         ball = BallReport((bx / 1000, by / 1000), (bvx / 1000, bvy / 1000), age / 1000, std / 1000)
         offset += _BALL.size
     robots = []
     for i in range(n_robots):
         rx, ry, rvx, rvy, age, team, rflags = _ROBOT.unpack_from(data, offset)
         offset += _ROBOT.size
-        _check_i16(f"robot {i}", rx, ry, rvx, rvy)
+        if min(rx, ry, rvx, rvy) == -_I16 - 1:
+            raise ValueError(_BEYOND.format(f"robot {i}"))
         if team not in _TEAMS:
             raise ValueError(f"team message robot {i} has team code {team}; expected -1, 0 or 1")
         if rflags & ~_FLAG_VELOCITY:
@@ -378,8 +397,3 @@ def decode(data: bytes | bytearray | memoryview, config: MessageConfig = DEFAULT
         comm=tuple(comm),
     )
 
-
-def _check_i16(what: str, *values: int) -> None:
-    # encode() never writes -32768, so seeing it means the bytes were not made by encode().
-    if min(values) < -_I16:
-        raise ValueError(f"team message {what} has a value outside the encodable range")

@@ -52,6 +52,9 @@ class WorldModel:
         self._pose = (0.0, 0.0, 0.0)
         self._confidence = 0.0
         self._started = False
+        self._frame_id = 0
+        self._rows_key: tuple[int, bool] | None = None
+        self._rows: list[tuple] = []
 
     # -- per frame ----------------------------------------------------------------------------------
     def update(self, time: float, pose_estimate: Sequence[float] | np.ndarray, pose_confidence: float,
@@ -74,10 +77,12 @@ class WorldModel:
             raise ValueError(f"world model time went backwards ({time} < {self._time}); call reset() first")
         if isinstance(pose_estimate, np.ndarray):
             pose_estimate = pose_estimate.tolist()
-        px, py, pth = (float(v) for v in pose_estimate)
+        px, py, pth = pose_estimate
+        px, py, pth = float(px), float(py), float(pth)
         if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(pth)):
             raise ValueError(f"pose estimate must be finite, got {(px, py, pth)}")
         self._started = True
+        self._frame_id += 1
         self._time = time
         self._pose = (px, py, pth)
         self._confidence = conf = min(1.0, max(0.0, float(pose_confidence)))
@@ -250,58 +255,69 @@ class WorldModel:
         Args:
             include_reports: Also use teammates' messages (False: own models only).
         """
+        return [self._row_estimate(row) for row in self._robot_rows(include_reports)]
+
+    def _robot_rows(self, include_reports: bool) -> list[tuple]:
+        # Rows (x, y, age, sigma, source, team, sender, model, velocity) in plain floats, merged once
+        # per frame and cached: behaviours ask several corridor questions per frame, and Estimates
+        # (with their arrays) are only built for what a caller actually receives.
+        key = (self._frame_id, include_reports)
+        if self._rows_key == key:
+            return self._rows
         cfg, now = self.config, self._time
-        pose_sigma = self._pose_sigma(self._confidence)
+        growth, base = cfg.robot_sigma_growth, cfg.robot_sigma + self._pose_sigma(self._confidence)
+        recent = cfg.vision_recent_age
         vision, memory = [], []
         for m in self._tracker.models:
-            e = Estimate(m.position, m.velocity, m.age, cfg.robot_sigma + cfg.robot_sigma_growth * m.age + pose_sigma,
-                         Source.VISION if m.age <= cfg.vision_recent_age else Source.MEMORY, m.team, model=m)
-            (vision if e.source == Source.VISION else memory).append(e)
+            age = m.age
+            if age <= recent:
+                vision.append((m.x, m.y, age, base + growth * age, Source.VISION, m.team, -1, m, None))
+            else:
+                memory.append((m.x, m.y, age, base + growth * age, Source.MEMORY, m.team, -1, m, None))
         if not include_reports:
-            return vision + memory
-        match2 = cfg.match_distance ** 2
-        own_x, own_y = self._pose[0], self._pose[1]
+            rows = vision + memory
+        else:
+            match2 = cfg.match_distance ** 2
+            own_x, own_y = self._pose[0], self._pose[1]
+            msgs = [m for m in self._messages.values() if now - m.time <= cfg.teammate_max_age]
+            # Teammates' own poses first: a robot knows where it is better than others see it.
+            reports = []
+            for msg in msgs:
+                age = max(0.0, now - msg.time)
+                reports.append((msg.pose[0], msg.pose[1], age, self._pose_sigma(msg.pose_confidence) + growth * age,
+                                Source.TEAMMATE, self.team, msg.sender, None, None))
+            for msg in msgs:
+                dt = max(0.0, now - msg.time)
+                sender_sigma = cfg.robot_sigma + self._pose_sigma(msg.pose_confidence)
+                for r in msg.robots:
+                    age = dt + r.age
+                    x, y = r.position
+                    if (age > cfg.teammate_max_age or (x - own_x) ** 2 + (y - own_y) ** 2 < match2  # this robot
+                            or _near(x, y, reports, match2)):
+                        continue
+                    reports.append((x, y, age, sender_sigma + growth * age, Source.TEAMMATE, r.team, msg.sender,
+                                    None, r.velocity))
+            rows = vision + [r for r in reports if not _near(r[0], r[1], vision, match2)]
+            for row in memory:
+                x, y, age = row[0], row[1], row[2]
+                clash = [o for o in rows if o[4] == Source.TEAMMATE and (o[0] - x) ** 2 + (o[1] - y) ** 2 < match2]
+                if not clash:
+                    rows.append(row)
+                elif all(o[2] >= age for o in clash):
+                    # Own memory is newer than every report of that robot: it is the better estimate.
+                    rows = [o for o in rows if all(o is not c for c in clash)]
+                    rows.append(row)
+        self._rows_key, self._rows = key, rows
+        return rows
 
-        def near(e: Estimate, others: list[Estimate]) -> bool:
-            p = e.position
-            return any((p[0] - o.position[0]) ** 2 + (p[1] - o.position[1]) ** 2 < match2 for o in others)
-
-        reports: list[Estimate] = []
-        msgs = [m for m in self._messages.values() if now - m.time <= cfg.teammate_max_age]
-        # Teammates' own poses first: a robot knows where it is better than others see it.
-        for msg in msgs:
-            age = max(0.0, now - msg.time)
-            sigma = self._pose_sigma(msg.pose_confidence) + cfg.robot_sigma_growth * age
-            reports.append(Estimate(np.array(msg.pose[:2]), None, age, sigma, Source.TEAMMATE, self.team,
-                                    sender=msg.sender))
-        for msg in msgs:
-            dt = max(0.0, now - msg.time)
-            sender_sigma = self._pose_sigma(msg.pose_confidence)
-            for r in msg.robots:
-                age = dt + r.age
-                if age > cfg.teammate_max_age:
-                    continue
-                p = np.array(r.position)
-                if (p[0] - own_x) ** 2 + (p[1] - own_y) ** 2 < match2:
-                    continue  # that is this robot, as the teammate sees it
-                e = Estimate(p, None if r.velocity is None else np.array(r.velocity), age,
-                             cfg.robot_sigma + cfg.robot_sigma_growth * age + sender_sigma, Source.TEAMMATE,
-                             r.team, sender=msg.sender)
-                if not near(e, reports):
-                    reports.append(e)
-        out = list(vision)
-        out += [e for e in reports if not near(e, vision)]
-        for e in memory:
-            p = e.position
-            clash = [o for o in out if o.source == Source.TEAMMATE
-                     and (p[0] - o.position[0]) ** 2 + (p[1] - o.position[1]) ** 2 < match2]
-            if not clash:
-                out.append(e)
-            elif all(o.age >= e.age for o in clash):
-                # Own memory is newer than every report of that robot: it is the better estimate.
-                out = [o for o in out if all(o is not c for c in clash)]
-                out.append(e)
-        return out
+    @staticmethod
+    def _row_estimate(row: tuple) -> Estimate:
+        x, y, age, sigma, source, team, sender, model, velocity = row
+        if model is not None:
+            v = model.velocity
+        else:
+            v = None if velocity is None else np.array(velocity)
+        return Estimate(np.array((x, y)), v, age, sigma, source, team, sender, model)
 
     def nearest_in_corridor(self, length: float, half_width: float, *, heading: float | None = None,
                             teams: Iterable[int] | None = None, include_reports: bool = True) -> Estimate | None:
@@ -326,14 +342,14 @@ class WorldModel:
         c, s = math.cos(h), math.sin(h)
         allowed = None if teams is None else set(teams)
         best, best_a = None, math.inf
-        for e in self.robot_estimates(include_reports):
-            if allowed is not None and e.team not in allowed:
+        for row in self._robot_rows(include_reports):
+            if allowed is not None and row[5] not in allowed:
                 continue
-            dx, dy = e.position[0] - px, e.position[1] - py
+            dx, dy = row[0] - px, row[1] - py
             ahead = dx * c + dy * s
             if 0.0 < ahead <= length and abs(dy * c - dx * s) <= half_width and ahead < best_a:
-                best, best_a = e, ahead
-        return best
+                best, best_a = row, ahead
+        return None if best is None else self._row_estimate(best)
 
     def nearest_opponent_ahead(self, length: float, half_width: float, include_unknown: bool = True,
                                heading: float | None = None) -> Estimate | None:
@@ -361,7 +377,16 @@ class WorldModel:
         models = sorted(self._tracker.models, key=lambda m: m.age)[:max_robots]
         robots = []
         for m in models:
-            v = m.velocity
-            robots.append(RobotReport((m.x, m.y), None if v is None else (float(v[0]), float(v[1])), m.team, m.age))
+            # Velocities only for models in view, as the report shows them.
+            robots.append(RobotReport((m.x, m.y), m.velocity_estimate() if m.in_view else None, m.team, m.age))
         return TeamMessage(sender=self.robot_id, time=self._time, pose=self._pose, pose_confidence=self._confidence,
                            ball=ball, robots=tuple(robots), role=int(role), intent=int(intent), comm=tuple(comm))
+
+
+def _near(x: float, y: float, rows: list[tuple], d2: float) -> bool:
+    """Whether any row's position (its first two items) lies closer than sqrt(d2) to (x, y)."""
+    for r in rows:
+        dx, dy = r[0] - x, r[1] - y
+        if dx * dx + dy * dy < d2:
+            return True
+    return False
