@@ -21,7 +21,7 @@ import numpy as np
 from cmdash_team.geometry import compose, wrap_angle
 from cmdash_team.localization.config import METHODS, LocalizationConfig
 from cmdash_team.localization.filter import BatchParticleFilter, ParticleFilter
-from cmdash_team.localization.synthetic import SyntheticCamera, synthetic_percepts
+from cmdash_team.localization.synthetic import DEFAULT_CAMERA, SyntheticCamera, synthetic_percepts
 from cmdash_team.robot import ERS7
 
 DT = ERS7.frame_dt
@@ -51,8 +51,15 @@ def _walk(n_robots: int, frames: int, rng: np.random.Generator, odom_noise: floa
     return truth, odom, percepts
 
 
-def bench_localization(n_robots: int = 8, n_particles: int = 100, frames: int = 300, backend: str = "numba",
-                       method: str = "sensor_resetting", seed: int = 0, repeats: int = 3) -> float:
+def bench_localization(
+    n_robots: int = 8,
+    n_particles: int = 100,
+    frames: int = 300,
+    backend: str = "numba",
+    method: str = "sensor_resetting",
+    seed: int = 0,
+    repeats: int = 3,
+) -> float:
     """Milliseconds per frame of ``BatchParticleFilter.update`` for ``n_robots`` robots.
 
     Args:
@@ -96,19 +103,28 @@ class ScenarioResult:
     heading_error: np.ndarray
     kidnap_frame: int
 
-    def settle_frame(self, start: int, pos_tol: float, head_tol: float = math.inf, hold: int = 15) -> int | None:
+    def settle_frame(
+        self, start: int, pos_tol: float, head_tol: float = math.inf, hold: int = 15
+    ) -> int | None:
         """First frame >= ``start`` from which errors stay within tolerance for ``hold`` frames."""
         ok = (self.pos_error <= pos_tol) & (self.heading_error <= head_tol)
         for t in range(start, len(ok) - hold + 1):
-            if ok[t:t + hold].all():
+            if ok[t : t + hold].all():
                 return t
         return None
 
 
-def run_scenario(method: str = "sensor_resetting", seed: int = 0, frames: int = 330, kidnap_frame: int = 150,
-                 kidnap: tuple[float, float] = (1.5, 0.0), start: tuple[float, float, float] = (-0.8, 0.4, 0.3),
-                 known_start: bool = False, camera: SyntheticCamera = SyntheticCamera(),
-                 config: LocalizationConfig | None = None) -> ScenarioResult:
+def run_scenario(
+    method: str = "sensor_resetting",
+    seed: int = 0,
+    frames: int = 330,
+    kidnap_frame: int = 150,
+    kidnap: tuple[float, float] = (1.5, 0.0),
+    start: tuple[float, float, float] = (-0.8, 0.4, 0.3),
+    known_start: bool = False,
+    camera: SyntheticCamera = DEFAULT_CAMERA,
+    config: LocalizationConfig | None = None,
+) -> ScenarioResult:
     """A robot standing with its head scanning, moved by ``kidnap`` (m) at ``kidnap_frame``, not told.
 
     Args:
@@ -141,9 +157,15 @@ def run_scenario(method: str = "sensor_resetting", seed: int = 0, frames: int = 
     return ScenarioResult(pos_err, head_err, kidnap_frame)
 
 
-def run_walk_scenario(method: str = "sensor_resetting", seed: int = 0, n_robots: int = 8, frames: int = 600,
-                      kidnap_frame: int = 300, kidnap_distance: float = 1.5,
-                      config: LocalizationConfig | None = None) -> np.ndarray:
+def run_walk_scenario(
+    method: str = "sensor_resetting",
+    seed: int = 0,
+    n_robots: int = 8,
+    frames: int = 600,
+    kidnap_frame: int = 300,
+    kidnap_distance: float = 1.5,
+    config: LocalizationConfig | None = None,
+) -> np.ndarray:
     """Robots wandering with their heads scanning, each shoved ``kidnap_distance`` towards the centre.
 
     Every filter starts around its robot's true pose (kick-off placement knowledge); odometry is
@@ -155,8 +177,14 @@ def run_walk_scenario(method: str = "sensor_resetting", seed: int = 0, n_robots:
     """
     cfg = dataclasses.replace(config or LocalizationConfig(), method=method)
     world, filt = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2))
-    poses = np.stack([world.uniform(-2.3, 2.3, n_robots), world.uniform(-1.4, 1.4, n_robots),
-                      world.uniform(-np.pi, np.pi, n_robots)], axis=1)
+    poses = np.stack(
+        [
+            world.uniform(-2.3, 2.3, n_robots),
+            world.uniform(-1.4, 1.4, n_robots),
+            world.uniform(-np.pi, np.pi, n_robots),
+        ],
+        axis=1,
+    )
     pf = BatchParticleFilter(n_robots, cfg, rng=filt, initial_poses=poses.copy())
     cmd = np.zeros((n_robots, 3))
     phase = world.uniform(0, 2 * np.pi, n_robots)
@@ -166,7 +194,9 @@ def run_walk_scenario(method: str = "sensor_resetting", seed: int = 0, n_robots:
         delta = cmd * DT
         poses = compose(poses, delta * (1 + 0.1 * world.standard_normal((n_robots, 3))))
         if t == kidnap_frame:
-            towards_centre = -poses[:, :2] / np.maximum(np.linalg.norm(poses[:, :2], axis=1, keepdims=True), 1e-9)
+            towards_centre = -poses[:, :2] / np.maximum(
+                np.linalg.norm(poses[:, :2], axis=1, keepdims=True), 1e-9
+            )
             poses[:, :2] += kidnap_distance * towards_centre
         poses[:, 0] = np.clip(poses[:, 0], -2.8, 2.8)
         poses[:, 1] = np.clip(poses[:, 1], -1.8, 1.8)
@@ -177,12 +207,15 @@ def run_walk_scenario(method: str = "sensor_resetting", seed: int = 0, n_robots:
 
 
 def recovery_frames(errors: np.ndarray, start: int, tol: float = 0.3, hold: int = 15) -> np.ndarray:
-    """Per robot, frames after ``start`` until the error stays under ``tol`` for ``hold`` frames (inf: never)."""
+    """Per robot, frames after ``start`` until the error stays under ``tol`` for ``hold`` frames.
+
+    Robots that never settle get ``inf``.
+    """
     out = np.full(errors.shape[1], np.inf)
     for b in range(errors.shape[1]):
         ok = errors[start:, b] <= tol
         for t in range(len(ok) - hold + 1):
-            if ok[t:t + hold].all():
+            if ok[t : t + hold].all():
                 out[b] = t
                 break
     return out
@@ -190,30 +223,44 @@ def recovery_frames(errors: np.ndarray, start: int, tol: float = 0.3, hold: int 
 
 def _report(seeds: int) -> None:
     for backend in ("numba", "numpy"):
-        print(f"bench 8 robots x 100 particles, {backend}: {bench_localization(backend=backend):.3f} ms/frame")
-    print("synthetic robot standing, head scanning, 30 Hz; frames until the error stays under the tolerance"
-          " for 15 frames;\n  converge: from a uniform cloud; recover: started at the known pose, moved 1.5 m at"
-          " frame 150 without being told")
+        print(
+            f"bench 8 robots x 100 particles, {backend}: {bench_localization(backend=backend):.3f} ms/frame"
+        )
+    print(
+        "synthetic robot standing, head scanning, 30 Hz; frames until the error stays under the tolerance"
+        " for 15 frames;\n  converge: from a uniform cloud; recover: started at the known pose, moved 1.5 m at"
+        " frame 150 without being told"
+    )
     for method in METHODS:
         conv, rec = [], []
         for seed in range(seeds):
-            c = run_scenario(method, seed, kidnap_frame=-1, frames=150).settle_frame(0, 0.15, math.radians(10))
+            c = run_scenario(method, seed, kidnap_frame=-1, frames=150).settle_frame(
+                0, 0.15, math.radians(10)
+            )
             r = run_scenario(method, seed, known_start=True)
             k = r.settle_frame(r.kidnap_frame, 0.3)
             conv.append(np.inf if c is None else c)
             rec.append(np.inf if k is None else k - r.kidnap_frame)
         conv_a, rec_a = np.array(conv, float), np.array(rec, float)
-        print(f"  {method:17s} converge (<0.15 m, <10 deg): median {np.median(conv_a):6.1f} frames, "
-              f"max {conv_a.max():6.1f};  recover (<0.3 m): median {np.median(rec_a):6.1f} frames, "
-              f"max {rec_a.max():6.1f}, failed {int(np.isinf(rec_a).sum())}/{seeds}")
-    print("synthetic walk, 8 robots, each moved 1.5 m at frame 300 without being told; position error (m) over"
-          " frames 30-300, frames to recover (< 0.3 m for 15 frames) within 300:")
+        print(
+            f"  {method:17s} converge (<0.15 m, <10 deg): median {np.median(conv_a):6.1f} frames, "
+            f"max {conv_a.max():6.1f};  recover (<0.3 m): median {np.median(rec_a):6.1f} frames, "
+            f"max {rec_a.max():6.1f}, failed {int(np.isinf(rec_a).sum())}/{seeds}"
+        )
+    print(
+        "synthetic walk, 8 robots, each moved 1.5 m at frame 300 without being told; position error (m) over"
+        " frames 30-300, frames to recover (< 0.3 m for 15 frames) within 300:"
+    )
     for method in METHODS:
         runs = [run_walk_scenario(method, seed) for seed in range(max(1, seeds // 4))]
         pre = np.concatenate([e[30:300].ravel() for e in runs])
         rec = np.concatenate([recovery_frames(e, 300) for e in runs])
-        print(f"  {method:17s} error median {np.median(pre):.3f}, p95 {np.percentile(pre, 95):.3f};  recover median "
-              f"{np.median(rec):6.1f}, p90 {np.quantile(rec, 0.9, method='higher'):6.1f}, failed {int(np.isinf(rec).sum())}/{len(rec)}")
+        p90 = np.quantile(rec, 0.9, method="higher")
+        print(
+            f"  {method:17s} error median {np.median(pre):.3f}, p95 {np.percentile(pre, 95):.3f};  "
+            f"recover median {np.median(rec):6.1f}, p90 {p90:6.1f}, "
+            f"failed {int(np.isinf(rec).sum())}/{len(rec)}"
+        )
 
 
 if __name__ == "__main__":

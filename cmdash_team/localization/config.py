@@ -94,15 +94,31 @@ class LocalizationConfig:
             raise ValueError(f"n_particles must be a positive integer, got {self.n_particles!r}")
         if int(self.max_line_points) != self.max_line_points or self.max_line_points < 0:
             raise ValueError(f"max_line_points must be a non-negative integer, got {self.max_line_points!r}")
-        positive = ("landmark_bearing_std", "landmark_distance_floor", "line_point_std", "grid_resolution",
-                    "reset_threshold", "confidence_pos_scale")
+        positive = (
+            "landmark_bearing_std",
+            "landmark_distance_floor",
+            "line_point_std",
+            "grid_resolution",
+            "reset_threshold",
+            "confidence_pos_scale",
+        )
         for name in positive:
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be finite and > 0, got {v!r}")
-        non_negative = ("odom_trans_noise", "odom_rot_to_trans_noise", "odom_rot_noise", "odom_trans_to_rot_noise",
-                        "odom_trans_floor", "odom_rot_floor", "landmark_distance_rel_std", "line_point_weight",
-                        "grid_margin", "init_pose_std_xy", "init_pose_std_theta")
+        non_negative = (
+            "odom_trans_noise",
+            "odom_rot_to_trans_noise",
+            "odom_rot_noise",
+            "odom_trans_to_rot_noise",
+            "odom_trans_floor",
+            "odom_rot_floor",
+            "landmark_distance_rel_std",
+            "line_point_weight",
+            "grid_margin",
+            "init_pose_std_xy",
+            "init_pose_std_theta",
+        )
         for name in non_negative:
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):

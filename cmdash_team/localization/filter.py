@@ -23,8 +23,8 @@ poses), so a batch of B robots equals B single-robot filters given the same gene
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -90,8 +90,11 @@ def make_generators(rng: RngLike, n: int) -> list[np.random.Generator]:
     if isinstance(rng, np.random.Generator):
         return [rng] if n == 1 else list(rng.spawn(n))
     if rng is None or isinstance(rng, (int, np.integer, np.random.SeedSequence)):
-        ss = rng if isinstance(rng, np.random.SeedSequence) else np.random.SeedSequence(
-            None if rng is None else int(rng))
+        ss = (
+            rng
+            if isinstance(rng, np.random.SeedSequence)
+            else np.random.SeedSequence(None if rng is None else int(rng))
+        )
         return [np.random.default_rng(s) for s in ss.spawn(n)]
     gens = list(rng)
     if len(gens) != n or not all(isinstance(g, np.random.Generator) for g in gens):
@@ -116,9 +119,14 @@ class BatchParticleFilter:
         (8, 3)
     """
 
-    def __init__(self, n_robots: int, config: LocalizationConfig | None = None, rng: RngLike = None,
-                 field: FieldSpec = FIELD, initial_poses: Sequence[PoseLike | None] | np.ndarray | None = None
-                 ) -> None:
+    def __init__(
+        self,
+        n_robots: int,
+        config: LocalizationConfig | None = None,
+        rng: RngLike = None,
+        field: FieldSpec = FIELD,
+        initial_poses: Sequence[PoseLike | None] | np.ndarray | None = None,
+    ) -> None:
         if int(n_robots) != n_robots or n_robots < 1:
             raise ValueError(f"n_robots must be a positive integer, got {n_robots!r}")
         self.config = config if config is not None else LocalizationConfig()
@@ -130,12 +138,26 @@ class BatchParticleFilter:
         self._grid = build_line_grid(self.config, field)
         self._carpet = np.array([field.carpet_half_length, field.carpet_half_width])
         cfg = self.config
-        self._motion_par = np.array([cfg.odom_trans_noise, cfg.odom_rot_to_trans_noise, cfg.odom_rot_noise,
-                                     cfg.odom_trans_to_rot_noise, cfg.odom_trans_floor, cfg.odom_rot_floor])
+        self._motion_par = np.array(
+            [
+                cfg.odom_trans_noise,
+                cfg.odom_rot_to_trans_noise,
+                cfg.odom_rot_noise,
+                cfg.odom_trans_to_rot_noise,
+                cfg.odom_trans_floor,
+                cfg.odom_rot_floor,
+            ]
+        )
         eps = cfg.landmark_outlier_prob
-        self._lm_par = np.array([cfg.landmark_distance_rel_std, cfg.landmark_distance_floor,
-                                 cfg.landmark_bearing_std, math.log(eps) if eps > 0 else -np.inf,
-                                 math.log1p(-eps)])
+        self._lm_par = np.array(
+            [
+                cfg.landmark_distance_rel_std,
+                cfg.landmark_distance_floor,
+                cfg.landmark_bearing_std,
+                math.log(eps) if eps > 0 else -np.inf,
+                math.log1p(-eps),
+            ]
+        )
         self._grid_par = np.array([self._grid.x0, self._grid.y0, self._grid.inv_resolution])
         # Preallocated state and per-frame buffers: a frame allocates only small temporaries.
         self._particles = np.zeros((b, n, 3))
@@ -185,8 +207,9 @@ class BatchParticleFilter:
         """The per-robot Generators (shared, not copies)."""
         return list(self._rngs)
 
-    def reset(self, rng: RngLike = None, initial_poses: Sequence[PoseLike | None] | np.ndarray | None = None
-              ) -> PoseEstimates:
+    def reset(
+        self, rng: RngLike = None, initial_poses: Sequence[PoseLike | None] | np.ndarray | None = None
+    ) -> PoseEstimates:
         """Reinitialize every robot's particles.
 
         Args:
@@ -206,8 +229,13 @@ class BatchParticleFilter:
             self._init_robot(b, pose, None, None)
         return self._estimate(np.zeros(self.n_robots, dtype=np.int64))
 
-    def reset_robot(self, robot: int, pose: PoseLike | None = None, std_xy: float | None = None,
-                    std_theta: float | None = None) -> None:
+    def reset_robot(
+        self,
+        robot: int,
+        pose: PoseLike | None = None,
+        std_xy: float | None = None,
+        std_theta: float | None = None,
+    ) -> None:
         """Reinitialize one robot's cloud, e.g. when it is put back on the field after a penalty.
 
         Args:
@@ -235,19 +263,24 @@ class BatchParticleFilter:
             raise ValueError(f"robot {b}: initial pose contains NaN or infinity")
         return p
 
-    def _check_initial_poses(self, initial_poses: Sequence[PoseLike | None] | np.ndarray | None
-                             ) -> list[np.ndarray | None]:
+    def _check_initial_poses(
+        self, initial_poses: Sequence[PoseLike | None] | np.ndarray | None
+    ) -> list[np.ndarray | None]:
         if initial_poses is None:
             return [None] * self.n_robots
         if isinstance(initial_poses, np.ndarray) and initial_poses.ndim == 2:
             if initial_poses.shape != (self.n_robots, 3):
-                raise ValueError(f"initial_poses must have shape ({self.n_robots}, 3), got {initial_poses.shape}")
+                raise ValueError(
+                    f"initial_poses must have shape ({self.n_robots}, 3), got {initial_poses.shape}"
+                )
             initial_poses = list(initial_poses)
         if len(initial_poses) != self.n_robots:
             raise ValueError(f"expected {self.n_robots} initial poses, got {len(initial_poses)}")
         return [self._check_pose_entry(p, b) for b, p in enumerate(initial_poses)]
 
-    def _init_robot(self, b: int, pose: np.ndarray | None, std_xy: float | None, std_theta: float | None) -> None:
+    def _init_robot(
+        self, b: int, pose: np.ndarray | None, std_xy: float | None, std_theta: float | None
+    ) -> None:
         cfg, n, rng = self.config, self.n_particles, self._rngs[b]
         if pose is None:
             self._particles[b] = uniform_poses(n, rng, self.field)
@@ -288,16 +321,38 @@ class BatchParticleFilter:
         for b, rng in enumerate(self._rngs):
             rng.standard_normal(out=self._noise[b])
         if self._kernels is not None:
-            self._kernels.phase_a(self._particles, self._weights, odom, self._noise, self._motion_par,
-                                  obs.landmarks, obs.lm_offsets, self._positions, self._lm_par,
-                                  obs.line_points, obs.line_offsets, self._grid.loglik, self._grid_par,
-                                  self._carpet, self._ll, self._p, self._ess)
+            self._kernels.phase_a(
+                self._particles,
+                self._weights,
+                odom,
+                self._noise,
+                self._motion_par,
+                obs.landmarks,
+                obs.lm_offsets,
+                self._positions,
+                self._lm_par,
+                obs.line_points,
+                obs.line_offsets,
+                self._grid.loglik,
+                self._grid_par,
+                self._carpet,
+                self._ll,
+                self._p,
+                self._ess,
+            )
         else:
             self._phase_a_numpy(odom, obs)
         self._decide(obs)
         if self._kernels is not None:
-            self._kernels.phase_b(self._particles, self._weights, self._scratch, self._resample, self._offsets,
-                                  self._n_inject, self._inject)
+            self._kernels.phase_b(
+                self._particles,
+                self._weights,
+                self._scratch,
+                self._resample,
+                self._offsets,
+                self._n_inject,
+                self._inject,
+            )
         else:
             self._phase_b_numpy()
         return self._estimate(self._n_inject.copy())
@@ -350,7 +405,9 @@ class BatchParticleFilter:
         self._n_inject[:] = 0
         if cfg.method == "sensor_resetting":
             lost = has_lm & (self._quality < cfg.reset_threshold)
-            self._n_inject[lost] = np.rint(n * (1.0 - self._quality[lost] / cfg.reset_threshold)).astype(np.int64)
+            self._n_inject[lost] = np.rint(n * (1.0 - self._quality[lost] / cfg.reset_threshold)).astype(
+                np.int64
+            )
         ratio = None
         if cfg.method == "augmented":
             start = has_lm & ~self._avg_started
@@ -386,8 +443,9 @@ class BatchParticleFilter:
             if k == 0:
                 continue
             if cfg.method == "sensor_resetting":
-                self._inject[b, :k] = poses_from_landmarks(obs.robot_landmarks(b), k, rng, self._positions, cfg,
-                                                           self.field)
+                self._inject[b, :k] = poses_from_landmarks(
+                    obs.robot_landmarks(b), k, rng, self._positions, cfg, self.field
+                )
             else:
                 self._inject[b, :k] = uniform_poses(k, rng, self.field)
 
@@ -415,11 +473,18 @@ class BatchParticleFilter:
             self._estimate_numpy()
         cfg = self.config
         spread = np.sqrt(np.maximum(self._cov[:, 0, 0] + self._cov[:, 1, 1], 0.0))
-        conf = (np.exp(-spread / cfg.confidence_pos_scale) * self._resultant
-                * np.minimum(1.0, self._quality / cfg.reset_threshold))
-        return PoseEstimates(pose=self._mean.copy(), covariance=self._cov.copy(),
-                             confidence=np.clip(conf, 0.0, 1.0), likelihood=self._quality.copy(),
-                             n_injected=n_injected)
+        conf = (
+            np.exp(-spread / cfg.confidence_pos_scale)
+            * self._resultant
+            * np.minimum(1.0, self._quality / cfg.reset_threshold)
+        )
+        return PoseEstimates(
+            pose=self._mean.copy(),
+            covariance=self._cov.copy(),
+            confidence=np.clip(conf, 0.0, 1.0),
+            likelihood=self._quality.copy(),
+            n_injected=n_injected,
+        )
 
     def _estimate_numpy(self) -> None:
         """Reference path of ``kernels.estimate``."""
@@ -431,8 +496,14 @@ class BatchParticleFilter:
         mth = np.arctan2(ss, sc)
         self._mean[:, 0], self._mean[:, 1], self._mean[:, 2] = mx, my, mth
         self._resultant[:] = np.minimum(np.hypot(sc, ss), 1.0)
-        e = np.stack([p[:, :, 0] - mx[:, None], p[:, :, 1] - my[:, None],
-                      (p[:, :, 2] - mth[:, None] + np.pi) % (2.0 * np.pi) - np.pi], axis=2)
+        e = np.stack(
+            [
+                p[:, :, 0] - mx[:, None],
+                p[:, :, 1] - my[:, None],
+                (p[:, :, 2] - mth[:, None] + np.pi) % (2.0 * np.pi) - np.pi,
+            ],
+            axis=2,
+        )
         self._cov[:] = np.einsum("bn,bni,bnj->bij", w, e, e)
 
 
@@ -446,8 +517,13 @@ class ParticleFilter:
         initial_pose: ``None`` (uniform on the carpet), a pose ``(3,)`` or ``(K, 3)`` hypotheses.
     """
 
-    def __init__(self, config: LocalizationConfig | None = None, rng: RngLike = None, field: FieldSpec = FIELD,
-                 initial_pose: PoseLike | None = None) -> None:
+    def __init__(
+        self,
+        config: LocalizationConfig | None = None,
+        rng: RngLike = None,
+        field: FieldSpec = FIELD,
+        initial_pose: PoseLike | None = None,
+    ) -> None:
         self._batch = BatchParticleFilter(1, config, rng, field, [initial_pose])
 
     @property
@@ -481,5 +557,10 @@ class ParticleFilter:
 
     @staticmethod
     def _single(e: PoseEstimates) -> PoseEstimate:
-        return PoseEstimate(pose=e.pose[0], covariance=e.covariance[0], confidence=float(e.confidence[0]),
-                            likelihood=float(e.likelihood[0]), n_injected=int(e.n_injected[0]))
+        return PoseEstimate(
+            pose=e.pose[0],
+            covariance=e.covariance[0],
+            confidence=float(e.confidence[0]),
+            likelihood=float(e.likelihood[0]),
+            n_injected=int(e.n_injected[0]),
+        )

@@ -35,8 +35,25 @@ def _logaddexp(a: float, b: float) -> float:
 
 
 @numba.njit(cache=True)
-def phase_a(particles, weights, odom, noise, motion, lm_rows, lm_off, positions, lm_par, pts, pt_off,
-            grid, grid_par, carpet, ll_out, p_out, ess_out):  # pragma: no cover - compiled
+def phase_a(
+    particles,
+    weights,
+    odom,
+    noise,
+    motion,
+    lm_rows,
+    lm_off,
+    positions,
+    lm_par,
+    pts,
+    pt_off,
+    grid,
+    grid_par,
+    carpet,
+    ll_out,
+    p_out,
+    ess_out,
+):  # pragma: no cover - compiled
     """Motion, clamp, likelihood and reweighting for every robot (see ``filter._phase_a_numpy``).
 
     ``motion`` = (trans, rot_to_trans, rot, trans_to_rot, trans_floor, rot_floor);
@@ -90,15 +107,14 @@ def phase_a(particles, weights, odom, noise, motion, lm_rows, lm_off, positions,
                     px, py = pts[r, 0], pts[r, 1]
                     fx = x + c * px - s * py
                     fy = y + s * px + c * py
-                    ix = min(max(int(math.floor((fx - grid_par[0]) * grid_par[2])), 0), nx - 1)
-                    iy = min(max(int(math.floor((fy - grid_par[1]) * grid_par[2])), 0), ny - 1)
+                    ix = min(max(math.floor((fx - grid_par[0]) * grid_par[2]), 0), nx - 1)
+                    iy = min(max(math.floor((fy - grid_par[1]) * grid_par[2]), 0), ny - 1)
                     ll_ln += grid[ix, iy]
             if n_lm > 0:
                 p += weights[b, i] * math.exp(ll_lm / n_lm)
             ll = ll_lm + ll_ln
             ll_out[b, i] = ll
-            if ll > mx:
-                mx = ll
+            mx = max(mx, ll)
         p_out[b] = p
         tot = 0.0
         for i in range(n):

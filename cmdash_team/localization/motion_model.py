@@ -26,13 +26,16 @@ def motion_std(odometry: np.ndarray, config: LocalizationConfig) -> tuple[np.nda
     """
     trans = np.hypot(odometry[:, 0], odometry[:, 1])
     rot = np.abs(odometry[:, 2])
-    sigma_xy = config.odom_trans_noise * trans + config.odom_rot_to_trans_noise * rot + config.odom_trans_floor
+    sigma_xy = (
+        config.odom_trans_noise * trans + config.odom_rot_to_trans_noise * rot + config.odom_trans_floor
+    )
     sigma_th = config.odom_rot_noise * rot + config.odom_trans_to_rot_noise * trans + config.odom_rot_floor
     return sigma_xy, sigma_th
 
 
-def apply_motion(particles: np.ndarray, odometry: np.ndarray, noise: np.ndarray,
-                 config: LocalizationConfig) -> None:
+def apply_motion(
+    particles: np.ndarray, odometry: np.ndarray, noise: np.ndarray, config: LocalizationConfig
+) -> None:
     """Move particles in place by noisy odometry.
 
     Args:

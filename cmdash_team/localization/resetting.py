@@ -34,8 +34,9 @@ def uniform_poses(n: int, rng: np.random.Generator, field: FieldSpec) -> np.ndar
     return out
 
 
-def poses_around(centres: np.ndarray, n: int, rng: np.random.Generator, std_xy: float,
-                 std_theta: float) -> np.ndarray:
+def poses_around(
+    centres: np.ndarray, n: int, rng: np.random.Generator, std_xy: float, std_theta: float
+) -> np.ndarray:
     """``(n, 3)`` Gaussian poses around one or more centres, split as evenly as possible.
 
     Args:
@@ -61,8 +62,14 @@ def _single_landmark(l_xy: np.ndarray, d: np.ndarray, b: np.ndarray, phi: np.nda
     return out
 
 
-def poses_from_landmarks(rows: np.ndarray, n: int, rng: np.random.Generator, positions: np.ndarray,
-                         config: LocalizationConfig, field: FieldSpec) -> np.ndarray:
+def poses_from_landmarks(
+    rows: np.ndarray,
+    n: int,
+    rng: np.random.Generator,
+    positions: np.ndarray,
+    config: LocalizationConfig,
+    field: FieldSpec,
+) -> np.ndarray:
     """``(n, 3)`` poses drawn from what one frame's landmark observations say, all on the carpet.
 
     Candidates come from geometry (the circle of one observation; for pairs, the points fixed by
@@ -137,8 +144,9 @@ def _circle_intersection(li: np.ndarray, di: np.ndarray, lj: np.ndarray, dj: np.
     return np.stack([np.stack([px - h * uy, py + h * ux], 1), np.stack([px + h * uy, py - h * ux], 1)], 1)
 
 
-def _two_landmarks(li: np.ndarray, di: np.ndarray, bi: np.ndarray, lj: np.ndarray, dj: np.ndarray,
-                   bj: np.ndarray) -> np.ndarray:
+def _two_landmarks(
+    li: np.ndarray, di: np.ndarray, bi: np.ndarray, lj: np.ndarray, dj: np.ndarray, bj: np.ndarray
+) -> np.ndarray:
     """``(K, 6, 3)`` candidate poses from a pair of observations, one pair per row.
 
     Bearings are far more precise than distances, and the heading cancels out of their

@@ -18,8 +18,8 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -78,7 +78,7 @@ def distance_to_lines(field: FieldSpec, x: np.ndarray, y: np.ndarray) -> np.ndar
 def _distance_grid(field: FieldSpec, resolution: float, margin: float) -> tuple[np.ndarray, float, float]:
     # Cached because every filter on the same map shares it and it takes ~20 ms to build.
     hx, hy = field.carpet_half_length + margin, field.carpet_half_width + margin
-    nx, ny = int(math.ceil(2 * hx / resolution)), int(math.ceil(2 * hy / resolution))
+    nx, ny = math.ceil(2 * hx / resolution), math.ceil(2 * hy / resolution)
     cx = -hx + (np.arange(nx) + 0.5) * resolution
     cy = -hy + (np.arange(ny) + 0.5) * resolution
     gx, gy = np.meshgrid(cx, cy, indexing="ij")
@@ -129,7 +129,7 @@ class Observations:
 
     def robot_landmarks(self, b: int) -> np.ndarray:
         """Landmark rows of robot ``b``."""
-        return self.landmarks[self.lm_offsets[b]:self.lm_offsets[b + 1]]
+        return self.landmarks[self.lm_offsets[b] : self.lm_offsets[b + 1]]
 
     def padded(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Dense copies for vectorized numpy: ``(lm (B, M, 3), lm_mask, pts (B, P, 2), pts_mask)``."""
@@ -172,8 +172,9 @@ def _check_landmark_rows(a: np.ndarray, n_ids: int, b: int) -> None:
         raise ValueError(f"robot {b}: landmark distances must be >= 0, got {a[:, 1].tolist()}")
 
 
-def pack_observations(percepts: Sequence[object | None], n_robots: int, n_ids: int,
-                      max_line_points: int) -> Observations:
+def pack_observations(
+    percepts: Sequence[object | None], n_robots: int, n_ids: int, max_line_points: int
+) -> Observations:
     """Validate a frame's percepts and pack them for the filter.
 
     Args:
@@ -188,7 +189,9 @@ def pack_observations(percepts: Sequence[object | None], n_robots: int, n_ids: i
             or negative distances, naming the robot.
     """
     if isinstance(percepts, (str, bytes)) or not hasattr(percepts, "__len__"):
-        raise ValueError(f"percepts must be a sequence of {n_robots} Percepts or None, got {type(percepts).__name__}")
+        raise ValueError(
+            f"percepts must be a sequence of {n_robots} Percepts or None, got {type(percepts).__name__}"
+        )
     if len(percepts) != n_robots:
         raise ValueError(f"expected percepts for {n_robots} robots, got {len(percepts)}")
     lms: list[np.ndarray] = []
@@ -219,20 +222,28 @@ def pack_observations(percepts: Sequence[object | None], n_robots: int, n_ids: i
     ok_lm = True
     if len(lm_all):
         ids = lm_all[:, 0]
-        ok_lm = bool(np.all(np.isfinite(lm_all)) and np.all(ids == np.round(ids)) and ids.min() >= 0
-                     and ids.max() < n_ids and lm_all[:, 1].min() >= 0)
+        ok_lm = bool(
+            np.all(np.isfinite(lm_all))
+            and np.all(ids == np.round(ids))
+            and ids.min() >= 0
+            and ids.max() < n_ids
+            and lm_all[:, 1].min() >= 0
+        )
     if not ok_lm:
         for b in range(n_robots):
-            _check_landmark_rows(lm_all[lm_off[b]:lm_off[b + 1]], n_ids, b)
+            _check_landmark_rows(lm_all[lm_off[b] : lm_off[b + 1]], n_ids, b)
     if len(pt_all) and not np.all(np.isfinite(pt_all)):
-        bad = int(np.searchsorted(pt_off, np.flatnonzero(~np.isfinite(pt_all).all(axis=1))[0], side="right") - 1)
+        bad = int(
+            np.searchsorted(pt_off, np.flatnonzero(~np.isfinite(pt_all).all(axis=1))[0], side="right") - 1
+        )
         raise ValueError(f"robot {bad}: line_points percepts contain NaN or infinity")
     return Observations(np.ascontiguousarray(lm_all), lm_off, np.ascontiguousarray(pt_all), pt_off)
 
 
 # -- likelihoods (numpy reference path) ------------------------------------------------------------
-def landmark_loglik(particles: np.ndarray, lm: np.ndarray, mask: np.ndarray, positions: np.ndarray,
-                    config: LocalizationConfig) -> np.ndarray:
+def landmark_loglik(
+    particles: np.ndarray, lm: np.ndarray, mask: np.ndarray, positions: np.ndarray, config: LocalizationConfig
+) -> np.ndarray:
     """Sum over each robot's landmark rows of each particle's log-likelihood.
 
     Args:

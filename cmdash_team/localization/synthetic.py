@@ -50,6 +50,10 @@ class SyntheticCamera:
     detection_prob: float = 0.9
 
 
+#: The default synthetic camera.
+DEFAULT_CAMERA = SyntheticCamera()
+
+
 @functools.lru_cache(maxsize=4)
 def _line_samples(field: FieldSpec, spacing: float) -> np.ndarray:
     pts = []
@@ -65,8 +69,13 @@ def _line_samples(field: FieldSpec, spacing: float) -> np.ndarray:
     return out
 
 
-def synthetic_percepts(pose: np.ndarray, rng: np.random.Generator, head_pan: float = 0.0,
-                       camera: SyntheticCamera = SyntheticCamera(), field: FieldSpec = FIELD) -> Percepts:
+def synthetic_percepts(
+    pose: np.ndarray,
+    rng: np.random.Generator,
+    head_pan: float = 0.0,
+    camera: SyntheticCamera = DEFAULT_CAMERA,
+    field: FieldSpec = FIELD,
+) -> Percepts:
     """What a robot at ``pose`` would detect, looking along ``head_pan``.
 
     Args:

@@ -61,7 +61,9 @@ def test_config_rejects_unknown_method_and_bad_values():
 def test_line_distance_and_grid():
     half_w = FIELD.line_width / 2
     # On the halfway line, on the side line, on the centre circle: distance 0.
-    assert distance_to_lines(FIELD, np.array([0.0, 1.0, 0.18]), np.array([1.0, 1.8, 0.0])) == pytest.approx(0.0)
+    assert distance_to_lines(FIELD, np.array([0.0, 1.0, 0.18]), np.array([1.0, 1.8, 0.0])) == pytest.approx(
+        0.0
+    )
     # (1.0, 0.5): nearest is the centre circle.
     d = distance_to_lines(FIELD, np.array(1.0), np.array(0.5))
     assert d == pytest.approx(math.hypot(1.0, 0.5) - FIELD.centre_circle_radius - half_w)
@@ -72,7 +74,9 @@ def test_line_distance_and_grid():
     ix = np.clip(np.floor((x - grid.x0) * grid.inv_resolution).astype(int), 0, nx - 1)
     iy = np.clip(np.floor((y - grid.y0) * grid.inv_resolution).astype(int), 0, ny - 1)
     # A cell's value is its centre's distance: within half a cell diagonal of the exact one.
-    assert np.abs(grid.distance[ix, iy] - distance_to_lines(FIELD, x, y)).max() <= 0.02 * math.sqrt(0.5) + 1e-9
+    assert (
+        np.abs(grid.distance[ix, iy] - distance_to_lines(FIELD, x, y)).max() <= 0.02 * math.sqrt(0.5) + 1e-9
+    )
     # Off-grid points read the edge cells rather than failing.
     assert np.isfinite(grid.lookup(np.array([50.0, -50.0]), np.array([0.0, 90.0]))).all()
 
@@ -166,10 +170,24 @@ def test_poses_from_one_and_two_landmarks():
 
 
 # -- validation ----------------------------------------------------------------------------------
-@pytest.mark.parametrize("bad", [
-    "nan_distance", "unknown_id", "negative_id", "fractional_id", "negative_distance", "lm_shape",
-    "line_nan", "line_shape", "odom_nan", "odom_inf", "odom_shape", "count", "type",
-])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        "nan_distance",
+        "unknown_id",
+        "negative_id",
+        "fractional_id",
+        "negative_distance",
+        "lm_shape",
+        "line_nan",
+        "line_shape",
+        "odom_nan",
+        "odom_inf",
+        "odom_shape",
+        "count",
+        "type",
+    ],
+)
 def test_bad_observations_raise_and_leave_state_unchanged(bad):
     pf = BatchParticleFilter(2, LocalizationConfig(), rng=1)
     pose = np.array([0.5, 0.2, 0.1])
@@ -213,7 +231,9 @@ def test_bad_observations_raise_and_leave_state_unchanged(bad):
     assert before[2] == after[2]
     # The failed call left no trace: the next good frame gives what an untouched twin gives.
     good2 = [good, None]
-    np.testing.assert_array_equal(pf.update(np.zeros((2, 3)), good2).pose, twin.update(np.zeros((2, 3)), good2).pose)
+    np.testing.assert_array_equal(
+        pf.update(np.zeros((2, 3)), good2).pose, twin.update(np.zeros((2, 3)), good2).pose
+    )
 
 
 def test_error_names_the_robot():
@@ -294,8 +314,9 @@ def test_generators():
 # -- initialization and robustness ---------------------------------------------------------------------
 def test_initialization_uniform_and_around_poses():
     cfg = LocalizationConfig(n_particles=400)
-    pf = BatchParticleFilter(3, cfg, rng=0, initial_poses=[None, (1.0, -0.5, 0.3), [(0.0, 1.8, -1.57),
-                                                                                    (0.0, -1.8, 1.57)]])
+    pf = BatchParticleFilter(
+        3, cfg, rng=0, initial_poses=[None, (1.0, -0.5, 0.3), [(0.0, 1.8, -1.57), (0.0, -1.8, 1.57)]]
+    )
     p = pf.particles
     assert p[0, :, 0].std() > 1.2 and p[0, :, 1].std() > 0.8  # uniform over 6 x 4 m
     np.testing.assert_allclose(p[1].mean(axis=0), [1.0, -0.5, 0.3], atol=0.05)
@@ -329,9 +350,19 @@ def test_never_nan_never_off_carpet(method):
                 percepts.append(synthetic_percepts(pose[r], rng, rng.uniform(-1.5, 1.5)))
             elif t % 3 == 1:
                 m = rng.integers(0, 4)
-                percepts.append(Percepts(landmarks=np.stack([rng.integers(0, N_LANDMARKS, m).astype(float),
-                                                             rng.uniform(0, 8, m), rng.uniform(-4, 4, m)], 1),
-                                         line_points=rng.uniform(-3, 3, (rng.integers(0, 30), 2))))
+                percepts.append(
+                    Percepts(
+                        landmarks=np.stack(
+                            [
+                                rng.integers(0, N_LANDMARKS, m).astype(float),
+                                rng.uniform(0, 8, m),
+                                rng.uniform(-4, 4, m),
+                            ],
+                            1,
+                        ),
+                        line_points=rng.uniform(-3, 3, (rng.integers(0, 30), 2)),
+                    )
+                )
             else:
                 percepts.append(None)
         est = pf.update(odom, percepts)
