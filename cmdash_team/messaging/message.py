@@ -25,6 +25,9 @@ other value outside its range is an error, since it means the sender is broken.
 Fixed point rather than float32 because it halves the size at a resolution (1 mm, 1 mm/s, 0.1 mrad,
 1 ms) finer than any estimate a robot can make, and because a decoded message re-encodes to exactly
 the same bytes.
+
+Every problem, a wrong type included, raises ``ValueError``: a sender and a receiver each need one
+``except`` clause, whatever arrived.
 """
 
 from __future__ import annotations
@@ -249,7 +252,7 @@ def encode(message: TeamMessage, config: MessageConfig = DEFAULT_MESSAGE_CONFIG)
             many robots, or the encoding would exceed the size cap.
     """
     if not isinstance(message, TeamMessage):
-        raise ValueError(f"expected a TeamMessage, got {type(message).__name__}")
+        raise ValueError(f"expected a TeamMessage, got {type(message).__name__}")  # noqa: TRY004
     sender = _int(message.sender, "sender", 0, config.max_team_size - 1)
     time = _real(message.time, "time")
     if not 0.0 <= time <= 0xFFFFFFFF / 1000:
@@ -262,14 +265,14 @@ def encode(message: TeamMessage, config: MessageConfig = DEFAULT_MESSAGE_CONFIG)
     intent = _int(message.intent, "intent", 0, 255)
     robots = message.robots
     if not isinstance(robots, (tuple, list)):
-        raise ValueError(f"robots must be a tuple of RobotReport, got {type(robots).__name__}")
+        raise ValueError(f"robots must be a tuple of RobotReport, got {type(robots).__name__}")  # noqa: TRY004
     if len(robots) > config.max_robots:
         raise ValueError(f"a message carries at most {config.max_robots} robots, got {len(robots)}")
     comm = message.comm
     if isinstance(comm, np.ndarray):
         comm = comm.tolist()
     if not isinstance(comm, (tuple, list)):
-        raise ValueError(f"comm must be a tuple of floats, got {type(comm).__name__}")
+        raise ValueError(f"comm must be a tuple of floats, got {type(comm).__name__}")  # noqa: TRY004
     size = encoded_size(message.ball is not None, len(robots), len(comm))
     if size > config.max_bytes:
         raise ValueError(f"message needs {size} bytes, over the {config.max_bytes}-byte cap "
@@ -297,7 +300,7 @@ def encode(message: TeamMessage, config: MessageConfig = DEFAULT_MESSAGE_CONFIG)
         offset += _BALL.size
     for i, r in enumerate(robots):
         if not isinstance(r, RobotReport):
-            raise ValueError(f"robots[{i}] must be a RobotReport, got {type(r).__name__}")
+            raise ValueError(f"robots[{i}] must be a RobotReport, got {type(r).__name__}")  # noqa: TRY004
         rx, ry = _vector(r.position, 2, "robots[{}].position", i)
         if r.velocity is None:
             rvx = rvy = flags = 0
@@ -336,7 +339,7 @@ def decode(data: bytes | bytearray | memoryview, config: MessageConfig = DEFAULT
         ValueError: The bytes are not a valid message; the text says what is wrong.
     """
     if not isinstance(data, (bytes, bytearray, memoryview)):
-        raise ValueError(f"team message must be bytes, got {type(data).__name__}")
+        raise ValueError(f"team message must be bytes, got {type(data).__name__}")  # noqa: TRY004
     data = bytes(data)
     n = len(data)
     if n > config.max_bytes:

@@ -54,8 +54,25 @@ class BallModel:
         missed_in_view: Consecutive frames the estimate lay in view without a sighting.
     """
 
-    __slots__ = ("_cfg", "_q", "_gate2", "x", "y", "vx", "vy", "_pp", "_pv", "_vv", "_time", "last_seen",
-                 "_seen_x", "_seen_y", "valid", "seen", "missed_in_view")
+    __slots__ = (
+        "_cfg",
+        "_gate2",
+        "_pp",
+        "_pv",
+        "_q",
+        "_seen_x",
+        "_seen_y",
+        "_time",
+        "_vv",
+        "last_seen",
+        "missed_in_view",
+        "seen",
+        "valid",
+        "vx",
+        "vy",
+        "x",
+        "y",
+    )
 
     def __init__(self, config: WorldModelConfig) -> None:
         self._cfg = config

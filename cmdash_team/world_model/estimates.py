@@ -47,7 +47,7 @@ class Estimate:
     source: Source
     team: int = TEAM_UNKNOWN
     sender: int = -1
-    model: "RobotModel | None" = None
+    model: RobotModel | None = None
 
 
 @dataclass(frozen=True, slots=True, eq=False)

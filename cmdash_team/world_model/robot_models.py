@@ -39,9 +39,32 @@ class RobotModel:
         age: Seconds since the last matching detection, as of the latest frame (s).
     """
 
-    __slots__ = ("id", "x", "y", "ttl", "last_seen", "created", "in_view", "age", "_red", "_blue",
-                 "_ht", "_hx", "_hy", "_head", "_n", "_t0", "_st", "_sx", "_sy", "_stt", "_stx", "_sty",
-                 "_min_n", "_frame")
+    __slots__ = (
+        "_blue",
+        "_frame",
+        "_head",
+        "_ht",
+        "_hx",
+        "_hy",
+        "_min_n",
+        "_n",
+        "_red",
+        "_st",
+        "_stt",
+        "_stx",
+        "_sty",
+        "_sx",
+        "_sy",
+        "_t0",
+        "age",
+        "created",
+        "id",
+        "in_view",
+        "last_seen",
+        "ttl",
+        "x",
+        "y",
+    )
 
     def __init__(self, model_id: int, time: float, x: float, y: float, team: int, ttl: int, capacity: int,
                  min_samples: int) -> None:

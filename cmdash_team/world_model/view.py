@@ -16,7 +16,7 @@ class ViewWedge:
         half_angle: Half the horizontal angle of the wedge (rad), below pi / 2.
     """
 
-    __slots__ = ("x", "y", "cos", "sin", "tan_half")
+    __slots__ = ("cos", "sin", "tan_half", "x", "y")
 
     def __init__(self, half_angle: float) -> None:
         if not 0.0 < half_angle < math.pi / 2:
