@@ -20,8 +20,11 @@ class PhysicsConfig:
     Attributes:
         substeps: Physics sub-steps per 1/30 s frame; 4 keeps the fastest ball under one ball
             radius of travel per sub-step.
-        robot_drive_force: Force the walk can exert to reach its commanded velocity (N); also how
-            hard robots push each other.
+        robot_drive_force: Force the walk can exert at full commanded speed to reach its commanded
+            velocity (N); also how hard robots push each other.
+        robot_stand_force: Force a standing robot's legs resist being moved with (N); the drive
+            force grows linearly from this to ``robot_drive_force`` with the commanded speed, so a
+            walking robot can push a standing one.
         robot_drive_torque: Torque the walk can exert to reach its commanded turn rate (N m).
         robot_friction: Coulomb friction of robot shapes (unitless).
         robot_elasticity: Restitution of robot shapes (unitless).
@@ -48,6 +51,7 @@ class PhysicsConfig:
 
     substeps: int = 4
     robot_drive_force: float = 30.0
+    robot_stand_force: float = 12.0
     robot_drive_torque: float = 6.0
     robot_friction: float = 0.4
     robot_elasticity: float = 0.1

@@ -286,7 +286,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
 
         world.step(walk_world)
         self._ball_rel = self._ball_in_robot_frames()
-        ref.update(world, walk_world, self._ball_rel, self.robot.frame_dt)
+        ref.update(world, walk_world, self._ball_rel, self.robot.frame_dt, kicked)
         for i in np.flatnonzero(~ref.active):
             motor.stop(i)
         self.cycle += 1

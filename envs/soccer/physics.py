@@ -107,6 +107,8 @@ class World:
         r = self.robot
         self.bodies: list[pymunk.Body] = []
         self.controls: list[pymunk.Body] = []
+        self.pivots: list[pymunk.PivotJoint] = []
+        self._force = np.full(self.n, -1.0)
         size = (r.body_length, r.body_width)
         corner = 0.02
         moment = pymunk.moment_for_box(r.mass, size)
@@ -124,6 +126,7 @@ class World:
             gear.max_bias = 0.0
             gear.max_force = c.robot_drive_torque
             space.add(body, shape, control, pivot, gear)
+            self.pivots.append(pivot)
             self.bodies.append(body)
             self.controls.append(control)
 
@@ -231,6 +234,14 @@ class World:
             walk_world: ``(n, 3)`` commanded velocities ``vx, vy, omega`` in the field frame.
         """
         controls = self.controls
+        cfg = self.config
+        speed = np.hypot(walk_world[:, 0], walk_world[:, 1]) / self.robot.max_forward
+        force = cfg.robot_stand_force + (cfg.robot_drive_force - cfg.robot_stand_force) * np.minimum(speed, 1.0)
+        # Only touch a joint when its force changed noticeably: each pymunk attribute write costs.
+        changed = np.flatnonzero(np.abs(force - self._force) > 0.5)
+        for i in changed:
+            self.pivots[i].max_force = float(force[i])
+            self._force[i] = force[i]
         for i in range(self.n):
             c = controls[i]
             c.velocity = (walk_world[i, 0], walk_world[i, 1])

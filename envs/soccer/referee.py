@@ -83,6 +83,7 @@ class Referee:
         self.kickoff_team = kickoff_team
         self.first_kickoff_team = kickoff_team
         self.kickoff_pending = False
+        self.kickoff_shot = False
         self.penalty_left = np.zeros(self.n)
         self.penalty_reason: list[str] = [""] * self.n
         self.hold_time = np.zeros(self.n)
@@ -135,6 +136,7 @@ class Referee:
                 world.place_robot(i, poses[i])
         world.place_ball((0.0, 0.0))
         self.kickoff_pending = self.config.kickoff_rule
+        self.kickoff_shot = False
         self.last_touch_time = self.time
         self.hold_time[:] = 0.0
         self.push_time[:] = 0.0
@@ -148,6 +150,7 @@ class Referee:
             self.place_for_kickoff(world)
         else:
             self.kickoff_pending = False
+            self.kickoff_shot = False
             self.last_touch_time = self.time
         if state == "ready" and self.config.auto_place_ready:
             self._enter_set(world, place=place)
@@ -204,7 +207,8 @@ class Referee:
         return (x, y, theta)
 
     # -- the per-frame rules ----------------------------------------------------------------------
-    def update(self, world: World, walk_world: np.ndarray, ball_rel: np.ndarray, dt: float) -> None:
+    def update(self, world: World, walk_world: np.ndarray, ball_rel: np.ndarray, dt: float,
+               kicked: tuple[int, ...] = ()) -> None:
         """Apply the rules after one physics frame.
 
         Args:
@@ -212,6 +216,8 @@ class Referee:
             walk_world: ``(n, 3)`` field-frame walk commands of this frame (for pushing).
             ball_rel: ``(n, 2)`` the ball in each robot's frame, after the step.
             dt: Frame length (s).
+            kicked: Robots whose kick hit the ball this frame (a kick is a touch even though the
+                ball has left the foot by the end of the frame).
         """
         self.time += dt
         self.state_time += dt
@@ -234,7 +240,7 @@ class Referee:
 
         self.clock = max(0.0, self.clock - dt)
         self._serve_penalties(world, dt)
-        self._track_touches(ball_rel)
+        self._track_touches(ball_rel, kicked)
         if self._check_ball(world):
             return
         self._check_fouls(world, walk_world, dt)
@@ -258,7 +264,7 @@ class Referee:
             self._event("reentry", agent=self.agents[i], pose=[round(v, 4) for v in pose])
             self.penalty_reason[i] = ""
 
-    def _track_touches(self, ball_rel: np.ndarray) -> None:
+    def _track_touches(self, ball_rel: np.ndarray, kicked: tuple[int, ...]) -> None:
         r = self.robot
         reach = self.field.ball_radius + 0.015
         touching = (
@@ -266,11 +272,16 @@ class Referee:
             & (np.abs(ball_rel[:, 1]) <= r.body_width / 2 + reach)
             & self.active
         )
+        if kicked:
+            touching[list(kicked)] = True
         self.touching = touching
         if touching.any():
             idx = np.flatnonzero(touching)
             self.last_touch_team = int(self.team[idx[-1]])
             self.last_touch_time = self.time
+            # A touch while the kick-off ball is still in the centre circle is the kick-off shot;
+            # any later touch outside the circle makes the ball playable for a goal again.
+            self.kickoff_shot = self.kickoff_pending
 
     def _check_ball(self, world: World) -> bool:
         """Goals and ball out; returns True when play restarted."""
@@ -283,7 +294,7 @@ class Referee:
         if over_goal_line and abs(by) < f.goal_width / 2:
             scorer = "red" if bx > 0 else "blue"
             conceder = "blue" if scorer == "red" else "red"
-            if self.kickoff_pending:
+            if self.kickoff_shot:
                 self._event("goal_disallowed", team=scorer, reason="kickoff")
                 self._restart(world, conceder)
                 return True
@@ -321,6 +332,7 @@ class Referee:
     def _ball_out(self, world: World, line: str, xy: tuple[float, float]) -> None:
         world.place_ball(xy)
         self.kickoff_pending = False
+        self.kickoff_shot = False
         self.last_touch_time = self.time
         last = self.team_names[self.last_touch_team] if self.last_touch_team >= 0 else None
         self._event("ball_out", line=line, last_touch=last, placed=[round(xy[0], 4), round(xy[1], 4)])
@@ -337,6 +349,7 @@ class Referee:
             limit = cfg.goalie_holding_limit if (self.goalie[i] and in_area) else cfg.ball_holding_limit
             if cfg.ball_holding and self.hold_time[i] > limit:
                 self.penalize(world, i, "ball_holding")
+        active = self.active  # a holding penalty just removed a robot
         not_holding = np.ones(self.n, dtype=bool)
         if world.holder >= 0:
             not_holding[world.holder] = False
