@@ -49,7 +49,12 @@ class BallModel:
     Attributes:
         valid: Whether there is an own estimate at all (seen, not timed out, not lost in view).
         last_seen: Time of the last own sighting (s), or -inf.
-        last_seen_position: ``(2,)`` the filtered position right after the last sighting (m).
+        last_seen_x: Filtered x right after the last own sighting (m).
+        last_seen_y: Filtered y right after the last own sighting (m).
+        x: Estimated x now (m).
+        y: Estimated y now (m).
+        vx: Estimated x velocity now (m/s).
+        vy: Estimated y velocity now (m/s).
         seen: Whether the ball was seen in the latest frame.
         missed_in_view: Consecutive frames the estimate lay in view without a sighting.
     """
@@ -60,11 +65,11 @@ class BallModel:
         "_pp",
         "_pv",
         "_q",
-        "_seen_x",
-        "_seen_y",
         "_time",
         "_vv",
         "last_seen",
+        "last_seen_x",
+        "last_seen_y",
         "missed_in_view",
         "seen",
         "valid",
@@ -86,7 +91,7 @@ class BallModel:
         self._pp = self._pv = self._vv = 0.0
         self._time = 0.0
         self.last_seen = -math.inf
-        self._seen_x = self._seen_y = 0.0
+        self.last_seen_x = self.last_seen_y = 0.0
         self.valid = False
         self.seen = False
         self.missed_in_view = 0
@@ -133,7 +138,7 @@ class BallModel:
         self.seen = True
         self.missed_in_view = 0
         self.last_seen = self._time
-        self._seen_x, self._seen_y = self.x, self.y
+        self.last_seen_x, self.last_seen_y = self.x, self.y
 
     # -- reading ------------------------------------------------------------------------------------
     @property
@@ -149,7 +154,7 @@ class BallModel:
     @property
     def last_seen_position(self) -> np.ndarray:
         """``(2,)`` filtered position right after the last own sighting (m)."""
-        return np.array((self._seen_x, self._seen_y))
+        return np.array((self.last_seen_x, self.last_seen_y))
 
     @property
     def age(self) -> float:

@@ -107,7 +107,8 @@ class WorldModel:
             d, b = percepts.ball
             a = pth + b
             sigma = cfg.ball_meas_sigma + cfg.ball_meas_sigma_per_m * d
-            pose_sigma = (1.0 - conf) * cfg.pose_sigma_at_zero_confidence
+            # The pose's uncertainty enters each measurement, so the filter's std carries it.
+            pose_sigma = self._pose_sigma(conf)
             ball.measure(px + d * math.cos(a), py + d * math.sin(a), sigma * sigma + pose_sigma * pose_sigma)
         elif ball.valid:
             if ball.age > cfg.ball_memory_timeout:
@@ -182,7 +183,8 @@ class WorldModel:
                 continue
             x, y, vx, vy = roll(rep.position[0], rep.position[1], rep.velocity[0], rep.velocity[1], dt,
                                 cfg.ball_deceleration)
-            sigma = rep.std + self._pose_sigma(msg.pose_confidence) + cfg.report_sigma_growth * dt
+            # The sender's filter std already holds its pose uncertainty (update() puts it in).
+            sigma = rep.std + cfg.report_sigma_growth * dt
             out.append(Estimate(np.array((x, y)), np.array((vx, vy)), age, sigma, Source.TEAMMATE,
                                 sender=msg.sender))
         return out
@@ -218,7 +220,7 @@ class WorldModel:
         if b.seen or b.last_seen == -math.inf:
             return None
         r2 = self.config.modelled_radius ** 2
-        sx, sy = b._seen_x, b._seen_y
+        sx, sy = b.last_seen_x, b.last_seen_y
         best, best_d2 = None, r2
         for m in self._tracker.models:
             if m.last_seen < b.last_seen:
@@ -373,7 +375,7 @@ class WorldModel:
         b = self._ball
         ball = None
         if b.valid:
-            ball = BallReport((b.x, b.y), (b.vx, b.vy), b.age, b.uncertainty + self._pose_sigma(self._confidence))
+            ball = BallReport((b.x, b.y), (b.vx, b.vy), b.age, b.uncertainty)
         models = sorted(self._tracker.models, key=lambda m: m.age)[:max_robots]
         robots = []
         for m in models:
