@@ -154,3 +154,13 @@ class ScanGrid:
     def to_pixels(self, rows: np.ndarray | float, cols: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
         """Continuous pixel coordinates of fractional grid coordinates."""
         return grid_points(self.camera, self.config, self.along, self.down, rows, cols)
+
+    def from_pixels(self, u: np.ndarray | float, v: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+        """Fractional grid ``(rows, cols)`` of continuous pixel coordinates (inverse of
+        :meth:`to_pixels`; the grid axes are orthonormal, so it is a projection)."""
+        gr, gc = self.config.shape(self.camera)
+        du = np.asarray(u, dtype=np.float64) - self.camera.cx
+        dv = np.asarray(v, dtype=np.float64) - self.camera.cy
+        cols = (du * self.along[0] + dv * self.along[1]) / self.config.step + (gc - 1) / 2.0
+        rows = (du * self.down[0] + dv * self.down[1]) / self.config.step + (gr - 1) / 2.0
+        return rows, cols
