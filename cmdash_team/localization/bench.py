@@ -228,8 +228,8 @@ def _report(seeds: int) -> None:
         )
     print(
         "synthetic robot standing, head scanning, 30 Hz; frames until the error stays under the tolerance"
-        " for 15 frames;\n  converge: from a uniform cloud; recover: started at the known pose, moved 1.5 m at"
-        " frame 150 without being told"
+        " for 15 frames;\n  converge: from a uniform cloud; recover: started at the known pose,"
+        " moved 1.5 m at frame 150 without being told"
     )
     for method in METHODS:
         conv, rec = [], []

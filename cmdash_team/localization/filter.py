@@ -187,6 +187,20 @@ class BatchParticleFilter:
         self._rngs: list[np.random.Generator] = []
         self.reset(rng, initial_poses)
 
+    def __getstate__(self) -> dict:
+        # A module object does not pickle; the kernels are re-imported on unpickling, so a
+        # pickled or deep-copied filter continues bit for bit like the original.
+        state = self.__dict__.copy()
+        state["_kernels"] = None
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        if self.config.backend == "numba":
+            from cmdash_team.localization import kernels
+
+            self._kernels = kernels
+
     # -- state ------------------------------------------------------------------------------------
     @property
     def particles(self) -> np.ndarray:

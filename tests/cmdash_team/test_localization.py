@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -300,6 +302,18 @@ def test_numba_matches_numpy_reference(walk, method):
         np.testing.assert_allclose(ef.covariance, er.covariance, atol=1e-9)
         np.testing.assert_allclose(ef.confidence, er.confidence, atol=1e-9)
         np.testing.assert_array_equal(ef.n_injected, er.n_injected)
+
+
+def test_pickle_and_deepcopy_continue_identically(walk):
+    _, odom, perc = walk
+    pf = BatchParticleFilter(4, rng=2)
+    for t in range(10):
+        pf.update(odom[t], perc[t])
+    clones = [pickle.loads(pickle.dumps(pf)), copy.deepcopy(pf)]
+    for t in range(10, 40):
+        e = pf.update(odom[t], perc[t])
+        for c in clones:
+            np.testing.assert_array_equal(c.update(odom[t], perc[t]).pose, e.pose)
 
 
 def test_generators():
