@@ -33,6 +33,8 @@ class WorldModelConfig:
             samples no longer lie on the robot's current path (s).
         min_velocity_samples: Positions needed before a velocity is estimated (samples).
         fov_horizontal: Horizontal field of view of the camera (rad).
+        view_apex_forward: The view's apex (the neck the head pans about) lies this far ahead of
+            the body centre along the body heading (m).
         fov_margin: The view used for time-to-live is narrower by this on each side, so a robot at
             the image edge, which the detector may cut off, does not lose lives (rad).
         view_range: Farthest distance at which a robot detection is expected (m; detector's range).
@@ -71,6 +73,7 @@ class WorldModelConfig:
     history_reset_gap: float = 0.5
     min_velocity_samples: int = 10
     fov_horizontal: float = ERS7.fov_horizontal
+    view_apex_forward: float = ERS7.camera_forward
     fov_margin: float = math.radians(3.0)
     view_range: float = 1.2
     view_range_min: float = 0.3

@@ -8,9 +8,9 @@ import math
 class ViewWedge:
     """The ground region the camera sees this frame, for "is this model in view" tests.
 
-    The apex is the robot's body centre, the frame percept distances and bearings are measured
-    from; the yaw is the pose heading plus the head pan. One instance is reused every frame
-    (:meth:`set`), so the per-frame test allocates nothing.
+    The apex is the point the head pans about (ahead of the body centre) and the yaw is the pose
+    heading plus the head pan. One instance is reused every frame (:meth:`set`), so the per-frame
+    test allocates nothing.
 
     Args:
         half_angle: Half the horizontal angle of the wedge (rad), below pi / 2.

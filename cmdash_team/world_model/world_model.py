@@ -86,7 +86,8 @@ class WorldModel:
         self._time = time
         self._pose = (px, py, pth)
         self._confidence = conf = min(1.0, max(0.0, float(pose_confidence)))
-        self._view.set(px, py, pth + percepts.head_pan)
+        f = cfg.view_apex_forward
+        self._view.set(px + f * math.cos(pth), py + f * math.sin(pth), pth + percepts.head_pan)
 
         # Robots: project the detections into the field frame with the own pose estimate.
         det = self._detections
