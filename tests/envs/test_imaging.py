@@ -1,0 +1,114 @@
+"""The segmented-image synthesizer: numba == numpy, grid fast path == full image, scene content."""
+
+import math
+
+import numpy as np
+import pytest
+
+from cmdash_team.field import FIELD, Colour
+from envs.soccer.imaging import Imager, ImagingConfig, apply_noise, render_images
+
+
+def _frame(seed: int, n: int = 8):
+    rng = np.random.default_rng(seed)
+    poses = np.column_stack([rng.uniform(-2.7, 2.7, n), rng.uniform(-1.8, 1.8, n), rng.uniform(-math.pi, math.pi, n)])
+    # Put some robots in front of others so that bodies, shadows and occlusion all show up.
+    poses[1, :2] = poses[0, :2] + 0.7 * np.array([math.cos(poses[0, 2]), math.sin(poses[0, 2])])
+    poses[2, :2] = poses[0, :2] + 1.1 * np.array([math.cos(poses[0, 2] + 0.2), math.sin(poses[0, 2] + 0.2)])
+    ball = poses[3, :2] + 0.8 * np.array([math.cos(poses[3, 2]), math.sin(poses[3, 2])])
+    return poses, np.arange(n) % 2, rng.uniform(-1.0, 1.0, n), ball, rng.uniform(-0.1, 0.1, n)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_numba_kernel_equals_numpy_reference_pixel_for_pixel(seed):
+    poses, teams, pans, ball, rolls = _frame(seed)
+    active = np.ones(len(poses), dtype=bool)
+    active[5] = False  # a penalized robot: off the field, its camera still renders
+    imager = Imager(len(poses))
+    scene = imager.scene(poses, teams, pans, active, ball, rolls=rolls, tilts=-0.25)
+    fast = imager.render_images(scene, backend="numba").copy()
+    ref = imager.render_images(scene, backend="numpy").copy()
+    assert fast.shape == (8, 160, 208) and fast.dtype == np.uint8
+    np.testing.assert_array_equal(fast, ref)
+    # The scenes are not trivial: robots, ball, lines and the field all appear somewhere.
+    seen = set(np.unique(fast).tolist())
+    assert {int(Colour.GREEN), int(Colour.WHITE), int(Colour.BLACK), int(Colour.ORANGE)} <= seen
+
+
+def test_scan_grid_fast_path_equals_full_image_at_its_pixels():
+    poses, teams, pans, ball, rolls = _frame(3)
+    imager = Imager(len(poses))
+    scene = imager.scene(poses, teams, pans, np.ones(len(poses), bool), ball, rolls=rolls)
+    full = imager.render_images(scene).copy()
+    grids = imager.render_grids(scene).copy()
+    grids_ref = imager.render_grids(scene, backend="numpy").copy()
+    us, vs = imager.grid_pixels(scene)
+    ok = us >= 0
+    cam = np.broadcast_to(np.arange(len(poses))[:, None, None], us.shape)
+    np.testing.assert_array_equal(grids[ok], full[cam[ok], vs[ok], us[ok]])
+    assert (grids[~ok] == 0).all()
+    np.testing.assert_array_equal(grids, grids_ref)
+
+
+def _lone_robot_image(team: int, distance: float = 0.6, heading: float = math.pi / 2):
+    poses = np.array([[0.0, 0.0, 0.0], [distance, 0.0, heading]])
+    return render_images(poses, [0, team], [0.0, 0.0], [True, True], None)[0]
+
+
+def test_red_uniform_is_red_and_blue_uniform_is_mostly_black():
+    red = _lone_robot_image(0)
+    blue = _lone_robot_image(1)
+    assert (red == Colour.RED).sum() > 200 and (red == Colour.BLUE).sum() == 0
+    # The report's problem: the dark blue uniform classifies mostly black, a little blue.
+    n_blue, n_black_extra = (blue == Colour.BLUE).sum(), (blue == Colour.BLACK).sum() - (red == Colour.BLACK).sum()
+    assert n_blue > 0 and n_black_extra > 2 * n_blue
+    # Legs and shadow: the bottom of the robot is black in both.
+    col = red[:, 104]
+    rows = np.flatnonzero(col != Colour.GREEN)
+    bottom = rows[rows > 80].max()
+    assert red[bottom, 104] == Colour.BLACK
+
+
+def test_penalized_robot_is_not_drawn():
+    poses = np.array([[0.0, 0.0, 0.0], [0.6, 0.0, 1.0]])
+    seen = render_images(poses, [0, 0], [0.0, 0.0], [True, True], None)[0]
+    gone = render_images(poses, [0, 0], [0.0, 0.0], [True, False], None)[0]
+    assert (seen == Colour.RED).any() and not (gone == Colour.RED).any() and not (gone == Colour.BLACK)[100:].any()
+
+
+def test_background_above_field_and_landmarks():
+    imager = Imager(1)
+    # Looking at the sky-blue goal from the centre, head level.
+    scene = imager.scene(np.array([[0.5, 0.0, 0.0]]), [0], [0.0], [True], None, tilts=0.0)
+    img = imager.render_images(scene)[0]
+    assert (img[0] == Colour.BLACK).all()  # nothing above the field
+    assert (img == Colour.SKYBLUE).sum() > 300
+    # Looking at the pink-over-yellow beacon.
+    lm = FIELD.landmarks[0]
+    pose = np.array([[-0.5, 0.8, math.atan2(lm.y - 0.8, lm.x + 0.5)]])
+    img = imager.render_image(imager.scene(pose, [0], [0.0], [True], None, tilts=0.0), 0)
+    col = img[:, 104]
+    pink, yellow = np.flatnonzero(col == Colour.PINK), np.flatnonzero(col == Colour.YELLOW)
+    assert len(pink) and len(yellow) and pink.max() < yellow.min()  # pink above yellow
+    assert (col[yellow.max() + 1: yellow.max() + 5] == Colour.WHITE).all()  # white base below
+
+
+def test_noise_uses_the_generator_and_its_rate():
+    img = np.full((4, 160, 208), int(Colour.GREEN), dtype=np.uint8)
+    a = apply_noise(img.copy(), np.random.default_rng(5), 0.05)
+    b = apply_noise(img.copy(), np.random.default_rng(5), 0.05)
+    np.testing.assert_array_equal(a, b)
+    changed = (a != Colour.GREEN).mean()
+    assert 0.04 < changed < 0.05  # 5 % drawn, 1 in 9 redraws the same class
+    assert apply_noise(img.copy(), np.random.default_rng(5), 0.0).tolist() == img.tolist()
+
+
+def test_imager_noise_config_applies_to_grids():
+    poses, teams, pans, ball, _ = _frame(4)
+    imager = Imager(len(poses), ImagingConfig(noise_rate=0.1))
+    scene = imager.scene(poses, teams, pans, np.ones(len(poses), bool), ball)
+    clean = imager.render_grids(scene).copy()
+    noisy = imager.render_grids(scene, np.random.default_rng(0)).copy()
+    us, _ = imager.grid_pixels(scene)
+    diff = (clean != noisy)[us >= 0].mean()
+    assert 0.07 < diff < 0.1 and (noisy[us < 0] == 0).all()
