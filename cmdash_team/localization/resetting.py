@@ -3,9 +3,11 @@
 Lenser and Veloso (ICRA 2000): when the particles explain the observations badly, some of them
 are replaced by poses that explain the observations well. One landmark at distance d and bearing
 b puts the robot anywhere on a circle of radius d around it, facing so that the landmark appears
-at bearing b; two landmarks cut that circle down to (at most) two points, and the sign of the
-bearing difference picks one. Distances and bearings are perturbed by their measurement noise so
-the new samples cover the uncertainty rather than a single guess.
+at bearing b. Two landmarks do better: the difference of their bearings (free of the unknown
+heading) puts the robot on a circle through both, and a distance picks the point on it. Candidates
+of both kinds are built from observations perturbed by their noise, weighted by the likelihood of
+all the frame's landmark observations, and resampled, so the new samples cover what the
+observations allow rather than a single guess.
 """
 
 from __future__ import annotations
