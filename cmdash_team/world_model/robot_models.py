@@ -5,7 +5,7 @@ detection may match any model closer than ``match_radii`` modelled radii; the fi
 the best until another is strictly better by, in turn, team colour (agreeing > unknown >
 conflicting), distance (closer by more than ``match_distance_tolerance``) and history length
 (longer); a tie keeps the current best. A model matches at most one detection per frame, so two
-robots side by side stay two models. An unmatched detection starts a new model. Models inside the
+robots side by side stay two models; detections that fit their best model best are matched first. An unmatched detection starts a new model. Models inside the
 field of view that were not detected lose one of their ``ttl_frames`` lives and go at zero; any
 model unmatched for ``model_timeout`` goes, in view or not.
 
@@ -257,24 +257,41 @@ class RobotTracker:
         self.models.append(m)
         return m
 
+    def _best_match(self, dx: float, dy: float, dteam: int) -> tuple[RobotModel | None, float, int]:
+        """The report's rule: the first candidate is the best until another fits strictly better.
+
+        Returns the best model not yet matched this frame, its distance (m) and colour fit.
+        """
+        frame, match2, tol = self._frame, self._match2, self._tol
+        best: RobotModel | None = None
+        best_d, best_c = 0.0, 0
+        for m in self.models:
+            if m._frame == frame:  # already took a detection this frame
+                continue
+            ex, ey = m.x - dx, m.y - dy
+            d2 = ex * ex + ey * ey
+            if d2 >= match2:
+                continue
+            d = math.sqrt(d2)
+            c = _colour_fit(dteam, m.team)
+            if (best is None or c > best_c
+                    or (c == best_c and (d < best_d - tol or (d <= best_d + tol and m._n > best._n)))):
+                best, best_d, best_c = m, d, c
+        return best, best_d, best_c
+
+    def _fit_rank(self, det: tuple[float, float, int]) -> tuple[int, float]:
+        m, d, c = self._best_match(*det)
+        return (1, 0.0) if m is None else (-c, d)
+
     def _update_tracking(self, time: float, detections: list[tuple[float, float, int]], view: ViewWedge) -> None:
-        cfg, frame, models = self._cfg, self._frame, self.models
-        match2, tol = self._match2, self._tol
+        cfg, frame = self._cfg, self._frame
+        if len(detections) > 1 and self.models:
+            # Detections that fit their best model best go first (colour, then distance), so a stray
+            # detection (a false positive near a tracked robot) cannot take the model from the
+            # detection that belongs to it and push the real robot into a duplicate model.
+            detections = sorted(detections, key=self._fit_rank)
         for dx, dy, dteam in detections:
-            best: RobotModel | None = None
-            best_d = best_c = 0.0
-            for m in models:
-                if m._frame == frame:  # already took a detection this frame
-                    continue
-                ex, ey = m.x - dx, m.y - dy
-                d2 = ex * ex + ey * ey
-                if d2 >= match2:
-                    continue
-                d = math.sqrt(d2)
-                c = _colour_fit(dteam, m.team)
-                if (best is None or c > best_c
-                        or (c == best_c and (d < best_d - tol or (d <= best_d + tol and m._n > best._n)))):
-                    best, best_d, best_c = m, d, c
+            best = self._best_match(dx, dy, dteam)[0]
             if best is None:
                 self._new(time, dx, dy, dteam)
                 continue

@@ -144,6 +144,18 @@ def test_equal_distance_longer_history_wins_and_a_tie_keeps_the_first():
     assert second.history_len == 5 and first.history_len == first_len
 
 
+def test_a_stray_detection_listed_first_does_not_take_the_tracked_model():
+    wm = WorldModel(TEAM_RED)
+    for k in range(5):
+        wm.update(k * DT, ORIGIN, 1.0, percepts(ORIGIN, [(1.0, 0.3, TEAM_BLUE)]))
+    tracked = wm.robots[0]
+    # A false positive 0.4 m nearer (within the match distance) comes before the real detection.
+    wm.update(5 * DT, ORIGIN, 1.0, percepts(ORIGIN, [(0.6, 0.3, TEAM_BLUE), (1.0, 0.31, TEAM_BLUE)]))
+    assert tracked.history_len == 6 and abs(tracked.y - 0.305) < 1e-9
+    stray = [m for m in wm.robots if m is not tracked]
+    assert len(stray) == 1 and stray[0].history_len == 1
+
+
 def test_model_team_follows_the_majority_of_detections():
     wm = WorldModel(TEAM_RED)
     for k, team in enumerate((TEAM_BLUE, TEAM_UNKNOWN, TEAM_RED, TEAM_BLUE)):
