@@ -5,9 +5,13 @@ detection may match any model closer than ``match_radii`` modelled radii; the fi
 the best until another is strictly better by, in turn, team colour (agreeing > unknown >
 conflicting), distance (closer by more than ``match_distance_tolerance``) and history length
 (longer); a tie keeps the current best. A model matches at most one detection per frame, so two
-robots side by side stay two models; detections that fit their best model best are matched first. An unmatched detection starts a new model. Models inside the
-field of view that were not detected lose one of their ``ttl_frames`` lives and go at zero; any
-model unmatched for ``model_timeout`` goes, in view or not.
+robots side by side stay two models, and detections that fit their best model best are matched
+first. An unmatched detection starts a new model. Models inside the field of view that were not
+detected lose one of their ``ttl_frames`` lives and go at zero; any model unmatched for
+``model_timeout`` goes, in view or not.
+
+The simpler alternative (``robot_model_mode="simple"``) keeps no tracks: every model inside the
+field of view is dropped each frame and the frame's detections become new models.
 
 Velocities are least-squares slopes of (t, x) and (t, y) over each model's position history. The
 history is a ring buffer with running sums, so a fit costs a handful of float operations instead
