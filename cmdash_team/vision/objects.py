@@ -76,11 +76,14 @@ class GoalConfig:
     Attributes:
         min_area: Smallest goal-coloured region (samples).
         min_width: Narrower regions are not goals (samples; beacon bands are narrow).
+        post_search: A post's foot is looked for within this share of the region's width from
+            each side.
         max_distance: Farther goal or post estimates are rejected (m).
     """
 
     min_area: float = 6.0
     min_width: int = 3
+    post_search: float = 0.2
     max_distance: float = 7.0
 
 
@@ -91,12 +94,15 @@ class BeaconConfig:
     Attributes:
         min_area: Smallest pink region (samples) considered.
         max_gap: Largest vertical gap between the two bands (samples).
+        max_overlap: The bands' rows may overlap by this share of the shorter band (the band
+            boundary is curved in the image).
         min_overlap: Horizontal overlap of the bands as a share of the narrower band.
         max_distance: Farther estimates are rejected (m).
     """
 
     min_area: float = 2.0
     max_gap: int = 2
+    max_overlap: float = 0.3
     min_overlap: float = 0.5
     max_distance: float = 7.0
 
@@ -175,9 +181,12 @@ def _beacon_pairs(regions: Regions, cfg: BeaconConfig) -> list[tuple[int, int]]:
             narrow = min(regions.xmax[p] - regions.xmin[p], regions.xmax[o] - regions.xmin[o]) + 1
             if hi - lo + 1 < cfg.min_overlap * narrow:
                 continue
-            if 0 <= regions.ymin[o] - regions.ymax[p] - 1 <= cfg.max_gap:
+            # The band boundary is an ellipse arc in the image, so the bands' rows may overlap.
+            tall = min(regions.ymax[p] - regions.ymin[p], regions.ymax[o] - regions.ymin[o]) + 1
+            slack = -max(1.0, cfg.max_overlap * tall)
+            if regions.cy[o] > regions.cy[p] and slack <= regions.ymin[o] - regions.ymax[p] - 1 <= cfg.max_gap:
                 pairs.append((int(p), int(o)))
-            elif 0 <= regions.ymin[p] - regions.ymax[o] - 1 <= cfg.max_gap:
+            elif regions.cy[p] > regions.cy[o] and slack <= regions.ymin[p] - regions.ymax[o] - 1 <= cfg.max_gap:
                 pairs.append((int(o), int(p)))
             else:
                 continue
@@ -240,13 +249,26 @@ def detect_beacons(src: Source, regions: Regions, view: CameraView, fs: FieldSpe
     return found, used
 
 
-def _lowest_in_columns(src: Source, colour: int, c0: int, c1: int, r0: int, r1: int) -> float | None:
-    """Largest row of ``colour`` in columns ``c0..c1`` within rows ``r0..r1`` (None if absent)."""
-    patch = src.classes[r0:r1 + 1, max(c0, 0):c1 + 1] == colour
-    hit = np.flatnonzero(patch.any(axis=1))
-    if len(hit) == 0:
+def _post_foot(src: Source, colour: int, c0: int, c1: int, r0: int, r1: int,
+               from_left: bool) -> tuple[float, float] | None:
+    """Lowest goal-coloured sample in columns ``c0..c1`` (rows ``r0..r1``): a post's foot.
+
+    The goal's sides and back reach out past the posts higher up in the image when the goal is
+    seen at an angle, so the foot is the lowest sample near the region's side, not the side's
+    own lowest sample. Ties go to the column nearest the side.
+
+    Returns:
+        ``(row, col)`` or ``None``.
+    """
+    patch = src.classes[r0:r1 + 1, c0:c1 + 1] == colour
+    if not patch.any():
         return None
-    return float(r0 + hit[-1])
+    has = patch.any(axis=0)
+    low = np.where(has, patch.shape[0] - 1 - np.argmax(patch[::-1], axis=0), -1)
+    best = int(low.max())
+    cols = np.flatnonzero(low == best)
+    col = cols[0] if from_left else cols[-1]
+    return float(r0 + best), float(c0 + col)
 
 
 def detect_goals(src: Source, regions: Regions, view: CameraView, fs: FieldSpec, cfg: GoalConfig,
@@ -277,14 +299,15 @@ def detect_goals(src: Source, regions: Regions, view: CameraView, fs: FieldSpec,
         if bottom_cut:
             continue  # the goal's foot is out of view: no distance
         feet = {}
-        for lm, edge, inner, side in ((left_post, x0, x0 + 1, (0, -1)), (right_post, x1, x1 - 1, (0, 1))):
+        reach = max(1, int(round(cfg.post_search * (x1 - x0 + 1))))
+        for lm, edge, side in ((left_post, x0, (0, -1)), (right_post, x1, (0, 1))):
             if src.touches_border(rows, np.full(len(rows), edge), (side,)):
                 continue
-            lo, hi = min(edge, inner), max(edge, inner)
-            r = _lowest_in_columns(src, int(colour), lo, hi, y0, y1)
-            if r is None:
+            lo, hi = (edge, min(edge + reach, x1)) if side[1] < 0 else (max(edge - reach, x0), edge)
+            foot = _post_foot(src, int(colour), lo, hi, y0, y1, from_left=side[1] < 0)
+            if foot is None:
                 continue
-            pts, ok = _ground(view, src, r + 0.5, float(edge))
+            pts, ok = _ground(view, src, foot[0] + 0.5, foot[1])
             if bool(ok) and float(np.hypot(*(pts - view.position[:2]))) <= cfg.max_distance:
                 feet[lm.id] = pts
         out.extend(feet.items())

@@ -60,8 +60,9 @@ class RobotDetectorConfig:
             pink, yellow or sky-blue within this many rows above the field horizon (a beacon's
             white base stands below its bands; a robot's body above its box is white).
         min_red_samples: Red samples in a box that make it a red robot.
-        centre_offset: The bottom-centre ray meets the robot's near side; its centre lies this much
-            farther along the ray (m; about half the body's depth).
+        centre_offset: The bottom-centre ray meets the near edge of the robot's shadow; its centre
+            lies this much farther along the ray (m): the mean of half the body's length and
+            width (0.12) plus the shadow's few centimetres.
     """
 
     horizon_green_run: int = 2
@@ -77,7 +78,7 @@ class RobotDetectorConfig:
     max_landmark_fraction: float = 0.25
     landmark_rows_above: int = 10
     min_red_samples: int = 2
-    centre_offset: float = 0.10
+    centre_offset: float = 0.15
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,106 @@
+"""Ball, goal, beacon and field-line detection on synthesized segmented images."""
+
+import math
+
+import numpy as np
+import pytest
+
+from cmdash_team.field import FIELD, LandmarkKind
+from cmdash_team.geometry import point_to_polar, to_field_frame, to_robot_frame
+from cmdash_team.vision.detector import VisionConfig, VisionDetector, perceive
+from envs.soccer.imaging import Imager
+
+IMAGER = Imager(1)
+
+
+def look(pose, ball=None, tilt=None, pan=0.0, roll=0.0):
+    scene = IMAGER.scene(np.asarray([pose], float), [0], [pan], [True], ball, tilts=tilt, rolls=roll)
+    return IMAGER.render_images(scene)[0].copy()
+
+
+def truth(pose, xy):
+    d, b = point_to_polar(to_robot_frame(np.asarray(pose, float), np.asarray(xy, float)))
+    return float(d), float(b)
+
+
+@pytest.mark.parametrize("on_grid", [False, True])
+@pytest.mark.parametrize("distance,bearing", [(1.0, 0.0), (1.0, 0.3), (0.5, -0.2), (2.0, 0.1)])
+def test_ball_distance_and_bearing(distance, bearing, on_grid):
+    pose = (0.2, -0.3, 0.4)
+    ball = to_field_frame(np.array(pose), [distance * math.cos(bearing), distance * math.sin(bearing)])
+    img = look(pose, ball)
+    p = VisionDetector(config=VisionConfig(objects_on_grid=on_grid)).detect(img, 0.0)
+    assert p.ball is not None
+    tol = 0.15 if on_grid or distance > 1.5 else 0.05
+    assert abs(p.ball[0] - distance) <= tol * distance
+    assert abs(p.ball[1] - bearing) < 0.05
+
+
+def test_ball_with_level_head_uses_size():
+    # With the head level a far ball lies just below the horizon, where the ground projection
+    # is unreliable; the detector then measures the ball's size.
+    pose = (0.0, 0.0, 0.0)
+    img = look(pose, (3.0, 0.0), tilt=0.0)
+    p = perceive(img, 0.0, tilt=0.0)
+    assert p.ball is not None and abs(p.ball[0] - 3.0) < 0.15 * 3.0
+
+
+BEACON_VIEWS = [  # a pose in front of each beacon, looking at it with the head level
+    (-0.6, 0.9), (-0.6, -0.9), (0.6, 0.9), (0.6, -0.9)]
+
+
+@pytest.mark.parametrize("index", range(4))
+def test_beacon_identity_and_distance(index):
+    lm = FIELD.landmarks[index]
+    assert lm.kind == LandmarkKind.BEACON
+    x, y = BEACON_VIEWS[index]
+    pose = (x, y, math.atan2(lm.y - y, lm.x - x) + 0.15)
+    p = perceive(look(pose, tilt=0.0), 0.0, tilt=0.0)
+    ids = p.landmarks[:, 0].astype(int).tolist()
+    assert ids.count(lm.id) == 1 and not any(FIELD.landmarks[i].kind == LandmarkKind.BEACON and i != lm.id
+                                             for i in ids)
+    row = p.landmarks[ids.index(lm.id)]
+    d, b = truth(pose, (lm.x, lm.y))
+    assert abs(row[1] - d) < 0.1 * d and abs(row[2] - b) < 0.05
+
+
+@pytest.mark.parametrize("colour_goal", ["goal_yellow", "goal_skyblue"])
+def test_goal_and_posts(colour_goal):
+    lms = {lm.name: lm for lm in FIELD.landmarks}
+    goal = lms[colour_goal]
+    pose = (goal.x * 0.4, 0.1, 0.0 if goal.x > 0 else math.pi)
+    p = perceive(look(pose, tilt=-0.15), 0.0, tilt=-0.15)
+    seen = {FIELD.landmarks[int(i)].name: (d, b) for i, d, b in p.landmarks}
+    colour = colour_goal.split("_")[1]
+    expected = {colour_goal, f"post_{colour}_left", f"post_{colour}_right"}
+    assert expected <= set(seen)
+    for name in expected:
+        d, b = truth(pose, (lms[name].x, lms[name].y))
+        assert abs(seen[name][0] - d) < 0.1 * d and abs(seen[name][1] - b) < 0.05, name
+
+
+def _distance_to_lines(points):
+    segs = FIELD.line_segments()
+    best = np.full(len(points), np.inf)
+    for x0, y0, x1, y1 in segs:
+        a, e = np.array([x0, y0]), np.array([x1 - x0, y1 - y0])
+        t = np.clip(((points - a) @ e) / (e @ e), 0, 1)
+        best = np.minimum(best, np.linalg.norm(points - (a + t[:, None] * e), axis=1))
+    circle = np.abs(np.linalg.norm(points, axis=1) - FIELD.centre_circle_radius)
+    return np.minimum(best, circle)
+
+
+@pytest.mark.parametrize("pose", [(-0.6, 0.1, 0.0), (1.5, -1.2, -0.5), (-2.0, 0.4, math.pi)])
+def test_line_points_lie_on_painted_lines(pose):
+    p = perceive(look(pose), 0.0)
+    assert len(p.line_points) >= 5
+    field_pts = to_field_frame(np.array(pose), p.line_points)
+    err = _distance_to_lines(field_pts)
+    assert np.median(err) < 0.03 and np.quantile(err, 0.9) < 0.06
+
+
+def test_percepts_validate():
+    pose = (-0.5, 0.8, math.atan2(1.95 - 0.8, -1.35 + 0.5))
+    p = perceive(look(pose, (0.0, 1.2), tilt=0.0), 0.3, tilt=0.0)
+    assert p.validate() is p
+    assert p.head_pan == pytest.approx(0.3)

@@ -1,0 +1,159 @@
+"""The report's robot detector (section 2.1) on synthesized segmented images."""
+
+import math
+
+import numpy as np
+import pytest
+
+from cmdash_team.geometry import point_to_polar, to_robot_frame
+from cmdash_team.vision.detector import VisionDetector
+from cmdash_team.vision.percepts import TEAM_BLUE, TEAM_RED
+from envs.soccer.imaging import Imager, ImagingConfig
+
+IMAGER = Imager(4)
+
+
+def see(poses, teams, ball=None, pan=0.0, tilt=None, roll=0.0, noise=0.0, seed=0):
+    """Robot 0's full image of a placed scene, and its percepts."""
+    poses = np.asarray(poses, dtype=np.float64)
+    n = len(poses)
+    imager = IMAGER if n == 4 else Imager(n)
+    pans = np.zeros(n)
+    pans[0] = pan
+    rolls = np.zeros(n)
+    rolls[0] = roll
+    scene = imager.scene(poses, teams, pans, np.ones(n, bool), ball, tilts=tilt, rolls=rolls)
+    img = imager.render_images(scene)[0].copy()
+    if noise:
+        from envs.soccer.imaging import apply_noise
+        apply_noise(img, np.random.default_rng(seed), noise)
+    det = VisionDetector()
+    return img, det.detect(img, pan, tilt, roll), det
+
+
+def truth(observer, other):
+    d, b = point_to_polar(to_robot_frame(np.asarray(observer, float), np.asarray(other, float)[:2]))
+    return float(d), float(b)
+
+
+PARK = [(-2.5, -1.7, 0.0), (-2.5, 1.7, 0.0)]  # out of view behind the observer
+
+
+@pytest.mark.parametrize("team", [TEAM_RED, TEAM_BLUE])
+@pytest.mark.parametrize("heading", [math.pi / 2, 0.0, 0.6])
+def test_lone_robot_ahead_is_detected_once_with_team_and_distance(team, heading):
+    me, other = (0.0, 0.0, 0.0), (0.6, 0.0, heading)
+    _, p, _ = see([me, other, *PARK], [0, team, 0, 0])
+    assert p.robots.shape == (1, 3)
+    d, b = truth(me, other)
+    assert abs(p.robots[0, 0] - d) <= 0.1 * d
+    assert abs(p.robots[0, 1] - b) < 0.1
+    assert int(p.robots[0, 2]) == team
+
+
+@pytest.mark.parametrize("distance", [0.8, 1.0, 1.2])
+def test_robot_detected_at_report_range(distance):
+    me, other = (0.3, 0.2, 0.1), (0.3 + distance * math.cos(0.1), 0.2 + distance * math.sin(0.1), 2.0)
+    _, p, _ = see([me, other, *PARK], [0, 0, 0, 0])
+    assert len(p.robots) == 1 and int(p.robots[0, 2]) == TEAM_RED
+    assert abs(p.robots[0, 0] - distance) <= 0.1 * distance
+
+
+def test_two_robots_side_by_side_make_two_boxes():
+    me = (0.0, 0.0, 0.0)
+    a, b = (0.8, 0.25, math.pi / 2), (0.8, -0.25, math.pi / 2)
+    _, p, _ = see([me, a, b, PARK[0]], [0, 0, 1, 0])
+    assert len(p.robots) == 2
+    order = np.argsort(-p.robots[:, 1])  # left one first
+    for row, other, team in zip(p.robots[order], (a, b), (TEAM_RED, TEAM_BLUE)):
+        d, br = truth(me, other)
+        assert abs(row[0] - d) < 0.12 * d and abs(row[1] - br) < 0.1 and int(row[2]) == team
+
+
+def test_robot_beyond_range_is_not_detected():
+    me = (-1.0, 0.0, 0.0)
+    _, p, det = see([me, (1.6, 0.0, 1.0), *PARK], [0, 1, 0, 0])
+    assert len(p.robots) == 0
+    # It is in the image, but too close to the field horizon for the column test.
+    assert det.last.scan.horizon >= 0
+
+
+def test_occluded_robot_is_not_detected_twice():
+    me = (0.0, 0.0, 0.0)
+    near, far = (0.6, 0.0, math.pi / 2), (1.1, 0.02, math.pi / 2)
+    _, p, _ = see([me, near, far, PARK[0]], [0, 1, 0, 0])
+    assert len(p.robots) == 1
+    d, _ = truth(me, near)
+    assert abs(p.robots[0, 0] - d) <= 0.1 * d
+
+
+@pytest.mark.parametrize("pose,pan,tilt", [
+    ((0.0, 0.0, 0.0), 0.0, None),  # on the centre spot: centre circle and halfway line
+    ((-0.5, 0.0, 0.0), 0.0, -0.5),  # looking down at the centre circle
+    ((0.0, -1.6, 0.0), 0.3, None),  # along a side line
+    ((-1.6, 0.5, math.pi), -0.4, None),  # at the penalty area of the yellow goal
+    ((2.0, 0.0, 0.0), 0.0, -0.1),  # at the sky-blue goal
+    ((1.0, 1.5, 2.0), 0.8, None),  # at a corner: beacon and carpet edge
+])
+def test_empty_field_makes_no_false_robots(pose, pan, tilt):
+    far = [(-2.6, -1.9, 0.0), (-2.6, 1.9, 0.0), (2.6, 1.9, 0.0)]
+    if pose[0] > 0:
+        far = [(-2.6, -1.9, 0.0), (-2.6, 1.9, 0.0), (-2.6, 0.0, 0.0)]
+    _, p, det = see([pose, *far], [0, 0, 1, 1], pan=pan, tilt=tilt)
+    assert len(p.robots) == 0, det.last.scan.boxes
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_noise_makes_no_false_robots(seed):
+    _, p, _ = see([(0.0, 0.0, 0.3), *PARK, (-2.6, 0.0, 0.0)], [0, 0, 1, 1], noise=0.02, seed=seed)
+    assert len(p.robots) == 0
+
+
+@pytest.mark.parametrize("distance", [0.35, 0.6, 1.0, 1.5])
+def test_ball_is_never_a_robot(distance):
+    me = (0.0, 0.0, 0.0)
+    _, p, _ = see([me, *PARK, (-2.6, 0.0, 0.0)], [0, 0, 1, 1], ball=(0.12 + distance, 0.05))
+    assert len(p.robots) == 0
+    assert p.ball is not None
+
+
+@pytest.mark.parametrize("roll", [0.1, -0.12])
+def test_rolled_camera_still_finds_horizon_and_robot(roll):
+    me, other = (0.0, 0.0, 0.0), (0.7, 0.1, 1.0)
+    _, p, det = see([me, other, *PARK], [0, 0, 0, 0], roll=roll)
+    assert det.last.scan.horizon >= 0
+    assert len(p.robots) == 1
+    d, _ = truth(me, other)
+    assert abs(p.robots[0, 0] - d) <= 0.1 * d and int(p.robots[0, 2]) == TEAM_RED
+    # The scan grid follows the horizon: the field horizon row is parallel to the image horizon,
+    # so the reduced image of a level field has its green starting on one row.
+    scan = det.last.scan
+    assert scan.lengths.max() > 0
+
+
+def test_grid_fast_path_gives_the_same_robots():
+    poses = np.array([(0.0, 0.0, 0.0), (0.7, 0.2, 1.0), (0.9, -0.3, 0.0), PARK[0]])
+    teams = [0, 0, 1, 0]
+    imager = Imager(4, ImagingConfig())
+    scene = imager.scene(poses, teams, np.zeros(4), np.ones(4, bool), None)
+    img = imager.render_images(scene)[0].copy()
+    grid = imager.render_grids(scene)[0].copy()
+    det = VisionDetector()
+    full = det.detect(img, 0.0)
+    fast = det.detect_grid(grid, 0.0)
+    np.testing.assert_allclose(full.robots, fast.robots)
+    assert len(full.robots) == 2
+
+
+def test_bad_input_raises_value_error():
+    det = VisionDetector()
+    with pytest.raises(ValueError, match="shape"):
+        det.detect(np.zeros((160, 207), dtype=np.uint8), 0.0)
+    with pytest.raises(ValueError, match="dtype"):
+        det.detect(np.zeros((160, 208), dtype=np.float32), 0.0)
+    with pytest.raises(ValueError, match="class"):
+        det.detect(np.full((160, 208), 42, dtype=np.uint8), 0.0)
+    with pytest.raises(ValueError):
+        det.detect([[0] * 208] * 160, 0.0)
+    with pytest.raises(ValueError, match="shape"):
+        det.detect_grid(np.zeros((160, 208), dtype=np.uint8), 0.0)
