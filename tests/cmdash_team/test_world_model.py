@@ -484,3 +484,10 @@ def test_message_from_the_world_model_round_trips_into_a_teammate():
     reported = [e for e in b.robot_estimates() if e.team == TEAM_RED]
     assert len(reported) == 1 and reported[0].velocity is not None
     np.testing.assert_allclose(reported[0].velocity, (0.0, 0.2), atol=0.01)
+
+
+def test_bench_runs_on_a_small_scene():
+    from cmdash_team.world_model.bench import run
+
+    r = run(n_robots=4, frames=20)
+    assert r["update_us"] > 0 and r["total_us"] >= r["update_us"] and r["models_per_robot"] > 0
