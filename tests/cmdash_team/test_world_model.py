@@ -8,6 +8,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from cmdash_team.geometry import point_to_polar, to_robot_frame
 from cmdash_team.messaging import BallReport, RobotReport, TeamMessage, decode, encode
@@ -223,6 +225,36 @@ def test_a_long_gap_starts_a_fresh_history():
     wm.update(1.0, ORIGIN, 1.0, away)
     wm.update(2.0, ORIGIN, 1.0, percepts(ORIGIN, [(1.2, 0.1, TEAM_BLUE)]))
     assert len(wm.robots) == 1 and wm.robots[0].history_len == 1
+
+
+frame_st = st.tuples(
+    st.tuples(st.floats(-2, 2), st.floats(-1.5, 1.5), st.floats(-4, 4)),  # pose
+    st.floats(-1.5, 1.5),  # head pan
+    st.lists(st.tuples(st.floats(0, 2), st.floats(-0.6, 0.6), st.sampled_from((-1, 0, 1))), max_size=4),
+    st.floats(1 / 30, 0.3),  # time step
+)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(frame_st, min_size=1, max_size=40), st.sampled_from(("tracking", "simple")))
+def test_invariants_hold_for_any_stream_of_frames(frames, mode):
+    cfg = WorldModelConfig(robot_model_mode=mode)
+    wm = WorldModel(TEAM_RED, config=cfg)
+    t = 0.0
+    for pose, pan, rows, dt in frames:
+        t += dt
+        wm.update(t, pose, 1.0, Percepts(robots=np.array(rows, dtype=float).reshape(-1, 3), head_pan=pan))
+        ids = [m.id for m in wm.robots]
+        assert len(ids) == len(set(ids))
+        for m in wm.robots:
+            assert 0 < m.ttl <= cfg.ttl_frames and 0.0 <= m.age <= cfg.model_timeout
+            assert 1 <= m.history_len <= cfg.history_capacity
+            assert m.team in (TEAM_RED, TEAM_BLUE, TEAM_UNKNOWN)
+            v = m.velocity
+            if v is not None:
+                assert m.in_view and m.history_len >= cfg.min_velocity_samples and np.all(np.isfinite(v))
+        # Every detection of this frame is now a model seen at this time.
+        assert sum(m.age == 0.0 for m in wm.robots) == len(rows)
 
 
 def test_simple_alternative_clears_models_in_view():
