@@ -124,7 +124,7 @@ class GeometricCameraConfig:
         occluder_radius: Radius of a robot as an occluder, seen from a camera (m).
     """
 
-    ball_range: float = 3.0
+    ball_range: float = 4.5
     robot_range: float = 1.5
     landmark_range: float = 6.5
     line_range: float = 1.5
