@@ -80,10 +80,10 @@ class WorldModelConfig:
     ball_view_range: float = 2.5
     ball_lost_frames: int = 15
     ball_memory_timeout: float = 10.0
-    ball_deceleration: float = 0.5
+    ball_deceleration: float = 0.8
     ball_accel_noise: float = 2.0
-    ball_meas_sigma: float = 0.02
-    ball_meas_sigma_per_m: float = 0.05
+    ball_meas_sigma: float = 0.01
+    ball_meas_sigma_per_m: float = 0.06
     ball_initial_speed_sigma: float = 1.0
     ball_gate_sigma: float = 4.0
     pose_sigma_at_zero_confidence: float = 0.5

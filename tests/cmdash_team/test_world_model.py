@@ -352,7 +352,7 @@ def test_ball_filter_tracks_a_rolling_ball_and_predicts_it_to_rest():
     b = wm.ball
     assert b.source == Source.VISION and b.age == 0.0
     np.testing.assert_allclose(b.velocity, (bvx, bvy), atol=0.05)
-    assert b.uncertainty < 0.05  # below the 6.5 cm std of one measurement at this range
+    assert b.uncertainty < 0.05  # below the 6.4 cm std of one measurement at this range
     # Look away: the filter rolls the ball on and brings it to rest where the truth stops.
     look_away = Percepts(head_pan=math.radians(88))
     t = 30 * DT
