@@ -37,8 +37,10 @@ class WorldModelConfig:
             the body centre along the body heading (m).
         fov_margin: The view used for time-to-live is narrower by this on each side, so a robot at
             the image edge, which the detector may cut off, does not lose lives (rad).
-        view_range: Farthest distance at which a robot detection is expected (m; detector's range).
-        view_range_min: Nearest distance at which a robot's feet are in the image (m, estimate).
+        view_range: Farthest distance from the view's apex at which a robot detection is expected
+            (m; the pixel detector's ~1.2 m; use the camera's robot range with geometric vision).
+        view_range_min: Nearest distance from the view's apex at which a robot's feet are in the
+            image (m, estimate; 0 with geometric vision, which sees robots at any distance).
         ball_view_range: Farthest distance at which the ball is reliably seen (m, estimate).
         ball_lost_frames: Frames the ball's estimate may lie in view unseen (and not hidden by a
             robot) before the own estimate is dropped (frames).
