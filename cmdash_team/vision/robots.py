@@ -10,8 +10,9 @@ vertical line of the world. The steps, each with its named threshold in
    green, so lines and the centre circle are floor, not obstacles;
 3. below the field horizon each column is scanned down until a run of four green/orange samples
    (orange is the ball, which lies on the floor); the samples passed over are the column's length;
-4. short columns are dropped; neighbouring columns of similar length are grouped; a group's
-   length is the mean of its columns;
+4. short columns are dropped, and so are columns without robot colours (white, red, blue) in
+   or just above them (black background); neighbouring columns of similar length are grouped;
+   a group's length is the mean of its columns;
 5. each group gives a bounding box (from the field horizon down by the mean length); boxes that
    are too small, hold too little robot white, or too much goal/beacon colour are dropped;
 6. team: red samples in the box mean a red robot, otherwise blue (the dark blue uniform is mostly
@@ -45,6 +46,9 @@ class RobotDetectorConfig:
         max_line_run: White runs at most this long with green at both ends are field lines.
         floor_run: A run of this many green/orange samples ends a column scan (the report's four).
         min_column_length: Columns shorter than this are dropped.
+        min_column_body: Columns with fewer robot-coloured samples (white, red, blue) than this,
+            from ``rows_above`` rows over the field horizon down to the column's end, are
+            dropped: they are black background or the carpet's edge, not a robot.
         similar_abs: Neighbouring columns join a group when their lengths differ by at most
             ``max(similar_abs, similar_rel * length)``.
         similar_rel: Relative part of the similarity tolerance.
@@ -59,6 +63,12 @@ class RobotDetectorConfig:
         landmark_rows_above: A box is also a beacon or goal when at least half its columns show
             pink, yellow or sky-blue within this many rows above the field horizon (a beacon's
             white base stands below its bands; a robot's body above its box is white).
+        min_body_above: Share of the samples in the ``rows_above`` band (above the field horizon)
+            that must be robot colours (white, red, blue): a robot's body rises above the field
+            horizon, while far field lines and the carpet's edge have black background above.
+        min_width_m: Boxes whose bottom edge spans less than this on the ground are too thin for
+            a robot (a beacon's white base is 0.1 m wide) (m); boxes cut by the image's side are
+            exempt.
         min_red_samples: Red samples in a box that make it a red robot.
         centre_offset: The bottom-centre ray meets the near edge of the robot's shadow; its centre
             lies this much farther along the ray (m): the mean of half the body's length and
@@ -69,6 +79,7 @@ class RobotDetectorConfig:
     max_line_run: int = 3
     floor_run: int = 4
     min_column_length: int = 4
+    min_column_body: int = 2
     similar_abs: int = 2
     similar_rel: float = 0.3
     max_gap: int = 1
@@ -77,6 +88,8 @@ class RobotDetectorConfig:
     min_white_fraction: float = 0.08
     max_landmark_fraction: float = 0.25
     landmark_rows_above: int = 10
+    min_body_above: float = 0.15
+    min_width_m: float = 0.13
     min_red_samples: int = 2
     centre_offset: float = 0.15
 
@@ -238,6 +251,11 @@ class RobotDetector:
             return RobotScan(clean, -1, starts, lengths, [], [])
         _column_lengths(clean, valid, horizon, cfg.floor_run, starts, lengths)
         lengths[lengths < cfg.min_column_length] = 0
+        top = max(horizon - cfg.rows_above, 0)
+        r = np.arange(rows)[:, None]
+        span = (r >= top) & (r < (starts + lengths)[None, :]) & valid
+        body = ((clean == Colour.WHITE) | (clean == Colour.RED) | (clean == Colour.BLUE)) & span
+        lengths[body.sum(axis=0) < cfg.min_column_body] = 0
         boxes: list[RobotBox] = []
         rejected: list[tuple[int, int, str]] = []
         for c0, c1, members in self._groups(lengths):
@@ -303,6 +321,12 @@ class RobotDetector:
             return None, "under a landmark"
         if white < cfg.min_white_fraction:
             return None, "not white"
+        band = img[top:int(horizon), c0:c1 + 1]
+        band_ok = valid[top:int(horizon), c0:c1 + 1]
+        if band_ok.sum() >= c1 - c0 + 1:  # only when the band is in the image
+            body = ((band == Colour.WHITE) | (band == Colour.RED) | (band == Colour.BLUE)) & band_ok
+            if body.sum() < cfg.min_body_above * band_ok.sum():
+                return None, "no body above horizon"
         red = int(((patch == Colour.RED) & ok).sum())
         team = TEAM_RED if red >= cfg.min_red_samples else TEAM_BLUE
         # Bottom-centre: the boundary between the box's last row and the floor below it.
@@ -310,6 +334,14 @@ class RobotDetector:
         pts, hit = view.pixel_to_ground(u, v)
         if not bool(hit):
             return None, "above horizon"
+        # Physical width of the bottom edge, unless the box is cut by the image's side.
+        cut = c0 == 0 or c1 == img.shape[1] - 1 or not (valid[:, max(c0 - 1, 0)].any() and
+                                                        valid[:, min(c1 + 1, img.shape[1] - 1)].any())
+        if not cut:
+            uu, vv = grid.to_pixels(np.array([row1 - 0.5, row1 - 0.5]), np.array([c0 - 0.5, c1 + 0.5]))
+            ends, ends_ok = view.pixel_to_ground(uu, vv)
+            if ends_ok.all() and float(np.hypot(*(ends[1] - ends[0]))) < cfg.min_width_m:
+                return None, "too thin"
         cam = view.position[:2]
         ray = pts - cam
         rng = float(np.hypot(*ray))

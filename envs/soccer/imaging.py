@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -178,7 +178,8 @@ def _project_bboxes(cam: CameraConfig, origins: np.ndarray, rotations: np.ndarra
     if o == 0:
         return out
     rel = corners[None, :, :, :] - origins[:, None, None, :]  # (n, o, 8, 3)
-    camc = np.einsum("nocj,njk->nock", rel, rotations)  # components along forward, left, up
+    # Components along forward, left, up: rel @ R for each camera.
+    camc = (rel.reshape(n, -1, 3) @ rotations).reshape(n, o, 8, 3)
     f = camc[..., 0]
     front = f > 1e-6
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -206,10 +207,65 @@ def _box_corners(xmin, xmax, ymin, ymax, zmin, zmax) -> np.ndarray:
     return np.stack([xs[..., idx[:, 0]], ys[..., idx[:, 1]], zs[..., idx[:, 2]]], axis=-1)
 
 
+@dataclass(frozen=True)
+class StaticScene:
+    """The parts of the scene that never move, computed once per field and config.
+
+    Attributes:
+        boxes: Goal boxes. box_col: Their colours. cyls: Beacons. cyl_cols: Beacon colours.
+        segs: ``(s, 8)`` line segments with their bounding boxes grown by half a line width.
+        corners: ``(1 + k + b, 8, 3)`` bounding-box corners of ball slot (zeros), goals, beacons.
+        params: The packed parameters (camera, field, robot appearance).
+    """
+
+    boxes: np.ndarray
+    box_col: np.ndarray
+    cyls: np.ndarray
+    cyl_cols: np.ndarray
+    segs: np.ndarray
+    corners: np.ndarray
+    params: np.ndarray
+
+
+def static_scene(config: ImagingConfig | None = None, field_spec: FieldSpec = FIELD,
+                 robot: RobotSpec = ERS7) -> StaticScene:
+    """Build the static part of the scene (goals, beacons, lines, parameters)."""
+    cfg = config or ImagingConfig()
+    cam = cfg.camera
+    boxes, box_col, _, _, cyls, cyl_cols = _static_geometry(field_spec, cfg)
+    lines = field_spec.line_segments()
+    hlw = field_spec.line_width / 2
+    segs = np.column_stack([lines, np.minimum(lines[:, 0], lines[:, 2]) - hlw, np.maximum(lines[:, 0], lines[:, 2]) + hlw,
+                            np.minimum(lines[:, 1], lines[:, 3]) - hlw, np.maximum(lines[:, 1], lines[:, 3]) + hlw])
+    gc = _box_corners(boxes[:, 0], boxes[:, 1], boxes[:, 2], boxes[:, 3], boxes[:, 4], boxes[:, 5])
+    top = field_spec.beacon_white_height + 2 * field_spec.beacon_band_height
+    cc = _box_corners(cyls[:, 0] - cyls[:, 2], cyls[:, 0] + cyls[:, 2], cyls[:, 1] - cyls[:, 2],
+                      cyls[:, 1] + cyls[:, 2], np.zeros(len(cyls)), np.full(len(cyls), top))
+    corners = np.concatenate([np.zeros((1, 8, 3)), gc.reshape(-1, 8, 3), cc.reshape(-1, 8, 3)])
+    params = np.zeros(K.N_PARAMS)
+    params[K.P_FX], params[K.P_FY], params[K.P_CX], params[K.P_CY] = cam.fx, cam.fy, cam.cx, cam.cy
+    params[K.P_CARPET_HL] = field_spec.carpet_half_length
+    params[K.P_CARPET_HW] = field_spec.carpet_half_width
+    params[K.P_HALF_LINE] = hlw
+    params[K.P_CIRCLE_R] = field_spec.centre_circle_radius
+    params[K.P_ROBOT_H] = robot.body_height
+    params[K.P_LEG_H] = cfg.leg_height
+    params[K.P_UNI_Z0], params[K.P_UNI_Z1] = cfg.uniform_bottom, cfg.uniform_top
+    params[K.P_UNI_FRAC] = cfg.uniform_fraction
+    params[K.P_SHADOW] = cfg.shadow_margin
+    params[K.P_BLUE_BLACK], params[K.P_BLUE_CELL] = cfg.blue_black_fraction, cfg.blue_cell
+    params[K.P_BEACON_Z0] = field_spec.beacon_white_height
+    params[K.P_BEACON_Z1] = field_spec.beacon_white_height + field_spec.beacon_band_height
+    params[K.P_BEACON_Z2] = top
+    params[K.P_BACKGROUND], params[K.P_OFF_CARPET] = cfg.background, cfg.off_carpet
+    return StaticScene(boxes, box_col, cyls, cyl_cols, np.ascontiguousarray(segs), corners, params)
+
+
 def build_scene(poses: np.ndarray, teams: np.ndarray, head_pans: np.ndarray, active: np.ndarray,
                 ball: np.ndarray | None, *, config: ImagingConfig | None = None, field_spec: FieldSpec = FIELD,
                 robot: RobotSpec = ERS7, tilts: np.ndarray | float | None = None,
-                rolls: np.ndarray | float = 0.0, pitches: np.ndarray | float = 0.0) -> Scene:
+                rolls: np.ndarray | float = 0.0, pitches: np.ndarray | float = 0.0,
+                static: StaticScene | None = None) -> Scene:
     """Gather one frame's scene into the kernels' arrays.
 
     Args:
@@ -222,6 +278,8 @@ def build_scene(poses: np.ndarray, teams: np.ndarray, head_pans: np.ndarray, act
         config: Imaging parameters. field_spec: Field map. robot: Robot body spec.
         tilts: ``(n,)`` head tilts (rad), default the camera config's tilt.
         rolls: ``(n,)`` camera roll wobble (rad). pitches: ``(n,)`` pitch wobble (rad).
+        static: The precomputed static scene for ``config``/``field_spec``/``robot`` (built
+            here when omitted).
 
     Returns:
         The :class:`Scene`.
@@ -245,21 +303,18 @@ def build_scene(poses: np.ndarray, teams: np.ndarray, head_pans: np.ndarray, act
     else:
         bx, by = np.asarray(ball, dtype=np.float64).reshape(2)
         ball_arr = np.array([bx, by, field_spec.ball_radius, field_spec.ball_radius])
-    boxes, box_col, _, _, cyls, cyl_cols = _static_geometry(field_spec, cfg)
-    # Object bounding boxes: ball, goal boxes, beacons, robots (footprint + shadow margin).
+    st = static or static_scene(cfg, field_spec, robot)
+    boxes, cyls = st.boxes, st.cyls
+    # Object bounding boxes: ball, goal boxes, beacons (static corners), robots (footprint +
+    # shadow margin, as a rotation-proof square).
     m = len(idx)
-    ext = np.hypot(hl + cfg.shadow_margin, hw + cfg.shadow_margin)  # rotation-proof half extent
+    ext = np.hypot(hl + cfg.shadow_margin, hw + cfg.shadow_margin)
     rc = _box_corners(robots[:, 0] - ext, robots[:, 0] + ext, robots[:, 1] - ext, robots[:, 1] + ext,
                       np.zeros(m), np.full(m, robot.body_height))
     r = ball_arr[3]
     bc = _box_corners(*(np.array([v]) for v in (ball_arr[0] - r, ball_arr[0] + r, ball_arr[1] - r,
                                                    ball_arr[1] + r, 0.0, 2 * r)))
-    gc = _box_corners(boxes[:, 0], boxes[:, 1], boxes[:, 2], boxes[:, 3], boxes[:, 4], boxes[:, 5])
-    top = field_spec.beacon_white_height + 2 * field_spec.beacon_band_height
-    cc = _box_corners(cyls[:, 0] - cyls[:, 2], cyls[:, 0] + cyls[:, 2], cyls[:, 1] - cyls[:, 2],
-                      cyls[:, 1] + cyls[:, 2], np.zeros(len(cyls)), np.full(len(cyls), top))
-    corners = np.concatenate([bc.reshape(-1, 8, 3), gc.reshape(-1, 8, 3), cc.reshape(-1, 8, 3),
-                              rc.reshape(-1, 8, 3)])
+    corners = np.concatenate([bc.reshape(-1, 8, 3), st.corners[1:], rc.reshape(-1, 8, 3)])
     bboxes = _project_bboxes(cam, origins, rots, corners)
     # Objects whose box meets the image, per camera, in ascending order (the kernel's tie rule).
     meets = ((bboxes[..., 0] <= cam.image_width) & (bboxes[..., 1] >= -1.0)
@@ -272,24 +327,8 @@ def build_scene(poses: np.ndarray, teams: np.ndarray, head_pans: np.ndarray, act
     n_vis = meets.sum(axis=1).astype(np.int64)
     order = np.argsort(~meets, axis=1, kind="stable")
     vis_idx = np.where(np.arange(meets.shape[1])[None] < n_vis[:, None], order, -1).astype(np.int64)
-    params = np.zeros(K.N_PARAMS)
-    params[K.P_FX], params[K.P_FY], params[K.P_CX], params[K.P_CY] = cam.fx, cam.fy, cam.cx, cam.cy
-    params[K.P_CARPET_HL] = field_spec.carpet_half_length
-    params[K.P_CARPET_HW] = field_spec.carpet_half_width
-    params[K.P_HALF_LINE] = field_spec.line_width / 2
-    params[K.P_CIRCLE_R] = field_spec.centre_circle_radius
-    params[K.P_ROBOT_H] = robot.body_height
-    params[K.P_LEG_H] = cfg.leg_height
-    params[K.P_UNI_Z0], params[K.P_UNI_Z1] = cfg.uniform_bottom, cfg.uniform_top
-    params[K.P_UNI_FRAC] = cfg.uniform_fraction
-    params[K.P_SHADOW] = cfg.shadow_margin
-    params[K.P_BLUE_BLACK], params[K.P_BLUE_CELL] = cfg.blue_black_fraction, cfg.blue_cell
-    params[K.P_BEACON_Z0] = field_spec.beacon_white_height
-    params[K.P_BEACON_Z1] = field_spec.beacon_white_height + field_spec.beacon_band_height
-    params[K.P_BEACON_Z2] = top
-    params[K.P_BACKGROUND], params[K.P_OFF_CARPET] = cfg.background, cfg.off_carpet
-    return Scene(origins, rots, params, np.ascontiguousarray(robots), teams[idx].copy(), cam_self, ball_arr,
-                 boxes, box_col, cyls, cyl_cols, field_spec.line_segments(), bboxes, vis_idx, n_vis, cfg)
+    return Scene(origins, rots, st.params, np.ascontiguousarray(robots), teams[idx].copy(), cam_self, ball_arr,
+                 boxes, st.box_col, cyls, st.cyl_cols, st.segs, bboxes, vis_idx, n_vis, cfg)
 
 
 # -- the numpy reference -------------------------------------------------------------------------------
@@ -432,7 +471,7 @@ def render_reference(us: np.ndarray, vs: np.ndarray, scene: Scene) -> np.ndarray
                        & (np.abs(-s * rx + c * ry) <= robots[j, 5] + prm[K.P_SHADOW]))
         hlw = prm[K.P_HALF_LINE]
         white = np.zeros((n, npx), dtype=bool)
-        for x0, y0, x1, y1 in segs:
+        for x0, y0, x1, y1 in segs[:, :4]:
             ex, ey = x1 - x0, y1 - y0
             tt = ((gx - x0) * ex + (gy - y0) * ey) / (ex * ex + ey * ey)
             tt = np.minimum(np.maximum(tt, 0.0), 1.0)
@@ -502,13 +541,14 @@ class Imager:
         self._full_vs = np.ascontiguousarray(np.broadcast_to(vv.astype(np.int32), (self.n, h, w)))
         self._images = np.zeros((self.n, h, w), dtype=np.uint8)
         self._grids = np.zeros((self.n,) + self.config.grid.shape(cam), dtype=np.uint8)
+        self._static = static_scene(self.config, field_spec, robot)
 
     def scene(self, poses: np.ndarray, teams: np.ndarray, head_pans: np.ndarray, active: np.ndarray,
               ball: np.ndarray | None, *, tilts: np.ndarray | float | None = None,
               rolls: np.ndarray | float = 0.0, pitches: np.ndarray | float = 0.0) -> Scene:
         """Build the frame's :class:`Scene` (see :func:`build_scene`)."""
         return build_scene(poses, teams, head_pans, active, ball, config=self.config, field_spec=self.field,
-                           robot=self.robot, tilts=tilts, rolls=rolls, pitches=pitches)
+                           robot=self.robot, tilts=tilts, rolls=rolls, pitches=pitches, static=self._static)
 
     def grid_pixels(self, scene: Scene) -> tuple[np.ndarray, np.ndarray]:
         """``(us, vs)``: ``(n, rows, cols)`` pixels of each camera's scan grid."""
@@ -594,6 +634,140 @@ def benchmark(repeats: int = 50, n_robots: int = 8, seed: int = 0,
     return res
 
 
+def evaluate_robot_detection(n_scenes: int = 200, seed: int = 0, *, use_grid: bool = True,
+                             bands: tuple[float, ...] = (0.0, 0.5, 1.0, 1.5, 2.0, math.inf),
+                             config: ImagingConfig | None = None, noise_rate: float | None = None,
+                             max_bearing_error: float = 0.15, max_relative_error: float = 0.35) -> dict:
+    """Precision, recall, distance error and team accuracy of the pixel robot detector.
+
+    Random scenes of eight robots (four per team) and a ball; every camera's image is rendered
+    and passed through :class:`cmdash_team.vision.detector.VisionDetector`. A true robot counts
+    for recall when its centre lies inside the camera's horizontal field of view (occluded ones
+    included: occlusion is part of what the detector misses). Detections are matched greedily to
+    true robots by bearing (within ``max_bearing_error``) and relative distance error (within
+    ``max_relative_error``); unmatched detections are false positives.
+
+    Args:
+        n_scenes: Number of random frames (each gives eight cameras).
+        seed: Seed of the scene generator and of the pixel noise.
+        use_grid: Detect from the scan-grid fast path (``detect_grid``) instead of full images.
+        bands: Edges of the distance bands (m).
+        config: Imaging config. noise_rate: Overrides ``config.noise_rate``.
+        max_bearing_error: Matching gate on bearing (rad).
+        max_relative_error: Matching gate on distance, as a share of the true distance.
+
+    Returns:
+        ``{"bands": [...], "team_accuracy": {"red": a, "blue": b}, "false_positives": k,
+        "frames": f}`` with one dict per band: ``lo, hi, truths, detections, recall, precision,
+        mean_abs_error, mean_rel_error``.
+    """
+    from cmdash_team.vision.detector import VisionDetector  # a user of the renderer, not a dependency
+
+    cfg = config or ImagingConfig()
+    if noise_rate is not None:
+        cfg = replace(cfg, noise_rate=noise_rate)
+    rng = np.random.default_rng(seed)
+    fs = FIELD
+    n = 8
+    imager = Imager(n, cfg)
+    det = VisionDetector()
+    cam = cfg.camera
+    fs_robot = ERS7
+    nb = len(bands) - 1
+    truths = np.zeros(nb, int)
+    found = np.zeros(nb, int)
+    dets = np.zeros(nb, int)
+    good = np.zeros(nb, int)
+    abs_err = [[] for _ in range(nb)]
+    rel_err = [[] for _ in range(nb)]
+    team_ok = {0: [0, 0], 1: [0, 0]}
+    false_pos = 0
+    for _ in range(n_scenes):
+        poses = np.column_stack([rng.uniform(-fs.half_length, fs.half_length, n),
+                                 rng.uniform(-fs.half_width, fs.half_width, n), rng.uniform(-math.pi, math.pi, n)])
+        # Keep bodies apart (the physics would) and make near encounters common.
+        for i in range(1, n):
+            if rng.random() < 0.5:
+                d, a = rng.uniform(0.35, 2.2), rng.uniform(-0.5, 0.5)
+                poses[i, :2] = poses[0, :2] + d * np.array([math.cos(poses[0, 2] + a), math.sin(poses[0, 2] + a)])
+        poses[:, 0] = np.clip(poses[:, 0], -fs.half_length, fs.half_length)
+        poses[:, 1] = np.clip(poses[:, 1], -fs.half_width, fs.half_width)
+        for _retry in range(50):  # move robots that overlap another until none do
+            dmat = np.hypot(*(poses[:, None, :2] - poses[None, :, :2]).transpose(2, 0, 1))
+            np.fill_diagonal(dmat, np.inf)
+            bad = np.flatnonzero(dmat.min(axis=1) < 0.32)
+            if len(bad) == 0:
+                break
+            j = bad[-1]
+            poses[j, :2] = rng.uniform([-fs.half_length, -fs.half_width], [fs.half_length, fs.half_width])
+        else:
+            continue
+        teams = np.array([0, 0, 0, 0, 1, 1, 1, 1])
+        pans = rng.uniform(-0.8, 0.8, n)
+        ball = rng.uniform([-2.5, -1.6], [2.5, 1.6])
+        scene = imager.scene(poses, teams, pans, np.ones(n, bool), ball)
+        frames = imager.render_grids(scene, rng) if use_grid else imager.render_images(scene, rng)
+        for i in range(n):
+            p = det.detect_grid(frames[i], pans[i]) if use_grid else det.detect(frames[i], pans[i])
+            # Truth in the robot frame of camera i.
+            rel = poses[:, :2] - poses[i, :2]
+            c, s_ = math.cos(poses[i, 2]), math.sin(poses[i, 2])
+            loc = np.column_stack([c * rel[:, 0] + s_ * rel[:, 1], -s_ * rel[:, 0] + c * rel[:, 1]])
+            lens = loc - np.array([cam.forward, 0.0])
+            ang = np.arctan2(lens[:, 1], lens[:, 0]) - pans[i]
+            ang = (ang + math.pi) % (2 * math.pi) - math.pi
+            td = np.hypot(loc[:, 0], loc[:, 1])
+            tb = np.arctan2(loc[:, 1], loc[:, 0])
+            others = np.arange(n) != i
+            vis = (np.abs(ang) < cam.fov_horizontal / 2) & others
+            # Robots whose centre is outside the view but whose body reaches into it may be
+            # detected (rightly) without counting towards recall.
+            reach = np.arctan2(np.hypot(fs_robot.body_length, fs_robot.body_width) / 2,
+                               np.maximum(np.hypot(*lens.T), 1e-6))
+            cand = [j for j in np.flatnonzero(vis)] + [
+                j for j in np.flatnonzero(others & ~vis & (np.abs(ang) < cam.fov_horizontal / 2 + reach))]
+            for j in np.flatnonzero(vis):
+                truths[np.searchsorted(bands, td[j], side="right") - 1] += 1
+            used: set[int] = set()
+            for row in p.robots:
+                band = min(np.searchsorted(bands, row[0], side="right") - 1, nb - 1)
+                dets[band] += 1
+                best, best_cost = None, math.inf
+                for j in cand:
+                    if j in used:
+                        continue
+                    db = abs((row[1] - tb[j] + math.pi) % (2 * math.pi) - math.pi)
+                    if db <= max_bearing_error and abs(row[0] - td[j]) <= max_relative_error * td[j] and db < best_cost:
+                        best, best_cost = j, db
+                if best is None:
+                    false_pos += 1
+                    continue
+                used.add(best)
+                good[band] += 1
+                if not vis[best]:
+                    continue  # a correct detection of a robot at the image's side
+                tband = np.searchsorted(bands, td[best], side="right") - 1
+                found[tband] += 1
+                abs_err[tband].append(abs(row[0] - td[best]))
+                rel_err[tband].append(abs(row[0] - td[best]) / td[best])
+                team_ok[int(teams[best])][0] += int(int(row[2]) == int(teams[best]))
+                team_ok[int(teams[best])][1] += 1
+    out = []
+    for k in range(nb):
+        out.append(dict(lo=bands[k], hi=bands[k + 1], truths=int(truths[k]), detections=int(dets[k]),
+                        recall=float(found[k] / truths[k]) if truths[k] else float("nan"),
+                        precision=float(good[k] / dets[k]) if dets[k] else float("nan"),
+                        mean_abs_error=float(np.mean(abs_err[k])) if abs_err[k] else float("nan"),
+                        mean_rel_error=float(np.mean(rel_err[k])) if rel_err[k] else float("nan")))
+    acc = {name: (team_ok[t][0] / team_ok[t][1] if team_ok[t][1] else float("nan"))
+           for t, name in ((0, "red"), (1, "blue"))}
+    return {"bands": out, "team_accuracy": acc, "false_positives": false_pos, "frames": n_scenes * n}
+
+
 if __name__ == "__main__":  # pragma: no cover - manual benchmark
     for key, val in benchmark().items():
         print(f"{key:>15s}: {val:8.3f}")
+    res = evaluate_robot_detection(150)
+    for b in res["bands"]:
+        print(b)
+    print(res["team_accuracy"], "false positives:", res["false_positives"])

@@ -68,7 +68,8 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
         ball: ``(4,)`` ``x, y, z, r``; ``r <= 0`` means no ball.
         boxes: ``(k, 6)`` goal parts ``xmin, xmax, ymin, ymax, zmin, zmax``; box_col: colours.
         cyls: ``(b, 3)`` beacons ``x, y, r``; cyl_cols: ``(b, 3)`` white, bottom, top colours.
-        segs: ``(s, 4)`` line segments.
+        segs: ``(s, 8)`` line segments ``x0, y0, x1, y1`` and their bounding boxes grown by half
+            a line width ``xlo, xhi, ylo, yhi``.
         bboxes: ``(n, 1 + k + b + m, 4)`` per-camera image boxes ``umin, umax, vmin, vmax``.
         vis_idx: ``(n, 1 + k + b + m)`` per camera, the ascending numbers of the objects whose
             box meets the image (padding after ``n_vis[i]``). n_vis: ``(n,)`` their count.
@@ -276,10 +277,8 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
                             x1 = segs[k, 2]
                             y1 = segs[k, 3]
                             # Exact early reject: farther than a half line width from the
-                            # segment's bounding box means farther from the segment.
-                            if gx < min(x0, x1) - hlw or gx > max(x0, x1) + hlw:
-                                continue
-                            if gy < min(y0, y1) - hlw or gy > max(y0, y1) + hlw:
+                            # segment's bounding box (columns 4..7) means farther from the segment.
+                            if gx < segs[k, 4] or gx > segs[k, 5] or gy < segs[k, 6] or gy > segs[k, 7]:
                                 continue
                             ex = x1 - x0
                             ey = y1 - y0
