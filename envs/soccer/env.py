@@ -34,6 +34,7 @@ from envs.soccer.motion import MotorSystem
 from envs.soccer.observations import (
     Layout,
     detections_layout,
+    game_blocks,
     global_state_layout,
     state_layout,
 )
@@ -176,6 +177,13 @@ class SoccerEnv(ParallelEnv, EzPickle):
         self._renderer = None
         self._detections: FrameDetections | None = None
         self.cycle = 0
+        shared = Layout(game_blocks())
+        # Every layout starts with the shared game blocks, so they are written once for all agents.
+        assert all(lay.blocks[: len(shared.blocks)] == shared.blocks for lay in self.layouts.values())
+        self._game = np.zeros((self.n, shared.size))
+        self._game_cols = shared.slices
+        self._team_names = np.array(TEAMS)[self.team]
+        self._inv_removal = 1.0 / max(referee.removal_duration, 1e-9)
 
     # -- spaces -----------------------------------------------------------------------------------
     def observation_space(self, agent: str) -> spaces.Space:
@@ -363,30 +371,35 @@ class SoccerEnv(ParallelEnv, EzPickle):
                 self._write_detections(layout, rows, idx)
             else:
                 self._write_state(layout, rows, idx)
-            np.clip(rows, layout.low, layout.high, out=rows)
+            # Bounds hold by construction; this enforces them cheaply against rounding at the edges.
+            np.minimum(rows, layout.high, out=rows)
+            np.maximum(rows, layout.low, out=rows)
             for r, i in enumerate(idx):
                 out[self.possible_agents[i]] = rows[r]
         return {a: out[a] for a in self.possible_agents}
 
     def _write_game_blocks(self, layout: Layout, rows: np.ndarray, idx: np.ndarray) -> None:
         ref, motor, world = self._referee, self._motor, self._world
-        team = self.team[idx]
-        layout.view(rows, "game_state")[:, GAME_STATES.index(ref.state)] = 1.0
-        pl = ref.penalty_left[idx]
-        layout.view(rows, "penalized")[:] = pl > 0
-        layout.view(rows, "penalty_left")[:] = pl / max(self.referee_config.removal_duration, 1e-9)
-        layout.view(rows, "own_kickoff")[:] = np.array(TEAMS)[team] == ref.kickoff_team
-        score = np.array([ref.score["red"], ref.score["blue"]], dtype=np.float32)
-        sc = layout.view(rows, "score")
-        sc[:, 0] = score[team]
-        sc[:, 1] = score[1 - team]
-        layout.view(rows, "clock")[:] = ref.clock / self.half_duration
-        layout.view(rows, "half")[:] = (ref.half - 1) / max(1, self.halves - 1)
-        layout.view(rows, "odometry")[:] = motor.odometry[idx]
-        layout.view(rows, "head_pan")[:] = motor.head_pan[idx]
-        layout.view(rows, "holding")[:] = idx == world.holder
-        layout.view(rows, "kicking")[:] = motor.kick_timer[idx] > 0
-        layout.view(rows, "hold_time")[:] = ref.hold_time[idx]
+        g = self._game  # (n, G) rows of the shared game blocks, same columns in every layout
+        c = self._game_cols
+        g.fill(0.0)
+        g[:, c["game_state"].start + GAME_STATES.index(ref.state)] = 1.0
+        pl = ref.penalty_left
+        g[:, c["penalized"]] = (pl > 0)[:, None]
+        g[:, c["penalty_left"]] = (pl * self._inv_removal)[:, None]
+        g[:, c["own_kickoff"]] = (self._team_names == ref.kickoff_team)[:, None]
+        own_red = self.team == 0
+        red, blue = ref.score["red"], ref.score["blue"]
+        g[:, c["score"]] = np.where(own_red[:, None], (red, blue), (blue, red))
+        g[:, c["clock"]] = ref.clock / self.half_duration
+        g[:, c["half"]] = (ref.half - 1) / max(1, self.halves - 1)
+        g[:, c["odometry"]] = motor.odometry
+        g[:, c["head_pan"]] = motor.head_pan[:, None]
+        if world.holder >= 0:
+            g[world.holder, c["holding"]] = 1.0
+        g[:, c["kicking"]] = (motor.kick_timer > 0)[:, None]
+        g[:, c["hold_time"]] = ref.hold_time[:, None]
+        rows[:, : g.shape[1]] = g[idx]
 
     def _write_detections(self, layout: Layout, rows: np.ndarray, idx: np.ndarray) -> None:
         d = self._detections
@@ -394,7 +407,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
         rb = d.robots[idx]  # (m, n, 4)
         key = np.where(rb[..., 0] > 0, rb[..., 1], np.inf)
         order = np.argsort(key, axis=1, kind="stable")
-        rb = np.take_along_axis(rb, order[..., None], axis=1)
+        rb = rb[np.arange(len(idx))[:, None], order]
         slots = layout.view(rows, "robots")
         slots[..., 0:3] = rb[..., 0:3]
         seen = rb[..., 0] > 0

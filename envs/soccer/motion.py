@@ -47,6 +47,8 @@ class MotorSystem:
         self._bias = 1.0 + np.array([odometry.systematic_forward, odometry.systematic_sideways, odometry.systematic_turn])
         self._walk_world = np.zeros((n, 3))
         self._accel = np.array([robot.max_linear_accel, robot.max_linear_accel, robot.max_angular_accel]) * self.dt
+        self._limits = np.array([robot.max_forward, robot.max_sideways, robot.max_turn])
+        self._pan_step = robot.head_pan_speed * self.dt
 
     def reset(self) -> None:
         """Stand still, head straight."""
@@ -71,22 +73,24 @@ class MotorSystem:
             poses: ``(n, 3)`` true poses, to turn robot-frame commands into field-frame ones.
         """
         r = self.robot
-        fwd = actions[:, 0]
-        target = np.empty((self.n, 3))
-        target[:, 0] = np.where(fwd >= 0, fwd * r.max_forward, fwd * r.max_backward)
-        target[:, 1] = actions[:, 1] * r.max_sideways
-        target[:, 2] = actions[:, 2] * r.max_turn
-        slow = np.where(holding, r.held_speed_factor, 1.0)
-        target[:, :2] *= slow[:, None]
-        moving = can_walk & (self.kick_timer <= 0.0)
-        target[~moving] = 0.0
+        # Scale each action column by its speed limit in one multiply; backward walking is slower.
+        target = actions[:, :3] * self._limits
+        back = actions[:, 0] < 0
+        if back.any():
+            target[back, 0] = actions[back, 0] * r.max_backward
+        if holding.any():
+            target[holding, :2] *= r.held_speed_factor
+        target[~(can_walk & (self.kick_timer <= 0.0))] = 0.0
         # Acceleration limits: the executed command moves towards the target by at most a*dt.
-        self.walk += np.clip(target - self.walk, -self._accel, self._accel)
+        delta = target - self.walk
+        np.clip(delta, -self._accel, self._accel, out=delta)
+        self.walk += delta
         # The head moves at a capped rate towards its target pan.
-        pan_target = actions[:, 3] * r.head_pan_limit
-        step = r.head_pan_speed * self.dt
-        self.head_pan += np.clip(pan_target - self.head_pan, -step, step)
-        self.kick_timer = np.maximum(self.kick_timer - self.dt, 0.0)
+        pan = actions[:, 3] * r.head_pan_limit - self.head_pan
+        np.clip(pan, -self._pan_step, self._pan_step, out=pan)
+        self.head_pan += pan
+        self.kick_timer -= self.dt
+        np.maximum(self.kick_timer, 0.0, out=self.kick_timer)
         c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
         w = self._walk_world
         w[:, 0] = c * self.walk[:, 0] - s * self.walk[:, 1]

@@ -1,0 +1,45 @@
+"""The command line: match writes its result and GIF; bad arguments fail with a clear message."""
+
+import json
+import subprocess
+import sys
+
+from PIL import Image
+
+from policies.cli import main
+
+
+def test_match_writes_json_and_gif(tmp_path, capsys):
+    rc = main(["match", "--red", "chaser", "--blue", "random", "--seed", "2", "--half-duration", "1",
+               "--halves", "1", "--team-size", "2", "--out", str(tmp_path), "--gif"])
+    assert rc == 0
+    data = json.loads((tmp_path / "result.json").read_text())
+    assert data["seed"] == 2 and set(data["score"]) == {"red", "blue"}
+    gif = Image.open(tmp_path / "match.gif")
+    assert gif.n_frames >= 5
+    assert "winner" in capsys.readouterr().out
+
+
+def test_unknown_policy_fails_cleanly(tmp_path, capsys):
+    assert main(["match", "--red", "zzz", "--blue", "random", "--out", str(tmp_path)]) == 2
+    assert "unknown policy 'zzz'" in capsys.readouterr().err
+    assert not (tmp_path / "result.json").exists()
+
+
+def test_every_subcommand_has_help():
+    for cmd in ("match", "bench"):
+        out = subprocess.run([sys.executable, "-m", "policies.cli", cmd, "--help"], capture_output=True, text=True)
+        assert out.returncode == 0 and "usage" in out.stdout
+
+
+def test_bad_numbers_are_rejected():
+    out = subprocess.run([sys.executable, "-m", "policies.cli", "match", "--red", "still", "--blue", "still",
+                          "--half-duration", "-3", "--out", "x"], capture_output=True, text=True)
+    assert out.returncode == 2 and "positive" in out.stderr
+
+
+def test_bench_reports_ratios():
+    from policies.bench import run_bench
+
+    res = run_bench(steps=100, pistonball=False)
+    assert res["env detections (steps/s)"] > 0 and res["physics only (frames/s)"] > res["env detections (steps/s)"]
