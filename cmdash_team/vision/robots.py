@@ -60,9 +60,9 @@ class RobotDetectorConfig:
             background, shadows alone).
         max_landmark_fraction: Boxes with more pink, yellow or sky-blue than this are goals or
             beacons, not robots.
-        landmark_rows_above: A box is also a beacon or goal when at least half its columns show
-            pink, yellow or sky-blue within this many rows above the field horizon (a beacon's
-            white base stands below its bands; a robot's body above its box is white).
+        beacon_columns: A box is a beacon's white base when at least this share of its columns
+            show pink anywhere above the field horizon (a beacon's bands stand on its base; pink
+            is on nothing else, so a robot in front of a goal is not mistaken).
         min_body_above: Share of the samples in the ``rows_above`` band (above the field horizon)
             that must be robot colours (white, red, blue): a robot's body rises above the field
             horizon, while far field lines and the carpet's edge have black background above.
@@ -87,7 +87,7 @@ class RobotDetectorConfig:
     rows_above: int = 4
     min_white_fraction: float = 0.08
     max_landmark_fraction: float = 0.25
-    landmark_rows_above: int = 10
+    beacon_columns: float = 0.5
     min_body_above: float = 0.15
     min_width_m: float = 0.13
     min_red_samples: int = 2
@@ -315,10 +315,10 @@ class RobotDetector:
                           & ok).sum()) / n
         if landmark > cfg.max_landmark_fraction:
             return None, "landmark colour"
-        above = img[max(int(horizon) - cfg.landmark_rows_above, 0):int(horizon) + 1, c0:c1 + 1]
-        marked = ((above == Colour.PINK) | (above == Colour.YELLOW) | (above == Colour.SKYBLUE)).any(axis=0)
-        if marked.size and marked.mean() >= 0.5:
-            return None, "under a landmark"
+        above = img[:int(horizon) + 1, c0:c1 + 1]
+        marked = (above == Colour.PINK).any(axis=0)
+        if marked.size and marked.mean() >= cfg.beacon_columns:
+            return None, "beacon base"
         if white < cfg.min_white_fraction:
             return None, "not white"
         band = img[top:int(horizon), c0:c1 + 1]

@@ -644,7 +644,8 @@ def evaluate_robot_detection(n_scenes: int = 200, seed: int = 0, *, use_grid: bo
     and passed through :class:`cmdash_team.vision.detector.VisionDetector`. A true robot counts
     for recall when its centre lies inside the camera's horizontal field of view (occluded ones
     included: occlusion is part of what the detector misses). Detections are matched greedily to
-    true robots by bearing (within ``max_bearing_error``) and relative distance error (within
+    true robots by bearing (within ``max_bearing_error`` plus the body's angular half-size, since a
+    box may cover any part of a body) and relative distance error (within
     ``max_relative_error``); unmatched detections are false positives.
 
     Args:
@@ -673,6 +674,7 @@ def evaluate_robot_detection(n_scenes: int = 200, seed: int = 0, *, use_grid: bo
     det = VisionDetector()
     cam = cfg.camera
     fs_robot = ERS7
+    half_diag = 0.5 * math.hypot(fs_robot.body_length, fs_robot.body_width)
     nb = len(bands) - 1
     truths = np.zeros(nb, int)
     found = np.zeros(nb, int)
@@ -737,7 +739,9 @@ def evaluate_robot_detection(n_scenes: int = 200, seed: int = 0, *, use_grid: bo
                     if j in used:
                         continue
                     db = abs((row[1] - tb[j] + math.pi) % (2 * math.pi) - math.pi)
-                    if db <= max_bearing_error and abs(row[0] - td[j]) <= max_relative_error * td[j] and db < best_cost:
+                    # A box may cover any part of the body (e.g. when the image's side cuts it).
+                    gate = max_bearing_error + math.atan2(half_diag, max(td[j], 1e-6))
+                    if db <= gate and abs(row[0] - td[j]) <= max_relative_error * td[j] and db < best_cost:
                         best, best_cost = j, db
                 if best is None:
                     false_pos += 1
