@@ -13,7 +13,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from gymnasium import spaces
 
-from envs.soccer.observations import Layout
+from cmdash_team.layout import Layout
 
 
 @runtime_checkable

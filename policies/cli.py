@@ -40,8 +40,8 @@ def _cmd_match(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     gif = out / "match.gif" if args.gif else None
-    result = play_match(args.red, args.blue, seed=args.seed, gif=gif, half_duration_s=args.half_duration,
-                        halves=args.halves, team_size=args.team_size)
+    result = play_match(args.red, args.blue, seed=args.seed, gif=gif, gif_fps=args.gif_fps, gif_scale=args.gif_scale,
+                        half_duration_s=args.half_duration, halves=args.halves, team_size=args.team_size)
     path = result.write(out / "result.json")
     print(f"{result.red} (red) {result.score['red']} - {result.score['blue']} {result.blue} (blue); "
           f"winner: {result.winner}; {result.cycles} steps in {result.wall_time:.1f} s")
@@ -70,6 +70,8 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--team-size", type=_team_size, default=4, help="robots per team, 1..5 (default 4)")
     m.add_argument("--out", required=True, help="output directory for result.json (and match.gif)")
     m.add_argument("--gif", action="store_true", help="also write an animated GIF of the match")
+    m.add_argument("--gif-fps", type=_positive_float, default=8.0, help="GIF frames per second (default 8)")
+    m.add_argument("--gif-scale", type=_positive_float, default=50.0, help="GIF pixels per metre (default 50)")
     m.set_defaults(func=_cmd_match)
 
     b = sub.add_parser("bench", help="env steps per second per observation mode, against pistonball")

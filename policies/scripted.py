@@ -14,7 +14,7 @@ import numpy as np
 
 from cmdash_team.field import FIELD
 from envs.soccer.actions import N_MOTION
-from envs.soccer.config import GAME_STATES
+from cmdash_team.game import GAME_STATES
 from policies.base import BasePolicy
 
 PLAYING = GAME_STATES.index("playing")

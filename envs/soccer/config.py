@@ -9,8 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields
 
-GAME_STATES = ("initial", "ready", "set", "playing", "finished")
-TEAMS = ("red", "blue")
+from cmdash_team.game import GAME_STATES, TEAMS  # noqa: F401 - the env and its configs use both
 
 
 @dataclass(frozen=True)

@@ -31,13 +31,8 @@ from envs.soccer.config import (
 )
 from envs.soccer.geometric_camera import FrameDetections, GeometricCamera
 from envs.soccer.motion import MotorSystem
-from envs.soccer.observations import (
-    Layout,
-    detections_layout,
-    game_blocks,
-    global_state_layout,
-    state_layout,
-)
+from cmdash_team.layout import Layout, game_blocks
+from envs.soccer.observations import box, detections_layout, global_state_layout, state_layout
 from envs.soccer.physics import World
 from envs.soccer.referee import Referee
 from envs.soccer.rewards import RewardFunction
@@ -158,9 +153,9 @@ class SoccerEnv(ParallelEnv, EzPickle):
             "state": state_layout(team_size, n_comm_in),
         }
         self.state_layout = global_state_layout(self.n)
-        self.observation_spaces = {a: self.layouts[self.obs_modes[a]].space() for a in self.possible_agents}
+        self.observation_spaces = {a: box(self.layouts[self.obs_modes[a]]) for a in self.possible_agents}
         self.action_spaces = {a: motion_space(comm_dim) for a in self.possible_agents}
-        self.state_space = self.state_layout.space()
+        self.state_space = box(self.state_layout)
         self._groups = {
             m: np.array([self._index[a] for a in self.possible_agents if self.obs_modes[a] == m], dtype=np.intp)
             for m in OBS_MODES
