@@ -53,6 +53,10 @@ class Source:
         return False
 
 
+#: Colours of things that may stand in front of a goal (robots, their shadows, the ball).
+OCCLUDERS = np.array([Colour.WHITE, Colour.RED, Colour.BLUE, Colour.ORANGE], dtype=np.uint8)
+
+
 @dataclass(frozen=True)
 class BallConfig:
     """Ball detection.
@@ -78,12 +82,15 @@ class GoalConfig:
         min_width: Narrower regions are not goals (samples; beacon bands are narrow).
         post_search: A post's foot is looked for within this share of the region's width from
             each side.
+        max_occluded: A side whose outer neighbours are more than this share robot or ball
+            colours is an occluder's edge, not a post.
         max_distance: Farther goal or post estimates are rejected (m).
     """
 
     min_area: float = 6.0
     min_width: int = 3
     post_search: float = 0.2
+    max_occluded: float = 0.3
     max_distance: float = 7.0
 
 
@@ -278,8 +285,9 @@ def detect_goals(src: Source, regions: Regions, view: CameraView, fs: FieldSpec,
     The largest region of each goal colour (not part of a beacon) is the goal. A post is
     reported where the region's side is inside the image: its lowest goal-coloured sample there
     is the post's foot. Seen from the field, the +y post of the yellow goal (at -x) is on the
-    image's right and that of the sky-blue goal (at +x) on its left. The goal centre is the
-    middle of two posts, or else the ground point under the region's bottom centre.
+    image's right and that of the sky-blue goal (at +x) on its left. A side next to a robot or
+    the ball is an occluder's edge and gives no post. The goal centre is the middle of the two
+    posts, reported only when both are seen.
     """
     out: list[tuple[int, np.ndarray]] = []
     for colour in (Colour.YELLOW, Colour.SKYBLUE):
@@ -298,6 +306,9 @@ def detect_goals(src: Source, regions: Regions, view: CameraView, fs: FieldSpec,
         bottom_cut = src.touches_border(np.full(x1 - x0 + 1, y1), np.arange(x0, x1 + 1), ((1, 0),))
         if bottom_cut:
             continue  # the goal's foot is out of view: no distance
+        below = src.classes[y1 + 1, x0:x1 + 1]
+        if np.mean(below == Colour.WHITE) > 0.5:
+            continue  # a beacon's band over its white base (its pink band out of view)
         feet = {}
         reach = max(1, int(round(cfg.post_search * (x1 - x0 + 1))))
         for lm, edge, side in ((left_post, x0, (0, -1)), (right_post, x1, (0, 1))):
@@ -307,19 +318,18 @@ def detect_goals(src: Source, regions: Regions, view: CameraView, fs: FieldSpec,
             foot = _post_foot(src, int(colour), lo, hi, y0, y1, from_left=side[1] < 0)
             if foot is None:
                 continue
+            # A side next to a robot or the ball is an occluder's edge, not a post.
+            beyond = src.classes[y0:y1 + 1, edge + side[1]]
+            if np.isin(beyond, OCCLUDERS).mean() > cfg.max_occluded:
+                continue
             pts, ok = _ground(view, src, foot[0] + 0.5, foot[1])
             if bool(ok) and float(np.hypot(*(pts - view.position[:2]))) <= cfg.max_distance:
                 feet[lm.id] = pts
         out.extend(feet.items())
-        if len(feet) == 2:
+        if len(feet) == 2:  # the centre is only known when both posts are
             centre = 0.5 * (feet[left_post.id] + feet[right_post.id])
-        else:
-            pts, ok = _ground(view, src, y1 + 0.5, 0.5 * (x0 + x1))
-            if not bool(ok):
-                continue
-            centre = pts
-        if float(np.hypot(*(centre - view.position[:2]))) <= cfg.max_distance:
-            out.append((goal.id, centre))
+            if float(np.hypot(*(centre - view.position[:2]))) <= cfg.max_distance:
+                out.append((goal.id, centre))
     return out
 
 

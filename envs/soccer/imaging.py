@@ -768,6 +768,90 @@ def evaluate_robot_detection(n_scenes: int = 200, seed: int = 0, *, use_grid: bo
     return {"bands": out, "team_accuracy": acc, "false_positives": false_pos, "frames": n_scenes * n}
 
 
+def evaluate_objects(n_scenes: int = 100, seed: int = 0, *, use_grid: bool = True,
+                     bands: tuple[float, ...] = (0.0, 1.0, 2.0, 3.0, math.inf), tilt: float | None = None,
+                     config: ImagingConfig | None = None) -> dict:
+    """Ball and landmark accuracy of the pixel pipeline over random single-robot views.
+
+    One robot at a random pose and head pan, the ball at a random spot within 3.5 m in front of
+    it, the other robots off the field. The ball counts as visible when its centre projects into
+    the image.
+
+    Args:
+        n_scenes: Number of views. seed: Scene seed.
+        use_grid: Use the grid-only fast path (``detect_grid``) instead of full images.
+        bands: Distance bands (m) for the ball table. tilt: Head tilt (rad), default the camera's.
+        config: Imaging config.
+
+    Returns:
+        ``{"ball": [per band: lo, hi, visible, detected, recall, mean_rel_error, mean_bearing_error],
+        "landmarks": {kind: {count, mean_rel_error, mean_bearing_error, wrong_id}}}``.
+    """
+    from cmdash_team.camera import Camera
+    from cmdash_team.field import LandmarkKind
+    from cmdash_team.vision.detector import VisionConfig, VisionDetector
+
+    cfg = config or ImagingConfig()
+    rng = np.random.default_rng(seed)
+    fs = FIELD
+    imager = Imager(1, cfg)
+    det = VisionDetector(Camera(cfg.camera), VisionConfig(objects_on_grid=use_grid))
+    nb = len(bands) - 1
+    vis = np.zeros(nb, int)
+    hit = np.zeros(nb, int)
+    rel = [[] for _ in range(nb)]
+    berr = [[] for _ in range(nb)]
+    lm_stats: dict[str, dict[str, list]] = {k.name.lower(): {"rel": [], "bearing": [], "wrong": []}
+                                            for k in LandmarkKind}
+    for _ in range(n_scenes):
+        pose = np.array([rng.uniform(-fs.half_length, fs.half_length), rng.uniform(-fs.half_width, fs.half_width),
+                         rng.uniform(-math.pi, math.pi)])
+        pan = rng.uniform(-0.8, 0.8)
+        d, a = rng.uniform(0.3, 3.5), pan + rng.uniform(-0.5, 0.5)
+        ball = pose[:2] + d * np.array([math.cos(pose[2] + a), math.sin(pose[2] + a)])
+        ball = np.clip(ball, [-fs.half_length, -fs.half_width], [fs.half_length, fs.half_width])
+        scene = imager.scene(pose[None], [0], [pan], [True], ball, tilts=tilt)
+        if use_grid:
+            p = det.detect_grid(imager.render_grids(scene)[0], pan, tilt)
+        else:
+            p = det.detect(imager.render_images(scene)[0], pan, tilt)
+        view = det.last.view
+        c, s_ = math.cos(pose[2]), math.sin(pose[2])
+        rel_b = ball - pose[:2]
+        loc = np.array([c * rel_b[0] + s_ * rel_b[1], -s_ * rel_b[0] + c * rel_b[1]])
+        u, v, front = view.point_to_pixel(np.array([loc[0], loc[1], fs.ball_radius]))
+        td, tb = float(np.hypot(*loc)), float(np.arctan2(loc[1], loc[0]))
+        if bool(front) and bool(view.in_image(u, v)):
+            k = np.searchsorted(bands, td, side="right") - 1
+            vis[k] += 1
+            if p.ball is not None:
+                hit[k] += 1
+                rel[k].append(abs(p.ball[0] - td) / td)
+                berr[k].append(abs((p.ball[1] - tb + math.pi) % (2 * math.pi) - math.pi))
+        for lid, dist, bear in p.landmarks:
+            lm = fs.landmarks[int(lid)]
+            r = np.array([lm.x, lm.y]) - pose[:2]
+            l2 = np.array([c * r[0] + s_ * r[1], -s_ * r[0] + c * r[1]])
+            ld, lb = float(np.hypot(*l2)), float(np.arctan2(l2[1], l2[0]))
+            eb = abs((bear - lb + math.pi) % (2 * math.pi) - math.pi)
+            st = lm_stats[lm.kind.name.lower()]
+            st["wrong"].append(eb > 0.3)
+            if eb <= 0.3:
+                st["rel"].append(abs(dist - ld) / ld)
+                st["bearing"].append(eb)
+    ball_rows = [dict(lo=bands[k], hi=bands[k + 1], visible=int(vis[k]), detected=int(hit[k]),
+                      recall=float(hit[k] / vis[k]) if vis[k] else float("nan"),
+                      mean_rel_error=float(np.mean(rel[k])) if rel[k] else float("nan"),
+                      mean_bearing_error=float(np.mean(berr[k])) if berr[k] else float("nan"))
+                 for k in range(nb)]
+    lms = {k: dict(count=len(v["wrong"]), wrong_id=int(np.sum(v["wrong"])),
+                   mean_rel_error=float(np.mean(v["rel"])) if v["rel"] else float("nan"),
+                   median_rel_error=float(np.median(v["rel"])) if v["rel"] else float("nan"),
+                   mean_bearing_error=float(np.mean(v["bearing"])) if v["bearing"] else float("nan"))
+           for k, v in lm_stats.items()}
+    return {"ball": ball_rows, "landmarks": lms}
+
+
 if __name__ == "__main__":  # pragma: no cover - manual benchmark
     for key, val in benchmark().items():
         print(f"{key:>15s}: {val:8.3f}")
@@ -775,3 +859,6 @@ if __name__ == "__main__":  # pragma: no cover - manual benchmark
     for b in res["bands"]:
         print(b)
     print(res["team_accuracy"], "false positives:", res["false_positives"])
+    for grid in (False, True):
+        obj = evaluate_objects(200, use_grid=grid, tilt=-0.1)
+        print("grid" if grid else "full", obj)
