@@ -157,3 +157,30 @@ def test_bad_input_raises_value_error():
         det.detect([[0] * 208] * 160, 0.0)
     with pytest.raises(ValueError, match="shape"):
         det.detect_grid(np.zeros((160, 208), dtype=np.uint8), 0.0)
+
+
+def test_report_figures_draw_horizon_and_boxes():
+    from cmdash_team.vision.figures import boxes_figure, reduced_figure, segmented_figure
+
+    img, p, det = see([(0.0, 0.0, 0.0), (0.7, 0.0, 1.0), *PARK], [0, 0, 0, 0])
+    assert len(p.robots) == 1
+    seg = segmented_figure(img)
+    red = reduced_figure(det.last)
+    boxes = boxes_figure(img, det.last)
+    assert seg.shape == (320, 416, 3) and boxes.shape == seg.shape
+    assert (red == (255, 0, 255)).all(axis=-1).any()  # the field horizon is drawn
+    assert (boxes == (255, 60, 60)).all(axis=-1).sum() > 50  # a red team box is drawn
+    assert not (seg == (255, 60, 60)).all(axis=-1).any()
+
+
+@pytest.mark.slow
+def test_detector_precision_and_recall_over_random_scenes():
+    from envs.soccer.imaging import evaluate_robot_detection
+
+    res = evaluate_robot_detection(40, seed=3)
+    near = res["bands"][1]  # 0.5-1.0 m
+    assert near["truths"] > 30
+    assert near["recall"] > 0.75 and near["precision"] > 0.85 and near["mean_rel_error"] < 0.08
+    far = res["bands"][-1]  # beyond 2 m the column test rejects almost everything
+    assert far["recall"] < 0.3
+    assert res["team_accuracy"]["red"] > 0.9 and res["team_accuracy"]["blue"] > 0.85
