@@ -14,30 +14,13 @@ import math
 import numpy as np
 
 from cmdash_team.field import FieldSpec
+from cmdash_team.formation import kickoff_formation
 from cmdash_team.robot import RobotSpec
 from envs.soccer.config import RefereeConfig
 from envs.soccer.physics import World
 
-# Kick-off formations for a team attacking +x, slot 0 is the goalie. Rows: x, y (m).
-_KICKING = np.array([(-2.45, 0.0), (-0.25, 0.0), (-0.7, 0.9), (-1.5, -0.4), (-0.7, -0.9)])
-_DEFENDING = np.array([(-2.45, 0.0), (-0.65, 0.0), (-1.1, 0.9), (-1.6, -0.4), (-1.1, -0.9)])
 _PARK_Y = 2.75  # parked robots wait outside the walls, where nothing can reach them
 _PARK_SPACING = 0.5
-
-
-def kickoff_formation(team_size: int, kicking: bool, attack_sign: float) -> np.ndarray:
-    """Kick-off poses ``(team_size, 3)`` for one team.
-
-    With one robot per team the lone robot (the ``*_0`` goalie by the naming contract) takes the
-    striker's spot, so one-on-one games start at the ball.
-    """
-    base = _KICKING if kicking else _DEFENDING
-    slots = base[1:2] if team_size == 1 else base[:team_size]
-    poses = np.zeros((team_size, 3))
-    poses[:, 0] = slots[:, 0] * attack_sign
-    poses[:, 1] = slots[:, 1] * attack_sign
-    poses[:, 2] = 0.0 if attack_sign > 0 else math.pi
-    return poses
 
 
 class Referee:
