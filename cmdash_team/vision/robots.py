@@ -69,7 +69,9 @@ class RobotDetectorConfig:
         min_width_m: Boxes whose bottom edge spans less than this on the ground are too thin for
             a robot (a beacon's white base is 0.1 m wide) (m); boxes cut by the image's side are
             exempt.
-        min_red_samples: Red samples in a box that make it a red robot.
+        min_red_samples: Red samples in a box that make it a red robot...
+        min_red_fraction: ...and at least this share of the box's samples (so that scattered
+            misclassified pixels do not paint a blue robot red).
         centre_offset: The bottom-centre ray meets the near edge of the robot's shadow; its centre
             lies this much farther along the ray (m): the mean of half the body's length and
             width (0.12) plus the shadow's few centimetres.
@@ -91,6 +93,7 @@ class RobotDetectorConfig:
     min_body_above: float = 0.15
     min_width_m: float = 0.13
     min_red_samples: int = 2
+    min_red_fraction: float = 0.03
     centre_offset: float = 0.15
 
 
@@ -328,7 +331,8 @@ class RobotDetector:
             if body.sum() < cfg.min_body_above * band_ok.sum():
                 return None, "no body above horizon"
         red = int(((patch == Colour.RED) & ok).sum())
-        team = TEAM_RED if red >= cfg.min_red_samples else TEAM_BLUE
+        n_team = n + int(band_ok.sum()) if band_ok.size else n
+        team = TEAM_RED if red >= max(cfg.min_red_samples, cfg.min_red_fraction * n_team) else TEAM_BLUE
         # Bottom-centre: the boundary between the box's last row and the floor below it.
         u, v = grid.to_pixels(row1 - 0.5, (c0 + c1) / 2.0)
         pts, hit = view.pixel_to_ground(u, v)

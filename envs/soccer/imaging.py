@@ -46,6 +46,30 @@ assert (K.C_GREEN, K.C_WHITE, K.C_ORANGE, K.C_RED, K.C_BLUE, K.C_BLACK) == (
 
 
 @dataclass(frozen=True)
+class LightingConfig:
+    """The YUV camera model used when ``ImagingConfig.classify == "yuv"``.
+
+    Each surface's nominal colour (``cmdash_team.vision.colour_table.NOMINAL_RGB``) is scaled by
+    the light, darkened towards the image corners (the ERS-7's strong vignetting) and on
+    vertical surfaces (the light is overhead), converted to YUV and blurred by sensor noise; the
+    robot's colour table then classifies it. Misclassification thus comes from the lighting.
+
+    Attributes:
+        brightness: Overall gain of the light.
+        brightness_jitter: Per-frame standard deviation of the gain (flicker, auto-exposure).
+        vignetting: Gain lost at the image corners (gain = 1 - vignetting * r^2 / r_corner^2).
+        vertical_shading: Gain of vertical surfaces (robots, goals, beacons) under overhead light.
+        sensor_noise: Standard deviation of the per-channel YUV noise (0..255 units).
+    """
+
+    brightness: float = 1.0
+    brightness_jitter: float = 0.04
+    vignetting: float = 0.45
+    vertical_shading: float = 0.85
+    sensor_noise: float = 4.0
+
+
+@dataclass(frozen=True)
 class ImagingConfig:
     """Appearance of the synthesized scene (SI units).
 
@@ -64,6 +88,10 @@ class ImagingConfig:
         off_carpet: Colour of the ground beyond the carpet.
         noise_rate: Probability that a pixel's class is replaced by a random class.
         backend: ``"numba"`` (the compiled kernel) or ``"numpy"`` (the reference).
+        classify: ``"direct"``: surfaces give their class directly (the blue uniform by the
+            ``blue_black_fraction`` hash); ``"yuv"``: surfaces give YUV pixels under ``lighting``
+            and the robot's colour table classifies them.
+        lighting: The lighting and sensor model of the ``"yuv"`` mode.
     """
 
     camera: CameraConfig = field(default_factory=CameraConfig)
@@ -80,6 +108,8 @@ class ImagingConfig:
     off_carpet: int = int(Colour.BLACK)
     noise_rate: float = 0.0
     backend: str = "numba"
+    classify: str = "direct"
+    lighting: LightingConfig = field(default_factory=LightingConfig)
 
 
 @dataclass
@@ -253,7 +283,9 @@ def static_scene(config: ImagingConfig | None = None, field_spec: FieldSpec = FI
     params[K.P_UNI_Z0], params[K.P_UNI_Z1] = cfg.uniform_bottom, cfg.uniform_top
     params[K.P_UNI_FRAC] = cfg.uniform_fraction
     params[K.P_SHADOW] = cfg.shadow_margin
-    params[K.P_BLUE_BLACK], params[K.P_BLUE_CELL] = cfg.blue_black_fraction, cfg.blue_cell
+    # In YUV mode the uniform is dark blue material and the colour table decides what it becomes.
+    params[K.P_BLUE_BLACK] = 0.0 if cfg.classify == "yuv" else cfg.blue_black_fraction
+    params[K.P_BLUE_CELL] = cfg.blue_cell
     params[K.P_BEACON_Z0] = field_spec.beacon_white_height
     params[K.P_BEACON_Z1] = field_spec.beacon_white_height + field_spec.beacon_band_height
     params[K.P_BEACON_Z2] = top
@@ -504,6 +536,45 @@ def _render(us: np.ndarray, vs: np.ndarray, scene: Scene, out: np.ndarray | None
     return out
 
 
+#: Classes that are vertical surfaces under the overhead light (robots, goals, beacons).
+_VERTICAL = np.zeros(N_COLOURS, dtype=bool)
+_VERTICAL[[Colour.WHITE, Colour.YELLOW, Colour.SKYBLUE, Colour.PINK, Colour.RED, Colour.BLUE]] = True
+
+
+def yuv_pixels(classes: np.ndarray, us: np.ndarray, vs: np.ndarray, camera: CameraConfig,
+               lighting: LightingConfig, rng: np.random.Generator | None) -> np.ndarray:
+    """YUV values of rendered surface classes under the lighting model.
+
+    Args:
+        classes: ``(n, ...)`` surface classes (the renderer's output). us, vs: Their pixel
+            coordinates (same shape; -1 = outside the image).
+        camera: Intrinsics (for the vignetting radius). lighting: The light and sensor.
+        rng: Draws the frame's brightness jitter and the sensor noise (none when ``None``).
+
+    Returns:
+        ``(*classes.shape, 3)`` uint8 YUV.
+    """
+    from cmdash_team.vision.colour_table import NOMINAL_RGB, rgb_to_yuv
+
+    base = np.zeros((N_COLOURS, 3))
+    for c, rgb in NOMINAL_RGB.items():
+        base[int(c)] = rgb
+    base[0] = NOMINAL_RGB[Colour.BLACK]
+    n = classes.shape[0]
+    gain = np.full(n, lighting.brightness)
+    if rng is not None and lighting.brightness_jitter > 0:
+        gain = gain * (1.0 + lighting.brightness_jitter * rng.standard_normal(n))
+    du = (us - camera.cx) / (camera.image_width / 2.0)
+    dv = (vs - camera.cy) / (camera.image_height / 2.0)
+    vign = 1.0 - lighting.vignetting * (du * du + dv * dv) / 2.0
+    g = gain.reshape((n,) + (1,) * (classes.ndim - 1)) * vign
+    g = g * np.where(_VERTICAL[classes], lighting.vertical_shading, 1.0)
+    yuv = rgb_to_yuv(base[classes] * g[..., None])
+    if rng is not None and lighting.sensor_noise > 0:
+        yuv += lighting.sensor_noise * rng.standard_normal(yuv.shape)
+    return np.clip(np.rint(yuv), 0, 255).astype(np.uint8)
+
+
 def apply_noise(images: np.ndarray, rng: np.random.Generator, rate: float) -> np.ndarray:
     """Replace each pixel's class, with probability ``rate``, by a random class (in place).
 
@@ -542,6 +613,22 @@ class Imager:
         self._images = np.zeros((self.n, h, w), dtype=np.uint8)
         self._grids = np.zeros((self.n,) + self.config.grid.shape(cam), dtype=np.uint8)
         self._static = static_scene(self.config, field_spec, robot)
+        self._table = None
+        if self.config.classify == "yuv":
+            from cmdash_team.vision.colour_table import ColourTable
+
+            self._table = ColourTable()
+        elif self.config.classify != "direct":
+            raise ValueError(f"unknown classify mode {self.config.classify!r}; expected 'direct' or 'yuv'")
+
+    def _through_camera(self, out: np.ndarray, us: np.ndarray, vs: np.ndarray,
+                        rng: np.random.Generator | None) -> None:
+        """In YUV mode, replace surface classes by the colour table's reading of their YUV."""
+        if self._table is None:
+            return
+        inside = us >= 0
+        yuv = yuv_pixels(out, us, vs, self.config.camera, self.config.lighting, rng)
+        out[...] = np.where(inside, self._table.classify(yuv), 0)
 
     def scene(self, poses: np.ndarray, teams: np.ndarray, head_pans: np.ndarray, active: np.ndarray,
               ball: np.ndarray | None, *, tilts: np.ndarray | float | None = None,
@@ -559,6 +646,7 @@ class Imager:
         """Full ``(n, H, W)`` uint8 images of all cameras (a view into a reused buffer: copy it
         to keep it past the next call)."""
         _render(self._full_us, self._full_vs, scene, self._images, backend or self.config.backend)
+        self._through_camera(self._images, self._full_us, self._full_vs, rng)
         if rng is not None:
             apply_noise(self._images, rng, self.config.noise_rate)
         return self._images
@@ -569,6 +657,7 @@ class Imager:
         the image). The buffer is reused by the next call."""
         us, vs = self.grid_pixels(scene)
         _render(us, vs, scene, self._grids, backend or self.config.backend)
+        self._through_camera(self._grids, us, vs, rng)
         if rng is not None:
             apply_noise(self._grids, rng, self.config.noise_rate)
             self._grids[us < 0] = 0
@@ -667,7 +756,8 @@ def evaluate_robot_detection(n_scenes: int = 200, seed: int = 0, *, use_grid: bo
     cfg = config or ImagingConfig()
     if noise_rate is not None:
         cfg = replace(cfg, noise_rate=noise_rate)
-    rng = np.random.default_rng(seed)
+    # Separate streams, so that scenes do not depend on how much noise the cameras drew.
+    rng, noise_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2))
     fs = FIELD
     n = 8
     imager = Imager(n, cfg)
@@ -708,7 +798,7 @@ def evaluate_robot_detection(n_scenes: int = 200, seed: int = 0, *, use_grid: bo
         pans = rng.uniform(-0.8, 0.8, n)
         ball = rng.uniform([-2.5, -1.6], [2.5, 1.6])
         scene = imager.scene(poses, teams, pans, np.ones(n, bool), ball)
-        frames = imager.render_grids(scene, rng) if use_grid else imager.render_images(scene, rng)
+        frames = imager.render_grids(scene, noise_rng) if use_grid else imager.render_images(scene, noise_rng)
         for i in range(n):
             p = det.detect_grid(frames[i], pans[i]) if use_grid else det.detect(frames[i], pans[i])
             # Truth in the robot frame of camera i.

@@ -184,3 +184,15 @@ def test_detector_precision_and_recall_over_random_scenes():
     far = res["bands"][-1]  # beyond 2 m the column test rejects almost everything
     assert far["recall"] < 0.3
     assert res["team_accuracy"]["red"] > 0.9 and res["team_accuracy"]["blue"] > 0.85
+
+
+@pytest.mark.parametrize("team", [TEAM_RED, TEAM_BLUE])
+def test_lone_robot_detected_through_yuv_lighting(team):
+    imager = Imager(4, ImagingConfig(classify="yuv"))
+    me, other = (0.0, 0.0, 0.0), (0.6, 0.0, math.pi / 2)
+    scene = imager.scene(np.array([me, other, *PARK]), [0, team, 0, 0], np.zeros(4), np.ones(4, bool), None)
+    img = imager.render_images(scene, np.random.default_rng(7))[0]
+    p = VisionDetector().detect(img, 0.0)
+    assert len(p.robots) == 1 and int(p.robots[0, 2]) == team
+    d, _ = truth(me, other)
+    assert abs(p.robots[0, 0] - d) <= 0.1 * d

@@ -112,3 +112,38 @@ def test_imager_noise_config_applies_to_grids():
     us, _ = imager.grid_pixels(scene)
     diff = (clean != noisy)[us >= 0].mean()
     assert 0.07 < diff < 0.1 and (noisy[us < 0] == 0).all()
+
+
+def test_yuv_mode_classifies_through_the_colour_table():
+    from cmdash_team.vision.colour_table import ColourTable, NOMINAL_RGB, rgb_to_yuv
+
+    table = ColourTable()
+    nominal = np.clip(np.rint(rgb_to_yuv(np.array(list(NOMINAL_RGB.values())))), 0, 255).astype(np.uint8)
+    got = table.classify(nominal).tolist()
+    expected = [int(c) for c in NOMINAL_RGB]
+    # Every surface reads as itself under the reference light, except the dark blue uniform,
+    # which the table (calibrated on well-lit blue) reads as black: the report's problem.
+    assert got == [int(Colour.BLACK) if c == Colour.BLUE else c for c in expected]
+    with pytest.raises(ValueError):
+        table.classify(np.zeros((4, 3), dtype=np.float32))
+
+    poses = np.array([[0.0, 0.0, 0.0], [0.6, 0.0, math.pi / 2], [0.9, 0.5, 0.0]])
+    imager = Imager(3, ImagingConfig(classify="yuv"))
+    scene = imager.scene(poses, [0, 1, 0], np.zeros(3), np.ones(3, bool), (0.4, -0.2))
+    a = imager.render_images(scene, np.random.default_rng(2)).copy()
+    b = imager.render_images(scene, np.random.default_rng(2)).copy()
+    np.testing.assert_array_equal(a, b)  # the lighting noise comes from the Generator only
+    img = a[0]
+    assert (img == Colour.RED).sum() > 100 and (img == Colour.ORANGE).sum() > 100
+    assert (img == Colour.BLACK).sum() > 5 * max((img == Colour.BLUE).sum(), 1)
+    # Vignetting darkens the corners: some misclassification appears there, little in the middle.
+    clean = imager.render_images(scene).copy()[0]
+    centre = (img[60:100, 80:130] != clean[60:100, 80:130]).mean()
+    assert centre < 0.02
+    grid = imager.render_grids(scene, np.random.default_rng(2))
+    assert grid.shape[0] == 3 and set(np.unique(grid)) <= set(range(10))
+
+
+def test_unknown_classify_mode_raises():
+    with pytest.raises(ValueError, match="classify"):
+        Imager(1, ImagingConfig(classify="hsv"))
