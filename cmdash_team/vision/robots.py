@@ -72,6 +72,11 @@ class RobotDetectorConfig:
         min_red_samples: Red samples in a box that make it a red robot...
         min_red_fraction: ...and at least this share of the box's samples (so that scattered
             misclassified pixels do not paint a blue robot red).
+        report_blocked_view: When no floor is visible at all but the view is mostly robot colours,
+            report one robot at the nearest visible ground distance (an extension: the report's
+            detector needs a field horizon, so it misses a robot that fills the view).
+        blocked_min_white: Share of white samples such a view must have.
+        blocked_min_body: Share of robot colours (white, red, blue, black) it must have.
         centre_offset: The bottom-centre ray meets the near edge of the robot's shadow; its centre
             lies this much farther along the ray (m): the mean of half the body's length and
             width (0.12) plus the shadow's few centimetres.
@@ -94,6 +99,9 @@ class RobotDetectorConfig:
     min_width_m: float = 0.13
     min_red_samples: int = 2
     min_red_fraction: float = 0.03
+    report_blocked_view: bool = True
+    blocked_min_white: float = 0.15
+    blocked_min_body: float = 0.8
     centre_offset: float = 0.15
 
 
@@ -251,7 +259,8 @@ class RobotDetector:
         starts = np.zeros(cols, dtype=np.int64)
         lengths = np.zeros(cols, dtype=np.int64)
         if horizon < 0:
-            return RobotScan(clean, -1, starts, lengths, [], [])
+            boxes = self._blocked_view(clean, valid, grid, view) if cfg.report_blocked_view else []
+            return RobotScan(clean, -1, starts, lengths, boxes, [])
         _column_lengths(clean, valid, horizon, cfg.floor_run, starts, lengths)
         lengths[lengths < cfg.min_column_length] = 0
         top = max(horizon - cfg.rows_above, 0)
@@ -268,6 +277,35 @@ class RobotDetector:
             else:
                 boxes.append(box)
         return RobotScan(clean, horizon, starts, lengths, boxes, rejected)
+
+    def _blocked_view(self, img: np.ndarray, valid: np.ndarray, grid: ScanGrid, view: CameraView) -> list[RobotBox]:
+        """One robot when no floor is visible because a robot fills the view.
+
+        Not in the report (its detector needs a field horizon); without it a robot closer than
+        about 0.4 m straight ahead would go unseen. The distance is that of the nearest ground
+        the camera could see (the image's bottom centre), an upper bound.
+        """
+        cfg = self.config
+        n = int(valid.sum())
+        if n == 0:
+            return []
+        white = float(((img == Colour.WHITE) & valid).sum()) / n
+        body = float((np.isin(img, (Colour.WHITE, Colour.RED, Colour.BLUE, Colour.BLACK)) & valid).sum()) / n
+        if white < cfg.blocked_min_white or body < cfg.blocked_min_body:
+            return []
+        rows = np.flatnonzero(valid.any(axis=1))
+        cols = np.flatnonzero(valid.any(axis=0))
+        r1 = float(rows[-1]) + 0.5
+        cc = 0.5 * (cols[0] + cols[-1])
+        u, v = grid.to_pixels(r1, cc)
+        pts, ok = view.pixel_to_ground(u, v)
+        if not bool(ok):
+            return []
+        red = int(((img == Colour.RED) & valid).sum())
+        team = TEAM_RED if red >= max(cfg.min_red_samples, cfg.min_red_fraction * n) else TEAM_BLUE
+        return [RobotBox(int(cols[0]), int(cols[-1]), float(rows[0]), r1 + 0.5, r1 + 0.5 - rows[0], team,
+                         np.asarray(pts, dtype=np.float64), float(np.hypot(*pts)), float(np.arctan2(pts[1], pts[0])),
+                         red, white)]
 
     def _groups(self, lengths: np.ndarray) -> list[tuple[int, int, list[int]]]:
         """Runs of neighbouring kept columns of similar length (gaps up to ``max_gap``)."""

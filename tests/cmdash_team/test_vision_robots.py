@@ -196,3 +196,15 @@ def test_lone_robot_detected_through_yuv_lighting(team):
     assert len(p.robots) == 1 and int(p.robots[0, 2]) == team
     d, _ = truth(me, other)
     assert abs(p.robots[0, 0] - d) <= 0.1 * d
+
+
+@pytest.mark.parametrize("team", [TEAM_RED, TEAM_BLUE])
+def test_robot_filling_the_view_is_reported_once(team):
+    me, other = (0.0, 0.0, 0.0), (0.4, 0.0, math.pi / 2)
+    _, p, det = see([me, other, *PARK], [0, team, 0, 0])
+    assert det.last.scan.horizon < 0  # no floor in view: the report's detector has nothing to scan
+    assert len(p.robots) == 1 and int(p.robots[0, 2]) == team
+    assert p.robots[0, 0] < 0.5 and abs(p.robots[0, 1]) < 0.1
+    # A view of nothing but background is not a robot.
+    _, p2, _ = see([(2.6, 1.7, 0.8), *PARK, (-2.6, 0.0, 0.0)], [0, 0, 0, 0], tilt=0.3)
+    assert len(p2.robots) == 0
