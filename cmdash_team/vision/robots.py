@@ -45,7 +45,10 @@ class RobotDetectorConfig:
             finding the field horizon (2 ignores lone misclassified pixels above the field).
         max_line_run: White runs at most this long with green at both ends are field lines.
         floor_run: A run of this many green/orange samples ends a column scan (the report's four).
-        min_column_length: Columns shorter than this are dropped.
+        min_column_length: Columns shorter than this are dropped. This is where the detector's
+            range ends: a robot's bottom nears the field horizon with distance (at 2 m it lies
+            about 3.5 samples below it), so with 4 lone robots are found to about 1.8 m; 8
+            reproduces the report's "about 1.2 m".
         min_column_body: Columns with fewer robot-coloured samples (white, red, blue) than this,
             from ``rows_above`` rows over the field horizon down to the column's end, are
             dropped: they are black background or the carpet's edge, not a robot.

@@ -19,12 +19,22 @@ The detector only needs the pixels of its scan grid (:mod:`cmdash_team.vision.gr
 fast path renders just those; the full 208 x 160 image is there for display and ``obs_mode="pixels"``.
 Per-pixel misclassification noise is applied afterwards from a ``numpy.random.Generator``.
 
-Typical use, once per frame::
+Typical use, once per frame (``rng`` is the cameras' Generator)::
 
-    imager = Imager(n_robots=8)
-    scene = imager.scene(poses, teams, head_pans, active, ball_xy)
-    grids = imager.render_grids(scene, rng)        # (8, rows, cols) uint8 for the detector
-    images = imager.render_images(scene, rng)      # (8, 160, 208) uint8 full images
+    imager = Imager(n_robots=8, ImagingConfig(noise_rate=0.01))      # once, at env creation
+    detectors = [VisionDetector() for _ in range(8)]                 # cmdash_team.vision.detector
+    scene = imager.scene(poses, teams, head_pans, active, ball_xy, rolls=rolls, pitches=pitches)
+    grids = imager.render_grids(scene, rng)        # (8, rows, cols) uint8: the fast path
+    percepts = [detectors[i].detect_grid(grids[i], head_pans[i], roll=rolls[i], pitch=pitches[i])
+                for i in range(8)]
+    images = imager.render_images(scene, rng)      # (8, 160, 208) uint8 full images, for
+                                                   # obs_mode="pixels" or display
+    # detectors[i].detect(images[i], head_pans[i]) reads the same scan grid out of a full image.
+
+``Imager.render_image(scene, i)`` returns a fresh noise-free full image of one camera for display,
+and ``cmdash_team.vision.detector.colourize`` turns class maps into RGB. ``benchmark()``,
+``evaluate_robot_detection()`` and ``evaluate_objects()`` measure speed and accuracy
+(``python -m envs.soccer.imaging`` prints them).
 """
 
 from __future__ import annotations
