@@ -16,7 +16,12 @@ from gymnasium import spaces
 from gymnasium.utils import EzPickle
 from pettingzoo import ParallelEnv
 
+from cmdash_team.belief import belief_layout
 from cmdash_team.field import FIELD, FieldSpec
+from cmdash_team.formation import kickoff_formation
+from cmdash_team.localization import LocalizationConfig
+from cmdash_team.messaging import TeamMessage, decode, encode
+from cmdash_team.stack import RobotStack, StackConfig, TeamStacks
 from cmdash_team.robot import ERS7, RobotSpec
 from cmdash_team.vision.percepts import TEAM_RED, Percepts
 from envs.soccer.actions import ActionValidator, motion_space
@@ -34,11 +39,12 @@ from envs.soccer.motion import MotorSystem
 from cmdash_team.layout import Layout, game_blocks
 from envs.soccer.observations import box, detections_layout, global_state_layout, state_layout
 from envs.soccer.physics import World
+from envs.soccer.radio import Radio, RadioConfig
 from envs.soccer.referee import Referee
 from envs.soccer.rewards import RewardFunction
 from envs.soccer.truth import Truth
 
-OBS_MODES = ("detections", "state")
+OBS_MODES = ("belief", "detections", "state")
 VISIONS = ("geometric",)
 ACTION_MODES = ("motion",)
 RESET_OPTIONS = ("positions", "ball", "ball_velocity", "kickoff", "game_state")
@@ -65,6 +71,20 @@ def _resolve_obs_modes(obs_mode: str | dict, agents: list[str]) -> dict[str, str
         if m not in OBS_MODES:
             raise ValueError(f"unknown obs_mode {m!r} for {a}; expected one of {OBS_MODES}")
     return modes
+
+
+def _resolve_per_agent(value, kind: type, agents: list[str], name: str) -> dict:
+    """One ``kind`` per agent from a single value or a map of team names / agents to values."""
+    if isinstance(value, kind):
+        return dict.fromkeys(agents, value)
+    if not isinstance(value, dict):
+        raise ValueError(f"{name} must be a {kind.__name__} or a dict of team/agent -> {kind.__name__}")
+    for key, v in value.items():
+        if key not in TEAMS and key not in agents:
+            raise ValueError(f"{name} key {key!r} is neither a team nor an agent of {agents}")
+        if not isinstance(v, kind):
+            raise ValueError(f"{name}[{key!r}] must be a {kind.__name__}, got {type(v).__name__}")
+    return {a: value.get(a, value.get(a.split("_")[0], kind())) for a in agents}
 
 
 class SoccerEnv(ParallelEnv, EzPickle):
@@ -96,12 +116,16 @@ class SoccerEnv(ParallelEnv, EzPickle):
         camera: GeometricCameraConfig = GeometricCameraConfig(),
         odometry: OdometryConfig = OdometryConfig(),
         rewards: RewardConfig = RewardConfig(),
+        radio: RadioConfig = RadioConfig(),
+        stack: StackConfig | dict[str, StackConfig] = StackConfig(),
+        localization: LocalizationConfig = LocalizationConfig(),
     ) -> None:
         EzPickle.__init__(
             self, team_size=team_size, obs_mode=obs_mode, vision=vision, action_mode=action_mode,
             comm_dim=comm_dim, half_duration_s=half_duration_s, halves=halves, end_on_goal=end_on_goal,
             max_cycles=max_cycles, render_mode=render_mode, field=field, robot=robot, physics=physics,
-            referee=referee, camera=camera, odometry=odometry, rewards=rewards,
+            referee=referee, camera=camera, odometry=odometry, rewards=rewards, radio=radio, stack=stack,
+            localization=localization,
         )
         if not isinstance(team_size, int) or isinstance(team_size, bool) or not 1 <= team_size <= 5:
             raise ValueError(f"team_size must be an integer from 1 to 5, got {team_size!r}")
@@ -139,6 +163,8 @@ class SoccerEnv(ParallelEnv, EzPickle):
         self.camera_config = camera
         self.odometry_config = odometry
         self.reward_config = rewards
+        self.radio_config = radio
+        self.localization_config = localization
 
         self.possible_agents = [f"{t}_{i}" for t in TEAMS for i in range(team_size)]
         self.agents: list[str] = []
@@ -149,6 +175,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
 
         n_comm_in = comm_dim * (team_size - 1)
         self.layouts: dict[str, Layout] = {
+            "belief": belief_layout(team_size, n_comm_in),
             "detections": detections_layout(self.n, len(field.landmarks), camera.max_line_points, n_comm_in),
             "state": state_layout(team_size, n_comm_in),
         }
@@ -167,6 +194,16 @@ class SoccerEnv(ParallelEnv, EzPickle):
         self._referee = Referee(self.possible_agents, team_size, field, robot, referee, self.half_duration,
                                 halves, self.end_on_goal)
         self._motor = MotorSystem(self.n, robot, physics, odometry)
+        self._radio = Radio(self.team, radio, np.random.default_rng(0))
+        self._stack_configs = _resolve_per_agent(stack, StackConfig, self.possible_agents, "stack")
+        believers = self._groups["belief"]
+        self._stacks = (TeamStacks(believers, self.team, team_size, [self._stack_configs[self.possible_agents[i]] for i in believers],
+                                   localization, self.layouts["belief"], field) if len(believers) else None)
+        self._stack_slot = {int(r): k for k, r in enumerate(believers)}
+        self._comm_in = np.zeros((self.n, max(team_size - 1, 0), comm_dim))
+        self._send_period = min((c.send_period for c in self._stack_configs.values()), default=6)
+        hw = field.half_width
+        self._reentry_spots = np.array([(0.0, hw, -math.pi / 2), (0.0, -hw, math.pi / 2)])
         self._world: World | None = None
         self._seed_seq: np.random.SeedSequence | None = None
         self._renderer = None
@@ -202,10 +239,13 @@ class SoccerEnv(ParallelEnv, EzPickle):
         else:
             # Unseeded resets continue deterministically from the last seed.
             self._seed_seq = self._seed_seq.spawn(1)[0]
-        children = self._seed_seq.spawn(4)
+        children = self._seed_seq.spawn(4 + self.n)
         self._rng_physics, self._rng_camera, self._rng_odometry, self._rng_radio = (
-            np.random.Generator(np.random.PCG64(c)) for c in children
+            np.random.Generator(np.random.PCG64(c)) for c in children[:4]
         )
+        # One stream per robot's stack, by agent index, so a robot's randomness does not depend
+        # on which other robots run stacks.
+        stack_rngs = [np.random.Generator(np.random.PCG64(c)) for c in children[4:]]
         self._world = World(self.n, self.field, self.robot, self.physics_config)
         self._motor.reset()
         self._validator.reset()
@@ -224,9 +264,15 @@ class SoccerEnv(ParallelEnv, EzPickle):
         else:
             ref.start(self._world, placement["game_state"], place=True)
         ref.last_touch_time = ref.time
+        self._radio.reset(self._rng_radio)
+        self._comm_in[:] = 0.0
         self._ball_rel = self._ball_in_robot_frames()
         self._detections = self._camera.observe(self._world.poses, self._motor.head_pan, ref.active,
                                                 self._world.ball, self._rng_camera)
+        if self._stacks is not None:
+            rows = self._stacks.robots
+            self._stacks.reset([stack_rngs[i] for i in rows], self._world.poses[rows].copy())
+            self._update_stacks({})
         obs = self._observations()
         infos = {a: {"reward_terms": dict.fromkeys(self.reward_config.terms(), 0.0), "events": ()} for a in self.agents}
         return obs, infos
@@ -297,6 +343,9 @@ class SoccerEnv(ParallelEnv, EzPickle):
         active = ref.active
         motor.update_odometry(active, self._rng_odometry)
         self._detections = self._camera.observe(world.poses, motor.head_pan, active, world.ball, self._rng_camera)
+        inboxes = self._radio_frame(act)
+        if self._stacks is not None:
+            self._update_stacks(inboxes, events)
         obs = self._observations()
 
         ev = tuple(events)
@@ -353,6 +402,69 @@ class SoccerEnv(ParallelEnv, EzPickle):
                 ref.events.append({"type": "grab", "time": round(ref.time, 6), "agent": self.possible_agents[i]})
         return kicked
 
+    # -- radio and stacks ---------------------------------------------------------------------------
+    def _radio_frame(self, act: np.ndarray) -> dict[int, list[TeamMessage]]:
+        """Deliver what arrived, then let robots whose turn it is send; returns inboxes by robot."""
+        radio, ref = self._radio, self._referee
+        now = ref.time
+        delivered = radio.deliver(now)
+        inboxes: dict[int, list[TeamMessage]] = {}
+        k, cfgs = self.team_size, self._stack_configs
+        active = ref.active
+        for i, items in enumerate(delivered):
+            if not items or not active[i]:
+                continue
+            msgs = [decode(p, cfgs[self.possible_agents[i]].message) for _, p in items]
+            inboxes[i] = msgs
+            if self.comm_dim:
+                for m in msgs:
+                    slot = m.sender if m.sender < i % k else m.sender - 1
+                    if 0 <= slot < k - 1 and len(m.comm) == self.comm_dim:
+                        self._comm_in[i, slot] = m.comm
+        if self._stacks is None and not self.comm_dim:
+            return inboxes
+        period = self._send_period
+        for i in range(self.n):
+            if not active[i] or (self.cycle + i) % period:
+                continue
+            comm = act[i, -self.comm_dim:] if self.comm_dim else ()
+            slot = self._stack_slot.get(i)
+            if slot is not None:
+                payload = self._stacks.message(slot, comm)
+            else:
+                msg = TeamMessage(sender=i % k, time=now, pose=(0.0, 0.0, 0.0), pose_confidence=0.0,
+                                  comm=tuple(float(c) for c in comm))
+                payload = encode(msg, cfgs[self.possible_agents[i]].message)
+            radio.send(i, now, payload)
+        return inboxes
+
+    def _update_stacks(self, inboxes: dict[int, list[TeamMessage]], events: list[dict] = ()) -> None:
+        st, ref = self._stacks, self._referee
+        rows = st.robots
+        penalized = ~ref.active[rows]
+        # The game controller announced a kick-off with automatic placement: every robot knows its
+        # team's formation spot (a robot placed by the referee is put exactly there).
+        if any(e["type"] == "set" and e.get("placed") for e in events):
+            formation = ref.formation()
+            for k, i in enumerate(rows):
+                if not penalized[k]:
+                    st.relocate(k, formation[i][None, :], 0.05, math.radians(5.0))
+        percepts = [None if penalized[k] else self._detections.percepts(int(i)) for k, i in enumerate(rows)]
+        st.update(ref.time, self._motor.odometry[rows], percepts, [inboxes.get(int(i), ()) for i in rows],
+                  penalized, self._reentry_spots)
+
+    def stack(self, agent: str) -> RobotStack:
+        """``agent``'s robot stack (pose estimate, world model, particles), for inspection.
+
+        Only robots observing in ``belief`` mode run a stack.
+        """
+        i = self._agent_index(agent)
+        if i not in self._stack_slot:
+            raise ValueError(f"{agent} runs no stack: its obs_mode is {self.obs_modes[agent]!r}, stacks run in 'belief' mode")
+        if self._world is None:
+            raise RuntimeError("stack() called before reset()")
+        return self._stacks.views[self._stack_slot[i]]
+
     # -- observations -----------------------------------------------------------------------------
     def _observations(self) -> dict[str, np.ndarray]:
         out: dict[str, np.ndarray] = {}
@@ -362,10 +474,14 @@ class SoccerEnv(ParallelEnv, EzPickle):
             layout = self.layouts[mode]
             rows = np.zeros((len(idx), layout.size), dtype=np.float32)
             self._write_game_blocks(layout, rows, idx)
-            if mode == "detections":
+            if mode == "belief":
+                self._stacks.write_beliefs(rows)
+            elif mode == "detections":
                 self._write_detections(layout, rows, idx)
             else:
                 self._write_state(layout, rows, idx)
+            if self.comm_dim:
+                rows[:, layout.slices["comm"]] = self._comm_in[idx].reshape(len(idx), -1)
             # Bounds hold by construction; this enforces them cheaply against rounding at the edges.
             np.minimum(rows, layout.high, out=rows)
             np.maximum(rows, layout.low, out=rows)

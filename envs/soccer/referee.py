@@ -150,6 +150,7 @@ class Referee:
             self.place_for_kickoff(world)
         self.state = "set"
         self.state_time = 0.0
+        self._event("set", kickoff_team=self.kickoff_team, placed=place)
         if self.config.set_duration <= 0.0:
             self._enter_playing()
 

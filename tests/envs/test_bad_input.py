@@ -144,12 +144,12 @@ def test_clipped_action_acts_like_the_bound():
 @settings(max_examples=3, deadline=None)
 @given(seed=st.integers(0, 2**31 - 1))
 def test_observations_stay_in_their_spaces_over_whole_episodes(seed):
-    for mode in ("detections", "state"):
-        env = soccer_v0.parallel_env(obs_mode=mode, half_duration_s=2.0)
+    for mode in ("belief", "detections", "state"):
+        env = soccer_v0.parallel_env(obs_mode=mode, half_duration_s=2.0, comm_dim=2)
         obs, _ = env.reset(seed=seed)
         rng = np.random.default_rng(seed)
         while env.agents:
-            acts = {a: rng.uniform(-1.2, 1.2, DIM).astype(np.float32) for a in env.agents}
+            acts = {a: rng.uniform(-1.2, 1.2, DIM + 2).astype(np.float32) for a in env.agents}
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 obs, *_ = env.step(acts)

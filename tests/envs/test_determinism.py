@@ -37,6 +37,12 @@ def test_same_seed_same_trajectory_in_one_process():
     assert rollout(soccer_v0.parallel_env(), 7) == rollout(soccer_v0.parallel_env(), 7)  # noqa: F821
 
 
+def test_belief_mode_with_radio_and_stacks_is_deterministic():
+    def env():
+        return soccer_v0.parallel_env(obs_mode="belief")
+    assert rollout(env(), 21) == rollout(env(), 21)  # noqa: F821
+
+
 def test_different_seeds_differ():
     assert rollout(soccer_v0.parallel_env(), 7) != rollout(soccer_v0.parallel_env(), 8)  # noqa: F821
 
@@ -58,10 +64,10 @@ def test_unseeded_resets_continue_deterministically_from_the_first_seed():
 
 
 def test_across_processes():
-    code = ROLLOUT + "\nprint(rollout(soccer_v0.parallel_env(), 13))\n"
+    code = ROLLOUT + "\nprint(rollout(soccer_v0.parallel_env(obs_mode='belief'), 13))\n"
     outs = {subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                            env={"PYTHONHASHSEED": str(k), "PATH": ""}).stdout.strip() for k in (1, 2)}
-    assert outs == {rollout(soccer_v0.parallel_env(), 13)}  # noqa: F821
+    assert outs == {rollout(soccer_v0.parallel_env(obs_mode="belief"), 13)}  # noqa: F821
 
 
 def test_pickled_copy_replays_the_same():

@@ -16,7 +16,7 @@ from envs import soccer_v0
 
 # A 2 s half x 2 halves is about 150 steps; the tests below run longer, so they cross the end.
 SHORT = dict(half_duration_s=2.0, halves=2)
-MODES = ["detections", "state", {"red": "detections", "blue": "state"}]
+MODES = ["belief", "detections", "state", {"red": "belief", "blue": "state"}]
 
 
 @pytest.mark.parametrize("mode", MODES, ids=str)
@@ -29,7 +29,7 @@ def test_parallel_api(mode):
     parallel_api_test(soccer_v0.parallel_env(obs_mode=mode, **SHORT), num_cycles=400)
 
 
-@pytest.mark.parametrize("mode", ["detections", "state"])
+@pytest.mark.parametrize("mode", ["belief", "detections", "state"])
 def test_seed(mode):
     seed_test(lambda: soccer_v0.env(obs_mode=mode, **SHORT), num_cycles=400)
     parallel_seed_test(lambda: soccer_v0.parallel_env(obs_mode=mode, **SHORT), num_cycles=400)

@@ -1,0 +1,200 @@
+"""The robot stack: each robot's per-frame pipeline from sensor data to belief.
+
+Per frame and per robot: odometry and percepts -> Monte Carlo localization -> world model (robot
+models, ball, teammates' reports) -> belief vector; every ``send_period`` frames the robot makes a
+team message from its world model. Localization runs batched over all robots of a match
+(:class:`~cmdash_team.localization.BatchParticleFilter`) because that is where the time goes;
+everything else is per robot. :class:`RobotStack` is the view of one robot that
+``env.unwrapped.stack(agent)`` returns.
+
+The stack sees only what a robot sees: odometry, its camera's percepts, messages received, and
+the game controller (state, kick-off team, penalties). When the game controller shows that a
+robot was put back after a removal, the stack spreads its particles over both possible re-entry
+spots (the rules say where, not which side); before a kick-off, the team's formation spot.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Sequence
+
+import numpy as np
+
+from cmdash_team.belief import BeliefEncoder
+from cmdash_team.field import FIELD, FieldSpec
+from cmdash_team.layout import Layout
+from cmdash_team.localization import BatchParticleFilter, LocalizationConfig, PoseEstimates
+from cmdash_team.messaging import MessageConfig, TeamMessage, decode, encode
+from cmdash_team.vision.percepts import Percepts
+from cmdash_team.world_model import WorldModel, WorldModelConfig
+
+
+@dataclass(frozen=True)
+class StackConfig:
+    """Parameters of one robot's stack.
+
+    Attributes:
+        world_model: World-model parameters (``robot_model_mode="simple"`` is the report's simple alternative).
+        send_period: Frames between the robot's team messages (6 frames = 5 Hz at 30 fps).
+        max_reported_robots: Robot models carried per message (count).
+        message: Encoding limits of team messages.
+        known_start_pose: At ``reset``, the robot is told where it was set down (as a robot put on
+            its spot by hand); otherwise its particles start uniform on the carpet.
+        start_std_xy: Position spread of the particles around a known start pose (m).
+        start_std_theta: Heading spread of the particles around a known start pose (rad).
+    """
+
+    world_model: WorldModelConfig = field(default_factory=lambda: WorldModelConfig(view_range=1.5, view_range_min=0.0))
+    send_period: int = 6
+    max_reported_robots: int = 4
+    message: MessageConfig = MessageConfig()
+    known_start_pose: bool = True
+    start_std_xy: float = 0.05
+    start_std_theta: float = math.radians(5.0)
+
+
+class RobotStack:
+    """One robot's view into the batched stacks: its pose estimate, world model and particles."""
+
+    def __init__(self, batch: "TeamStacks", index: int) -> None:
+        self._batch = batch
+        self.index = index
+
+    @property
+    def pose_estimate(self) -> np.ndarray:
+        """``(x, y, theta)`` the robot's localization mean (field frame, m and rad)."""
+        return self._batch.estimates.pose[self.index].copy()
+
+    @property
+    def pose_covariance(self) -> np.ndarray:
+        """``(3, 3)`` covariance of the pose estimate."""
+        return self._batch.estimates.covariance[self.index].copy()
+
+    @property
+    def confidence(self) -> float:
+        """Localization confidence in [0, 1]."""
+        return float(self._batch.estimates.confidence[self.index])
+
+    @property
+    def particles(self) -> np.ndarray:
+        """``(N, 3)`` the robot's particles (a read-only view)."""
+        return self._batch.filter.particles[self.index]
+
+    @property
+    def world_model(self) -> WorldModel:
+        """The robot's world model (robot models, ball, teammates)."""
+        return self._batch.world_models[self.index]
+
+    @property
+    def config(self) -> StackConfig:
+        return self._batch.configs[self.index]
+
+
+class TeamStacks:
+    """The stacks of the robots of one match (both teams), updated together each frame.
+
+    Args:
+        robots: Indices (in the env's agent order) of the robots that run a stack.
+        team: ``(n,)`` team of every robot of the match (0 red, 1 blue).
+        team_size: Robots per team.
+        configs: One StackConfig per robot in ``robots``.
+        localization: Localization parameters (one set for the batch).
+        layout: The belief layout rows are written in.
+        field: The field map.
+    """
+
+    def __init__(self, robots: Sequence[int], team: np.ndarray, team_size: int, configs: Sequence[StackConfig],
+                 localization: LocalizationConfig, layout: Layout, field: FieldSpec = FIELD) -> None:
+        self.robots = np.asarray(robots, dtype=np.intp)
+        self.team = np.asarray(team)
+        self.team_size = team_size
+        self.configs = list(configs)
+        self.layout = layout
+        self.field = field
+        m = len(self.robots)
+        self.world_models = [
+            WorldModel(int(self.team[r]), int(r % team_size), cfg.world_model) for r, cfg in zip(self.robots, self.configs)
+        ]
+        self.encoders = [BeliefEncoder(layout, 1.0 if self.team[r] == 0 else -1.0, team_size) for r in self.robots]
+        self.filter = BatchParticleFilter(m, localization, rng=np.random.default_rng(0), field=field)
+        self.estimates: PoseEstimates = self.filter.reset()
+        self._was_penalized = np.zeros(m, dtype=bool)
+        self._odometry = np.zeros((m, 3))
+        self.views = [RobotStack(self, k) for k in range(m)]
+
+    def __len__(self) -> int:
+        return len(self.robots)
+
+    def reset(self, rngs: Sequence[np.random.Generator], start_poses: np.ndarray | None) -> None:
+        """New episode: fresh world models; particles at the start poses (if known) or uniform.
+
+        Args:
+            rngs: One Generator per robot in the batch.
+            start_poses: ``(len, 3)`` where each robot was set down, or ``None`` (unknown).
+        """
+        for wm in self.world_models:
+            wm.reset()
+        initial: list = []
+        for k, cfg in enumerate(self.configs):
+            initial.append(start_poses[k] if (cfg.known_start_pose and start_poses is not None) else None)
+        self.filter = BatchParticleFilter(len(self), self.filter.config, rng=list(rngs), field=self.field,
+                                          initial_poses=initial)
+        self.estimates = self.filter.reset(initial_poses=initial)
+        self._was_penalized[:] = False
+
+    def relocate(self, k: int, hypotheses: np.ndarray, std_xy: float, std_theta: float) -> None:
+        """Tell robot ``k``'s localization it was placed at one of ``hypotheses`` (the rules say so)."""
+        self.filter.reset_robot(k, np.asarray(hypotheses, dtype=np.float64), std_xy=std_xy, std_theta=std_theta)
+
+    def update(self, time: float, odometry: np.ndarray, percepts: Sequence[Percepts | None],
+               inboxes: Sequence[Sequence[TeamMessage]], penalized: np.ndarray,
+               reentry_spots: np.ndarray) -> None:
+        """One frame for every robot of the batch.
+
+        Args:
+            time: Game time (s).
+            odometry: ``(len, 3)`` odometry of each robot this frame.
+            percepts: This frame's percepts per robot (``None`` while penalized).
+            inboxes: Decoded team messages delivered to each robot this frame.
+            penalized: ``(len,)`` what the game controller says about each robot.
+            reentry_spots: ``(2, 3)`` the two poses where the rules put a robot back (field frame).
+        """
+        back = self._was_penalized & ~penalized
+        for k in np.flatnonzero(back):
+            self.relocate(int(k), reentry_spots, 0.15, math.radians(8.0))
+        self._was_penalized[:] = penalized
+        odo = self._odometry
+        odo[:] = odometry
+        odo[penalized] = 0.0
+        frames = [None if penalized[k] else percepts[k] for k in range(len(self))]
+        self.estimates = est = self.filter.update(odo, frames)
+        pose = est.pose
+        for k, wm in enumerate(self.world_models):
+            if penalized[k] or frames[k] is None:
+                continue
+            wm.update(time, pose[k], float(est.confidence[k]), frames[k], inboxes[k])
+
+    def write_beliefs(self, rows: np.ndarray) -> None:
+        """Write each robot's belief blocks into ``rows`` (``(len, layout.size)``)."""
+        cov = self.estimates.covariance
+        for k, (enc, wm) in enumerate(zip(self.encoders, self.world_models)):
+            sxy = math.sqrt(max(cov[k, 0, 0] + cov[k, 1, 1], 0.0) / 2)
+            sth = math.sqrt(max(cov[k, 2, 2], 0.0))
+            enc.write(rows[k], wm, int(self.robots[k] % self.team_size), (sxy, sth))
+
+    def message(self, k: int, comm: Sequence[float] = ()) -> bytes:
+        """Robot ``k``'s team message, encoded."""
+        cfg = self.configs[k]
+        msg = self.world_models[k].to_message(comm=tuple(float(c) for c in comm), max_robots=cfg.max_reported_robots)
+        return encode(msg, cfg.message)
+
+
+def decode_inbox(payloads: Sequence[tuple[int, bytes]], config: MessageConfig) -> list[TeamMessage]:
+    """Decode delivered payloads, skipping none: a malformed payload raises ``ValueError``."""
+    return [decode(p, config) for _, p in payloads]
+
+
+def with_simple_world_model(config: StackConfig) -> StackConfig:
+    """The same stack with the report's simple world model (clear in-view models each frame)."""
+    return replace(config, world_model=replace(config.world_model, robot_model_mode="simple"))
