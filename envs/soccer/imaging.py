@@ -357,18 +357,19 @@ def build_scene(poses: np.ndarray, teams: np.ndarray, head_pans: np.ndarray, act
     bc = _box_corners(*(np.array([v]) for v in (ball_arr[0] - r, ball_arr[0] + r, ball_arr[1] - r,
                                                    ball_arr[1] + r, 0.0, 2 * r)))
     corners = np.concatenate([bc.reshape(-1, 8, 3), st.corners[1:], rc.reshape(-1, 8, 3)])
-    bboxes = _project_bboxes(cam, origins, rots, corners)
-    # Objects whose box meets the image, per camera, in ascending order (the kernel's tie rule).
-    meets = ((bboxes[..., 0] <= cam.image_width) & (bboxes[..., 1] >= -1.0)
-             & (bboxes[..., 2] <= cam.image_height) & (bboxes[..., 3] >= -1.0))
+    o = len(corners)
+    # Objects a camera must not list: a missing ball, and its own robot (the lens is inside it).
+    skip = np.zeros((n, o), dtype=np.bool_)
     if ball is None:
-        meets[:, 0] = False
-    # A camera sits inside its own robot's box and never sees it.
+        skip[:, 0] = True
     own = np.flatnonzero(cam_self >= 0)
-    meets[own, 1 + len(boxes) + len(cyls) + cam_self[own]] = False
-    n_vis = meets.sum(axis=1).astype(np.int64)
-    order = np.argsort(~meets, axis=1, kind="stable")
-    vis_idx = np.where(np.arange(meets.shape[1])[None] < n_vis[:, None], order, -1).astype(np.int64)
+    skip[own, 1 + len(boxes) + len(cyls) + cam_self[own]] = True
+    bboxes = np.empty((n, o, 4))
+    vis_idx = np.empty((n, o), dtype=np.int64)
+    n_vis = np.empty(n, dtype=np.int64)
+    # Ascending object numbers in each list: the kernel's tie rule.
+    K.project_bboxes_kernel(origins, rots, corners, st.params, float(cam.image_width), float(cam.image_height),
+                            skip, bboxes, vis_idx, n_vis)
     return Scene(origins, rots, st.params, np.ascontiguousarray(robots), teams[idx].copy(), cam_self, ball_arr,
                  boxes, st.box_col, cyls, st.cyl_cols, st.segs, bboxes, vis_idx, n_vis, cfg)
 

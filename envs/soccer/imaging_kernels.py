@@ -294,3 +294,73 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
                             if abs(r - params[P_CIRCLE_R]) <= hlw:
                                 colour = C_WHITE
             out[i, p] = colour
+
+
+@njit(cache=True)
+def project_bboxes_kernel(origins, rots, corners, params, width, height, skip, bboxes, vis_idx, n_vis):  # pragma: no cover
+    """Image boxes of objects from their 3D bounding-box corners, and each camera's visible list.
+
+    The compiled twin of ``imaging._project_bboxes`` (same rules: a convex object in front of the
+    lens projects inside its corners' hull; straddling the lens plane -> the whole image; behind
+    it -> empty), plus the per-camera list of objects whose box meets the image.
+
+    Args:
+        origins: ``(n, 3)``. rots: ``(n, 3, 3)``. corners: ``(o, 8, 3)``. params: Packed parameters.
+        width, height: Image size (pixels). skip: ``(n, o)`` objects a camera must not list (its
+            own robot, a missing ball).
+        bboxes: ``(n, o, 4)`` output. vis_idx: ``(n, o)`` output (-1 padded). n_vis: ``(n,)`` output.
+    """
+    n = origins.shape[0]
+    o = corners.shape[0]
+    fx = params[P_FX]
+    fy = params[P_FY]
+    cx = params[P_CX]
+    cy = params[P_CY]
+    big = 1e9
+    pad = 2.0
+    for i in range(n):
+        cnt = 0
+        for k in range(o):
+            umin = np.inf
+            umax = -np.inf
+            vmin = np.inf
+            vmax = -np.inf
+            n_front = 0
+            for c in range(8):
+                rx = corners[k, c, 0] - origins[i, 0]
+                ry = corners[k, c, 1] - origins[i, 1]
+                rz = corners[k, c, 2] - origins[i, 2]
+                f = rx * rots[i, 0, 0] + ry * rots[i, 1, 0] + rz * rots[i, 2, 0]
+                if f > 1e-6:
+                    n_front += 1
+                    left = rx * rots[i, 0, 1] + ry * rots[i, 1, 1] + rz * rots[i, 2, 1]
+                    up = rx * rots[i, 0, 2] + ry * rots[i, 1, 2] + rz * rots[i, 2, 2]
+                    u = cx - fx * left / f
+                    v = cy - fy * up / f
+                    umin = min(umin, u)
+                    umax = max(umax, u)
+                    vmin = min(vmin, v)
+                    vmax = max(vmax, v)
+            if n_front == 8:
+                bboxes[i, k, 0] = umin - pad
+                bboxes[i, k, 1] = umax + pad
+                bboxes[i, k, 2] = vmin - pad
+                bboxes[i, k, 3] = vmax + pad
+            elif n_front > 0:
+                bboxes[i, k, 0] = -big
+                bboxes[i, k, 1] = big
+                bboxes[i, k, 2] = -big
+                bboxes[i, k, 3] = big
+            else:
+                bboxes[i, k, 0] = big
+                bboxes[i, k, 1] = -big
+                bboxes[i, k, 2] = big
+                bboxes[i, k, 3] = -big
+            meets = (bboxes[i, k, 0] <= width and bboxes[i, k, 1] >= -1.0
+                     and bboxes[i, k, 2] <= height and bboxes[i, k, 3] >= -1.0)
+            if meets and not skip[i, k]:
+                vis_idx[i, cnt] = k
+                cnt += 1
+        for k in range(cnt, o):
+            vis_idx[i, k] = -1
+        n_vis[i] = cnt

@@ -208,3 +208,14 @@ def test_robot_filling_the_view_is_reported_once(team):
     # A view of nothing but background is not a robot.
     _, p2, _ = see([(2.6, 1.7, 0.8), *PARK, (-2.6, 0.0, 0.0)], [0, 0, 0, 0], tilt=0.3)
     assert len(p2.robots) == 0
+
+
+@pytest.mark.parametrize("pan", [0.8, -1.2])
+def test_bearing_includes_the_head_pan(pan):
+    me = (0.0, 0.0, 0.0)
+    other = (0.12 + 0.8 * math.cos(pan), 0.8 * math.sin(pan), 0.3)
+    _, p, _ = see([me, other, *PARK], [0, 1, 0, 0], pan=pan)
+    assert len(p.robots) == 1 and int(p.robots[0, 2]) == TEAM_BLUE
+    d, b = truth(me, other)
+    assert abs(p.robots[0, 1] - b) < 0.08 and abs(p.robots[0, 0] - d) < 0.1 * d
+    assert p.head_pan == pytest.approx(pan)

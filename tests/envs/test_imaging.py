@@ -147,3 +147,27 @@ def test_yuv_mode_classifies_through_the_colour_table():
 def test_unknown_classify_mode_raises():
     with pytest.raises(ValueError, match="classify"):
         Imager(1, ImagingConfig(classify="hsv"))
+
+
+def test_compiled_culling_boxes_match_the_numpy_definition():
+    from envs.soccer.imaging import _project_bboxes
+
+    poses, teams, pans, ball, rolls = _frame(6)
+    imager = Imager(len(poses))
+    scene = imager.scene(poses, teams, pans, np.ones(len(poses), bool), ball, rolls=rolls)
+    st = imager._static
+    hl, hw, m = 0.15, 0.09, len(scene.robots)
+    ext = math.hypot(hl + 0.03, hw + 0.03)
+    from envs.soccer.imaging import _box_corners
+    rc = _box_corners(scene.robots[:, 0] - ext, scene.robots[:, 0] + ext, scene.robots[:, 1] - ext,
+                      scene.robots[:, 1] + ext, np.zeros(m), np.full(m, 0.28))
+    r = scene.ball[3]
+    bc = _box_corners(*(np.array([v]) for v in (scene.ball[0] - r, scene.ball[0] + r, scene.ball[1] - r,
+                                                   scene.ball[1] + r, 0.0, 2 * r)))
+    corners = np.concatenate([bc, st.corners[1:], rc])
+    ref = _project_bboxes(imager.config.camera, scene.origins, scene.rotations, corners)
+    np.testing.assert_allclose(scene.bboxes, ref, rtol=1e-9, atol=1e-6)
+    for i in range(len(poses)):
+        listed = scene.vis_idx[i, :scene.n_vis[i]]
+        assert (np.diff(listed) > 0).all()  # ascending: the tie rule of both renderers
+        assert 1 + len(st.boxes) + len(st.cyls) + scene.cam_self[i] not in listed
