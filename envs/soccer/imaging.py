@@ -953,6 +953,71 @@ def evaluate_objects(n_scenes: int = 100, seed: int = 0, *, use_grid: bool = Tru
     return {"ball": ball_rows, "landmarks": lms}
 
 
+def write_vision_report(out_dir: str, n_scenes: int = 200, seed: int = 0, use_grid: bool = True) -> dict:
+    """Write the vision report: the CMDash'07 report's Figures 1-3 for a placed scene, and the
+    accuracy tables over random scenes (for a ``vision-report`` command).
+
+    Files written to ``out_dir``: ``figure1_segmented.png``, ``figure2_reduced.png``,
+    ``figure3_boxes.png`` and ``vision_report.md`` (robot precision/recall/distance error by
+    distance band, team accuracy, ball and landmark errors, the renderer's timings).
+
+    Args:
+        out_dir: Directory (created if missing).
+        n_scenes: Random scenes for the tables. seed: Their seed.
+        use_grid: Evaluate the grid-only fast path (what the env uses) instead of full images.
+
+    Returns:
+        ``{"robots": ..., "objects": ..., "timing": ...}``, the numbers in the tables.
+    """
+    import os
+
+    from PIL import Image
+
+    from cmdash_team.vision.detector import VisionDetector
+    from cmdash_team.vision.figures import boxes_figure, reduced_figure, segmented_figure
+
+    os.makedirs(out_dir, exist_ok=True)
+    # The placed scene: a red and a blue robot ahead, one behind the other partly, and the ball.
+    poses = np.array([(-1.0, 0.0, 0.0), (-0.3, 0.25, 1.2), (-0.1, -0.35, 0.2), (0.4, 0.05, 2.5)])
+    imager = Imager(len(poses))
+    scene = imager.scene(poses, [0, 0, 1, 1], np.zeros(len(poses)), np.ones(len(poses), bool), (-0.4, -0.05),
+                         rolls=[0.05, 0.0, 0.0, 0.0])
+    img = imager.render_image(scene, 0)
+    det = VisionDetector()
+    det.detect(img, 0.0, roll=0.05)
+    for name, fig in (("figure1_segmented.png", segmented_figure(img)), ("figure2_reduced.png", reduced_figure(det.last)),
+                      ("figure3_boxes.png", boxes_figure(img, det.last))):
+        Image.fromarray(fig).save(os.path.join(out_dir, name))
+    robots = evaluate_robot_detection(n_scenes, seed, use_grid=use_grid)
+    objects = evaluate_objects(n_scenes, seed, use_grid=use_grid)
+    timing = benchmark(repeats=30)
+    lines = ["# Vision report", "", f"{robots['frames']} camera frames of random 8-robot scenes "
+             f"({'scan-grid fast path' if use_grid else 'full images'}).", "",
+             "## Robot detection (report section 2.1)", "",
+             "| band (m) | truths | detections | recall | precision | mean abs error (m) | mean rel error |",
+             "|---|---|---|---|---|---|---|"]
+    for b in robots["bands"]:
+        lines.append(f"| {b['lo']:.1f}-{b['hi']:.1f} | {b['truths']} | {b['detections']} | {b['recall']:.2f} | "
+                     f"{b['precision']:.2f} | {b['mean_abs_error']:.3f} | {b['mean_rel_error']:.3f} |")
+    acc = robots["team_accuracy"]
+    lines += ["", f"Team colour accuracy: red {acc['red']:.3f}, blue {acc['blue']:.3f}; "
+              f"false positives {robots['false_positives']}.", "", "## Ball", "",
+              "| band (m) | visible | recall | mean rel error | mean bearing error (rad) |", "|---|---|---|---|---|"]
+    for b in objects["ball"]:
+        lines.append(f"| {b['lo']:.1f}-{b['hi']:.1f} | {b['visible']} | {b['recall']:.2f} | "
+                     f"{b['mean_rel_error']:.3f} | {b['mean_bearing_error']:.4f} |")
+    lines += ["", "## Landmarks", "", "| kind | count | wrong id | mean rel error | median rel error | "
+              "mean bearing error (rad) |", "|---|---|---|---|---|---|"]
+    for k, v in objects["landmarks"].items():
+        lines.append(f"| {k} | {v['count']} | {v['wrong_id']} | {v['mean_rel_error']:.3f} | "
+                     f"{v['median_rel_error']:.3f} | {v['mean_bearing_error']:.4f} |")
+    lines += ["", "## Renderer timing (8 cameras, one core, ms)", ""]
+    lines += [f"- {k}: {v:.3f}" for k, v in timing.items()]
+    with open(os.path.join(out_dir, "vision_report.md"), "w") as fh:
+        fh.write("\n".join(lines) + "\n")
+    return {"robots": robots, "objects": objects, "timing": timing}
+
+
 if __name__ == "__main__":  # pragma: no cover - manual benchmark
     for key, val in benchmark().items():
         print(f"{key:>15s}: {val:8.3f}")

@@ -171,3 +171,14 @@ def test_compiled_culling_boxes_match_the_numpy_definition():
         listed = scene.vis_idx[i, :scene.n_vis[i]]
         assert (np.diff(listed) > 0).all()  # ascending: the tie rule of both renderers
         assert 1 + len(st.boxes) + len(st.cyls) + scene.cam_self[i] not in listed
+
+
+def test_vision_report_writes_figures_and_tables(tmp_path):
+    from envs.soccer.imaging import write_vision_report
+
+    res = write_vision_report(str(tmp_path), n_scenes=3, seed=1)
+    for name in ("figure1_segmented.png", "figure2_reduced.png", "figure3_boxes.png", "vision_report.md"):
+        assert (tmp_path / name).stat().st_size > 100
+    text = (tmp_path / "vision_report.md").read_text()
+    assert "| 0.5-1.0 |" in text and "Team colour accuracy" in text
+    assert res["timing"]["grid_numba_ms"] > 0
