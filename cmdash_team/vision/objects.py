@@ -104,10 +104,13 @@ class BeaconConfig:
         max_overlap: The bands' rows may overlap by this share of the shorter band (the band
             boundary is curved in the image).
         min_overlap: Horizontal overlap of the bands as a share of the narrower band.
+        min_base_depression: The foot of the white base gives the distance when it lies at least
+            this far below the horizontal (rad); otherwise the band heights do.
         max_distance: Farther estimates are rejected (m).
     """
 
     min_area: float = 2.0
+    min_base_depression: float = math.radians(3.0)
     max_gap: int = 2
     max_overlap: float = 0.3
     min_overlap: float = 0.5
@@ -207,9 +210,10 @@ def detect_beacons(src: Source, regions: Regions, view: CameraView, fs: FieldSpe
     """Beacons seen: ``[(landmark_id, robot-frame centre)]`` and the regions they used.
 
     Identity comes from the band order (``Landmark.top_colour`` over ``bottom_colour``). The
-    distance comes from the known heights of the band edges: with elevations ``e_a, e_b`` of two
-    edges at heights ``z_a, z_b``, the horizontal distance is ``(z_a - z_b) / (tan e_a - tan e_b)``.
-    Edges on the image border are not used.
+    distance comes from the foot of the white base projected onto the ground when it is seen
+    well below the horizon, else from the known heights of the band edges: with elevations
+    ``e_a, e_b`` of two edges at heights ``z_a, z_b``, the horizontal distance is
+    ``(z_a - z_b) / (tan e_a - tan e_b)``. Edges on the image border are not used.
     """
     table = {(lm.top_colour, lm.bottom_colour): lm for lm in fs.landmarks if lm.kind == LandmarkKind.BEACON}
     found: list[tuple[int, np.ndarray]] = []
@@ -236,17 +240,20 @@ def detect_beacons(src: Source, regions: Regions, view: CameraView, fs: FieldSpe
         edges.append((mid_row, zb))
         if not bot_cut:
             edges.append((bot_row, z0))
-        if len(edges) < 2:
-            continue
-        (ra, za), (rb, zb_) = edges[0], edges[-1]
-        u, v = src.to_pixels(np.array([ra, rb]), np.array([col, col]))
-        rays = view.pixel_to_ray(u, v)
-        tan_e = rays[:, 2] / np.hypot(rays[:, 0], rays[:, 1])
-        dt = tan_e[0] - tan_e[1]
-        if dt <= 1e-6:
-            continue
-        # Heights are relative to the lens; only their difference matters.
-        d = (za - zb_) / dt + lm.radius  # the bands are the near surface; the centre is behind
+        d = _beacon_base_distance(src, view, regions, bot, col, cfg)
+        if d is None:
+            if len(edges) < 2:
+                continue
+            (ra, za), (rb, zb_) = edges[0], edges[-1]
+            u, v = src.to_pixels(np.array([ra, rb]), np.array([col, col]))
+            rays = view.pixel_to_ray(u, v)
+            tan_e = rays[:, 2] / np.hypot(rays[:, 0], rays[:, 1])
+            dt = tan_e[0] - tan_e[1]
+            if dt <= 1e-6:
+                continue
+            # Heights are relative to the lens; only their difference matters.
+            d = (za - zb_) / dt
+        d += lm.radius  # both measure the near surface; the centre is behind it
         if not (0.0 < d <= cfg.max_distance):
             continue
         uc, vc = src.to_pixels(mid_row, col)
@@ -254,6 +261,36 @@ def detect_beacons(src: Source, regions: Regions, view: CameraView, fs: FieldSpe
         dirn = dirn / max(float(np.hypot(*dirn)), 1e-12)
         found.append((lm.id, view.position[:2] + dirn * d))
     return found, used
+
+
+def _beacon_base_distance(src: Source, view: CameraView, regions: Regions, lower: int, col: float,
+                          cfg: BeaconConfig) -> float | None:
+    """Horizontal distance from the lens to a beacon's foot, or ``None``.
+
+    Below the lower band stands the white base; where it meets the green carpet is a ground
+    point, and its projection is more precise than the band heights when the bands are only a
+    few samples tall (far beacons, the reduced image). Used when the white run ends on green
+    well below the horizon.
+    """
+    img = src.classes
+    c = int(round(col))
+    if not (0 <= c < img.shape[1]):
+        return None
+    r = int(regions.ymax[lower]) + 1
+    h = img.shape[0]
+    start = r
+    while r < h and src.valid[r, c] and img[r, c] == Colour.WHITE:
+        r += 1
+    if r == start or r >= h or not src.valid[r, c] or img[r, c] != Colour.GREEN:
+        return None  # no base seen, or it runs out of the image or behind something
+    u, v = src.to_pixels(r - 0.5, col)
+    ray = view.pixel_to_ray(u, v)
+    if -float(ray[2]) < math.sin(cfg.min_base_depression):
+        return None
+    pts, ok = view.pixel_to_ground(u, v)
+    if not bool(ok):
+        return None
+    return float(np.hypot(*(pts - view.position[:2])))
 
 
 def _post_foot(src: Source, colour: int, c0: int, c1: int, r0: int, r1: int,
