@@ -137,6 +137,17 @@ def rotation_matrices(yaw: np.ndarray | float, pitch: np.ndarray | float,
     return out
 
 
+def _rotation(yaw: float, pitch: float, roll: float) -> np.ndarray:
+    """One :func:`rotation_matrices` matrix from plain floats (the per-frame path of a robot)."""
+    cz, sz = math.cos(yaw), math.sin(yaw)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cr, sr = math.cos(roll), math.sin(roll)
+    cols = ((cp, 0.0, sp), (-sp * sr, cr, cp * sr), (-sp * cr, -sr, cp * cr))
+    return np.array([[cz * col[0] - sz * col[1] for col in cols],
+                     [sz * col[0] + cz * col[1] for col in cols],
+                     [col[2] for col in cols]])
+
+
 @dataclass(frozen=True)
 class Horizon:
     """The image of the horizontal plane through the lens: a straight line in the image.
@@ -201,8 +212,14 @@ class CameraView:
 
     def pixel_to_ray(self, u: np.ndarray | float, v: np.ndarray | float) -> np.ndarray:
         """Unit ray directions in the robot frame through pixels ``(u, v)``; shape ``(..., 3)``."""
-        d = self.pixel_to_camera(u, v) @ self.rotation.T
-        return d / np.linalg.norm(d, axis=-1, keepdims=True)
+        c = self.config
+        # R @ (1, a, b) written out: cheaper than building the camera-frame vectors (this runs
+        # several times per detected object).
+        a = (c.cx - np.asarray(u, dtype=np.float64)) / c.fx
+        b = (c.cy - np.asarray(v, dtype=np.float64)) / c.fy
+        r = self.rotation
+        d = r[:, 0] + a[..., None] * r[:, 1] + b[..., None] * r[:, 2]
+        return d / np.sqrt((d * d).sum(axis=-1, keepdims=True))
 
     def ray_to_pixel(self, d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Pixels of robot-frame directions.
@@ -293,7 +310,7 @@ class Camera:
         """The camera at head pan ``pan`` and tilt ``tilt`` (default: ``config.tilt``), in the robot
         frame, with walk wobble ``roll`` and ``pitch`` (rad)."""
         tilt = self.config.tilt if tilt is None else float(tilt)
-        rot = rotation_matrices(pan, tilt + pitch, roll)
+        rot = _rotation(float(pan), tilt + float(pitch), float(roll))
         pos = np.array([self.config.forward, 0.0, self.config.height])
         return CameraView(self.config, rot, pos, float(pan), float(tilt), float(roll), float(pitch))
 

@@ -88,6 +88,19 @@ class VisionDetector:
         self.field = field_spec
         self.robot_detector = RobotDetector(self.config.robots)
         self.last: VisionDebug | None = None
+        self._grids: dict[tuple[float, float], ScanGrid] = {}
+
+    def _grid(self, view: CameraView) -> ScanGrid:
+        """The scan grid of a view, cached: it depends on the camera's roll and pitch only (not
+        on the pan), so a standing robot reuses one grid every frame."""
+        key = (round(float(view.rotation[2, 1]), 12), round(float(view.rotation[2, 2]), 12))
+        grid = self._grids.get(key)
+        if grid is None:
+            if len(self._grids) > 256:  # a walking robot's wobble: keep the cache bounded
+                self._grids.clear()
+            grid = ScanGrid.for_view(view, self.config.grid)
+            self._grids[key] = grid
+        return grid
 
     def view(self, head_pan: float, tilt: float | None = None, roll: float = 0.0, pitch: float = 0.0) -> CameraView:
         """The camera pose for a head pan (and optional tilt and walk wobble)."""
@@ -108,7 +121,7 @@ class VisionDetector:
         c = self.camera.config
         _check_image(image, (c.image_height, c.image_width))
         view = self.view(head_pan, tilt, roll, pitch)
-        grid = ScanGrid.for_view(view, self.config.grid)
+        grid = self._grid(view)
         reduced = grid.sample(image)
         if self.config.objects_on_grid:
             src = Source(reduced, grid.valid, grid.to_pixels, float(grid.config.step))
@@ -130,7 +143,7 @@ class VisionDetector:
         """
         _check_image(reduced, self.config.grid.shape(self.camera.config))
         view = self.view(head_pan, tilt, roll, pitch)
-        grid = ScanGrid.for_view(view, self.config.grid)
+        grid = self._grid(view)
         reduced = np.where(grid.valid, reduced, 0).astype(np.uint8)
         src = Source(reduced, grid.valid, grid.to_pixels, float(grid.config.step))
         return self._run(view, grid, reduced, src, on_grid=True)

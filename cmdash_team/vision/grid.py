@@ -139,10 +139,13 @@ class ScanGrid:
         us, vs = grid_pixels(view.config, config, view.rotation[None])
         return cls(config, view.config, along, down, us[0], vs[0])
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_valid", np.ascontiguousarray(self.us >= 0))
+
     @property
     def valid(self) -> np.ndarray:
         """``(rows, cols)`` mask of samples inside the image."""
-        return self.us >= 0
+        return self._valid
 
     def sample(self, image: np.ndarray, fill: int = 0) -> np.ndarray:
         """Read the grid's pixels out of a full image; samples outside the image get ``fill``."""
