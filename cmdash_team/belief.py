@@ -67,58 +67,74 @@ class BeliefEncoder:
         self.layout = layout
         self.sign = float(team_sign)
         self.team_size = team_size
-        self._s = layout.slices
+        sl = layout.slices
+        # The belief blocks are contiguous, from "pose" to "teammates": build them as one flat list
+        # of floats and write the row once (many small numpy writes cost more than the numbers).
+        self._start = sl["pose"].start
+        self._stop = sl["teammates"].stop
+        self._off = {name: sl[name].start - self._start for name in
+                     ("pose", "pose_quality", "ball_belief", "ball_relative", "ball_occluder", "robots", "teammates")}
+        self._n_mates = (sl["teammates"].stop - sl["teammates"].start) // TEAMMATE_FIELDS
+        self._zeros = [0.0] * (self._stop - self._start)
 
     def write(self, row: np.ndarray, wm: WorldModel, robot_id: int, pose_std: tuple[float, float]) -> None:
         """Fill ``row``'s belief blocks from ``wm`` (the game blocks are the env's to write)."""
-        s, sg = self._s, self.sign
+        o, sg = self._off, self.sign
+        v = self._zeros.copy()
         x, y, th = wm.pose
         c, sn = math.cos(th), math.sin(th)
-        row[s["pose"]] = (sg * x, sg * y, sg * c, sg * sn)
-        row[s["pose_quality"]] = (wm.pose_confidence, min(pose_std[0], MAX_STD), min(pose_std[1], MAX_STD))
+        k = o["pose"]
+        v[k : k + 4] = (sg * x, sg * y, sg * c, sg * sn)
+        k = o["pose_quality"]
+        v[k : k + 3] = (wm.pose_confidence, min(pose_std[0], MAX_STD), min(pose_std[1], MAX_STD))
 
         best = wm.best_ball()
-        b = row[s["ball_belief"]]
-        b[:] = 0.0
-        rel = row[s["ball_relative"]]
-        rel[:] = 0.0
         if best is not None:
             bx, by = best.position
-            v = best.velocity if best.velocity is not None else (0.0, 0.0)
-            b[0:7] = (1.0, sg * bx, sg * by, sg * v[0], sg * v[1], min(best.age, MAX_AGE), min(best.uncertainty, MAX_STD))
-            b[7 + int(best.source)] = 1.0
+            bv = best.velocity if best.velocity is not None else (0.0, 0.0)
+            k = o["ball_belief"]
+            v[k : k + 7] = (1.0, sg * bx, sg * by, sg * bv[0], sg * bv[1], min(best.age, MAX_AGE),
+                            min(best.uncertainty, MAX_STD))
+            v[k + 7 + int(best.source)] = 1.0
             dx, dy = bx - x, by - y
-            rel[0] = math.hypot(dx, dy)
-            rel[1] = math.remainder(math.atan2(dy, dx) - th, 2 * math.pi)
-        occ = row[s["ball_occluder"]]
+            k = o["ball_relative"]
+            v[k] = math.hypot(dx, dy)
+            v[k + 1] = math.remainder(math.atan2(dy, dx) - th, 2 * math.pi)
         blocker = wm.ball_occluded_by()
-        if blocker is None:
-            occ[:] = 0.0
-        else:
-            occ[:] = (1.0, sg * blocker.position[0], sg * blocker.position[1])
+        if blocker is not None:
+            k = o["ball_occluder"]
+            v[k : k + 3] = (1.0, sg * blocker.position[0], sg * blocker.position[1])
 
-        robots = row[s["robots"]].reshape(MAX_ROBOT_SLOTS, ROBOT_FIELDS)
-        robots[:] = 0.0
-        models = sorted(wm.robots, key=lambda m: (m.position[0] - x) ** 2 + (m.position[1] - y) ** 2)
-        own_team = wm.team
-        for k, m in enumerate(models[:MAX_ROBOT_SLOTS]):
-            v = m.velocity
-            robots[k] = (1.0, sg * m.position[0], sg * m.position[1],
-                         0.0 if v is None else sg * v[0], 0.0 if v is None else sg * v[1], float(v is not None),
-                         float(m.team == own_team), float(m.team not in (own_team, TEAM_UNKNOWN)), min(m.age, MAX_AGE))
+        models = wm.robots
+        if models:
+            own_team = wm.team
+            models = sorted(models, key=lambda m: (m.position[0] - x) ** 2 + (m.position[1] - y) ** 2)
+            k = o["robots"]
+            for m in models[:MAX_ROBOT_SLOTS]:
+                mv = m.velocity
+                px, py = m.position
+                v[k : k + ROBOT_FIELDS] = (
+                    1.0, sg * px, sg * py, 0.0 if mv is None else sg * mv[0], 0.0 if mv is None else sg * mv[1],
+                    float(mv is not None), float(m.team == own_team), float(m.team not in (own_team, TEAM_UNKNOWN)),
+                    min(m.age, MAX_AGE))
+                k += ROBOT_FIELDS
 
-        mates = row[s["teammates"]].reshape(-1, TEAMMATE_FIELDS)
-        mates[:] = 0.0
-        balls = {e.sender: e.position for e in wm.teammate_ball_estimates()}
-        for sender, info in wm.teammates().items():
-            slot = sender if sender < robot_id else sender - 1
-            if not 0 <= slot < len(mates):
-                continue
-            px, py, pth = info.pose
-            ball = balls.get(sender)
-            mates[slot] = (1.0, sg * px, sg * py, sg * math.cos(pth), sg * math.sin(pth), info.confidence,
-                           min(info.age, MAX_AGE), float(info.role), float(info.intent), float(ball is not None),
-                           0.0 if ball is None else sg * ball[0], 0.0 if ball is None else sg * ball[1])
+        mates = wm.teammates()
+        if mates and self._n_mates:
+            balls = {e.sender: e.position for e in wm.teammate_ball_estimates()}
+            base = o["teammates"]
+            for sender, info in mates.items():
+                slot = sender if sender < robot_id else sender - 1
+                if not 0 <= slot < self._n_mates:
+                    continue
+                px, py, pth = info.pose
+                ball = balls.get(sender)
+                k = base + slot * TEAMMATE_FIELDS
+                v[k : k + TEAMMATE_FIELDS] = (
+                    1.0, sg * px, sg * py, sg * math.cos(pth), sg * math.sin(pth), info.confidence,
+                    min(info.age, MAX_AGE), float(info.role), float(info.intent), float(ball is not None),
+                    0.0 if ball is None else sg * ball[0], 0.0 if ball is None else sg * ball[1])
+        row[self._start : self._stop] = v
 
 
 # -- the typed view ----------------------------------------------------------------------------------

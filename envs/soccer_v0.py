@@ -25,13 +25,17 @@ camera cone (56.9 x 45.2 deg, head pan +-88 deg), with noise, misses and occlusi
 Arguments (keyword-only; an unknown one raises ``TypeError``)
 ------------------------------------------------------------
 - ``team_size`` (1..5, default 4): robots per team.
-- ``obs_mode`` (default ``"detections"``): ``"detections"`` (this frame's camera detections in the
-  robot frame, own sensors, game state) or ``"state"`` (normalized ground truth seen from the agent's
-  team, which always attacks +x). A dict maps team names or agents to modes, e.g.
-  ``{"red": "detections", "blue": "state"}``. ``"belief"`` and ``"pixels"`` arrive with the stack.
+- ``obs_mode`` (default ``"belief"``):
+  ``"belief"`` (the robot's own stack: Monte Carlo localization from odometry and landmarks, the
+  world model of robots and ball, teammates' reports over the radio; in the team frame, see
+  :mod:`cmdash_team.belief`), ``"detections"`` (this frame's camera detections in the robot frame,
+  own sensors, game state) or ``"state"`` (normalized ground truth seen from the agent's team, which
+  always attacks +x). A dict maps team names or agents to modes, e.g. ``{"red": "belief", "blue": "state"}``.
 - ``vision`` (default ``"geometric"``): how cameras see; ``"pixels"`` arrives with the vision pipeline.
 - ``action_mode`` (default ``"motion"``): the motion action below.
-- ``comm_dim`` (default 0): learned message floats appended to the action.
+- ``comm_dim`` (default 0): learned message floats appended to the action; the radio carries them to
+  teammates (same latency, loss and budget as the robots' own messages) and the observation gains
+  the latest vector received from each teammate (block ``comm``).
 - ``half_duration_s`` (default 600), ``halves`` (default 2): length of the game.
 - ``end_on_goal`` (default False): end the episode at the first goal instead of restarting with a kick-off.
 - ``max_cycles`` (default: 1.5 x the game's frames + 300): truncate all agents after this many steps.
@@ -39,7 +43,10 @@ Arguments (keyword-only; an unknown one raises ``TypeError``)
 - ``field``, ``robot``: the field map and robot spec (``cmdash_team.field``, ``cmdash_team.robot``).
 - ``physics``, ``referee``, ``camera``, ``odometry``, ``rewards``: one frozen config dataclass each
   (``envs.soccer.config``); vary them with ``dataclasses.replace``. Every rule can be switched off in
-  ``RefereeConfig``.
+  ``RefereeConfig``. ``radio`` (``envs.soccer.radio.RadioConfig``: 50 ms latency, 10 % loss, 5
+  messages/s, 128 bytes), ``localization`` (``cmdash_team.localization.LocalizationConfig``: method
+  ``"sensor_resetting"``, ``"mcl"`` or ``"augmented"``) and ``stack`` (``cmdash_team.stack.StackConfig``,
+  or a dict per team or agent, e.g. the simple world model for one team).
 
 Motion action (float32, [-1, 1])
 --------------------------------
@@ -67,11 +74,13 @@ Reset options
 the ball starts the game in ``"playing"`` unless ``game_state`` says otherwise.
 
 Extras on ``env.unwrapped``: ``state()``, ``truth()``, ``place(agent, pose)``, ``percepts(agent)``,
-``layout(agent)``.
+``layout(agent)``, ``stack(agent)`` (for robots in ``belief`` mode: ``pose_estimate``, ``confidence``,
+``particles``, ``world_model`` with ``robots`` and ``ball``).
 
 Version history
 ---------------
-- v0: first release: physics, referee, geometric cameras, ``detections`` and ``state`` observations.
+- v0: first release: physics, referee, geometric cameras, ``belief``, ``detections`` and ``state``
+  observations, the team radio and learned communication.
 """
 
 from __future__ import annotations

@@ -100,7 +100,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
         self,
         *,
         team_size: int = 4,
-        obs_mode: str | dict[str, str] = "detections",
+        obs_mode: str | dict[str, str] = "belief",
         vision: str = "geometric",
         action_mode: str = "motion",
         comm_dim: int = 0,

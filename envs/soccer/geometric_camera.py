@@ -74,13 +74,16 @@ class FrameDetections:
         b = self.ball[i]
         r = self.robots[i]
         lm = self.landmarks[i]
-        lseen = np.flatnonzero(lm[:, 0] > 0)
         ln = self.lines[i]
+        lseen = lm[:, 0] > 0
+        lms = np.empty((int(lseen.sum()), 3))
+        lms[:, 0] = np.flatnonzero(lseen)
+        lms[:, 1:] = lm[lseen, 1:]
         return Percepts(
             ball=(float(b[1]), float(b[2])) if b[0] > 0 else None,
-            robots=r[r[:, 0] > 0][:, 1:4].copy(),
-            landmarks=np.column_stack([lseen.astype(np.float64), lm[lseen, 1], lm[lseen, 2]]),
-            line_points=ln[ln[:, 0] > 0][:, 1:3].copy(),
+            robots=r[r[:, 0] > 0, 1:4],
+            landmarks=lms,
+            line_points=ln[ln[:, 0] > 0, 1:3],
             head_pan=float(self.head_pan[i]),
         )
 

@@ -22,7 +22,7 @@ def test_registry_names_and_unknown_name():
 def test_policies_follow_the_protocol_and_stay_in_the_action_space(name):
     p = policies.make(name)
     assert isinstance(p, Policy)
-    env = scene()
+    env = scene(obs_mode=p.obs_mode)
     p.bind({a: env.layout(a) for a in env.agents}, {a: env.action_space(a) for a in env.agents})
     p.reset(seed=0)
     obs, *_ = env.step({a: np.zeros(7, np.float32) for a in env.agents})
@@ -41,7 +41,7 @@ def test_unbound_policy_says_so():
 def test_random_policy_is_reproducible_by_seed():
     def draws(seed):
         p = policies.make("random")
-        env = scene()
+        env = scene(obs_mode=p.obs_mode)
         p.bind({"red_1": env.layout("red_1")}, {"red_1": env.action_space("red_1")})
         p.reset(seed=seed)
         return np.stack([p.act("red_1", None) for _ in range(5)])
@@ -62,7 +62,7 @@ def _drive(env, policy, agent, steps):
 
 
 def test_chaser_walks_to_a_ball_it_sees_and_kicks_it_towards_the_opponent_goal():
-    env = scene(positions={"red_1": (0.5, 0.0, 0.0)}, ball=(1.3, 0.1))
+    env = scene(positions={"red_1": (0.5, 0.0, 0.0)}, ball=(1.3, 0.1), obs_mode="detections")
     events = _drive(env, policies.make("chaser"), "red_1", 150)
     kicks = [e for e in events if e["type"] == "kick" and e["agent"] == "red_1"]
     assert kicks, "the chaser never kicked"
@@ -70,7 +70,7 @@ def test_chaser_walks_to_a_ball_it_sees_and_kicks_it_towards_the_opponent_goal()
 
 
 def test_chaser_searches_by_turning_when_it_sees_no_ball():
-    env = scene(positions={"red_1": (0.0, 0.0, 0.0)}, ball=(-1.0, 0.0))  # behind it
+    env = scene(positions={"red_1": (0.0, 0.0, 0.0)}, ball=(-1.0, 0.0), obs_mode="detections")  # behind it
     _drive(env, policies.make("chaser"), "red_1", 60)
     x, y, th = env.truth().pose("red_1")
     assert abs(math.remainder(th, 2 * math.pi)) > 1.0  # it turned around towards the ball
