@@ -91,7 +91,8 @@ class RobotDetectorConfig:
         blocked_min_body: Share of robot colours (white, red, blue, black) it must have.
         centre_offset: The bottom-centre ray meets the near edge of the robot's shadow; its centre
             lies this much farther along the ray (m): the mean of half the body's length and
-            width (0.12) plus the shadow's few centimetres.
+            width (0.12) plus the shadow's few centimetres. Not added when the columns run out of
+            the image's bottom (the robot hides the nearest visible ground, so it is nearer).
     """
 
     horizon_green_run: int = 2
@@ -399,7 +400,12 @@ class RobotDetector:
         cam = view.position[:2]
         ray = pts - cam
         rng = float(np.hypot(*ray))
-        centre = cam + ray / max(rng, 1e-9) * (rng + cfg.centre_offset)
+        # Columns that ran out of the image's bottom end at the nearest visible ground, which the
+        # robot hides: its near side is closer, so its centre is taken at that ground point.
+        ends = np.asarray(starts)[members] + np.asarray(lengths)[members]
+        last = np.array([np.flatnonzero(valid[:, c])[-1] if valid[:, c].any() else -1 for c in members])
+        offset = 0.0 if np.mean(ends >= last + 1) > 0.5 else cfg.centre_offset
+        centre = cam + ray / max(rng, 1e-9) * (rng + offset)
         dist = float(np.hypot(*centre))
         bearing = float(np.arctan2(centre[1], centre[0]))
         return RobotBox(c0, c1, row0, row1, length, team, centre, dist, bearing, red, white), ""
