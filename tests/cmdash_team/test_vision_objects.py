@@ -104,3 +104,31 @@ def test_percepts_validate():
     p = perceive(look(pose, (0.0, 1.2), tilt=0.0), 0.3, tilt=0.0)
     assert p.validate() is p
     assert p.head_pan == pytest.approx(0.3)
+
+
+def test_grid_fast_path_finds_ball_goal_and_beacon():
+    imager = Imager(1)
+    lm = FIELD.landmarks[2]  # pink over sky-blue, at +x +y
+    pose = (-0.5, 0.9, 0.07)  # the beacon on the left, the sky-blue goal on the right
+    scene = imager.scene(np.asarray([pose], float), [0], [0.0], [True], to_field_frame(np.array(pose), [0.9, 0.0]),
+                         tilts=-0.1)
+    grid = imager.render_grids(scene)[0].copy()
+    p = VisionDetector().detect_grid(grid, 0.0, tilt=-0.1)
+    assert p.ball is not None and abs(p.ball[0] - 0.9) < 0.1 * 0.9
+    names = {FIELD.landmarks[int(i)].name: (d, b) for i, d, b in p.landmarks}
+    assert "beacon_pink_over_skyblue" in names and not any(n.startswith("beacon") and n != lm.name for n in names)
+    d, b = truth(pose, (lm.x, lm.y))
+    assert abs(names[lm.name][0] - d) < 0.2 * d and abs(names[lm.name][1] - b) < 0.05
+    assert any(n.startswith("post_skyblue") for n in names)
+
+
+def test_known_pitch_wobble_keeps_ball_distance():
+    pose = (0.0, 0.0, 0.0)
+    for pitch in (-0.03, 0.03):
+        scene = IMAGER.scene(np.asarray([pose], float), [0], [0.0], [True], (1.12, 0.0), pitches=pitch)
+        img = IMAGER.render_images(scene)[0].copy()
+        told = perceive(img, 0.0, pitch=pitch)
+        assert abs(told.ball[0] - 1.12) < 0.03
+        # Not telling the detector about the wobble biases the ground projection.
+        blind = perceive(img, 0.0)
+        assert abs(blind.ball[0] - 1.12) > 2 * abs(told.ball[0] - 1.12)
