@@ -212,3 +212,38 @@ def test_odometry_reports_commanded_motion_not_being_carried():
     obs, *_ = env.step({a: np.zeros(7, np.float32) for a in env.agents})
     assert np.all(env.layout("red_1").decode(obs["red_1"])["odometry"] == 0.0)
     assert np.allclose(env.truth().pose("red_1"), (1.0, 1.0, 1.0), atol=1e-6)
+
+
+def test_ready_without_auto_placement_lets_robots_walk_then_places_the_stragglers():
+    from envs import soccer_v0
+
+    ref = RefereeConfig(auto_place_ready=False, ready_duration=2.0, set_duration=0.5)
+    env = soccer_v0.parallel_env(obs_mode="detections", referee=ref)
+    env.reset(seed=0, options={"positions": {"red_1": (1.0, 1.0, 0.0)}, "game_state": "ready"})
+    events = run(env, 30, {"red_1": WALK})
+    assert env.truth().game_state == "ready"
+    assert env.truth().pose("red_1")[0] > 1.2  # it walked during ready
+    events = run(env, 60)  # ready ends at 2 s, set lasts 0.5 s
+    sets = of_type(events, "set")
+    assert sets and sets[0]["placed"] and sets[0]["time"] == pytest.approx(2.0, abs=0.05)
+    from cmdash_team.formation import kickoff_formation
+
+    spot = kickoff_formation(4, True, 1.0)[1]
+    assert np.allclose(env.truth().pose("red_1")[:2], spot[:2], atol=0.05)
+    assert of_type(events, "playing")
+
+
+def test_shaping_terms_are_reported_by_name_and_sum_to_the_reward():
+    from envs.soccer.config import RewardConfig
+
+    env = scene(positions={"red_1": (0.0, 0.0, 0.0)}, ball=(0.25, 0.0), obs_mode="detections",
+                rewards=RewardConfig(ball_progress=1.0, ball_distance=-0.5, kick=0.2))
+    act = {a: np.zeros(7, np.float32) for a in env.agents}
+    act["red_1"] = np.array(KICK, np.float32)
+    _, rew, _, _, infos = env.step(act)
+    terms = infos["red_1"]["reward_terms"]
+    assert set(terms) == {"goal", "ball_progress", "ball_distance", "penalty", "kick"}
+    assert terms["kick"] == pytest.approx(0.2) and terms["ball_progress"] > 0 and terms["ball_distance"] < 0
+    assert rew["red_1"] == pytest.approx(sum(terms.values()))
+    # The ball moving towards blue's goal is progress for red and regress for blue.
+    assert infos["blue_1"]["reward_terms"]["ball_progress"] == pytest.approx(-terms["ball_progress"])
