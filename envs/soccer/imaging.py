@@ -759,8 +759,10 @@ def evaluate_robot_detection(n_scenes: int = 200, seed: int = 0, *, use_grid: bo
 
     Returns:
         ``{"bands": [...], "team_accuracy": {"red": a, "blue": b}, "false_positives": k,
-        "frames": f}`` with one dict per band: ``lo, hi, truths, detections, recall, precision,
-        mean_abs_error, mean_rel_error``.
+        "frames": f, "records": [...]}`` with one dict per band: ``lo, hi, truths, detections,
+        recall, precision, mean_abs_error, mean_rel_error``; and one record per robot in view:
+        ``(distance, occluded, detected, signed relative distance error, bearing error, team,
+        reported team)``.
     """
     from cmdash_team.vision.detector import VisionDetector  # a user of the renderer, not a dependency
 
@@ -785,6 +787,7 @@ def evaluate_robot_detection(n_scenes: int = 200, seed: int = 0, *, use_grid: bo
     rel_err = [[] for _ in range(nb)]
     team_ok = {0: [0, 0], 1: [0, 0]}
     false_pos = 0
+    records: list[tuple] = []
     for _ in range(n_scenes):
         poses = np.column_stack([rng.uniform(-fs.half_length, fs.half_length, n),
                                  rng.uniform(-fs.half_width, fs.half_width, n), rng.uniform(-math.pi, math.pi, n)])
@@ -832,6 +835,7 @@ def evaluate_robot_detection(n_scenes: int = 200, seed: int = 0, *, use_grid: bo
             for j in np.flatnonzero(vis):
                 truths[np.searchsorted(bands, td[j], side="right") - 1] += 1
             used: set[int] = set()
+            matched: dict[int, np.ndarray] = {}
             for row in p.robots:
                 band = min(np.searchsorted(bands, row[0], side="right") - 1, nb - 1)
                 dets[band] += 1
@@ -848,6 +852,7 @@ def evaluate_robot_detection(n_scenes: int = 200, seed: int = 0, *, use_grid: bo
                     false_pos += 1
                     continue
                 used.add(best)
+                matched[best] = row
                 good[band] += 1
                 if not vis[best]:
                     continue  # a correct detection of a robot at the image's side
@@ -857,6 +862,17 @@ def evaluate_robot_detection(n_scenes: int = 200, seed: int = 0, *, use_grid: bo
                 rel_err[tband].append(abs(row[0] - td[best]) / td[best])
                 team_ok[int(teams[best])][0] += int(int(row[2]) == int(teams[best]))
                 team_ok[int(teams[best])][1] += 1
+            # One record per robot in view: is it hidden behind a nearer one (angular overlap)?
+            half = np.arctan2(half_diag, np.maximum(td, 1e-6))
+            for j in np.flatnonzero(vis):
+                occluded = bool(np.any(others & (np.arange(n) != j) & (td < td[j])
+                                       & (np.abs(ang - ang[j]) < half + half[j])))
+                row = matched.get(int(j))
+                records.append((float(td[j]), occluded, row is not None,
+                                float((row[0] - td[j]) / td[j]) if row is not None else float("nan"),
+                                float((row[1] - tb[j] + math.pi) % (2 * math.pi) - math.pi)
+                                if row is not None else float("nan"),
+                                int(teams[j]), int(row[2]) if row is not None else -1))
     out = []
     for k in range(nb):
         out.append(dict(lo=bands[k], hi=bands[k + 1], truths=int(truths[k]), detections=int(dets[k]),
@@ -866,7 +882,8 @@ def evaluate_robot_detection(n_scenes: int = 200, seed: int = 0, *, use_grid: bo
                         mean_rel_error=float(np.mean(rel_err[k])) if rel_err[k] else float("nan")))
     acc = {name: (team_ok[t][0] / team_ok[t][1] if team_ok[t][1] else float("nan"))
            for t, name in ((0, "red"), (1, "blue"))}
-    return {"bands": out, "team_accuracy": acc, "false_positives": false_pos, "frames": n_scenes * n}
+    return {"bands": out, "team_accuracy": acc, "false_positives": false_pos, "frames": n_scenes * n,
+            "records": records}
 
 
 def evaluate_objects(n_scenes: int = 100, seed: int = 0, *, use_grid: bool = True,
@@ -951,6 +968,68 @@ def evaluate_objects(n_scenes: int = 100, seed: int = 0, *, use_grid: bool = Tru
                    mean_bearing_error=float(np.mean(v["bearing"])) if v["bearing"] else float("nan"))
            for k, v in lm_stats.items()}
     return {"ball": ball_rows, "landmarks": lms}
+
+
+def fit_geometric_camera(n_scenes: int = 300, seed: int = 0, *, use_grid: bool = True,
+                         bin_width: float = 0.25) -> dict:
+    """Fit the geometric camera's recognition and noise model to the pixel pipeline.
+
+    Measures the pixel detectors on random scenes (:func:`evaluate_robot_detection`,
+    :func:`evaluate_objects`) and returns values named after the fields of
+    ``envs.soccer.config.GeometricCameraConfig``, for a calibration command to write into its
+    parameter file. Robot recognition is measured on robots in view and not hidden behind a
+    nearer one (the geometric camera models occlusion itself): ``recognition_near`` is the
+    recall below 1 m; ``robot_range`` is where the recall first falls below 10 %;
+    ``recognition_far`` the recall in the last bin before it; ``full_recognition_fraction`` the
+    share of the range before the recall drops under 90 % of ``recognition_near``; ``ball_range``
+    is where the ball's recall falls below 50 % (at least 3.5 m, the farthest ball placed).
+    ``false_ball_rate`` is not measured (every view has a ball).
+
+    Args:
+        n_scenes: Random scenes for the robot measurements (eight cameras each) and views for
+            the ball. seed: Their seed. use_grid: Measure the grid-only fast path.
+        bin_width: Width of the distance bins of the recall curve (m).
+
+    Returns:
+        ``{"fields": {...GeometricCameraConfig field: value}, "recall_curve": [(d, recall, n)],
+        "measured": {...}}``.
+    """
+    rob = evaluate_robot_detection(n_scenes, seed, use_grid=use_grid)
+    rec = np.array([r[:5] for r in rob["records"]], dtype=np.float64).reshape(-1, 5)
+    clear = rec[:, 1] == 0.0
+    dist, hit = rec[clear, 0], rec[clear, 2] > 0
+    edges = np.arange(0.0, max(float(dist.max(initial=0.0)), bin_width) + bin_width, bin_width)
+    curve = []
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        sel = (dist >= lo) & (dist < hi)
+        if sel.sum() >= 5:
+            curve.append((float(0.5 * (lo + hi)), float(hit[sel].mean()), int(sel.sum())))
+    near = [r for d, r, _ in curve if d < 1.0]
+    rec_near = float(np.mean(near)) if near else float("nan")
+    rng_edge = next((d for d, r, _ in curve if d > 0.5 and r < 0.1), curve[-1][0] if curve else float("nan"))
+    before = [r for d, r, _ in curve if d < rng_edge]
+    rec_far = float(before[-1]) if before else float("nan")
+    drop = next((d for d, r, _ in curve if d > 0.5 and r < 0.9 * rec_near), rng_edge)
+    matched = rec[clear & (rec[:, 2] > 0)]
+    red = [(t, rt) for *_, t, rt in rob["records"] if rt >= 0 and t == 0]
+    obj = evaluate_objects(n_scenes, seed, use_grid=use_grid)
+    ball_rows = obj["ball"]
+    # The views place the ball within 3.5 m; if it is still seen there, that is the range found.
+    ball_range = next((b["lo"] for b in ball_rows if b["visible"] >= 5 and b["recall"] < 0.5), 3.5)
+    fields = dict(
+        robot_range=float(rng_edge),
+        recognition_near=rec_near,
+        recognition_far=rec_far,
+        full_recognition_fraction=float(min(max(drop / rng_edge, 0.0), 1.0)) if rng_edge else float("nan"),
+        distance_noise=float(np.std(matched[:, 3])) if len(matched) else float("nan"),
+        bearing_noise=float(np.std(matched[:, 4])) if len(matched) else float("nan"),
+        red_team_recall=float(np.mean([rt == 0 for _, rt in red])) if red else float("nan"),
+        false_robot_rate=float(rob["false_positives"] / max(rob["frames"], 1)),
+        ball_range=float(ball_range),
+    )
+    measured = dict(team_accuracy=rob["team_accuracy"], bands=rob["bands"], ball=ball_rows,
+                    landmarks=obj["landmarks"], distance_bias=float(np.mean(matched[:, 3])) if len(matched) else 0.0)
+    return {"fields": fields, "recall_curve": curve, "measured": measured}
 
 
 def write_vision_report(out_dir: str, n_scenes: int = 200, seed: int = 0, use_grid: bool = True) -> dict:

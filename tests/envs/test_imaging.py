@@ -182,3 +182,18 @@ def test_vision_report_writes_figures_and_tables(tmp_path):
     text = (tmp_path / "vision_report.md").read_text()
     assert "| 0.5-1.0 |" in text and "Team colour accuracy" in text
     assert res["timing"]["grid_numba_ms"] > 0
+
+
+def test_fit_geometric_camera_returns_config_fields():
+    import dataclasses
+
+    from envs.soccer.config import GeometricCameraConfig
+    from envs.soccer.imaging import fit_geometric_camera
+
+    fit = fit_geometric_camera(12, seed=2)
+    names = {f.name for f in dataclasses.fields(GeometricCameraConfig)}
+    assert set(fit["fields"]) <= names
+    f = fit["fields"]
+    assert 0.5 < f["recognition_near"] <= 1.0 and 1.0 < f["robot_range"] < 4.0
+    assert 0.0 < f["distance_noise"] < 0.3 and 0.0 < f["bearing_noise"] < 0.2
+    dataclasses.replace(GeometricCameraConfig(), **f)  # usable as a config as it is
