@@ -53,17 +53,17 @@ class CameraConfig:
     wobble_frequency: float = 2.0
 
     @classmethod
-    def from_robot(cls, spec: RobotSpec, **overrides: float) -> "CameraConfig":
+    def from_robot(cls, spec: RobotSpec, **overrides: float) -> CameraConfig:
         """Camera parameters taken from a robot spec, with optional overrides."""
-        base = dict(
-            image_width=spec.image_width,
-            image_height=spec.image_height,
-            fov_horizontal=spec.fov_horizontal,
-            fov_vertical=spec.fov_vertical,
-            height=spec.camera_height,
-            forward=spec.camera_forward,
-            tilt=spec.camera_tilt,
-        )
+        base = {
+            "image_width": spec.image_width,
+            "image_height": spec.image_height,
+            "fov_horizontal": spec.fov_horizontal,
+            "fov_vertical": spec.fov_vertical,
+            "height": spec.camera_height,
+            "forward": spec.camera_forward,
+            "tilt": spec.camera_tilt,
+        }
         base.update(overrides)
         return cls(**base)
 

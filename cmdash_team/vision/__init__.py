@@ -13,7 +13,7 @@ Those names are loaded on first use, so importing ``Percepts`` stays cheap.
 
 from cmdash_team.vision.percepts import TEAM_BLUE, TEAM_RED, TEAM_UNKNOWN, Percepts
 
-__all__ = ["Percepts", "TEAM_RED", "TEAM_BLUE", "TEAM_UNKNOWN", "perceive", "VisionDetector", "VisionConfig"]
+__all__ = ["TEAM_BLUE", "TEAM_RED", "TEAM_UNKNOWN", "Percepts", "VisionConfig", "VisionDetector", "perceive"]
 
 
 def __getattr__(name: str):

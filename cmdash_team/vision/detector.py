@@ -23,8 +23,17 @@ from cmdash_team.camera import Camera, CameraView
 from cmdash_team.field import FIELD, N_COLOURS, FieldSpec
 from cmdash_team.vision.cmvision import Regions, find_regions
 from cmdash_team.vision.grid import ScanGrid, ScanGridConfig
-from cmdash_team.vision.objects import (BallConfig, BeaconConfig, GoalConfig, LineConfig, Source, detect_ball,
-                                        detect_beacons, detect_goals, detect_line_points)
+from cmdash_team.vision.objects import (
+    BallConfig,
+    BeaconConfig,
+    GoalConfig,
+    LineConfig,
+    Source,
+    detect_ball,
+    detect_beacons,
+    detect_goals,
+    detect_line_points,
+)
 from cmdash_team.vision.percepts import Percepts
 from cmdash_team.vision.robots import RobotDetector, RobotDetectorConfig, RobotScan
 
@@ -190,7 +199,8 @@ class VisionDetector:
 
 def _check_image(image: np.ndarray, shape: tuple[int, int]) -> None:
     if not isinstance(image, np.ndarray):
-        raise ValueError(f"segmented image must be a numpy array, got {type(image).__name__}")
+        # ValueError, not TypeError: every bad image is a ValueError to callers (the env contract).
+        raise ValueError(f"segmented image must be a numpy array, got {type(image).__name__}")  # noqa: TRY004
     if image.dtype != np.uint8:
         raise ValueError(f"segmented image must have dtype uint8, got {image.dtype}")
     if image.shape != tuple(shape):

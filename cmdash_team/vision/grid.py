@@ -37,8 +37,8 @@ class ScanGridConfig:
         """``(rows, cols)`` of the reduced image for a camera."""
         c, s = math.cos(self.max_roll), math.sin(self.max_roll)
         w, h = camera.image_width, camera.image_height
-        cols = int(math.ceil((w * c + h * s) / self.step)) + 1
-        rows = int(math.ceil((w * s + h * c) / self.step)) + 1
+        cols = math.ceil((w * c + h * s) / self.step) + 1
+        rows = math.ceil((w * s + h * c) / self.step) + 1
         return rows, cols
 
 
@@ -132,7 +132,7 @@ class ScanGrid:
     vs: np.ndarray
 
     @classmethod
-    def for_view(cls, view: CameraView, config: ScanGridConfig | None = None) -> "ScanGrid":
+    def for_view(cls, view: CameraView, config: ScanGridConfig | None = None) -> ScanGrid:
         """The grid of a camera view."""
         config = config or ScanGridConfig()
         along, down = horizon_axes(view.config, view.rotation)

@@ -10,8 +10,8 @@ the body centre.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -283,7 +283,7 @@ def _beacon_base_distance(src: Source, view: CameraView, regions: Regions, lower
     well below the horizon.
     """
     img = src.classes
-    c = int(round(col))
+    c = round(col)
     if not (0 <= c < img.shape[1]):
         return None
     r = int(regions.ymax[lower]) + 1
@@ -357,7 +357,7 @@ def detect_goals(src: Source, regions: Regions, view: CameraView, fs: FieldSpec,
         if np.mean(below == _WHITE) > 0.5:
             continue  # a beacon's band over its white base (its pink band out of view)
         feet = {}
-        reach = max(1, int(round(cfg.post_search * (x1 - x0 + 1))))
+        reach = max(1, round(cfg.post_search * (x1 - x0 + 1)))
         for lm, edge, side in ((left_post, x0, (0, -1)), (right_post, x1, (0, 1))):
             if src.touches_border(rows, np.full(len(rows), edge), (side,)):
                 continue

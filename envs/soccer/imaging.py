@@ -39,6 +39,7 @@ and ``cmdash_team.vision.detector.colourize`` turns class maps into RGB. ``bench
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import dataclass, field, replace
@@ -875,11 +876,11 @@ def evaluate_robot_detection(n_scenes: int = 200, seed: int = 0, *, use_grid: bo
                                 int(teams[j]), int(row[2]) if row is not None else -1))
     out = []
     for k in range(nb):
-        out.append(dict(lo=bands[k], hi=bands[k + 1], truths=int(truths[k]), detections=int(dets[k]),
-                        recall=float(found[k] / truths[k]) if truths[k] else float("nan"),
-                        precision=float(good[k] / dets[k]) if dets[k] else float("nan"),
-                        mean_abs_error=float(np.mean(abs_err[k])) if abs_err[k] else float("nan"),
-                        mean_rel_error=float(np.mean(rel_err[k])) if rel_err[k] else float("nan")))
+        out.append({"lo": bands[k], "hi": bands[k + 1], "truths": int(truths[k]), "detections": int(dets[k]),
+                        "recall": float(found[k] / truths[k]) if truths[k] else float("nan"),
+                        "precision": float(good[k] / dets[k]) if dets[k] else float("nan"),
+                        "mean_abs_error": float(np.mean(abs_err[k])) if abs_err[k] else float("nan"),
+                        "mean_rel_error": float(np.mean(rel_err[k])) if rel_err[k] else float("nan")})
     acc = {name: (team_ok[t][0] / team_ok[t][1] if team_ok[t][1] else float("nan"))
            for t, name in ((0, "red"), (1, "blue"))}
     return {"bands": out, "team_accuracy": acc, "false_positives": false_pos, "frames": n_scenes * n,
@@ -957,15 +958,15 @@ def evaluate_objects(n_scenes: int = 100, seed: int = 0, *, use_grid: bool = Tru
             if eb <= 0.3:
                 st["rel"].append(abs(dist - ld) / ld)
                 st["bearing"].append(eb)
-    ball_rows = [dict(lo=bands[k], hi=bands[k + 1], visible=int(vis[k]), detected=int(hit[k]),
-                      recall=float(hit[k] / vis[k]) if vis[k] else float("nan"),
-                      mean_rel_error=float(np.mean(rel[k])) if rel[k] else float("nan"),
-                      mean_bearing_error=float(np.mean(berr[k])) if berr[k] else float("nan"))
+    ball_rows = [{"lo": bands[k], "hi": bands[k + 1], "visible": int(vis[k]), "detected": int(hit[k]),
+                      "recall": float(hit[k] / vis[k]) if vis[k] else float("nan"),
+                      "mean_rel_error": float(np.mean(rel[k])) if rel[k] else float("nan"),
+                      "mean_bearing_error": float(np.mean(berr[k])) if berr[k] else float("nan")}
                  for k in range(nb)]
-    lms = {k: dict(count=len(v["wrong"]), wrong_id=int(np.sum(v["wrong"])),
-                   mean_rel_error=float(np.mean(v["rel"])) if v["rel"] else float("nan"),
-                   median_rel_error=float(np.median(v["rel"])) if v["rel"] else float("nan"),
-                   mean_bearing_error=float(np.mean(v["bearing"])) if v["bearing"] else float("nan"))
+    lms = {k: {"count": len(v["wrong"]), "wrong_id": int(np.sum(v["wrong"])),
+                   "mean_rel_error": float(np.mean(v["rel"])) if v["rel"] else float("nan"),
+                   "median_rel_error": float(np.median(v["rel"])) if v["rel"] else float("nan"),
+                   "mean_bearing_error": float(np.mean(v["bearing"])) if v["bearing"] else float("nan")}
            for k, v in lm_stats.items()}
     return {"ball": ball_rows, "landmarks": lms}
 
@@ -1000,7 +1001,7 @@ def fit_geometric_camera(n_scenes: int = 300, seed: int = 0, *, use_grid: bool =
     dist, hit = rec[clear, 0], rec[clear, 2] > 0
     edges = np.arange(0.0, max(float(dist.max(initial=0.0)), bin_width) + bin_width, bin_width)
     curve = []
-    for lo, hi in zip(edges[:-1], edges[1:]):
+    for lo, hi in itertools.pairwise(edges):
         sel = (dist >= lo) & (dist < hi)
         if sel.sum() >= 5:
             curve.append((float(0.5 * (lo + hi)), float(hit[sel].mean()), int(sel.sum())))
@@ -1016,19 +1017,19 @@ def fit_geometric_camera(n_scenes: int = 300, seed: int = 0, *, use_grid: bool =
     ball_rows = obj["ball"]
     # The views place the ball within 3.5 m; if it is still seen there, that is the range found.
     ball_range = next((b["lo"] for b in ball_rows if b["visible"] >= 5 and b["recall"] < 0.5), 3.5)
-    fields = dict(
-        robot_range=float(rng_edge),
-        recognition_near=rec_near,
-        recognition_far=rec_far,
-        full_recognition_fraction=float(min(max(drop / rng_edge, 0.0), 1.0)) if rng_edge else float("nan"),
-        distance_noise=float(np.std(matched[:, 3])) if len(matched) else float("nan"),
-        bearing_noise=float(np.std(matched[:, 4])) if len(matched) else float("nan"),
-        red_team_recall=float(np.mean([rt == 0 for _, rt in red])) if red else float("nan"),
-        false_robot_rate=float(rob["false_positives"] / max(rob["frames"], 1)),
-        ball_range=float(ball_range),
-    )
-    measured = dict(team_accuracy=rob["team_accuracy"], bands=rob["bands"], ball=ball_rows,
-                    landmarks=obj["landmarks"], distance_bias=float(np.mean(matched[:, 3])) if len(matched) else 0.0)
+    fields = {
+        "robot_range": float(rng_edge),
+        "recognition_near": rec_near,
+        "recognition_far": rec_far,
+        "full_recognition_fraction": float(min(max(drop / rng_edge, 0.0), 1.0)) if rng_edge else float("nan"),
+        "distance_noise": float(np.std(matched[:, 3])) if len(matched) else float("nan"),
+        "bearing_noise": float(np.std(matched[:, 4])) if len(matched) else float("nan"),
+        "red_team_recall": float(np.mean([rt == 0 for _, rt in red])) if red else float("nan"),
+        "false_robot_rate": float(rob["false_positives"] / max(rob["frames"], 1)),
+        "ball_range": float(ball_range),
+    }
+    measured = {"team_accuracy": rob["team_accuracy"], "bands": rob["bands"], "ball": ball_rows,
+                    "landmarks": obj["landmarks"], "distance_bias": float(np.mean(matched[:, 3])) if len(matched) else 0.0}
     return {"fields": fields, "recall_curve": curve, "measured": measured}
 
 
@@ -1070,8 +1071,8 @@ def write_vision_report(out_dir: str, n_scenes: int = 200, seed: int = 0, use_gr
     robots = evaluate_robot_detection(n_scenes, seed, use_grid=use_grid)
     objects = evaluate_objects(n_scenes, seed, use_grid=use_grid)
     timing = benchmark(repeats=30)
-    lines = ["# Vision report", "", f"{robots['frames']} camera frames of random 8-robot scenes "
-             f"({'scan-grid fast path' if use_grid else 'full images'}).", "",
+    lines = ["# Vision report", "", (f"{robots['frames']} camera frames of random 8-robot scenes "
+             f"({'scan-grid fast path' if use_grid else 'full images'})."), "",
              "## Robot detection (report section 2.1)", "",
              "| band (m) | truths | detections | recall | precision | mean abs error (m) | mean rel error |",
              "|---|---|---|---|---|---|---|"]
@@ -1079,14 +1080,14 @@ def write_vision_report(out_dir: str, n_scenes: int = 200, seed: int = 0, use_gr
         lines.append(f"| {b['lo']:.1f}-{b['hi']:.1f} | {b['truths']} | {b['detections']} | {b['recall']:.2f} | "
                      f"{b['precision']:.2f} | {b['mean_abs_error']:.3f} | {b['mean_rel_error']:.3f} |")
     acc = robots["team_accuracy"]
-    lines += ["", f"Team colour accuracy: red {acc['red']:.3f}, blue {acc['blue']:.3f}; "
-              f"false positives {robots['false_positives']}.", "", "## Ball", "",
+    lines += ["", (f"Team colour accuracy: red {acc['red']:.3f}, blue {acc['blue']:.3f}; "
+              f"false positives {robots['false_positives']}."), "", "## Ball", "",
               "| band (m) | visible | recall | mean rel error | mean bearing error (rad) |", "|---|---|---|---|---|"]
     for b in objects["ball"]:
         lines.append(f"| {b['lo']:.1f}-{b['hi']:.1f} | {b['visible']} | {b['recall']:.2f} | "
                      f"{b['mean_rel_error']:.3f} | {b['mean_bearing_error']:.4f} |")
-    lines += ["", "## Landmarks", "", "| kind | count | wrong id | mean rel error | median rel error | "
-              "mean bearing error (rad) |", "|---|---|---|---|---|---|"]
+    lines += ["", "## Landmarks", "", ("| kind | count | wrong id | mean rel error | median rel error | "
+              "mean bearing error (rad) |"), "|---|---|---|---|---|---|"]
     for k, v in objects["landmarks"].items():
         lines.append(f"| {k} | {v['count']} | {v['wrong_id']} | {v['mean_rel_error']:.3f} | "
                      f"{v['median_rel_error']:.3f} | {v['mean_bearing_error']:.4f} |")

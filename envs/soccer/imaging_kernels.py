@@ -48,7 +48,7 @@ def inbox(bboxes, i: int, k: int, u: float, v: float) -> bool:
     """
     if bboxes[i, k, 0] > u or u > bboxes[i, k, 1]:
         return False
-    return bboxes[i, k, 2] <= v and v <= bboxes[i, k, 3]
+    return bboxes[i, k, 2] <= v <= bboxes[i, k, 3]
 
 
 @njit(cache=True, error_model="numpy")
@@ -163,10 +163,8 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
                             t2 = (hi - o) / d
                             if t1 > t2:
                                 t1, t2 = t2, t1
-                            if t1 > tn:
-                                tn = t1
-                            if t2 < tf:
-                                tf = t2
+                            tn = max(tn, t1)
+                            tf = min(tf, t2)
                     if hit and tn <= tf and tn > 0.0 and tn < best:
                         best = tn
                         colour = box_col[k]
@@ -226,8 +224,7 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
                             if t1 > tn:
                                 tn = t1
                                 face = ax
-                            if t2 < tf:
-                                tf = t2
+                            tf = min(tf, t2)
                     if hit and tn <= tf and tn > 0.0 and tn < best:
                         best = tn
                         ground = False

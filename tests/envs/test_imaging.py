@@ -115,7 +115,7 @@ def test_imager_noise_config_applies_to_grids():
 
 
 def test_yuv_mode_classifies_through_the_colour_table():
-    from cmdash_team.vision.colour_table import ColourTable, NOMINAL_RGB, rgb_to_yuv
+    from cmdash_team.vision.colour_table import NOMINAL_RGB, ColourTable, rgb_to_yuv
 
     table = ColourTable()
     nominal = np.clip(np.rint(rgb_to_yuv(np.array(list(NOMINAL_RGB.values())))), 0, 255).astype(np.uint8)
