@@ -57,6 +57,37 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_localization_report(args: argparse.Namespace) -> int:
+    from policies.reports.localization import LocalizationReportConfig, run_localization_report
+
+    cfg = LocalizationReportConfig(seeds=args.seeds, half_duration=args.half_duration, halves=args.halves)
+    report = run_localization_report(cfg, args.out)
+    print((Path(args.out) / "localization.md").read_text())
+    print(f"wrote {args.out}/localization.json, .md, .png in {report['wall_time_s']:.0f} s")
+    return 0
+
+
+def _cmd_world_model_report(args: argparse.Namespace) -> int:
+    from policies.reports.world_model import WorldModelReportConfig, run_world_model_report
+
+    cfg = WorldModelReportConfig(seeds=args.seeds, half_duration=args.half_duration, halves=args.halves,
+                                 fig4_seeds=args.fig4_seeds)
+    report = run_world_model_report(cfg, args.out)
+    print((Path(args.out) / "world_model.md").read_text())
+    print(f"wrote {args.out}/world_model.json, .md, .png in {report['wall_time_s']:.0f} s")
+    return 0
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {v}")
+    return v
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="cmdash-team", description="CMDash'07 robot soccer: matches, benchmarks.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -78,6 +109,22 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--steps", type=int, default=3000, help="env steps per measurement (default 3000)")
     b.add_argument("--no-pistonball", action="store_true", help="skip the PettingZoo pistonball reference")
     b.set_defaults(func=_cmd_bench)
+
+    for cmd, what, func in (
+        ("localization-report", "pose error and recovery of sensor resetting, MCL and Augmented MCL",
+         _cmd_localization_report),
+        ("world-model-report", "robot-model precision, recall, duplicates, position and velocity error; Figure 4",
+         _cmd_world_model_report),
+    ):
+        r = sub.add_parser(cmd, help=f"{what}, over scripted games (JSON, Markdown, PNG)")
+        r.add_argument("--seeds", type=_positive_int, default=3, help="games (seeds 0..N-1) per variant (default 3)")
+        r.add_argument("--half-duration", type=_positive_float, default=60.0, help="seconds per half (default 60)")
+        r.add_argument("--halves", type=_positive_int, default=2, help="halves per game (default 2)")
+        if cmd == "world-model-report":
+            r.add_argument("--fig4-seeds", type=_positive_int, default=20,
+                           help="runs of the Figure 4 scene for its error distribution (default 20)")
+        r.add_argument("--out", required=True, help="output directory")
+        r.set_defaults(func=func)
     return p
 
 
