@@ -197,3 +197,16 @@ def test_fit_geometric_camera_returns_config_fields():
     assert 0.5 < f["recognition_near"] <= 1.0 and 1.0 < f["robot_range"] < 4.0
     assert 0.0 < f["distance_noise"] < 0.3 and 0.0 < f["bearing_noise"] < 0.2
     dataclasses.replace(GeometricCameraConfig(), **f)  # usable as a config as it is
+
+
+def test_compiled_grid_pixels_match_the_detectors_grid():
+    from cmdash_team.vision.grid import grid_pixels
+
+    poses, teams, pans, ball, rolls = _frame(8)
+    rolls[:3] = 0.0  # level cameras put many samples exactly half-way between pixels
+    imager = Imager(len(poses))
+    scene = imager.scene(poses, teams, pans, np.ones(len(poses), bool), ball, rolls=rolls, pitches=rolls[::-1])
+    us, vs = imager.grid_pixels(scene)
+    ref_us, ref_vs = grid_pixels(imager.config.camera, imager.config.grid, scene.rotations)
+    np.testing.assert_array_equal(us, ref_us)
+    np.testing.assert_array_equal(vs, ref_vs)
