@@ -17,7 +17,11 @@ robot's :class:`~cmdash_team.vision.percepts.Percepts` of the same frame, into a
 * a bench strip under the field in which penalized robots are drawn greyed with the seconds of
   removal left (the truth parks them off the field; their parked pose is not drawn);
 * optional side panels (``extra_panels``) to the right of the field, e.g. one robot's segmented
-  camera image, coloured with :data:`COLOUR_RGB`.
+  camera image, coloured with :data:`COLOUR_RGB`;
+* optional belief overlays (``overlays``) for chosen robots: the particles of its localization as
+  small dots and its estimated pose as a ghost outline, joined to its true pose by a thin line
+  (e.g. ``{"red_1": {"particles": stack.particles, "pose": stack.pose_estimate}}`` with
+  ``stack = env.unwrapped.stack("red_1")``).
 
 Image layout (pixels, ``s`` = ``scale_px_per_m``): the field area is
 ``round((carpet_length + 2 * margin_m) * s)`` wide and ``round((carpet_width + 2 * margin_m) * s)``
@@ -94,6 +98,8 @@ TEXT_RGB: RGB = (235, 235, 235)
 HOLDER_RGB: RGB = (255, 255, 0)
 LANDMARK_RAY_RGB: RGB = (255, 250, 170)
 LINE_POINT_RGB: RGB = (0, 230, 230)
+PARTICLE_RGB: RGB = (255, 240, 120)
+ESTIMATE_LINK_RGB: RGB = (255, 240, 120)
 
 #: Alpha (0..255) of the camera cones.
 CONE_ALPHA = 45
@@ -377,6 +383,7 @@ class Renderer:
         percepts: dict[str, Percepts] | None = None,
         camera_range: float = 3.0,
         extra_panels: dict[str, np.ndarray] | None = None,
+        overlays: dict[str, dict[str, np.ndarray]] | None = None,
     ) -> np.ndarray:
         """Draw one frame.
 
@@ -388,18 +395,24 @@ class Renderer:
             extra_panels: Title -> ``(h, w)`` class map of ``Colour`` values or ``(h, w, 3)`` uint8
                 RGB image, drawn top to bottom in a column right of the field, each scaled to
                 :attr:`panel_width_px` wide (smaller if the column would overflow the frame).
+            overlays: Agent -> what that robot believes, drawn for robots on the field: optional
+                ``"particles"`` (``(N, 2)`` or ``(N, 3)`` field-frame poses, drawn as small dots)
+                and optional ``"pose"`` (its estimated ``(x, y, theta)``, drawn as a ghost outline
+                in its team colour, with a thin line from the true pose to it).
 
         Returns:
             The frame, ``(H, W, 3)`` uint8 with ``(H, W, 3) == frame_shape(len(extra_panels))``.
 
         Raises:
             RuntimeError: If the renderer is closed.
-            ValueError: If a panel image has the wrong shape or values.
+            ValueError: If a panel image has the wrong shape or values, or an overlay names an
+                unknown agent or holds a malformed array.
         """
         if self._closed:
             raise RuntimeError("draw() on a closed Renderer")
         pg = self._pg
         panels = {k: panel_to_rgb(v) for k, v in (extra_panels or {}).items()}
+        beliefs = self._check_overlays(truth, overlays or {})
         h, w, _ = self.frame_shape(len(panels))
         if self._canvas is None or self._canvas.get_size() != (w, h):
             self._canvas = pg.Surface((w, h))
@@ -413,7 +426,12 @@ class Renderer:
         self._draw_cones(field_surf, truth, poses, pans, active, camera_range)
         if percepts:
             self._draw_percepts(field_surf, truth, poses, active, percepts)
+        if beliefs:
+            self._draw_particles(field_surf, truth, active, beliefs)
         self._draw_robots(field_surf, truth, poses, active)
+        if beliefs:
+            # Ghosts go over the robots, so an estimate lying on its robot still shows.
+            self._draw_ghosts(field_surf, truth, poses, active, beliefs)
         self._draw_ball(field_surf, truth)
         canvas.blit(field_surf, (0, self.header_px))
         self._draw_header(canvas, truth)
@@ -505,6 +523,63 @@ class Renderer:
                 if math.isfinite(x) and math.isfinite(y):
                     pg.draw.line(surf, _lighten(BALL_RGB, 0.3), origin, (x, y), 1)
                     pg.draw.circle(surf, BALL_RGB, (x, y), mark + 1, 1)
+
+    @staticmethod
+    def _check_overlays(truth: Truth, overlays: dict[str, dict[str, np.ndarray]]) -> dict[str, dict[str, np.ndarray]]:
+        """Validated copies of the overlays (before anything is drawn)."""
+        out: dict[str, dict[str, np.ndarray]] = {}
+        for agent, layers in overlays.items():
+            if agent not in truth.agents:
+                raise ValueError(f"overlay for unknown agent {agent!r}; agents are {list(truth.agents)}")
+            unknown = set(layers) - {"particles", "pose"}
+            if unknown:
+                raise ValueError(f"overlay for {agent}: unknown layers {sorted(unknown)}; use 'particles' and 'pose'")
+            checked: dict[str, np.ndarray] = {}
+            if layers.get("particles") is not None:
+                p = np.asarray(layers["particles"], dtype=np.float64)
+                if p.ndim != 2 or p.shape[1] not in (2, 3):
+                    raise ValueError(f"overlay for {agent}: particles must be (N, 2) or (N, 3), got shape {p.shape}")
+                # A NaN particle would be a filter bug; skip it rather than fail the picture.
+                checked["particles"] = p[np.all(np.isfinite(p[:, :2]), axis=1), :2]
+            if layers.get("pose") is not None:
+                q = np.asarray(layers["pose"], dtype=np.float64).reshape(-1)
+                if q.shape != (3,) or not np.all(np.isfinite(q)):
+                    raise ValueError(f"overlay for {agent}: pose must be three finite numbers, got {layers['pose']!r}")
+                checked["pose"] = q
+            out[agent] = checked
+        return out
+
+    def _draw_particles(self, surf: Any, truth: Truth, active: np.ndarray,
+                        beliefs: dict[str, dict[str, np.ndarray]]) -> None:
+        pg = self._pg
+        r = max(1, round(0.012 * self.scale))
+        sw, sh = surf.get_size()
+        for agent, layers in beliefs.items():
+            p = layers.get("particles")
+            if p is None or not active[truth.agents.index(agent)] or not len(p):
+                continue
+            px = self._field_px(p)
+            inside = (px[:, 0] >= 0) & (px[:, 0] < sw) & (px[:, 1] >= 0) & (px[:, 1] < sh)
+            for x, y in px[inside]:
+                pg.draw.circle(surf, PARTICLE_RGB, (int(x), int(y)), r)
+
+    def _draw_ghosts(self, surf: Any, truth: Truth, poses: np.ndarray, active: np.ndarray,
+                     beliefs: dict[str, dict[str, np.ndarray]]) -> None:
+        pg, s = self._pg, self.scale
+        for agent, layers in beliefs.items():
+            i = truth.agents.index(agent)
+            est = layers.get("pose")
+            if est is None or not active[i]:
+                continue
+            rgb = _lighten(TEAM_RGB.get(agent_team(agent), UNKNOWN_TEAM_RGB), 0.55)
+            pg.draw.line(surf, ESTIMATE_LINK_RGB, self._field_px(poses[i, :2]).tolist(),
+                         self._field_px(est[:2]).tolist(), 1)
+            outline = self._field_px(to_field_frame(est, self._body_outline))
+            pg.draw.polygon(surf, rgb, outline.tolist(), 2)
+            centre = self._field_px(est[:2])
+            c, sn = math.cos(est[2]), math.sin(est[2])
+            nose = centre + np.array([c, -sn]) * (0.5 * self.robot.body_length * s + 3)
+            pg.draw.line(surf, rgb, centre.tolist(), nose.tolist(), 2)
 
     def _draw_robot_body(self, surf: Any, agent: str, pose: np.ndarray, rgb: RGB, holder: bool,
                          offset: tuple[float, float] = (0.0, 0.0)) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
@@ -19,7 +20,7 @@ from cmdash_team.field import FIELD, N_COLOURS, Colour
 from cmdash_team.robot import ERS7
 from cmdash_team.vision.percepts import TEAM_BLUE, Percepts
 from envs.soccer.recording import GifRecorder, write_gif
-from envs.soccer.render import COLOUR_RGB, TEAM_RGB, Renderer, format_clock, panel_to_rgb
+from envs.soccer.render import COLOUR_RGB, PARTICLE_RGB, TEAM_RGB, Renderer, format_clock, panel_to_rgb
 from envs.soccer.truth import Truth
 
 AGENTS = ("red_0", "red_1", "blue_0", "blue_1")
@@ -286,3 +287,37 @@ def test_gif_recorder_streams_frames(tmp_path: Path) -> None:
         assert np.asarray(im.convert("RGB"))[0, 0].tolist() == [200, 200, 200]
     with pytest.raises(ValueError):
         GifRecorder(tmp_path / "empty.gif", fps=30).close()
+
+
+def test_particles_and_ghost_pose_overlay(renderer: Renderer) -> None:
+    truth = make_truth()
+    rng = np.random.default_rng(0)
+    # A tight cloud on a patch of plain carpet, away from every line and robot.
+    particles = np.column_stack([1.5 + 0.01 * rng.standard_normal(50), -1.2 + 0.01 * rng.standard_normal(50),
+                                 np.zeros(50)])
+    ghost = np.array([0.8, -0.6, 0.5])
+    plain = renderer.draw(truth, None, camera_range=0.0)
+    frame = renderer.draw(truth, None, camera_range=0.0,
+                          overlays={"red_1": {"particles": particles, "pose": ghost}})
+    col, row = renderer.world_to_px(1.5, -1.2)
+    assert near(window(frame, col, row, 2), PARTICLE_RGB, tol=30).sum() >= 5
+    assert not near(window(plain, col, row, 2), PARTICLE_RGB, tol=30).any()
+    # The ghost outline changes pixels around the estimated pose; far from both, nothing changes.
+    col, row = renderer.world_to_px(0.8, -0.6)
+    assert (window(frame, col, row, 14) != window(plain, col, row, 14)).any(axis=1).sum() > 20
+    col, row = renderer.world_to_px(-2.0, -1.5)
+    assert np.array_equal(window(frame, col, row, 10), window(plain, col, row, 10))
+    # The true robot is still drawn in team colour under the overlay.
+    col, row = renderer.world_to_px(-1.0, 1.0)
+    assert near(window(frame, col, row, 3), TEAM_RGB["red"], tol=40).sum() > 10
+    # A penalized robot gets no overlay; malformed overlays are refused.
+    benched = renderer.draw(make_truth(penalized={"red_1": 12.0}), None, camera_range=0.0,
+                            overlays={"red_1": {"particles": particles, "pose": ghost}})
+    col, row = renderer.world_to_px(1.5, -1.2)
+    assert not near(window(benched, col, row, 2), PARTICLE_RGB, tol=30).any()
+    with pytest.raises(ValueError, match="unknown agent"):
+        renderer.draw(truth, overlays={"nobody": {"pose": ghost}})
+    with pytest.raises(ValueError, match="particles"):
+        renderer.draw(truth, overlays={"red_1": {"particles": np.zeros((4, 5))}})
+    with pytest.raises(ValueError, match="pose"):
+        renderer.draw(truth, overlays={"red_1": {"pose": (0.0, math.nan, 0.0)}})
