@@ -745,7 +745,8 @@ def benchmark(repeats: int = 50, n_robots: int = 8, seed: int = 0,
 def evaluate_robot_detection(n_scenes: int = 200, seed: int = 0, *, use_grid: bool = True,
                              bands: tuple[float, ...] = (0.0, 0.5, 1.0, 1.5, 2.0, math.inf),
                              config: ImagingConfig | None = None, noise_rate: float | None = None,
-                             max_bearing_error: float = 0.15, max_relative_error: float = 0.35) -> dict:
+                             max_bearing_error: float = 0.15, max_relative_error: float = 0.35,
+                             wobble: float = 0.0) -> dict:
     """Precision, recall, distance error and team accuracy of the pixel robot detector.
 
     Random scenes of eight robots (four per team) and a ball; every camera's image is rendered
@@ -764,6 +765,8 @@ def evaluate_robot_detection(n_scenes: int = 200, seed: int = 0, *, use_grid: bo
         config: Imaging config. noise_rate: Overrides ``config.noise_rate``.
         max_bearing_error: Matching gate on bearing (rad).
         max_relative_error: Matching gate on distance, as a share of the true distance.
+        wobble: Standard deviation of a random camera roll and pitch per robot (rad), as the walk
+            causes; the detector is told the values, as the robot's body sensors would.
 
     Returns:
         ``{"bands": [...], "team_accuracy": {"red": a, "blue": b}, "false_positives": k,
@@ -819,10 +822,15 @@ def evaluate_robot_detection(n_scenes: int = 200, seed: int = 0, *, use_grid: bo
         teams = np.array([0, 0, 0, 0, 1, 1, 1, 1])
         pans = rng.uniform(-0.8, 0.8, n)
         ball = rng.uniform([-2.5, -1.6], [2.5, 1.6])
-        scene = imager.scene(poses, teams, pans, np.ones(n, bool), ball)
+        rolls = wobble * rng.standard_normal(n) if wobble > 0 else np.zeros(n)
+        pitches = wobble * rng.standard_normal(n) if wobble > 0 else np.zeros(n)
+        scene = imager.scene(poses, teams, pans, np.ones(n, bool), ball, rolls=rolls, pitches=pitches)
         frames = imager.render_grids(scene, noise_rng) if use_grid else imager.render_images(scene, noise_rng)
         for i in range(n):
-            p = det.detect_grid(frames[i], pans[i]) if use_grid else det.detect(frames[i], pans[i])
+            if use_grid:
+                p = det.detect_grid(frames[i], pans[i], roll=rolls[i], pitch=pitches[i])
+            else:
+                p = det.detect(frames[i], pans[i], roll=rolls[i], pitch=pitches[i])
             # Truth in the robot frame of camera i.
             rel = poses[:, :2] - poses[i, :2]
             c, s_ = math.cos(poses[i, 2]), math.sin(poses[i, 2])
