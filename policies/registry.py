@@ -5,12 +5,14 @@ from __future__ import annotations
 from typing import Callable
 
 from policies.base import Policy
+from policies.cmdash import CMDASH_POLICIES
 from policies.scripted import ChaserPolicy, RandomPolicy, StillPolicy
 
 _REGISTRY: dict[str, Callable[..., Policy]] = {
     "still": StillPolicy,
     "random": RandomPolicy,
     "chaser": ChaserPolicy,
+    **CMDASH_POLICIES,
 }
 
 

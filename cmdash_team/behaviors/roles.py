@@ -1,0 +1,233 @@
+"""Roles for a team: goalie, attacker, supporter, defender; who takes which, and where they stand.
+
+Robot 0 is the goalie (the naming contract). Among the field players, the attacker is the one with
+the least estimated time to the ball: walking distance at the fast-walk speed, plus the turn to
+face the ball, plus penalties for standing on the wrong side of the ball and for poor localization.
+Each robot computes this for itself from its own belief and for each teammate from that teammate's
+last report (its pose, confidence and own ball estimate; the report's age is added, since the
+teammate has moved since). Ties go to the lower index, so robots that share the same information
+agree on exactly one attacker. The current attacker (itself, or a teammate announcing the role)
+gets a small bonus so the role does not flicker between two robots at similar distances.
+
+Messages get lost, so the assignment degrades instead of failing: a teammate not heard from for
+``teammate_max_age`` is assumed at its kick-off spot with a penalty (so a silent defender does not
+make everybody an attacker), and a teammate model that the robot's own camera sees, not explained by
+any report, competes too (so a silent teammate at the ball still keeps the others off it). The
+remaining field players split the supporter and defender roles by least total distance to the
+role spots.
+"""
+
+from __future__ import annotations
+
+import math
+from itertools import permutations
+
+from cmdash_team.behaviors.areas import OwnArea
+from cmdash_team.behaviors.config import RoleConfig
+from cmdash_team.behaviors.engine import Frame, clip, wrap
+from cmdash_team.field import FieldSpec
+from cmdash_team.formation import DEFENDING
+from cmdash_team.messaging import Role
+from cmdash_team.robot import RobotSpec
+
+#: Tie-break index of a teammate seen by the camera but not identified: it loses ties.
+UNIDENTIFIED = 1_000
+
+
+def teammate_id(slot: int, own_index: int) -> int:
+    """The team index of the teammate in belief slot ``slot`` (slots skip the robot itself)."""
+    return slot if slot < own_index else slot + 1
+
+
+_OTHERS = (Role.SUPPORTER, Role.DEFENDER, Role.DEFENDER)
+
+
+def other_roles(count: int) -> tuple[Role, ...]:
+    """The roles of the ``count`` field players that are not the attacker (a lone one defends)."""
+    return (Role.DEFENDER,) if count == 1 else _OTHERS[:count]
+
+
+class RoleSpots:
+    """Where each role stands for a given ball (team frame, m).
+
+    Args:
+        config: Role constants.
+        field: Field map.
+        area: The own penalty area (field players' spots stay out of it, the goalie's in it).
+    """
+
+    def __init__(self, config: RoleConfig, field: FieldSpec, area: OwnArea) -> None:
+        self.config = config
+        self.field = field
+        self.area = area
+        self.supporter_side = 1.0
+
+    def goalie(self, ball: tuple[float, float] | None) -> tuple[float, float]:
+        """On the line from the goal centre to the ball, ``goalie_radius`` out, inside the area."""
+        gx = -self.field.half_length
+        if ball is None:
+            return self.area.goalie_target(gx + self.config.goalie_radius, 0.0)
+        dx, dy = ball[0] - gx, ball[1]
+        d = math.hypot(dx, dy) or 1.0
+        r = self.config.goalie_radius
+        return self.area.goalie_target(gx + r * max(dx, 0.0) / d, r * dy / d)
+
+    def defender(self, ball: tuple[float, float] | None, k: int = 0) -> tuple[float, float]:
+        """Between the ball and the own goal, farther out the farther the ball is."""
+        c = self.config
+        gx = -self.field.half_length
+        bx, by = ball if ball is not None else (0.0, 0.0)
+        dx, dy = bx - gx, by
+        d = math.hypot(dx, dy) or 1.0
+        reach = clip(d * c.defender_fraction, c.defender_distance, d)
+        x = clip(gx + reach * dx / d, *c.defender_x_range)
+        y = clip(dy * (x - gx) / max(dx, 1e-3), -c.defender_y_limit, c.defender_y_limit)
+        if k:
+            y += c.second_defender_offset if y <= 0.0 else -c.second_defender_offset
+        return self.area.field_target(x, y)
+
+    def supporter(self, ball: tuple[float, float] | None, k: int = 0) -> tuple[float, float]:
+        """Behind the ball and to the side of it, on the field's other half (hysteresis on the side)."""
+        c = self.config
+        bx, by = ball if ball is not None else (0.0, 0.0)
+        if by > c.supporter_switch:
+            self.supporter_side = -1.0
+        elif by < -c.supporter_switch:
+            self.supporter_side = 1.0
+        side = self.supporter_side if k == 0 else -self.supporter_side
+        limit = self.field.half_width - c.side_line_inset
+        x = clip(bx - c.supporter_back, *c.supporter_x_range)
+        y = clip(by + side * c.supporter_side, -limit, limit)
+        return self.area.field_target(x, y)
+
+    def spot(self, role: Role, ball: tuple[float, float] | None, k: int = 0) -> tuple[float, float]:
+        """The spot of ``role`` (the attacker's is the ball)."""
+        if role == Role.GOALIE:
+            return self.goalie(ball)
+        if role == Role.DEFENDER:
+            return self.defender(ball, k)
+        if role == Role.SUPPORTER:
+            return self.supporter(ball, k)
+        return ball if ball is not None else (0.0, 0.0)
+
+
+class RoleAssigner:
+    """One robot's view of who plays which role.
+
+    Args:
+        config: Role constants.
+        robot: Walk limits (for time estimates).
+        field: Field map.
+        index: The robot's index in its team (0 is the goalie).
+        team_size: Robots per team.
+
+    Attributes:
+        role: The role chosen in the last :meth:`assign`.
+        etas: The last time-to-ball estimates, ``{team index: seconds}`` (``UNIDENTIFIED`` and up
+            for unidentified teammates seen by the camera).
+    """
+
+    def __init__(self, config: RoleConfig, robot: RobotSpec, field: FieldSpec, index: int, team_size: int) -> None:
+        self.config = config
+        self.robot = robot
+        self.field = field
+        self.index = index
+        self.team_size = team_size
+        self.role = self._static_role()
+        self.etas: dict[int, float] = {}
+        self._home = {i: (float(DEFENDING[i][0]), float(DEFENDING[i][1])) for i in range(min(team_size, len(DEFENDING)))}
+
+    def reset(self) -> None:
+        """Back to the role by index."""
+        self.role = self._static_role()
+        self.etas = {}
+
+    def _static_role(self) -> Role:
+        if self.team_size == 1:
+            return Role.ATTACKER
+        if self.index == 0:
+            return Role.GOALIE
+        if self.index == 1:
+            return Role.ATTACKER
+        return other_roles(self.team_size - 2)[self.index - 2]
+
+    def eta(self, x: float, y: float, theta: float | None, confidence: float, bx: float, by: float) -> float:
+        """Estimated time for a robot at ``(x, y, theta)`` to reach the ball at ``(bx, by)`` (s)."""
+        c, r = self.config, self.robot
+        dx, dy = bx - x, by - y
+        t = math.hypot(dx, dy) / r.max_forward
+        if theta is not None:
+            t += abs(wrap(math.atan2(dy, dx) - theta)) / r.max_turn
+        if x > bx:
+            t += c.behind_penalty
+        return t + (1.0 - clip(confidence, 0.0, 1.0)) * c.confidence_penalty
+
+    def assign(self, f: Frame, spots: RoleSpots) -> Role:
+        """Choose this frame's role from the belief (and teammates' reports in it)."""
+        if self.team_size == 1:
+            self.role = Role.ATTACKER
+            return self.role
+        if self.index == 0:
+            self.role = Role.GOALIE
+            return self.role
+        c = self.config
+        ball = (f.bx, f.by) if f.ball_valid else None
+        # (eta, index, x, y) of every field player that may take a role.
+        players: list[tuple[float, int, float, float]] = []
+        mine = self.eta(f.x, f.y, f.theta, f.confidence, f.bx, f.by) if ball else c.unknown_time
+        if self.role == Role.ATTACKER:
+            mine -= c.attacker_bonus
+        players.append((mine, self.index, f.x, f.y))
+        heard: dict[int, tuple[float, float]] = {}
+        for t in f.teammates:
+            tid = teammate_id(t.index, self.index)
+            if tid == 0 or t.age > c.teammate_max_age:
+                continue
+            tx, ty, tth = t.pose.tolist()
+            heard[tid] = (tx, ty)
+            if t.ball is not None:
+                tbx, tby = t.ball.tolist()
+                e = self.eta(tx, ty, tth, t.confidence, tbx, tby)
+            elif ball is not None:
+                e = self.eta(tx, ty, tth, t.confidence, f.bx, f.by) + c.no_ball_penalty
+            else:
+                e = c.unknown_time
+            e += t.age
+            if t.role == Role.ATTACKER:
+                e -= c.attacker_bonus
+            players.append((e, tid, tx, ty))
+        for tid in range(1, self.team_size):
+            if tid == self.index or tid in heard:
+                continue
+            hx, hy = self._home.get(tid, (0.0, 0.0))
+            e = self.eta(hx, hy, None, 1.0, f.bx, f.by) + c.unheard_penalty if ball else c.unknown_time
+            players.append((e, tid, hx, hy))
+        # Teammates the camera sees that no report explains: silent teammates, wherever they are.
+        r2 = c.seen_teammate_radius ** 2
+        for k, (mx, my) in enumerate(f.mates_seen):
+            if any((mx - hx) ** 2 + (my - hy) ** 2 < r2 for hx, hy in heard.values()):
+                continue
+            if ball is not None:
+                players.append((self.eta(mx, my, None, 1.0, f.bx, f.by), UNIDENTIFIED + k, mx, my))
+        self.etas = {p[1]: p[0] for p in players}
+        attacker = min(players, key=lambda p: (p[0], p[1]))
+        if attacker[1] == self.index:
+            self.role = Role.ATTACKER
+            return self.role
+        # The others split the remaining roles by least total walking distance to their spots.
+        rest = [p for p in players if p[1] != attacker[1] and p[1] < UNIDENTIFIED]
+        rest.sort(key=lambda p: p[1])
+        rest = rest[: self.team_size - 2]
+        roles = other_roles(len(rest))
+        targets = [spots.spot(role, ball, roles[:k].count(role)) for k, role in enumerate(roles)]
+        best, best_cost = None, math.inf
+        for perm in permutations(range(len(rest))):
+            cost = sum(math.hypot(rest[i][2] - targets[j][0], rest[i][3] - targets[j][1]) for j, i in enumerate(perm))
+            if cost < best_cost - 1e-9:
+                best, best_cost = perm, cost
+        for j, i in enumerate(best or ()):
+            if rest[i][1] == self.index:
+                self.role = roles[j]
+                return self.role
+        self.role = roles[-1] if roles else Role.DEFENDER
+        return self.role
