@@ -1,0 +1,241 @@
+"""Where tournament matches run: in this process, in a pool of worker processes, or on Ray.
+
+A match is described by a :class:`MatchTask`, a small frozen dataclass of plain values, so it
+pickles under every multiprocessing start method (spawn and forkserver included) and ships to Ray
+workers unchanged. :func:`run_task` plays it and returns a JSON-friendly record; it never raises
+for a failure inside the match (a crashing policy, a bad action), it reports the error in the
+record, so one bad match cannot stop a tournament.
+
+Every runner yields records as matches finish, in completion order; the tournament sorts them,
+so the order never changes a table. Results do not depend on the runner: a match is a pure
+function of its task (seeds included), which is what makes the process and Ray backends agree.
+
+Ray on a cluster: install this project (``pip install 'cmdash-team[ray]'``, the same version) on
+every node, start the cluster (``ray start --head`` on one node, ``ray start --address HEAD:6379``
+on the others), then run ``cmdash-team tournament ... --backend ray --address HEAD:6379`` (or
+``--address auto`` on a node of the cluster). Without ``--address`` a local Ray is started with
+``--workers`` CPUs and stopped at the end.
+"""
+
+from __future__ import annotations
+
+import importlib
+import multiprocessing
+import time
+import traceback
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from typing import Any, Iterator, Sequence
+
+BACKENDS = ("process", "ray")
+
+
+@dataclass(frozen=True)
+class MatchTask:
+    """One tournament match.
+
+    Attributes:
+        a: First policy of the pair (name, or ``+``-joined names of a mixed team).
+        b: Second policy of the pair.
+        seed: Env seed.
+        side: 0: ``a`` plays red and kicks off; 1: ``b`` plays red and kicks off (colours and
+            kick-off swapped).
+        env_kwargs: Keyword arguments of the env (JSON-friendly values).
+        imports: Modules to import first (they may register extra policies).
+        replay_path: Write a replay of the match here, if given.
+    """
+
+    a: str
+    b: str
+    seed: int
+    side: int
+    env_kwargs: tuple[tuple[str, Any], ...] = ()
+    imports: tuple[str, ...] = ()
+    replay_path: str | None = None
+
+    @property
+    def key(self) -> str:
+        """Identity of the match within a tournament (pair, seed, side)."""
+        return match_key(self.a, self.b, self.seed, self.side)
+
+    @property
+    def red(self) -> str:
+        return self.a if self.side == 0 else self.b
+
+    @property
+    def blue(self) -> str:
+        return self.b if self.side == 0 else self.a
+
+
+def match_key(a: str, b: str, seed: int, side: int) -> str:
+    """The resume key of a match."""
+    return f"{a}|{b}|{seed}|{side}"
+
+
+def team_spec(label: str) -> str | list[str]:
+    """A policy label as a team spec: ``"a+b+c+d"`` is a mixed team, one name per robot."""
+    return label.split("+") if "+" in label else label
+
+
+def import_modules(modules: Sequence[str]) -> None:
+    """Import ``modules`` (idempotent: Python caches modules)."""
+    for m in modules:
+        importlib.import_module(m)
+
+
+def run_task(task: MatchTask) -> dict[str, Any]:
+    """Play one match; return its record (errors are reported in the record, not raised)."""
+    from policies.arena.match import play_match
+
+    t0 = time.perf_counter()
+    base = {"key": task.key, "a": task.a, "b": task.b, "seed": task.seed, "side": task.side,
+            "red": task.red, "blue": task.blue, "kickoff": "red"}
+    try:
+        import_modules(task.imports)
+        res = play_match(team_spec(task.red), team_spec(task.blue), seed=task.seed, kickoff="red",
+                         record=task.replay_path, **dict(task.env_kwargs))
+    except Exception as exc:  # a crashing policy or bad action must not stop the tournament
+        tb = traceback.format_exc(limit=-4)
+        return {**base, "error": f"{type(exc).__name__}: {exc}", "traceback": tb,
+                "wall_time": round(time.perf_counter() - t0, 3)}
+    goals_red, goals_blue = res.score["red"], res.score["blue"]
+    goals = {"a": goals_red if task.side == 0 else goals_blue, "b": goals_blue if task.side == 0 else goals_red}
+    return {**base, "error": None, "score": res.score, "goals_a": goals["a"], "goals_b": goals["b"],
+            "winner": res.winner, "wall_time": res.wall_time, "result": res.to_dict(events=False)}
+
+
+def _init_worker(imports: tuple[str, ...]) -> None:
+    import_modules(imports)
+
+
+class Runner:
+    """Runs tasks and yields their records as they finish."""
+
+    def run(self, tasks: Sequence[MatchTask]) -> Iterator[dict[str, Any]]:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Release workers."""
+
+
+class InlineRunner(Runner):
+    """Plays matches one after another in this process (``workers=1``: no start-up cost)."""
+
+    def run(self, tasks: Sequence[MatchTask]) -> Iterator[dict[str, Any]]:
+        for t in tasks:
+            yield run_task(t)
+
+
+@dataclass
+class ProcessRunner(Runner):
+    """A pool of worker processes.
+
+    Attributes:
+        workers: Number of processes.
+        start_method: ``"spawn"`` (default: safe with threads and on every platform) or
+            ``"forkserver"``; ``"fork"`` also works where available.
+        imports: Modules each worker imports at start (policy registrations).
+    """
+
+    workers: int
+    start_method: str = "spawn"
+    imports: tuple[str, ...] = ()
+    _pool: ProcessPoolExecutor | None = field(default=None, init=False, repr=False)
+
+    def run(self, tasks: Sequence[MatchTask]) -> Iterator[dict[str, Any]]:
+        ctx = multiprocessing.get_context(self.start_method)
+        self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx, initializer=_init_worker,
+                                         initargs=(tuple(self.imports),))
+        pending: dict[Future, MatchTask] = {self._pool.submit(run_task, t): t for t in tasks}
+        try:
+            while pending:
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    task = pending.pop(fut)
+                    exc = fut.exception()
+                    if exc is None:
+                        yield fut.result()
+                    else:
+                        # The worker died (e.g. killed, out of memory) or the task could not be sent.
+                        yield {"key": task.key, "a": task.a, "b": task.b, "seed": task.seed, "side": task.side,
+                               "red": task.red, "blue": task.blue, "kickoff": "red",
+                               "error": f"worker failed: {type(exc).__name__}: {exc}", "wall_time": 0.0}
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        if self._pool is not None:
+            # On an interrupt, matches not yet started are dropped; running ones are abandoned.
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+
+@dataclass
+class RayRunner(Runner):
+    """Matches as Ray tasks, one CPU each.
+
+    Attributes:
+        workers: CPUs of the local Ray started when ``address`` is None (ignored on a cluster).
+        address: Address of a running Ray cluster (``"auto"``, ``"HOST:PORT"``), or None.
+        imports: Modules each task imports first (policy registrations).
+    """
+
+    workers: int
+    address: str | None = None
+    imports: tuple[str, ...] = ()
+    _started: bool = field(default=False, init=False, repr=False)
+
+    def run(self, tasks: Sequence[MatchTask]) -> Iterator[dict[str, Any]]:
+        ray = require_ray()
+        if not ray.is_initialized():
+            kw: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
+            if self.address is None:
+                kw["num_cpus"] = self.workers
+            else:
+                kw["address"] = self.address
+            ray.init(**kw)
+            self._started = True
+        remote = ray.remote(num_cpus=1, max_retries=0)(run_task)
+        pending = {remote.remote(t): t for t in tasks}
+        try:
+            while pending:
+                done, _ = ray.wait(list(pending), num_returns=1)
+                for ref in done:
+                    task = pending.pop(ref)
+                    try:
+                        yield ray.get(ref)
+                    except Exception as exc:  # a worker crash surfaces here, as RayTaskError/WorkerCrashedError
+                        yield {"key": task.key, "a": task.a, "b": task.b, "seed": task.seed, "side": task.side,
+                               "red": task.red, "blue": task.blue, "kickoff": "red",
+                               "error": f"ray task failed: {type(exc).__name__}: {exc}", "wall_time": 0.0}
+        finally:
+            for ref in pending:
+                ray.cancel(ref, force=True)
+            self.close()
+
+    def close(self) -> None:
+        if self._started:
+            import ray
+
+            ray.shutdown()
+            self._started = False
+
+
+def require_ray() -> Any:
+    """The ``ray`` module, or a clear error saying how to install it."""
+    try:
+        import ray
+    except ImportError:
+        raise ValueError("the ray backend needs Ray: pip install 'cmdash-team[ray]' (or pip install 'ray>=2.9')") from None
+    return ray
+
+
+def make_runner(backend: str, workers: int, address: str | None = None, imports: Sequence[str] = ()) -> Runner:
+    """The runner for ``backend`` (``"process"``: inline for one worker, a pool for more)."""
+    if backend == "process":
+        if workers == 1:
+            return InlineRunner()
+        return ProcessRunner(workers, imports=tuple(imports))
+    if backend == "ray":
+        return RayRunner(workers, address, tuple(imports))
+    raise ValueError(f"unknown backend {backend!r}; expected one of {BACKENDS}")
