@@ -162,6 +162,11 @@ class RobotScan:
     rejected: list[tuple[int, int, str]]
 
 
+# The compiled scans below compare with literal class codes, because numba cannot read the
+# IntEnum: 1 = Colour.GREEN, 2 = Colour.WHITE, 3 = Colour.ORANGE.
+assert (int(Colour.GREEN), int(Colour.WHITE), int(Colour.ORANGE)) == (1, 2, 3)
+
+
 @njit(cache=True)
 def _field_horizon(img, run):  # pragma: no cover - compiled
     """Highest row where a run of ``run`` green samples starts in any column (-1: none)."""
