@@ -6,8 +6,9 @@ face the ball, plus penalties for standing on the wrong side of the ball and for
 Each robot computes this for itself from its own belief and for each teammate from that teammate's
 last report (its pose, confidence and own ball estimate; the report's age is added, since the
 teammate has moved since). Ties go to the lower index, so robots that share the same information
-agree on exactly one attacker. The current attacker (itself, or a teammate announcing the role)
-gets a small bonus so the role does not flicker between two robots at similar distances.
+agree on exactly one attacker. The robot found to be the attacker in the previous frame gets a small
+bonus, so the role does not flicker between two robots at similar distances; the bonus follows the
+previous result rather than the robot's own role, so robots sharing information still agree.
 
 Messages get lost, so the assignment degrades instead of failing: a teammate not heard from for
 ``teammate_max_age`` is assumed at its kick-off spot with a penalty (so a silent defender does not
@@ -135,12 +136,14 @@ class RoleAssigner:
         self.team_size = team_size
         self.role = self._static_role()
         self.etas: dict[int, float] = {}
+        self.last_attacker: int | None = None
         self._home = {i: (float(DEFENDING[i][0]), float(DEFENDING[i][1])) for i in range(min(team_size, len(DEFENDING)))}
 
     def reset(self) -> None:
         """Back to the role by index."""
         self.role = self._static_role()
         self.etas = {}
+        self.last_attacker = None
 
     def _static_role(self) -> Role:
         if self.team_size == 1:
@@ -175,8 +178,6 @@ class RoleAssigner:
         # (eta, index, x, y) of every field player that may take a role.
         players: list[tuple[float, int, float, float]] = []
         mine = self.eta(f.x, f.y, f.theta, f.confidence, f.bx, f.by) if ball else c.unknown_time
-        if self.role == Role.ATTACKER:
-            mine -= c.attacker_bonus
         players.append((mine, self.index, f.x, f.y))
         heard: dict[int, tuple[float, float]] = {}
         for t in f.teammates:
@@ -193,8 +194,6 @@ class RoleAssigner:
             else:
                 e = c.unknown_time
             e += t.age
-            if t.role == Role.ATTACKER:
-                e -= c.attacker_bonus
             players.append((e, tid, tx, ty))
         for tid in range(1, self.team_size):
             if tid == self.index or tid in heard:
@@ -209,8 +208,14 @@ class RoleAssigner:
                 continue
             if ball is not None:
                 players.append((self.eta(mx, my, None, 1.0, f.bx, f.by), UNIDENTIFIED + k, mx, my))
+        # Hysteresis: the bonus goes to whoever this robot found to be the attacker last frame, not to
+        # itself, so robots with the same information give it to the same robot and still agree.
+        last = self.last_attacker
+        if last is not None:
+            players = [(p[0] - c.attacker_bonus, *p[1:]) if p[1] == last else p for p in players]
         self.etas = {p[1]: p[0] for p in players}
         attacker = min(players, key=lambda p: (p[0], p[1]))
+        self.last_attacker = attacker[1]
         if attacker[1] == self.index:
             self.role = Role.ATTACKER
             return self.role
