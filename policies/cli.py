@@ -60,7 +60,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 def _cmd_localization_report(args: argparse.Namespace) -> int:
     from policies.reports.localization import LocalizationReportConfig, run_localization_report
 
-    cfg = LocalizationReportConfig(seeds=args.seeds, half_duration=args.half_duration, halves=args.halves)
+    cfg = LocalizationReportConfig(seeds=args.seeds, half_duration=args.half_duration, halves=args.halves,
+                                   policy=args.policy)
     report = run_localization_report(cfg, args.out)
     print((Path(args.out) / "localization.md").read_text())
     print(f"wrote {args.out}/localization.json, .md, .png in {report['wall_time_s']:.0f} s")
@@ -71,7 +72,7 @@ def _cmd_world_model_report(args: argparse.Namespace) -> int:
     from policies.reports.world_model import WorldModelReportConfig, run_world_model_report
 
     cfg = WorldModelReportConfig(seeds=args.seeds, half_duration=args.half_duration, halves=args.halves,
-                                 fig4_seeds=args.fig4_seeds)
+                                 fig4_seeds=args.fig4_seeds, policy=args.policy)
     report = run_world_model_report(cfg, args.out)
     print((Path(args.out) / "world_model.md").read_text())
     print(f"wrote {args.out}/world_model.json, .md, .png in {report['wall_time_s']:.0f} s")
@@ -117,12 +118,14 @@ def build_parser() -> argparse.ArgumentParser:
          _cmd_world_model_report),
     ):
         r = sub.add_parser(cmd, help=f"{what}, over scripted games (JSON, Markdown, PNG)")
-        r.add_argument("--seeds", type=_positive_int, default=3, help="games (seeds 0..N-1) per variant (default 3)")
-        r.add_argument("--half-duration", type=_positive_float, default=60.0, help="seconds per half (default 60)")
+        r.add_argument("--seeds", type=_positive_int, default=4, help="games (seeds 0..N-1) per variant (default 4)")
+        r.add_argument("--half-duration", type=_positive_float, default=90.0, help="seconds per half (default 90)")
         r.add_argument("--halves", type=_positive_int, default=2, help="halves per game (default 2)")
         if cmd == "world-model-report":
             r.add_argument("--fig4-seeds", type=_positive_int, default=20,
                            help="runs of the Figure 4 scene for its error distribution (default 20)")
+        r.add_argument("--policy", choices=names(), default=None,
+                       help="scripted policy of both teams (default: cmdash if registered, else chaser)")
         r.add_argument("--out", required=True, help="output directory")
         r.set_defaults(func=func)
     return p

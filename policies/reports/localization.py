@@ -66,8 +66,8 @@ class LocalizationReportConfig:
         policy: Scripted policy of both teams; ``None`` picks ``cmdash`` if registered, else ``chaser``.
     """
 
-    seeds: int = 3
-    half_duration: float = 60.0
+    seeds: int = 4
+    half_duration: float = 90.0
     halves: int = 2
     methods: tuple[str, ...] = METHODS
     kidnap_first: float = 12.0

@@ -71,8 +71,8 @@ class WorldModelReportConfig:
         policy: Scripted policy of both teams; ``None`` picks ``cmdash`` if registered, else ``chaser``.
     """
 
-    seeds: int = 3
-    half_duration: float = 60.0
+    seeds: int = 4
+    half_duration: float = 90.0
     halves: int = 2
     match_radius: float = 0.3
     moving_speed: float = 0.1
