@@ -22,11 +22,15 @@ def names() -> list[str]:
 
 
 def make(name: str, **kwargs) -> Policy:
-    """A new policy instance by registry name.
+    """A new policy instance by registry name, or ``"sb3:PATH"`` for a saved model.
 
     Raises:
         ValueError: for an unknown name (the message lists the known ones).
     """
+    if isinstance(name, str) and name.startswith("sb3:"):
+        from policies.learned import make_sb3  # lazy: needs the train extra
+
+        return make_sb3(name, **kwargs)
     if not isinstance(name, str) or name not in _REGISTRY:
         raise ValueError(f"unknown policy {name!r}; known policies: {', '.join(names())}")
     return _REGISTRY[name](**kwargs)
