@@ -79,6 +79,52 @@ def _cmd_world_model_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_tournament(args: argparse.Namespace) -> int:
+    from policies.arena.tournament import TournamentError, format_table, tournament
+
+    policies = [x.strip() for x in args.policies.split(",") if x.strip()]
+    try:
+        res = tournament(policies, args.seeds, args.out, workers=args.workers, backend=args.backend,
+                         address=args.address, imports=args.imports, replays=args.replays,
+                         bootstrap=args.bootstrap, half_duration_s=args.half_duration, halves=args.halves,
+                         team_size=args.team_size)
+    except TournamentError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(format_table(res))
+    if res.errors:
+        print(f"{len(res.errors)} match(es) failed; see {res.paths['table.md']} (a rerun retries them)")
+    if res.played_now:
+        print(f"{res.played_now} matches in {res.wall_time:.1f} s ({res.matches_per_hour:.0f} matches/hour); "
+              f"{res.skipped} reused")
+    print(f"wrote {args.out}/table.md, table.csv, winrate.csv, ratings.png, winrate.png, matches.jsonl")
+    return 1 if res.errors else 0
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from policies.arena.replay import Replay, ReplayError, render_replay, resimulate
+
+    try:
+        rep = Replay.load(args.file, trust_pickle=args.trust)
+        if args.gif:
+            outcome = render_replay(rep, args.gif, robot=args.robot, fps=args.gif_fps, scale=args.gif_scale,
+                                    camera=not args.no_camera)
+        else:
+            if args.robot:
+                print("note: --robot only changes the rendering; pass --gif OUT to draw it", file=sys.stderr)
+            outcome = resimulate(rep)
+    except ReplayError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    t = outcome.truth
+    print(f"replayed {outcome.steps} steps of {rep.meta.get('red', '?')} (red) vs {rep.meta.get('blue', '?')} (blue), "
+          f"seed {rep.seed}: {t.score['red']} - {t.score['blue']}; final state matches the recording "
+          f"(sha256 {outcome.final_hash[:16]})")
+    if args.gif:
+        print(f"wrote {args.gif}")
+    return 0
+
+
 def _positive_int(text: str) -> int:
     try:
         v = int(text)
@@ -128,6 +174,36 @@ def build_parser() -> argparse.ArgumentParser:
                        help="scripted policy of both teams (default: cmdash if registered, else chaser)")
         r.add_argument("--out", required=True, help="output directory")
         r.set_defaults(func=func)
+
+    t = sub.add_parser("tournament", help="round-robin between policies: every pair, every seed, both sides; "
+                                          "table, ratings with 95 % intervals, plots")
+    t.add_argument("--policies", required=True,
+                   help=f"comma-separated policy names ({', '.join(names())}); a+b+c+d is a mixed team")
+    t.add_argument("--seeds", type=_positive_int, default=4, help="seeds 0..N-1 per pair and side (default 4)")
+    t.add_argument("--half-duration", type=_positive_float, default=120.0, help="seconds per half (default 120)")
+    t.add_argument("--halves", type=_positive_int, default=2, help="number of halves (default 2)")
+    t.add_argument("--team-size", type=_team_size, default=4, help="robots per team, 1..5 (default 4)")
+    t.add_argument("--workers", type=_positive_int, default=1, help="matches at a time (default 1)")
+    t.add_argument("--backend", choices=("process", "ray"), default="process",
+                   help="process: local worker processes; ray: Ray tasks (pip install 'cmdash-team[ray]')")
+    t.add_argument("--address", default=None, help="Ray cluster address (HOST:PORT or auto); default starts a local Ray")
+    t.add_argument("--import", dest="imports", action="append", default=[], metavar="MODULE",
+                   help="import MODULE in every worker first (to register extra policies); repeatable")
+    t.add_argument("--replays", action="store_true", help="also record every match as a replay under OUT/replays")
+    t.add_argument("--bootstrap", type=int, default=1000, help="bootstrap replicates of the rating intervals (default 1000)")
+    t.add_argument("--out", required=True, help="output directory (reuse it to resume a stopped tournament)")
+    t.set_defaults(func=_cmd_tournament)
+
+    rp = sub.add_parser("replay", help="re-simulate a recorded match bit-exactly and render it")
+    rp.add_argument("file", help="replay file (.npz) written by a match or tournament with replays on")
+    rp.add_argument("--gif", default=None, metavar="OUT", help="write an animated GIF of the match")
+    rp.add_argument("--robot", default=None, help="highlight this robot (e.g. red_2): its percepts, camera image, beliefs")
+    rp.add_argument("--gif-fps", type=_positive_float, default=10.0, help="GIF frames per second (default 10)")
+    rp.add_argument("--gif-scale", type=_positive_float, default=50.0, help="GIF pixels per metre (default 50)")
+    rp.add_argument("--no-camera", action="store_true", help="leave out the camera-image panel (faster)")
+    rp.add_argument("--trust", action="store_true",
+                    help="allow loading pickled env configs stored in the file (only for files you trust)")
+    rp.set_defaults(func=_cmd_replay)
     return p
 
 
