@@ -18,8 +18,9 @@ statistics and formatting helpers.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -32,10 +33,11 @@ from policies.registry import make, names
 __all__ = [
     "DetectionsAdapter",
     "GameFrame",
+    "fmt",
+    "json_number",
     "play_scripted_game",
     "quantiles",
     "scripted_policy_name",
-    "fmt",
 ]
 
 

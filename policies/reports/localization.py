@@ -235,7 +235,7 @@ def recoveries(rec: GameRecord, cfg: LocalizationReportConfig) -> tuple[list[dic
         mask of the frames spent recovering (excluded from the normal-play statistics).
     """
     T = len(rec.time)
-    hold, window = cfg.hold_frames, int(round(cfg.recovery_window * FPS))
+    hold, window = cfg.hold_frames, round(cfg.recovery_window * FPS)
     mask = np.zeros(rec.pos_error.shape, dtype=bool)
     events = []
     for kind, i, row in rec.disturbances:
@@ -352,16 +352,16 @@ def markdown(report: dict[str, Any]) -> str:
     lines = [
         "### Localization report",
         "",
-        f"{c['seeds']} scripted games ({c['policy']} vs {c['policy']}, 8 robots in belief mode, "
+        (f"{c['seeds']} scripted games ({c['policy']} vs {c['policy']}, 8 robots in belief mode, "
         f"{c['halves']} x {c['half_duration']:g} s), the same games for every method "
         f"(identical true trajectories: {'yes' if report['identical_games_across_methods'] else 'NO'}). "
         f"Normal play excludes penalized robots and recovery periods. Recovery: seconds until the "
         f"position error stays under {c['recovery_tol']} m for {c['hold_frames']} frames; failure = "
         f"not within {c['recovery_window']:g} s. Kidnaps: a field player moved {c['kidnap_distance']} m "
-        f"by `env.unwrapped.place` every {c['kidnap_period']:g} s from t = {c['kidnap_first']:g} s.",
+        f"by `env.unwrapped.place` every {c['kidnap_period']:g} s from t = {c['kidnap_first']:g} s."),
         "",
-        "| method | pos median (m) | pos p95 (m) | heading median (deg) | heading p95 (deg) | "
-        "re-entry median (s) | re-entry p90 (s) | re-entry failed | kidnap median (s) | kidnap p90 (s) | kidnap failed |",
+        ("| method | pos median (m) | pos p95 (m) | heading median (deg) | heading p95 (deg) | "
+        "re-entry median (s) | re-entry p90 (s) | re-entry failed | kidnap median (s) | kidnap p90 (s) | kidnap failed |"),
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for m, s in report["methods"].items():
@@ -370,8 +370,8 @@ def markdown(report: dict[str, Any]) -> str:
             f"| {m} | {fmt(n['pos_median_m'])} | {fmt(n['pos_p95_m'])} | {fmt(n['heading_median_deg'], 1)} | "
             f"{fmt(n['heading_p95_deg'], 1)} | {_recovery_cell(s['reentry'])} | {_recovery_cell(s['kidnap'])} |"
         )
-    lines += ["", f"Frames of normal play per method: {next(iter(report['methods'].values()))['normal_play']['frames']}; "
-              f"wall time {report['wall_time_s']:.0f} s.", ""]
+    lines += ["", (f"Frames of normal play per method: {next(iter(report['methods'].values()))['normal_play']['frames']}; "
+              f"wall time {report['wall_time_s']:.0f} s."), ""]
     return "\n".join(lines)
 
 

@@ -281,7 +281,7 @@ def figure4_scene(cfg: WorldModelReportConfig, seed: int, camera: GeometricCamer
     env.reset(seed=seed, options={"positions": positions, "ball": (2.0, -1.0), "game_state": "playing"})
     forward = cfg.walker_speed / ERS7.max_forward
     r2 = cfg.match_radius ** 2
-    frames = int(round(cfg.fig4_duration * ERS7.frame_rate))
+    frames = round(cfg.fig4_duration * ERS7.frame_rate)
     times, walker, wvel, track, tvel, dets = [], [], [], [], [], []
     first_seen = speed_err = angle_err = models_at = None
     zero = {a: np.zeros(env.action_space(a).shape, dtype=np.float32) for a in u.possible_agents}
@@ -388,16 +388,16 @@ def markdown(report: dict[str, Any]) -> str:
     lines = ["### World-model report", ""]
     if report["variants"]:
         lines += [
-            f"{c['seeds']} scripted games ({c['policy']} vs {c['policy']}, 8 robots in belief mode, "
+            (f"{c['seeds']} scripted games ({c['policy']} vs {c['policy']}, 8 robots in belief mode, "
             f"{c['halves']} x {c['half_duration']:g} s), every frame of play, every robot on the field as observer; "
             f"the same games for both variants (identical true trajectories: "
             f"{'yes' if report['identical_games_across_variants'] else 'NO'}). A model matches a true robot "
             f"within {c['match_radius']} m; recall counts true robots inside the observer's view wedge "
-            f"(true pose, no occlusion); velocity angle only for robots faster than {c['moving_speed']} m/s.",
+            f"(true pose, no occlusion); velocity angle only for robots faster than {c['moving_speed']} m/s."),
             "",
-            "| world model | precision | precision (in view) | recall | duplicates / tracked robot | "
+            ("| world model | precision | precision (in view) | recall | duplicates / tracked robot | "
             "share with duplicates | pos error median (m) | pos error p95 (m) | vel error median (m/s) | "
-            "vel error p95 (m/s) | vel angle median (deg) | team correct |",
+            "vel error p95 (m/s) | vel angle median (deg) | team correct |"),
             "|---|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         for v, s in report["variants"].items():
@@ -411,13 +411,13 @@ def markdown(report: dict[str, Any]) -> str:
         lines.append("")
     f4 = report["figure4"]
     lines += [
-        f"Figure 4 scene: a standing robot watches another walk left to right at {c['walker_speed']} m/s, "
+        (f"Figure 4 scene: a standing robot watches another walk left to right at {c['walker_speed']} m/s, "
         f"{c['walker_ahead']} m ahead; velocity error one second after the walker is first detected "
         f"(seed 0: speed {fmt(f4['seed0']['speed_error_pct'], 1)} %, direction "
-        f"{fmt(f4['seed0']['angle_error_deg'], 1)} deg).",
+        f"{fmt(f4['seed0']['angle_error_deg'], 1)} deg)."),
         "",
-        "| camera | runs | abs speed error median (%) | p90 (%) | direction error median (deg) | p90 (deg) | "
-        "within 20 % and 15 deg |",
+        ("| camera | runs | abs speed error median (%) | p90 (%) | direction error median (deg) | p90 (deg) | "
+        "within 20 % and 15 deg |"),
         "|---|---|---|---|---|---|---|",
     ]
     for name, key in (("default (distance noise {:.0%})", "default_camera"), ("low noise ({:.0%})", "low_noise_camera")):
