@@ -278,6 +278,9 @@ class Player:
         if mem.goalie:
             fallback = mem.spots.goalie(None)
         mem.search.step(f, cmd, self.dt, fallback, avoid=self.config.avoid, field_player=not mem.goalie)
+        # A ball right under the chin is below the image, so it may be "lost" while in reach: the
+        # grab takes it if it is there and does nothing otherwise.
+        cmd.grab = True
 
     def block_goal(self, f: Frame, mem: RobotMemory, cmd: Command) -> None:
         """The goalie: stand between ball and goal inside the area; clear a ball in its reach.
