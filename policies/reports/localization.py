@@ -21,8 +21,9 @@ Measured per method, over all robots of all games:
   field player placed there would be removed as an illegal defender).
 
 Outputs: ``localization.json`` (every number, the config and the per-event records),
-``localization.md`` (the table) and ``localization.png`` (position error over time of one robot
-for each method, removals shaded and kidnaps marked).
+``localization.md`` (the table), ``localization.png`` (position error over time of one robot
+for each method, removals shaded and kidnaps marked) and ``localization_particles.png`` (the
+renderer's particle overlay: one robot half a second after a kidnap, each method side by side).
 """
 
 from __future__ import annotations
@@ -337,6 +338,7 @@ def run_localization_report(cfg: LocalizationReportConfig, out: str | Path | Non
         (out / "localization.json").write_text(json.dumps(report, indent=1))
         (out / "localization.md").write_text(markdown(report))
         plot_errors({m: records[m][0] for m in cfg.methods}, cfg, out / "localization.png")
+        render_kidnap(cfg, out / "localization_particles.png")
     return report
 
 
@@ -422,5 +424,59 @@ def plot_errors(records: dict[str, GameRecord], cfg: LocalizationReportConfig, p
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path
+
+
+def render_kidnap(cfg: LocalizationReportConfig, path: str | Path, agent: str = "red_2", seed: int = 0,
+                  after: float = 0.5, scale: float = 45.0) -> Path:
+    """Draw ``agent``'s particles and estimate ``after`` seconds after a kidnap, one frame per method.
+
+    Every robot stands still at its kick-off spot (head straight) while ``agent`` is moved by
+    ``kidnap_distance`` towards the centre line; each frame is the renderer's top-down view with
+    the belief overlay of ``agent`` (particles as dots, estimate as a ghost outline).
+    """
+    from envs import soccer_v0
+    from envs.soccer.render import Renderer
+
+    frames = []
+    renderer = None
+    try:
+        for method in cfg.methods:
+            env = soccer_v0.parallel_env(obs_mode="belief", half_duration_s=60.0, halves=1,
+                                         localization=LocalizationConfig(method=method))
+            u = env.unwrapped
+            env.reset(seed=seed, options={"game_state": "playing"})
+            zero = {a: np.zeros(env.action_space(a).shape, dtype=np.float32) for a in u.possible_agents}
+            for _ in range(15):  # settle on the known start pose first
+                env.step(zero)
+            pose = u.truth().pose(agent)
+            # Towards the centre line along x: open carpet, away from the penalty areas.
+            step = -math.copysign(cfg.kidnap_distance, pose[0]) if abs(pose[0]) > 0.2 else cfg.kidnap_distance
+            u.place(agent, (float(pose[0] + step), float(pose[1]), float(pose[2])))
+            for _ in range(round(after * FPS)):
+                env.step(zero)
+            if renderer is None:
+                renderer = Renderer(u.field, u.robot, "rgb_array", scale)
+            st = u.stack(agent)
+            frames.append(renderer.draw(u.truth(), None, camera_range=0.0,
+                                        overlays={agent: {"particles": st.particles, "pose": st.pose_estimate}}))
+    finally:
+        if renderer is not None:
+            renderer.close()
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    h, w, _ = frames[0].shape
+    fig, axes = plt.subplots(1, len(frames), figsize=(len(frames) * w / 100, h / 100 + 0.35), dpi=100)
+    for ax, method, frame in zip(np.atleast_1d(axes), cfg.methods, frames):
+        ax.imshow(frame)
+        ax.set_title(f"{method}: {agent}, {after:g} s after kidnap", fontsize=8)
+        ax.axis("off")
+    fig.tight_layout(pad=0.3)
+    path = Path(path)
+    fig.savefig(path, dpi=100)
     plt.close(fig)
     return path

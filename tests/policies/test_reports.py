@@ -57,9 +57,9 @@ def localization_report(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict,
 
 def test_localization_report_files_and_numbers(localization_report: tuple[dict, Path]) -> None:
     report, out = localization_report
-    for name in ("localization.json", "localization.md", "localization.png"):
+    for name in ("localization.json", "localization.md", "localization.png", "localization_particles.png"):
         assert (out / name).is_file()
-    assert (out / "localization.png").stat().st_size < 300_000
+        assert (out / name).stat().st_size < 300_000
     assert json.loads((out / "localization.json").read_text()) == json.loads(json.dumps(report))
     assert set(report["methods"]) == set(METHODS)
     assert report["identical_games_across_methods"]
