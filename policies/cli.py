@@ -135,6 +135,42 @@ def _positive_int(text: str) -> int:
     return v
 
 
+def _cmd_train(args: argparse.Namespace) -> int:
+    from policies.training.train import TrainConfig, parse_rewards, train
+
+    try:
+        cfg = TrainConfig(algo=args.algo, obs_mode=args.obs, action_mode=args.action, comm_dim=args.comm_dim,
+                          opponent=args.opponent, timesteps=args.timesteps, seed=args.seed, out=args.out,
+                          half_duration_s=args.half_duration, n_envs=args.n_envs, workers=args.workers,
+                          eval_every=args.eval_every, eval_opponents=tuple(args.eval_opponents.split(",")),
+                          eval_seeds=tuple(range(1000, 1000 + args.eval_matches)),
+                          self_play_every=args.self_play_every, rewards=parse_rewards(args.reward),
+                          verbose=int(args.verbose))
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    res = train(cfg)
+    print(f"trained {res.timesteps} timesteps in {res.train_time:.1f} s ({res.env_steps_per_second:.0f} env steps/s, "
+          f"learning included); model: sb3:{res.model}")
+    for e in res.last_eval:
+        print(f"vs {e['opponent']}: win rate {e['win_rate']:.2f}, goal difference {e['goal_diff']:+.2f} "
+              f"over {e['matches']} matches")
+    return 0
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from policies.training.compare import load_config, run_compare
+
+    try:
+        cfg = load_config(args.config, out=args.out)
+    except (ValueError, OSError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    paths = run_compare(cfg)
+    print(f"wrote {paths['markdown']}, {paths['csv']} and {paths['plot']}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="cmdash-team", description="CMDash'07 robot soccer: matches, benchmarks.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -204,6 +240,32 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--trust", action="store_true",
                     help="allow loading pickled env configs stored in the file (only for files you trust)")
     rp.set_defaults(func=_cmd_replay)
+
+    t = sub.add_parser("train", help="train a learned team with stable-baselines3 (needs the train extra)")
+    t.add_argument("--algo", choices=("ppo", "a2c", "sac"), default="ppo", help="algorithm (default ppo)")
+    t.add_argument("--obs", choices=("belief", "detections", "state"), default="belief", help="observation mode")
+    t.add_argument("--action", choices=("motion", "skills"), default="motion", help="action mode (default motion)")
+    t.add_argument("--comm-dim", type=int, default=0, help="learned message floats per robot (default 0)")
+    t.add_argument("--opponent", default="chaser", help="policy trained against, sb3:PATH, or 'self' (default chaser)")
+    t.add_argument("--timesteps", type=int, default=20000, help="SB3 timesteps, one per robot-step (default 20000)")
+    t.add_argument("--seed", type=int, default=0, help="seed of the algorithm and every game (default 0)")
+    t.add_argument("--out", required=True, help="output directory (logs, checkpoints, model.zip)")
+    t.add_argument("--half-duration", type=_positive_float, default=30.0, help="training game half, s (default 30)")
+    t.add_argument("--n-envs", type=int, default=1, help="games in parallel (default 1)")
+    t.add_argument("--workers", action="store_true", help="run each game in its own worker process")
+    t.add_argument("--eval-every", type=int, default=0, help="evaluate and checkpoint every N timesteps (0: at the end)")
+    t.add_argument("--eval-opponents", default="chaser", help="comma-separated fixed opponents (default chaser)")
+    t.add_argument("--eval-matches", type=int, default=2, help="matches per opponent per evaluation (default 2)")
+    t.add_argument("--self-play-every", type=int, default=0, help="with --opponent self: snapshot period, timesteps")
+    t.add_argument("--reward", action="append", metavar="TERM=WEIGHT",
+                   help="reward weight, repeatable (terms: goal, ball_progress, ball_distance, penalty, kick)")
+    t.add_argument("--verbose", action="store_true", help="print SB3's progress table")
+    t.set_defaults(func=_cmd_train)
+
+    c = sub.add_parser("compare", help="train a grid of configurations over seeds, plot and tabulate them")
+    c.add_argument("config", help="comparison TOML file (see examples/configs/compare_default.toml)")
+    c.add_argument("--out", default=None, help="output directory (default: the file's 'out')")
+    c.set_defaults(func=_cmd_compare)
     return p
 
 
