@@ -2,7 +2,8 @@
 
 One :class:`CMDashPolicy` drives any number of robots (a whole team): each agent gets its own
 :class:`~cmdash_team.behaviors.RobotMemory`, keyed by the agent name, and the observation is
-decoded with :func:`~cmdash_team.belief.decode_belief` and the agent's layout from :meth:`bind`.
+decoded with the agent's layout from :meth:`bind` (:func:`~cmdash_team.belief.decode_belief`, or
+its cheaper equivalent :class:`~cmdash_team.behaviors.engine.BeliefReader`).
 
 ====================  ==========================================================================
 name                  what differs from ``cmdash``
@@ -27,6 +28,7 @@ import numpy as np
 from gymnasium import spaces
 
 from cmdash_team.behaviors import BehaviorConfig, Player, RobotMemory
+from cmdash_team.behaviors.engine import BeliefReader
 from cmdash_team.belief import TEAMMATE_FIELDS, decode_belief
 from cmdash_team.layout import Layout
 from cmdash_team.messaging import Intent, Role
@@ -46,6 +48,10 @@ class CMDashPolicy(BasePolicy):
 
     Args:
         config: Behaviour configuration; the ablation subclasses switch parts of it off.
+        fast_decode: Read the observation straight into the behaviours' frame
+            (:class:`~cmdash_team.behaviors.engine.BeliefReader`) instead of through
+            :func:`~cmdash_team.belief.decode_belief`; both give the same frame (a test checks),
+            the fast path costs a fraction of the time.
 
     Attributes:
         world_model_mode: Robot-model mode the robots' world models should run (``"tracking"``).
@@ -58,12 +64,14 @@ class CMDashPolicy(BasePolicy):
     action_mode = "motion"
     world_model_mode = "tracking"
 
-    def __init__(self, config: BehaviorConfig | None = None) -> None:
+    def __init__(self, config: BehaviorConfig | None = None, fast_decode: bool = True) -> None:
         super().__init__()
         self.config = self.default_config() if config is None else config
+        self.fast_decode = fast_decode
         self.player = Player(self.config)
         self.memory: dict[str, RobotMemory] = {}
         self._team_size: dict[str, int] = {}
+        self._readers: dict[str, BeliefReader] = {}
 
     @classmethod
     def default_config(cls) -> BehaviorConfig:
@@ -83,6 +91,7 @@ class CMDashPolicy(BasePolicy):
                                  f"its layout has blocks {[b.name for b in layout.blocks]}")
             sl = layout.slices["teammates"]
             self._team_size[agent] = (sl.stop - sl.start) // TEAMMATE_FIELDS + 1
+            self._readers[agent] = BeliefReader(layout)
             _agent_index(agent)
         super().bind(layouts, action_spaces)
         for agent in layouts:
@@ -104,9 +113,12 @@ class CMDashPolicy(BasePolicy):
     def act(self, agent: str, observation: np.ndarray) -> np.ndarray:
         sp = self._space(agent)
         mem = self._memory(agent)
-        belief = decode_belief(self.layouts[agent], observation)
         out = np.zeros(sp.shape, dtype=np.float32)
-        return self.player.act(belief, mem, out)
+        if self.fast_decode:
+            frame = self.player.read(self._readers[agent], np.asarray(observation))
+        else:
+            frame = self.player.frame(decode_belief(self.layouts[agent], observation))
+        return self.player.act(frame, mem, out)
 
     def announcement(self, agent: str) -> tuple[Role, Intent]:
         """The role and intent ``agent`` would put in its team message (``NONE`` before it acted)."""

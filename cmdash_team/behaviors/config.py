@@ -190,6 +190,7 @@ class RoleConfig:
     """Role assignment (estimated time to the ball) and the role positions.
 
     Attributes:
+        update_period: Roles are re-assigned this often; the reports they rest on arrive at ~5 Hz (s).
         teammate_max_age: Teammate reports older than this are ignored (s).
         confidence_penalty: Time added to an estimate at zero localization confidence (s).
         behind_penalty: Time added when the robot stands between the ball and the opponent goal (s).
@@ -223,6 +224,7 @@ class RoleConfig:
         shoot_range: Beyond this distance from the goal a pass is preferred to a shot (m).
     """
 
+    update_period: float = 0.1
     teammate_max_age: float = 1.5
     confidence_penalty: float = 1.0
     behind_penalty: float = 0.7

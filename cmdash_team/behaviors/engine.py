@@ -15,11 +15,13 @@ that the behaviours read, extracted once per frame so the machines do scalar mat
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from typing import NamedTuple
 
 import numpy as np
 
-from cmdash_team.belief import Belief
+from cmdash_team.belief import ROBOT_FIELDS, TEAMMATE_FIELDS, Belief
+from cmdash_team.game import GAME_STATES
+from cmdash_team.layout import Layout
 from cmdash_team.robot import RobotSpec
 from cmdash_team.world_model import Source
 
@@ -141,8 +143,34 @@ def wrap(a: float) -> float:
     return math.remainder(a, 2.0 * math.pi)
 
 
+class Mate(NamedTuple):
+    """A teammate's latest report, as floats (team frame).
+
+    Attributes:
+        slot: Its slot in the belief (teammates are indexed skipping the robot itself).
+        x, y, theta: Its reported pose (m, m, rad).
+        confidence: Its localization confidence (0..1).
+        age: Age of the report (s).
+        role: The role it announced (a ``Role`` value; 0 if none).
+        ball: Its own ball estimate ``(x, y)`` (m), or ``None``.
+    """
+
+    slot: int
+    x: float
+    y: float
+    theta: float
+    confidence: float
+    age: float
+    role: int
+    ball: tuple[float, float] | None
+
+
 class Frame:
     """The floats of one belief that behaviours read (team frame: own goal at -x).
+
+    Build it from a decoded :class:`~cmdash_team.belief.Belief` (``Frame(belief)``), or straight
+    from an observation vector with :class:`BeliefReader` (the policy's fast path; a test checks that
+    both give the same frame).
 
     Args:
         belief: The decoded belief observation.
@@ -152,11 +180,13 @@ class Frame:
             detection, or a teammate's) counts as unknown, and so does a teammate's report of one.
 
     Attributes:
-        belief: The belief itself.
+        game_state: The game controller's state ("initial", "ready", "set", "playing", "finished").
+        penalized: Whether the robot serves a removal.
+        own_kickoff: Whether the own team has the kick-off.
         x, y, theta: Own pose estimate (m, m, rad).
         cos, sin: Cosine and sine of ``theta``.
         confidence: Localization confidence (0..1).
-        ball_valid: Whether a ball estimate exists.
+        ball_valid: Whether a (plausible) ball estimate exists.
         ball_seen: Whether the estimate is the robot's own recent vision.
         bx, by: Ball position (m).
         bvx, bvy: Ball velocity (m/s).
@@ -167,61 +197,67 @@ class Frame:
         robots: ``(x, y)`` of every robot model.
         opponents: ``(x, y)`` of models that are not known teammates (opponents and unknown).
         mates_seen: ``(x, y)`` of models known to be teammates.
-        teammates: The belief's teammate reports (empty without communication).
+        teammates: Teammates' reports (:class:`Mate`; empty without communication).
         holding, kicking: Chin sensor and kick motion flags.
         hold_time: Seconds the ball has been held.
         head_pan: Current head pan (rad).
     """
 
-    __slots__ = ("belief", "x", "y", "theta", "cos", "sin", "confidence", "ball_valid", "ball_seen", "bx", "by",
-                 "bvx", "bvy", "ball_age", "ball_source", "ball_distance", "ball_bearing", "occluder", "robots",
-                 "opponents", "mates_seen", "teammates", "holding", "kicking", "hold_time", "head_pan")
+    __slots__ = ("game_state", "penalized", "own_kickoff", "x", "y", "theta", "cos", "sin", "confidence",
+                 "ball_valid", "ball_seen", "bx", "by", "bvx", "bvy", "ball_age", "ball_source", "ball_distance",
+                 "ball_bearing", "occluder", "robots", "opponents", "mates_seen", "teammates", "holding", "kicking",
+                 "hold_time", "head_pan")
 
     def __init__(self, belief: Belief, use_comm: bool = True, bounds: tuple[float, float] = (math.inf, math.inf)) -> None:
-        self.belief = belief
-        x, y, th = belief.pose.tolist()
-        self.x, self.y, self.theta = x, y, th
-        self.cos, self.sin = math.cos(th), math.sin(th)
-        self.confidence = belief.confidence
         b = belief.ball
-        valid = b.valid and (use_comm or b.source != Source.TEAMMATE)
-        if valid:
-            bx, by = b.position.tolist()
-            valid = abs(bx) <= bounds[0] and abs(by) <= bounds[1]
-        self.ball_valid = valid
-        self.ball_seen = valid and b.source == Source.VISION
-        self.ball_source = b.source if valid else None
-        if valid:
-            self.bx, self.by = b.position.tolist()
-            self.bvx, self.bvy = b.velocity.tolist()
-            self.ball_age = b.age
-            self.ball_distance = b.distance
-            self.ball_bearing = b.bearing
-        else:
-            self.bx = self.by = self.bvx = self.bvy = 0.0
-            self.ball_age = math.inf
-            self.ball_distance = math.inf
-            self.ball_bearing = 0.0
         occ = belief.ball_occluder
-        self.occluder = None if occ is None else tuple(occ.tolist())
-        robots, opponents, mates = [], [], []
-        for r in belief.robots:
-            p = tuple(r.position.tolist())
-            robots.append(p)
-            (mates if r.teammate else opponents).append(p)
-        self.robots, self.opponents, self.mates_seen = robots, opponents, mates
-        if not use_comm:
-            self.teammates = []
-        elif all(t.ball is None or (abs(t.ball[0]) <= bounds[0] and abs(t.ball[1]) <= bounds[1])
-                 for t in belief.teammates):
-            self.teammates = belief.teammates
+        x, y, th = belief.pose.tolist()
+        bx, by = b.position.tolist()
+        bvx, bvy = b.velocity.tolist()
+        mates = [Mate(t.index, *t.pose.tolist(), t.confidence, t.age, t.role,
+                      None if t.ball is None else tuple(t.ball.tolist())) for t in belief.teammates]
+        self._set(belief.game_state, belief.penalized, belief.own_kickoff, x, y, th, belief.confidence,
+                  b.valid, b.source, bx, by, bvx, bvy, b.age, b.distance, b.bearing,
+                  None if occ is None else tuple(occ.tolist()),
+                  [(*r.position.tolist(), r.teammate) for r in belief.robots], mates,
+                  belief.holding, belief.kicking, belief.hold_time, belief.head_pan, use_comm, bounds)
+
+    def _set(self, game_state: str, penalized: bool, own_kickoff: bool, x: float, y: float, theta: float,
+             confidence: float, ball_valid: bool, source: Source | None, bx: float, by: float, bvx: float, bvy: float,
+             ball_age: float, ball_distance: float, ball_bearing: float, occluder: tuple[float, float] | None,
+             robots: list[tuple[float, float, bool]], mates: list[Mate], holding: bool, kicking: bool,
+             hold_time: float, head_pan: float, use_comm: bool, bounds: tuple[float, float]) -> None:
+        self.game_state, self.penalized, self.own_kickoff = game_state, penalized, own_kickoff
+        self.x, self.y, self.theta = x, y, theta
+        self.cos, self.sin = math.cos(theta), math.sin(theta)
+        self.confidence = confidence
+        lim_x, lim_y = bounds
+        valid = (ball_valid and (use_comm or source != Source.TEAMMATE)
+                 and abs(bx) <= lim_x and abs(by) <= lim_y)
+        self.ball_valid = valid
+        self.ball_seen = valid and source == Source.VISION
+        if valid:
+            self.ball_source = source
+            self.bx, self.by, self.bvx, self.bvy = bx, by, bvx, bvy
+            self.ball_age, self.ball_distance, self.ball_bearing = ball_age, ball_distance, ball_bearing
         else:
-            self.teammates = [t if t.ball is None or (abs(t.ball[0]) <= bounds[0] and abs(t.ball[1]) <= bounds[1])
-                              else replace(t, ball=None) for t in belief.teammates]
-        self.holding = belief.holding
-        self.kicking = belief.kicking
-        self.hold_time = belief.hold_time
-        self.head_pan = belief.head_pan
+            self.ball_source = None
+            self.bx = self.by = self.bvx = self.bvy = 0.0
+            self.ball_age = self.ball_distance = math.inf
+            self.ball_bearing = 0.0
+        self.occluder = occluder
+        self.robots = [(r[0], r[1]) for r in robots]
+        self.opponents = [(r[0], r[1]) for r in robots if not r[2]]
+        self.mates_seen = [(r[0], r[1]) for r in robots if r[2]]
+        if not use_comm:
+            mates = []
+        else:
+            for k, m in enumerate(mates):
+                if m.ball is not None and (abs(m.ball[0]) > lim_x or abs(m.ball[1]) > lim_y):
+                    mates[k] = m._replace(ball=None)
+        self.teammates = mates
+        self.holding, self.kicking, self.hold_time, self.head_pan = holding, kicking, hold_time, head_pan
+
 
     def local(self, px: float, py: float) -> tuple[float, float]:
         """A team-frame point in the robot frame (m): ahead, to the left."""
@@ -231,3 +267,59 @@ class Frame:
     def bearing_to(self, px: float, py: float) -> float:
         """Bearing of a team-frame point from the own pose (rad)."""
         return wrap(math.atan2(py - self.y, px - self.x) - self.theta)
+
+
+class BeliefReader:
+    """Builds :class:`Frame` objects straight from belief observation vectors.
+
+    Equivalent to ``Frame(decode_belief(layout, vector))`` but several times cheaper: it reads the
+    vector once as a Python list and picks the values by their offsets in ``layout``, instead of
+    building a dict of arrays and the typed records.
+
+    Args:
+        layout: The belief layout (:func:`cmdash_team.belief.belief_layout`).
+    """
+
+    def __init__(self, layout: Layout) -> None:
+        sl = layout.slices
+        missing = [n for n in ("game_state", "pose", "ball_belief", "robots", "teammates") if n not in sl]
+        if missing:
+            raise ValueError(f"not a belief layout: no blocks {missing}")
+        self.game_state = sl["game_state"].start
+        self.n_states = sl["game_state"].stop - self.game_state
+        self.scalars = tuple(sl[n].start for n in ("penalized", "own_kickoff", "holding", "kicking", "hold_time",
+                                                   "head_pan"))
+        self.pose = sl["pose"].start
+        self.quality = sl["pose_quality"].start
+        self.ball = sl["ball_belief"].start
+        self.relative = sl["ball_relative"].start
+        self.occluder = sl["ball_occluder"].start
+        self.robots = range(sl["robots"].start, sl["robots"].stop, ROBOT_FIELDS)
+        self.mates = range(sl["teammates"].start, sl["teammates"].stop, TEAMMATE_FIELDS)
+
+    def frame(self, vector: np.ndarray, use_comm: bool = True,
+              bounds: tuple[float, float] = (math.inf, math.inf)) -> Frame:
+        """The :class:`Frame` of one belief observation."""
+        v = vector.tolist()
+        g = self.game_state
+        states = v[g:g + self.n_states]
+        game_state = GAME_STATES[states.index(max(states))]
+        pen, kick_off, hold, kicking, hold_time, pan = (v[i] for i in self.scalars)
+        p = self.pose
+        x, y, c, s = v[p:p + 4]
+        b = self.ball
+        valid, bx, by, bvx, bvy, age, _, s0, s1, s2 = v[b:b + 10]
+        source = None
+        if s0 > 0.0 or s1 > 0.0 or s2 > 0.0:
+            source = Source(0 if s0 >= s1 and s0 >= s2 else (1 if s1 >= s2 else 2))
+        o = self.occluder
+        occ = (v[o + 1], v[o + 2]) if v[o] > 0.5 else None
+        robots = [(v[i + 1], v[i + 2], v[i + 6] > 0.5) for i in self.robots if v[i] > 0.5]
+        mates = [Mate(k, v[i + 1], v[i + 2], math.atan2(v[i + 4], v[i + 3]), v[i + 5], v[i + 6], int(round(v[i + 7])),
+                      (v[i + 10], v[i + 11]) if v[i + 9] > 0.5 else None)
+                 for k, i in enumerate(self.mates) if v[i] > 0.5]
+        f = Frame.__new__(Frame)
+        f._set(game_state, pen > 0.5, kick_off > 0.5, x, y, math.atan2(s, c), v[self.quality], valid > 0.5, source,
+               bx, by, bvx, bvy, age, v[self.relative], v[self.relative + 1], occ, robots, mates, hold > 0.5,
+               kicking > 0.5, hold_time, pan, use_comm, bounds)
+        return f

@@ -21,7 +21,7 @@ import numpy as np
 
 from cmdash_team.behaviors.areas import OwnArea
 from cmdash_team.behaviors.config import BehaviorConfig
-from cmdash_team.behaviors.engine import Command, Frame, StateMachine
+from cmdash_team.behaviors.engine import BeliefReader, Command, Frame, StateMachine
 from cmdash_team.behaviors.head import HeadControl
 from cmdash_team.behaviors.navigation import Navigator
 from cmdash_team.behaviors.roles import RoleAssigner, RoleSpots, teammate_id
@@ -132,21 +132,26 @@ class Player:
         """The per-frame view of ``belief`` that the behaviours read."""
         return Frame(belief, self.config.use_comm, self._bounds)
 
-    def act(self, belief: Belief, mem: RobotMemory, out: np.ndarray,
+    def read(self, reader: BeliefReader, vector: np.ndarray) -> Frame:
+        """The per-frame view of a belief observation vector, without decoding it into records."""
+        return reader.frame(vector, self.config.use_comm, self._bounds)
+
+    def act(self, belief: Belief | Frame, mem: RobotMemory, out: np.ndarray,
             play: Callable[[Frame, RobotMemory, Command], None] | None = None) -> np.ndarray:
         """One frame: write the motion action for ``belief`` into ``out`` (comm floats zeroed).
 
         Args:
-            belief: This frame's decoded belief.
+            belief: This frame's decoded belief, or its :class:`Frame` (from :meth:`frame` or
+                :meth:`reader`).
             mem: The robot's memory.
             out: The action vector to fill (length 7 + comm_dim).
             play: What to do in the "playing" state; :meth:`play` (the role machine) if omitted.
                 The skills interface passes a single skill here.
         """
-        f = self.frame(belief)
+        f = belief if isinstance(belief, Frame) else self.frame(belief)
         cmd = mem.cmd
         cmd.clear()
-        state = "penalized" if belief.penalized else belief.game_state
+        state = "penalized" if f.penalized else f.game_state
         g = mem.game
         g.tick(self.dt)
         if state != g.state:
@@ -169,14 +174,14 @@ class Player:
     # -- game states --------------------------------------------------------------------------------
     def ready(self, f: Frame, mem: RobotMemory, cmd: Command) -> None:
         """Walk to the own kick-off spot, facing the attack direction."""
-        x, y = mem.formation_spot(f.belief.own_kickoff)
+        x, y = mem.formation_spot(f.own_kickoff)
         mem.intent = Intent.POSITION
         mem.nav.step(f, cmd, self.dt, x, y, 0.0, avoid=self.config.avoid, field_player=not mem.goalie)
         mem.head.follow_ball(f, cmd, self.dt)
 
     def play(self, f: Frame, mem: RobotMemory, cmd: Command) -> None:
         """The role machine: assign a role, then run its behaviour."""
-        role = mem.roles.assign(f, mem.spots)
+        role = mem.roles.assign(f, mem.spots, self.dt)
         if role != mem.role and mem.shooter.machine.state not in HELD_STATES:
             mem.shooter.reset()
         mem.role = role
@@ -339,8 +344,8 @@ class Player:
     def pass_target(self, f: Frame, mem: RobotMemory) -> tuple[float, float] | None:
         """The open teammate farthest up the field that a pass can reach, or ``None``."""
         rc = self.config.roles
-        candidates = [tuple(t.pose[:2].tolist()) for t in f.teammates
-                      if teammate_id(t.index, mem.index) != 0 and t.age <= rc.teammate_max_age]
+        candidates = [(t.x, t.y) for t in f.teammates
+                      if teammate_id(t.slot, mem.index) != 0 and t.age <= rc.teammate_max_age]
         candidates += f.mates_seen
         best, best_x = None, -math.inf
         for mx, my in candidates:

@@ -137,6 +137,7 @@ class RoleAssigner:
         self.role = self._static_role()
         self.etas: dict[int, float] = {}
         self.last_attacker: int | None = None
+        self._since = math.inf
         self._home = {i: (float(DEFENDING[i][0]), float(DEFENDING[i][1])) for i in range(min(team_size, len(DEFENDING)))}
 
     def reset(self) -> None:
@@ -144,6 +145,7 @@ class RoleAssigner:
         self.role = self._static_role()
         self.etas = {}
         self.last_attacker = None
+        self._since = math.inf
 
     def _static_role(self) -> Role:
         if self.team_size == 1:
@@ -165,8 +167,21 @@ class RoleAssigner:
             t += c.behind_penalty
         return t + (1.0 - clip(confidence, 0.0, 1.0)) * c.confidence_penalty
 
-    def assign(self, f: Frame, spots: RoleSpots) -> Role:
-        """Choose this frame's role from the belief (and teammates' reports in it)."""
+    def assign(self, f: Frame, spots: RoleSpots, dt: float | None = None) -> Role:
+        """Choose the role from the belief (and the teammates' reports in it).
+
+        Args:
+            f: This frame's belief.
+            spots: The role spots (supporter and defender split by distance to them).
+            dt: Time since the last call (s). Roles are re-assigned every ``update_period`` (the
+                reports they rest on arrive a few times a second); in between the last role stands.
+                ``None`` re-assigns now.
+        """
+        if dt is not None:
+            self._since += dt
+            if self._since + 1e-9 < self.config.update_period:
+                return self.role
+        self._since = 0.0
         if self.team_size == 1:
             self.role = Role.ATTACKER
             return self.role
@@ -181,13 +196,13 @@ class RoleAssigner:
         players.append((mine, self.index, f.x, f.y))
         heard: dict[int, tuple[float, float]] = {}
         for t in f.teammates:
-            tid = teammate_id(t.index, self.index)
+            tid = teammate_id(t.slot, self.index)
             if tid == 0 or t.age > c.teammate_max_age:
                 continue
-            tx, ty, tth = t.pose.tolist()
+            tx, ty, tth = t.x, t.y, t.theta
             heard[tid] = (tx, ty)
             if t.ball is not None:
-                tbx, tby = t.ball.tolist()
+                tbx, tby = t.ball
                 e = self.eta(tx, ty, tth, t.confidence, tbx, tby)
             elif ball is not None:
                 e = self.eta(tx, ty, tth, t.confidence, f.bx, f.by) + c.no_ball_penalty

@@ -58,13 +58,13 @@ class Skills:
         """A fresh per-robot memory (one per robot, reset it at every episode)."""
         return self.player.new_memory(index, team_size)
 
-    def act(self, skill: int, belief: Belief, memory: RobotMemory, out: np.ndarray | None = None,
+    def act(self, skill: int, belief: Belief | Frame, memory: RobotMemory, out: np.ndarray | None = None,
             comm_dim: int = 0) -> np.ndarray:
         """The motion action of ``skill`` for this frame.
 
         Args:
             skill: Index into :data:`SKILLS`.
-            belief: The robot's decoded belief.
+            belief: The robot's decoded belief (or its :class:`~cmdash_team.behaviors.engine.Frame`).
             memory: The robot's memory (from :meth:`new_memory`).
             out: Action vector to fill (length 7 + comm_dim); a new float32 one if omitted.
             comm_dim: Message floats in a new action vector (written as zeros).
@@ -103,7 +103,7 @@ class Skills:
 
     def _go_to_role_position(self, f: Frame, mem: RobotMemory, cmd: Command) -> None:
         p = self.player
-        mem.role = mem.roles.assign(f, mem.spots)
+        mem.role = mem.roles.assign(f, mem.spots, self.player.dt)
         if mem.goalie and mem.team_size > 1:
             p.block_goal(f, mem, cmd)
         else:

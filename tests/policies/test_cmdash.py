@@ -145,3 +145,24 @@ def test_goalie_stays_in_its_area_in_a_short_match():
 def test_cmdash_beats_chaser_in_a_short_match():
     r = play_match("cmdash", "chaser", seed=0, half_duration_s=60.0, halves=1)
     assert r.score["red"] > r.score["blue"], r.score
+
+
+def test_belief_reader_gives_the_same_frame_as_decode_belief():
+    from cmdash_team.behaviors.engine import BeliefReader, Frame
+    from cmdash_team.belief import decode_belief
+
+    env = scene({"red_1": (-1.0, 0.3, 0.2), "blue_1": (-0.4, 0.3, np.pi)}, ball=(0.2, 0.3))
+    reader = {a: BeliefReader(env.layout(a)) for a in env.possible_agents}
+    p = policies.make("cmdash")
+    _bind(env, p, env.possible_agents)
+    obs, *_ = env.step({a: np.zeros(7, np.float32) for a in env.agents})
+    compared = 0
+    for _ in range(45):
+        for a, o in obs.items():
+            slow, fast = Frame(decode_belief(env.layout(a), o)), reader[a].frame(o)
+            for name in Frame.__slots__:
+                x, y = getattr(slow, name), getattr(fast, name)
+                assert x == pytest.approx(y, abs=1e-6) if isinstance(x, float) else x == y, (a, name, x, y)
+            compared += bool(fast.teammates) and bool(fast.robots) and fast.ball_valid
+        obs, *_ = env.step({a: p.act(a, o) for a, o in obs.items()})
+    assert compared > 0
