@@ -127,6 +127,7 @@ class TeamGame:
             raise ValueError(f"controlled must be distinct robot indices in 0..{k - 1}, got {controlled!r}")
         self.n_slots = len(self.controlled)
         self.opponent: Policy = make(config.opponent)
+        self._next_opponent: Policy | None = None
         self.teammates: Policy | None = make(config.teammates) if self.n_slots < k else None
         self._envs: dict[str, soccer_v0.SoccerEnv] = {}
         self._seq: np.random.SeedSequence | None = None
@@ -177,10 +178,12 @@ class TeamGame:
         return [f"{self.colour}_{i}" for i in self.controlled]
 
     def set_opponent(self, name: str) -> None:
-        """Replace the other team's policy (e.g. by a newer ``sb3:PATH`` snapshot); from the next episode."""
-        self.opponent = make(name)
+        """Replace the other team's policy (e.g. by a newer ``sb3:PATH`` snapshot) from the next episode.
+
+        The running episode finishes with the current opponent, so no episode mixes two opponents.
+        """
+        self._next_opponent = make(name)
         self.config = replace(self.config, opponent=name)
-        self._envs.clear()
 
     # -- episodes -------------------------------------------------------------------------------------
     def _new_episode_stats(self) -> None:
@@ -202,6 +205,10 @@ class TeamGame:
             self._seq = np.random.SeedSequence()
         # spawn() advances the parent's child counter, so successive episodes differ and the
         # sequence of episodes is fixed by the root alone.
+        if self._next_opponent is not None:
+            # A new opponent may read another observation mode: rebuild the envs around it.
+            self.opponent, self._next_opponent = self._next_opponent, None
+            self.close()
         episode = self._seq.spawn(1)[0]
         env_seq, opp_seq, mate_seq, colour_seq = episode.spawn(4)
         if self.config.learner == "swap":

@@ -45,6 +45,9 @@ ALGO_DEFAULTS: dict[str, dict[str, Any]] = {
     "sac": {"learning_starts": 200, "buffer_size": 100_000, "batch_size": 128, "train_freq": 4, "gradient_steps": 1},
 }
 
+#: SB3 ``log_interval`` per algorithm: rollouts for PPO and A2C (A2C's are short), episodes for SAC.
+LOG_INTERVAL = {"ppo": 1, "a2c": 20, "sac": 1}
+
 
 @dataclass(frozen=True)
 class TrainConfig:
@@ -302,11 +305,14 @@ def train(cfg: TrainConfig) -> TrainResult:
         model = build_model(cfg, env, out)
         episodes, periodic, callback_list = _callbacks(cfg, out, clock)
         t0 = time.perf_counter()
-        model.learn(total_timesteps=cfg.timesteps, callback=callback_list([episodes, periodic]), progress_bar=False)
+        model.learn(total_timesteps=cfg.timesteps, callback=callback_list([episodes, periodic]),
+                    log_interval=LOG_INTERVAL[cfg.algo], progress_bar=False)
         learn_time = time.perf_counter() - t0 - clock["eval"]
         final = save_model(model, out / "model.zip", cfg, model.num_timesteps)
         # The final evaluation always runs (on the final model), so every run ends with one row.
         periodic.run_eval(final)
+        # Write what the last partial logging interval and the final evaluation recorded.
+        model.logger.dump(model.num_timesteps)
         timesteps = int(model.num_timesteps)
     finally:
         env.close()
