@@ -108,10 +108,10 @@ for claim, spec in claims.items():
     results[claim] = entry
 
 # -- the report ------------------------------------------------------------------------------------
-import matplotlib  # noqa: E402  (only now: the checks above should fail fast)
+import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
 fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
 names = list(results)
@@ -149,9 +149,9 @@ def ci(t: tuple[float, float, float], digits: int = 2) -> str:
 
 
 lines = ["# The report's claims, measured", "",
-         f"Head-to-head tournaments, {args.seeds} seeds x 2 sides per claim, {args.team_size} v {args.team_size}, "
-         f"{args.halves} x {args.half_duration:g} s halves. Intervals: 95 % percentile bootstrap over seeds "
-         f"({args.bootstrap} replicates); p: sign-flip permutation test over seeds.", "",
+         (f"Head-to-head tournaments, {args.seeds} seeds x 2 sides per claim, {args.team_size} v {args.team_size}, "
+          f"{args.halves} x {args.half_duration:g} s halves. Intervals: 95 % percentile bootstrap over seeds "
+          f"({args.bootstrap} replicates); p: sign-flip permutation test over seeds."), "",
          "| claim | matches | goal diff / match | score rate | Cohen's d | p | verdict |",
          "|---|---|---|---|---|---|---|"]
 for c, e in results.items():
@@ -161,7 +161,7 @@ for c, e in results.items():
 lines += ["", "## Mechanisms (per match, same matches)", "",
           "| claim | measure | full team | ablation | difference [95 % CI] |", "|---|---|---|---|---|"]
 for c, e in results.items():
-    for k, m in e["mechanism"].items():
+    for m in e["mechanism"].values():
         lines.append(f"| {c} | {m['label']} | {m['full']:.2f} | {m['ablation']:.2f} | {ci(m['difference'])} |")
 lines += ["", "![effects](effects.png)", "", "![mechanisms](mechanisms.png)", "",
           "Match records, tables and ratings of each tournament: " +

@@ -18,9 +18,10 @@ import hashlib
 import json
 import time
 from collections import Counter
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
-from typing import Any, Sequence, Union
+from typing import Any
 
 import numpy as np
 
@@ -29,7 +30,7 @@ from envs.soccer.truth import Truth
 from policies.base import Policy
 from policies.registry import make
 
-TeamSpec = Union[str, Policy, Sequence[Union[str, Policy]]]
+TeamSpec = str | Policy | Sequence[str | Policy]
 
 #: A team is in possession when its robot holds the ball or is the nearest robot to it within
 #: this distance of centres (m): the ball under the chin is ~0.19 m from the centre, and a little

@@ -23,8 +23,8 @@ bootstrap draws from its own seeded ``numpy.random.Generator``, so the intervals
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 

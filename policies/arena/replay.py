@@ -29,9 +29,10 @@ import io
 import json
 import pickle
 import warnings
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -134,7 +135,7 @@ class Replay:
         return p
 
     @classmethod
-    def load(cls, path: str | Path, *, trust_pickle: bool = False) -> "Replay":
+    def load(cls, path: str | Path, *, trust_pickle: bool = False) -> Replay:
         """Read a replay file.
 
         Args:
@@ -249,8 +250,8 @@ class BeliefPanel:
     def __init__(self, field_spec: Any, scale: float = 40.0) -> None:
         self.field = field_spec
         self.scale = scale
-        self.w = int(round(field_spec.carpet_length * scale))
-        self.h = int(round(field_spec.carpet_width * scale))
+        self.w = round(field_spec.carpet_length * scale)
+        self.h = round(field_spec.carpet_width * scale)
         bg = np.empty((self.h, self.w, 3), np.uint8)
         bg[:] = _GREEN
         for x0, y0, x1, y1 in field_spec.line_segments():
@@ -303,7 +304,7 @@ class CameraPanel:
     """The segmented image one robot's camera would see, from the true scene (noise-free)."""
 
     def __init__(self, env: soccer_v0.SoccerEnv) -> None:
-        from envs.soccer.imaging import ImagingConfig, Imager
+        from envs.soccer.imaging import Imager, ImagingConfig
 
         self.imager = Imager(env.n, ImagingConfig(backend="numpy"), env.field, env.robot)
         self.team = np.asarray(env.team)
@@ -347,7 +348,7 @@ def render_replay(replay: Replay, gif: str | Path, *, robot: str | None = None, 
             if robot and camera:
                 try:
                     state["camera"] = CameraPanel(env)
-                except Exception as exc:  # the imaging module is optional for a replay
+                except Exception as exc:  # noqa: BLE001 - the camera panel is optional for a replay
                     warnings.warn(f"no camera panel: {exc}", stacklevel=2)
         rec = state["recorder"]
         if not rec.wants():

@@ -23,9 +23,11 @@ import importlib
 import multiprocessing
 import time
 import traceback
+from collections.abc import Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
-from typing import Any, Iterator, Sequence
+from typing import Any
 
 BACKENDS = ("process", "ray")
 
@@ -94,7 +96,7 @@ def run_task(task: MatchTask) -> dict[str, Any]:
         import_modules(task.imports)
         res = play_match(team_spec(task.red), team_spec(task.blue), seed=task.seed, kickoff="red",
                          record=task.replay_path, **dict(task.env_kwargs))
-    except Exception as exc:  # a crashing policy or bad action must not stop the tournament
+    except Exception as exc:  # noqa: BLE001 - a crashing policy or bad action must not stop the tournament
         tb = traceback.format_exc(limit=-4)
         return {**base, "error": f"{type(exc).__name__}: {exc}", "traceback": tb,
                 "wall_time": round(time.perf_counter() - t0, 3)}
@@ -157,9 +159,13 @@ class ProcessRunner(Runner):
                         yield fut.result()
                     else:
                         # The worker died (e.g. killed, out of memory) or the task could not be sent.
+                        hint = ""
+                        if isinstance(exc, BrokenProcessPool):
+                            hint = (" (a worker process died; when a script starts the tournament, guard it "
+                                    "with `if __name__ == '__main__':` so spawned workers do not rerun it)")
                         yield {"key": task.key, "a": task.a, "b": task.b, "seed": task.seed, "side": task.side,
                                "red": task.red, "blue": task.blue, "kickoff": "red",
-                               "error": f"worker failed: {type(exc).__name__}: {exc}", "wall_time": 0.0}
+                               "error": f"worker failed: {type(exc).__name__}: {exc}{hint}", "wall_time": 0.0}
         finally:
             self.close()
 
@@ -204,7 +210,7 @@ class RayRunner(Runner):
                     task = pending.pop(ref)
                     try:
                         yield ray.get(ref)
-                    except Exception as exc:  # a worker crash surfaces here, as RayTaskError/WorkerCrashedError
+                    except Exception as exc:  # noqa: BLE001 - a worker crash surfaces here (RayTaskError, WorkerCrashedError)
                         yield {"key": task.key, "a": task.a, "b": task.b, "seed": task.seed, "side": task.side,
                                "red": task.red, "blue": task.blue, "kickoff": "red",
                                "error": f"ray task failed: {type(exc).__name__}: {exc}", "wall_time": 0.0}

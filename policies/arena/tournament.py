@@ -29,9 +29,10 @@ import math
 import sys
 import time
 import warnings
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Sequence, TextIO
+from typing import Any, TextIO
 
 import numpy as np
 
@@ -105,7 +106,7 @@ def _check_policies(policies: Sequence[str], team_size: int) -> list[str]:
                 make(name)
             except ValueError as exc:
                 raise TournamentError(str(exc)) from None
-            except Exception as exc:  # a factory that fails to build is as fatal as an unknown name
+            except Exception as exc:  # noqa: BLE001 - a factory that fails to build is as fatal as an unknown name
                 raise TournamentError(f"policy {name!r} cannot be built: {type(exc).__name__}: {exc}; "
                                       f"known policies: {', '.join(names())}") from None
     return out
@@ -291,15 +292,15 @@ def write_reports(out: Path, result: TournamentResult, env_kwargs: dict[str, Any
             for k, r in enumerate(result.standings)]
     n_sched = len(result.records) + len(result.errors)
     md = [f"# Tournament: {', '.join(pol)}", "",
-          f"{len(result.seeds)} seeds x 2 sides per pair; env: `{json.dumps(env_kwargs, sort_keys=True)}`; "
-          f"{len(result.records)} of {n_sched} matches finished, {len(result.errors)} failed.", "",
+          (f"{len(result.seeds)} seeds x 2 sides per pair; env: `{json.dumps(env_kwargs, sort_keys=True)}`; "
+           f"{len(result.records)} of {n_sched} matches finished, {len(result.errors)} failed."), "",
           "## Standings", "",
           _markdown_table(rows, ("rank", "policy", "played", "won", "drawn", "lost", "goals_for", "goals_against",
                                  "goal_diff", "points", "rating", "interval"),
                           ("#", "policy", "P", "W", "D", "L", "GF", "GA", "GD", "Pts", "Elo", "95 % CI")), "",
-          "Points: 3 for a win, 1 for a draw. Elo: Bradley-Terry maximum a-posteriori fit on the Elo scale "
-          "(mean 1500), 95 % interval from a bootstrap over seeds, stratified by pair "
-          "(see `policies/arena/ratings.py`).", "",
+          ("Points: 3 for a win, 1 for a draw. Elo: Bradley-Terry maximum a-posteriori fit on the Elo scale "
+           "(mean 1500), 95 % interval from a bootstrap over seeds, stratified by pair "
+           "(see `policies/arena/ratings.py`)."), "",
           "## Pairwise score rate (row against column; win 1, draw 1/2)", ""]
     header = "| | " + " | ".join(pol) + " |"
     md += [header, "|" + "---|" * (len(pol) + 1)]
@@ -310,8 +311,8 @@ def write_reports(out: Path, result: TournamentResult, env_kwargs: dict[str, Any
         for e in result.errors:
             md.append(f"- `{e['key']}` ({e['red']} red vs {e['blue']} blue): {e['error']}")
     if result.played_now:
-        md += ["", f"This run: {result.played_now} matches in {result.wall_time:.1f} s "
-                   f"({result.matches_per_hour:.0f} matches/hour); {result.skipped} reused from earlier runs."]
+        md += ["", (f"This run: {result.played_now} matches in {result.wall_time:.1f} s "
+                    f"({result.matches_per_hour:.0f} matches/hour); {result.skipped} reused from earlier runs.")]
     paths["table.md"] = out / "table.md"
     paths["table.md"].write_text("\n".join(md) + "\n")
     if plots:
@@ -388,7 +389,7 @@ class Progress:
         el = time.perf_counter() - self.t0
         eta = el / self.done * (self.total - self.done)
         width = 30
-        fill = int(round(width * self.done / max(self.total, 1)))
+        fill = round(width * self.done / max(self.total, 1))
         bar = "#" * fill + "-" * (width - fill)
         what = (f"{rec['red']} {rec['score']['red']}-{rec['score']['blue']} {rec['blue']} (seed {rec['seed']})"
                 if rec.get("error") is None else f"{rec['red']} vs {rec['blue']} (seed {rec['seed']}): ERROR")

@@ -18,7 +18,7 @@ NEEDED = ("cmdash", "cmdash_no_avoid", "cmdash_no_dodge")
 def test_paper_claims_tiny_budget(tmp_path):
     out = subprocess.run([sys.executable, str(SCRIPT), "--seeds", "2", "--half-duration", "3", "--team-size", "2",
                           "--workers", "1", "--bootstrap", "100", "--out", str(tmp_path)],
-                         capture_output=True, text=True, cwd=ROOT, timeout=300)
+                         check=False, capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert out.returncode == 0, out.stderr
     report = (tmp_path / "paper_claims.md").read_text()
     assert "obstacle avoidance (cmdash vs cmdash_no_avoid)" in report and "dodging (cmdash vs cmdash_no_dodge)" in report
@@ -29,7 +29,7 @@ def test_paper_claims_tiny_budget(tmp_path):
 
 def test_paper_claims_says_which_policies_are_missing(tmp_path):
     out = subprocess.run([sys.executable, str(SCRIPT), "--no-dodge", "no_such_ablation", "--out", str(tmp_path)],
-                         capture_output=True, text=True, cwd=ROOT, timeout=120)
+                         check=False, capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert out.returncode != 0
     assert "no_such_ablation" in out.stderr and "not registered" in out.stderr
     assert not (tmp_path / "paper_claims.md").exists()

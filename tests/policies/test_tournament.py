@@ -218,7 +218,7 @@ def test_ratings_order_finite_and_reproducible():
 def test_bootstrap_mean_ci_and_head_to_head():
     m, lo, hi = bootstrap_mean_ci(np.array([1.0, 2.0, 3.0, 4.0]), seed=0)
     assert m == 2.5 and lo < m < hi
-    rec = lambda side, red_goals, blue_goals: {  # noqa: E731
+    rec = lambda side, red_goals, blue_goals: {
         "a": "p", "b": "q", "seed": 0, "side": side, "red": "p" if side == 0 else "q", "error": None,
         "result": {"score": {"red": red_goals, "blue": blue_goals}, "collisions": {"red": 1, "blue": 2, "opponents": 3},
                    "shots": {"red": 4, "blue": 5}, "penalties": [{"agent": "red_1"}], "possession": {"red": 0.6, "blue": 0.2}}}
