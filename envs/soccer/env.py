@@ -21,7 +21,9 @@ from cmdash_team.field import FIELD, FieldSpec
 from cmdash_team.formation import kickoff_formation
 from cmdash_team.localization import LocalizationConfig
 from cmdash_team.messaging import TeamMessage, decode, encode
+from cmdash_team.field import N_COLOURS
 from cmdash_team.stack import RobotStack, StackConfig, TeamStacks
+from cmdash_team.vision.detector import VisionConfig
 from cmdash_team.robot import ERS7, RobotSpec
 from cmdash_team.vision.percepts import TEAM_RED, Percepts
 from envs.soccer.actions import ActionValidator, motion_space
@@ -37,15 +39,16 @@ from envs.soccer.config import (
 from envs.soccer.geometric_camera import FrameDetections, GeometricCamera
 from envs.soccer.motion import MotorSystem
 from cmdash_team.layout import Layout, game_blocks
-from envs.soccer.observations import box, detections_layout, global_state_layout, state_layout
+from envs.soccer.observations import box, detections_layout, global_state_layout, pixels_layout, state_layout
+from envs.soccer.imaging import ImagingConfig
 from envs.soccer.physics import World
 from envs.soccer.radio import Radio, RadioConfig
 from envs.soccer.referee import Referee
 from envs.soccer.rewards import RewardFunction
 from envs.soccer.truth import Truth
 
-OBS_MODES = ("belief", "detections", "state")
-VISIONS = ("geometric",)
+OBS_MODES = ("belief", "detections", "pixels", "state")
+VISIONS = ("geometric", "pixels")
 ACTION_MODES = ("motion",)
 RESET_OPTIONS = ("positions", "ball", "ball_velocity", "kickoff", "game_state")
 
@@ -119,13 +122,15 @@ class SoccerEnv(ParallelEnv, EzPickle):
         radio: RadioConfig = RadioConfig(),
         stack: StackConfig | dict[str, StackConfig] = StackConfig(),
         localization: LocalizationConfig = LocalizationConfig(),
+        imaging: ImagingConfig = ImagingConfig(),
+        detector: VisionConfig = VisionConfig(),
     ) -> None:
         EzPickle.__init__(
             self, team_size=team_size, obs_mode=obs_mode, vision=vision, action_mode=action_mode,
             comm_dim=comm_dim, half_duration_s=half_duration_s, halves=halves, end_on_goal=end_on_goal,
             max_cycles=max_cycles, render_mode=render_mode, field=field, robot=robot, physics=physics,
             referee=referee, camera=camera, odometry=odometry, rewards=rewards, radio=radio, stack=stack,
-            localization=localization,
+            localization=localization, imaging=imaging, detector=detector,
         )
         if not isinstance(team_size, int) or isinstance(team_size, bool) or not 1 <= team_size <= 5:
             raise ValueError(f"team_size must be an integer from 1 to 5, got {team_size!r}")
@@ -165,6 +170,8 @@ class SoccerEnv(ParallelEnv, EzPickle):
         self.reward_config = rewards
         self.radio_config = radio
         self.localization_config = localization
+        self.imaging_config = imaging
+        self.detector_config = detector
 
         self.possible_agents = [f"{t}_{i}" for t in TEAMS for i in range(team_size)]
         self.agents: list[str] = []
@@ -178,9 +185,16 @@ class SoccerEnv(ParallelEnv, EzPickle):
             "belief": belief_layout(team_size, n_comm_in),
             "detections": detections_layout(self.n, len(field.landmarks), camera.max_line_points, n_comm_in),
             "state": state_layout(team_size, n_comm_in),
+            "pixels": pixels_layout(n_comm_in),
         }
         self.state_layout = global_state_layout(self.n)
-        self.observation_spaces = {a: box(self.layouts[self.obs_modes[a]]) for a in self.possible_agents}
+        cam = imaging.camera
+        image_space = spaces.Box(0, N_COLOURS - 1, (cam.image_height, cam.image_width), np.uint8)
+        self.observation_spaces = {
+            a: (spaces.Dict({"image": image_space, "vector": box(self.layouts["pixels"])})
+                if self.obs_modes[a] == "pixels" else box(self.layouts[self.obs_modes[a]]))
+            for a in self.possible_agents
+        }
         self.action_spaces = {a: motion_space(comm_dim) for a in self.possible_agents}
         self.state_space = box(self.state_layout)
         self._groups = {
@@ -190,6 +204,10 @@ class SoccerEnv(ParallelEnv, EzPickle):
         self._validator = ActionValidator(self.action_spaces[self.possible_agents[0]].shape[0])
         self._act = np.zeros((self.n, self._validator.dim))
         self._camera = GeometricCamera(self.n, self.team, field, robot, camera)
+        self._pixels = None  # the pixel camera, built when vision or an observation needs images
+        if vision == "pixels" or len(self._groups["pixels"]):
+            self._pixels = self._make_pixel_camera()
+        self._show = None  # agent whose camera image render() shows beside the field
         self._rewards = RewardFunction(rewards, self.team, field)
         self._referee = Referee(self.possible_agents, team_size, field, robot, referee, self.half_duration,
                                 halves, self.end_on_goal)
@@ -267,8 +285,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
         self._radio.reset(self._rng_radio)
         self._comm_in[:] = 0.0
         self._ball_rel = self._ball_in_robot_frames()
-        self._detections = self._camera.observe(self._world.poses, self._motor.head_pan, ref.active,
-                                                self._world.ball, self._rng_camera)
+        self._detections = self._observe_cameras(ref.active)
         if self._stacks is not None:
             rows = self._stacks.robots
             self._stacks.reset([stack_rngs[i] for i in rows], self._world.poses[rows].copy())
@@ -342,7 +359,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
 
         active = ref.active
         motor.update_odometry(active, self._rng_odometry)
-        self._detections = self._camera.observe(world.poses, motor.head_pan, active, world.ball, self._rng_camera)
+        self._detections = self._observe_cameras(active)
         inboxes = self._radio_frame(act)
         if self._stacks is not None:
             self._update_stacks(inboxes, events)
@@ -401,6 +418,31 @@ class SoccerEnv(ParallelEnv, EzPickle):
                 world.grab_ball(i)
                 ref.events.append({"type": "grab", "time": round(ref.time, 6), "agent": self.possible_agents[i]})
         return kicked
+
+    # -- cameras ------------------------------------------------------------------------------------
+    def _make_pixel_camera(self):
+        from envs.soccer.pixel_camera import PixelCamera
+
+        return PixelCamera(self.n, self.team, self.field, self.robot, self.imaging_config, self.detector_config,
+                           self.camera_config.max_line_points)
+
+    def _observe_cameras(self, active: np.ndarray) -> FrameDetections:
+        w, m = self._world, self._motor
+        if self.vision == "pixels":
+            r = self.robot
+            walking = np.max(np.abs(m.walk) / (r.max_forward, r.max_sideways, r.max_turn), axis=1)
+            return self._pixels.observe(w.poses, m.head_pan, active, w.ball, self._rng_camera,
+                                        self._referee.time, walking)
+        dets = self._camera.observe(w.poses, m.head_pan, active, w.ball, self._rng_camera)
+        if self._pixels is not None and len(self._groups["pixels"]):
+            self._pixels.render_scene(w.poses, m.head_pan, active, w.ball)
+        return dets
+
+    def show_camera(self, agent: str | None) -> None:
+        """Choose the robot whose segmented camera image and detections ``render()`` shows (None: none)."""
+        if agent is not None:
+            self._agent_index(agent)
+        self._show = agent
 
     # -- radio and stacks ---------------------------------------------------------------------------
     def _radio_frame(self, act: np.ndarray) -> dict[int, list[TeamMessage]]:
@@ -476,12 +518,19 @@ class SoccerEnv(ParallelEnv, EzPickle):
             self._write_game_blocks(layout, rows, idx)
             if mode == "belief":
                 self._stacks.write_beliefs(rows)
+            elif mode == "pixels":
+                pass  # the image is added below; the vector holds the game blocks (and comm)
             elif mode == "detections":
                 self._write_detections(layout, rows, idx)
             else:
                 self._write_state(layout, rows, idx)
             if self.comm_dim:
                 rows[:, layout.slices["comm"]] = self._comm_in[idx].reshape(len(idx), -1)
+            if mode == "pixels":
+                images = self._pixels.images(self._rng_camera)
+                for r, i in enumerate(idx):
+                    out[self.possible_agents[i]] = {"image": images[i].copy(), "vector": rows[r]}
+                continue
             # Bounds hold by construction; this enforces them cheaply against rounding at the edges.
             np.minimum(rows, layout.high, out=rows)
             np.maximum(rows, layout.low, out=rows)
@@ -639,7 +688,15 @@ class SoccerEnv(ParallelEnv, EzPickle):
 
             self._renderer = Renderer(self.field, self.robot, self.render_mode)
         percepts = {a: self._detections.percepts(i) for i, a in enumerate(self.possible_agents)}
-        frame = self._renderer.draw(self.truth(), percepts, self.camera_config.robot_range)
+        panels = None
+        if self._show is not None:
+            if self._pixels is None:
+                self._pixels = self._make_pixel_camera()
+            if self._pixels.scene is None or self.vision != "pixels":
+                w = self._world
+                self._pixels.render_scene(w.poses, self._motor.head_pan, self._referee.active, w.ball)
+            panels = {f"{self._show} camera": self._pixels.image(self._index[self._show])}
+        frame = self._renderer.draw(self.truth(), percepts, self.camera_config.robot_range, extra_panels=panels)
         return frame if self.render_mode == "rgb_array" else None
 
     def close(self) -> None:

@@ -58,9 +58,11 @@ class FrameDetections:
         ball: ``(n, 3)`` rows ``seen, distance, bearing``.
         robots: ``(n, n, 4)`` for viewer i and robot j: ``seen, distance, bearing, reported_team``.
             The diagonal (a robot cannot see itself) holds a false-positive detection, if any.
+            From pixel vision, slots hold the detections in the detector's order (no identities).
         landmarks: ``(n, L, 3)`` rows ``seen, distance, bearing`` per landmark id.
         lines: ``(n, P, 3)`` rows ``present, x, y`` of robot-frame field-line points.
         head_pan: ``(n,)`` head pan of each camera.
+        source: The pixel detector's Percepts per robot, when the frame came from pixel vision.
     """
 
     ball: np.ndarray
@@ -68,9 +70,15 @@ class FrameDetections:
     landmarks: np.ndarray
     lines: np.ndarray
     head_pan: np.ndarray
+    source: list[Percepts] | None = None
 
     def percepts(self, i: int) -> Percepts:
-        """Robot ``i``'s detections as a :class:`Percepts` (fresh arrays)."""
+        """Robot ``i``'s detections as a :class:`Percepts` (fresh arrays).
+
+        With pixel vision (``source`` set) this is the detector's own output, uncapped.
+        """
+        if self.source is not None:
+            return self.source[i]
         b = self.ball[i]
         r = self.robots[i]
         lm = self.landmarks[i]

@@ -44,6 +44,14 @@ def detections_layout(n_robots: int, n_landmarks: int, n_line_points: int, comm:
     return Layout(blocks)
 
 
+def pixels_layout(comm: int) -> Layout:
+    """The vector part of ``obs_mode="pixels"``: game state and own sensors (the image is separate)."""
+    blocks = game_blocks()
+    if comm:
+        blocks.append(Block("comm", (comm,), -1, 1, "latest learned messages from teammates, in teammate order"))
+    return Layout(blocks)
+
+
 def state_layout(team_size: int, comm: int) -> Layout:
     """Layout of ``obs_mode="state"``: normalized ground truth from the agent's team's side."""
     robot_doc = "x/3, y/2, cos, sin of heading, vx, vy (m/s), omega/4 (rad/s), penalized"

@@ -1,0 +1,73 @@
+"""Pixel vision inside the env: the segmented images and the CMDash detectors feed every observation."""
+
+import math
+
+import numpy as np
+import pytest
+from pettingzoo.test import parallel_api_test
+
+from envs import soccer_v0
+from tests.envs.scenes import run, scene
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kwargs", [dict(vision="pixels", obs_mode="belief"), dict(obs_mode="pixels"),
+                                    dict(vision="pixels", obs_mode={"red": "pixels", "blue": "detections"})], ids=str)
+def test_pixel_modes_pass_the_parallel_api_test(kwargs):
+    parallel_api_test(soccer_v0.parallel_env(half_duration_s=1.0, halves=1, team_size=2, **kwargs), num_cycles=80)
+
+
+def test_pixels_observation_is_the_segmented_image_and_the_game_vector():
+    env = scene(obs_mode="pixels", positions={"red_1": (0.0, 0.0, 0.0), "blue_1": (0.7, 0.0, math.pi)})
+    obs, *_ = env.step({a: np.zeros(7, np.float32) for a in env.agents})
+    o = obs["red_1"]
+    assert o["image"].shape == (160, 208) and o["image"].dtype == np.uint8
+    assert env.observation_space("red_1").contains(o)
+    from cmdash_team.field import Colour
+
+    classes = set(np.unique(o["image"]).tolist())
+    assert {int(Colour.GREEN), int(Colour.WHITE)} <= classes  # carpet and a robot body or lines
+    assert env.layout("red_1").decode(o["vector"])["game_state"][3] == 1.0
+
+
+def test_pixel_vision_detects_a_robot_ahead_with_its_team():
+    env = scene(vision="pixels", obs_mode="detections", positions={"red_1": (0.0, 0.0, 0.0), "blue_1": (0.6, 0.0, math.pi)})
+    run(env, 2)
+    p = env.unwrapped.percepts("red_1")
+    near = p.robots[np.abs(p.robots[:, 0] - 0.6) < 0.1]
+    assert len(near) == 1 and near[0, 2] == 1  # blue
+
+
+def test_pixel_vision_localizes_the_belief():
+    env = scene(vision="pixels", obs_mode="belief", positions={"red_1": (-1.0, 0.5, 0.3)})
+    scan = [0, 0, 0, 0, 0, 0, -1]
+    for k in range(60):
+        scan[3] = math.sin(k / 8)
+        run(env, 1, {"red_1": scan})
+    err = np.hypot(*(env.unwrapped.stack("red_1").pose_estimate[:2] - env.truth().pose("red_1")[:2]))
+    assert err < 0.15
+
+
+def test_pixel_vision_is_deterministic():
+    def roll():
+        env = soccer_v0.parallel_env(vision="pixels", obs_mode="detections", team_size=2, half_duration_s=5)
+        env.reset(seed=9)
+        rng = np.random.default_rng(0)
+        out = []
+        for _ in range(20):
+            obs, *_ = env.step({a: rng.uniform(-1, 1, 7).astype(np.float32) for a in env.agents})
+            out.append(np.concatenate([obs[a] for a in sorted(obs)]))
+        return np.stack(out)
+    assert np.array_equal(roll(), roll())
+
+
+def test_render_can_show_a_robots_camera_image():
+    env = soccer_v0.parallel_env(render_mode="rgb_array", team_size=2, half_duration_s=5)
+    env.reset(seed=0)
+    plain = env.render()
+    env.unwrapped.show_camera("red_1")
+    with_panel = env.render()
+    assert with_panel.shape[0] == plain.shape[0] and with_panel.shape[1] > plain.shape[1]
+    with pytest.raises(ValueError):
+        env.unwrapped.show_camera("red_9")
+    env.close()
