@@ -234,3 +234,13 @@ def test_load_records_prefers_a_success_over_a_later_failure(tmp_path):
     bad = {"key": "a|b|0|0", "error": "boom"}
     p.write_text(json.dumps(ok) + "\n" + json.dumps(bad) + "\n")
     assert load_records(p)["a|b|0|0"]["n"] == 1
+
+
+def test_tournament_and_replay_subcommands_have_help():
+    import subprocess
+    import sys
+
+    for cmd in ("tournament", "replay"):
+        out = subprocess.run([sys.executable, "-m", "policies.cli", cmd, "--help"], check=False,
+                             capture_output=True, text=True)
+        assert out.returncode == 0 and "usage" in out.stdout, out.stderr
