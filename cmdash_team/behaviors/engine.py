@@ -29,6 +29,7 @@ from cmdash_team.world_model import Source
 _TIME_EPS = 1e-9
 
 FORWARD_KICK, LEFT_HEAD_KICK, RIGHT_HEAD_KICK = 0, 1, 2
+_SOURCES = (Source.VISION, Source.TEAMMATE, Source.MEMORY)
 # The env's kick_type component: < -1/3 right head kick, > 1/3 left head kick, else forward.
 _KICK_TYPE_VALUE = {FORWARD_KICK: 0.0, LEFT_HEAD_KICK: 1.0, RIGHT_HEAD_KICK: -1.0}
 
@@ -246,9 +247,12 @@ class Frame:
             self.ball_age = self.ball_distance = math.inf
             self.ball_bearing = 0.0
         self.occluder = occluder
-        self.robots = [(r[0], r[1]) for r in robots]
-        self.opponents = [(r[0], r[1]) for r in robots if not r[2]]
-        self.mates_seen = [(r[0], r[1]) for r in robots if r[2]]
+        self.robots = pts = [(r[0], r[1]) for r in robots]
+        if any(r[2] for r in robots):
+            self.opponents = [p for p, r in zip(pts, robots) if not r[2]]
+            self.mates_seen = [p for p, r in zip(pts, robots) if r[2]]
+        else:
+            self.opponents, self.mates_seen = pts, []
         if not use_comm:
             mates = []
         else:
@@ -304,22 +308,23 @@ class BeliefReader:
         g = self.game_state
         states = v[g:g + self.n_states]
         game_state = GAME_STATES[states.index(max(states))]
-        pen, kick_off, hold, kicking, hold_time, pan = (v[i] for i in self.scalars)
+        i_pen, i_kick_off, i_hold, i_kicking, i_hold_time, i_pan = self.scalars
         p = self.pose
         x, y, c, s = v[p:p + 4]
         b = self.ball
         valid, bx, by, bvx, bvy, age, _, s0, s1, s2 = v[b:b + 10]
         source = None
         if s0 > 0.0 or s1 > 0.0 or s2 > 0.0:
-            source = Source(0 if s0 >= s1 and s0 >= s2 else (1 if s1 >= s2 else 2))
+            source = _SOURCES[0 if s0 >= s1 and s0 >= s2 else (1 if s1 >= s2 else 2)]
         o = self.occluder
         occ = (v[o + 1], v[o + 2]) if v[o] > 0.5 else None
         robots = [(v[i + 1], v[i + 2], v[i + 6] > 0.5) for i in self.robots if v[i] > 0.5]
         mates = [Mate(k, v[i + 1], v[i + 2], math.atan2(v[i + 4], v[i + 3]), v[i + 5], v[i + 6], int(round(v[i + 7])),
                       (v[i + 10], v[i + 11]) if v[i + 9] > 0.5 else None)
-                 for k, i in enumerate(self.mates) if v[i] > 0.5]
+                 for k, i in enumerate(self.mates) if v[i] > 0.5] if use_comm else []
         f = Frame.__new__(Frame)
-        f._set(game_state, pen > 0.5, kick_off > 0.5, x, y, math.atan2(s, c), v[self.quality], valid > 0.5, source,
-               bx, by, bvx, bvy, age, v[self.relative], v[self.relative + 1], occ, robots, mates, hold > 0.5,
-               kicking > 0.5, hold_time, pan, use_comm, bounds)
+        r = self.relative
+        f._set(game_state, v[i_pen] > 0.5, v[i_kick_off] > 0.5, x, y, math.atan2(s, c), v[self.quality], valid > 0.5,
+               source, bx, by, bvx, bvy, age, v[r], v[r + 1], occ, robots, mates, v[i_hold] > 0.5, v[i_kicking] > 0.5,
+               v[i_hold_time], v[i_pan], use_comm, bounds)
         return f

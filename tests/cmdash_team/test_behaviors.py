@@ -419,3 +419,10 @@ def test_pass_skill_kicks_to_an_open_teammate_up_the_field():
                     teammates=[(0, (-2.4, 0, 0), 1, 0, 1, None), (1, (0.5, 1.0, 0), 1, 0, 3, None)])
     skills.act(SKILLS.index("pass"), b, mem)
     assert mem.aim == pytest.approx((0.5, 1.0))
+
+
+def test_bench_runs_on_a_synthetic_game():
+    from cmdash_team.behaviors.bench import bench
+
+    r = bench(team_size=2, frames=20)
+    assert set(r) == {"read_us", "act_us", "decode_belief_us"} and all(v > 0 for v in r.values())
