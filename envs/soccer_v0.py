@@ -26,12 +26,17 @@ Arguments (keyword-only; an unknown one raises ``TypeError``)
 ------------------------------------------------------------
 - ``team_size`` (1..5, default 4): robots per team.
 - ``obs_mode`` (default ``"belief"``):
-  ``"belief"`` (the robot's own stack: Monte Carlo localization from odometry and landmarks, the
+  ``"pixels"`` (a ``Dict`` of the 160 x 208 uint8 segmented image, values ``cmdash_team.field.Colour``,
+  and the ``vector`` of game state and own sensors), ``"belief"`` (the robot's own stack: Monte Carlo localization from odometry and landmarks, the
   world model of robots and ball, teammates' reports over the radio; in the team frame, see
   :mod:`cmdash_team.belief`), ``"detections"`` (this frame's camera detections in the robot frame,
   own sensors, game state) or ``"state"`` (normalized ground truth seen from the agent's team, which
   always attacks +x). A dict maps team names or agents to modes, e.g. ``{"red": "belief", "blue": "state"}``.
-- ``vision`` (default ``"geometric"``): how cameras see; ``"pixels"`` arrives with the vision pipeline.
+- ``vision`` (default ``"geometric"``): how cameras see. ``"geometric"`` computes detections from the
+  scene geometry with a recognition, noise and false-positive model fitted to the pixel pipeline
+  (``cmdash-team calibrate-camera``; the committed file ``envs/soccer/data/geometric_camera.json``).
+  ``"pixels"`` renders every robot's colour-segmented camera image and runs the CMDash'07 detectors
+  on it (``imaging=ImagingConfig(...)``, ``detector=VisionConfig(...)``); it is about 10x slower.
 - ``action_mode`` (default ``"motion"``): the motion action below.
 - ``comm_dim`` (default 0): learned message floats appended to the action; the radio carries them to
   teammates (same latency, loss and budget as the robots' own messages) and the observation gains
@@ -74,6 +79,7 @@ Reset options
 the ball starts the game in ``"playing"`` unless ``game_state`` says otherwise.
 
 Extras on ``env.unwrapped``: ``state()``, ``truth()``, ``place(agent, pose)``, ``percepts(agent)``,
+``show_camera(agent)`` (render that robot's camera image beside the field),
 ``layout(agent)``, ``stack(agent)`` (for robots in ``belief`` mode: ``pose_estimate``, ``confidence``,
 ``particles``, ``world_model`` with ``robots`` and ``ball``).
 

@@ -50,6 +50,29 @@ def _cmd_match(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_vision_report(args: argparse.Namespace) -> int:
+    from envs.soccer.imaging import write_vision_report
+
+    res = write_vision_report(args.out, n_scenes=args.scenes, seed=args.seed)
+    bands = res["robots"]["bands"]
+    for b in bands:
+        print(f"robots {b['lo']:.1f}-{b['hi']:.1f} m: recall {b['recall']:.2f}, precision {b['precision']:.2f}, "
+              f"distance error {100 * b['mean_rel_error']:.1f} %")
+    print(f"wrote the vision report to {args.out}")
+    return 0
+
+
+def _cmd_calibrate_camera(args: argparse.Namespace) -> int:
+    from envs.soccer.calibration import CALIBRATION_FILE, calibrate
+
+    out = Path(args.out) if args.out else CALIBRATION_FILE
+    record = calibrate(n_scenes=args.scenes, seed=args.seed, path=out)
+    for k, v in sorted(record["fields"].items()):
+        print(f"{k} = {v:.4g}")
+    print(f"wrote {out}")
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from policies.bench import run_bench
 
@@ -187,6 +210,18 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--gif-fps", type=_positive_float, default=8.0, help="GIF frames per second (default 8)")
     m.add_argument("--gif-scale", type=_positive_float, default=50.0, help="GIF pixels per metre (default 50)")
     m.set_defaults(func=_cmd_match)
+
+    v = sub.add_parser("vision-report", help="the report's Figures 1-3 and detector accuracy by distance band")
+    v.add_argument("--out", required=True, help="output directory (PNG figures and vision_report.md)")
+    v.add_argument("--scenes", type=int, default=200, help="random scenes for the accuracy tables (default 200)")
+    v.add_argument("--seed", type=int, default=0, help="seed of the random scenes (default 0)")
+    v.set_defaults(func=_cmd_vision_report)
+
+    cc = sub.add_parser("calibrate-camera", help="fit the geometric camera's noise and miss model to the pixel pipeline")
+    cc.add_argument("--scenes", type=int, default=300, help="random scenes to measure (default 300)")
+    cc.add_argument("--seed", type=int, default=0, help="seed of the random scenes (default 0)")
+    cc.add_argument("--out", default=None, help="parameter file (default: the committed envs/soccer/data/geometric_camera.json)")
+    cc.set_defaults(func=_cmd_calibrate_camera)
 
     b = sub.add_parser("bench", help="env steps per second per observation mode, against pistonball")
     b.add_argument("--steps", type=int, default=3000, help="env steps per measurement (default 3000)")

@@ -36,6 +36,7 @@ from envs.soccer.config import (
     RefereeConfig,
     RewardConfig,
 )
+from envs.soccer.calibration import calibrated_camera_config
 from envs.soccer.geometric_camera import FrameDetections, GeometricCamera
 from envs.soccer.motion import MotorSystem
 from cmdash_team.layout import Layout, game_blocks
@@ -116,7 +117,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
         robot: RobotSpec = ERS7,
         physics: PhysicsConfig = PhysicsConfig(),
         referee: RefereeConfig = RefereeConfig(),
-        camera: GeometricCameraConfig = GeometricCameraConfig(),
+        camera: GeometricCameraConfig | None = None,
         odometry: OdometryConfig = OdometryConfig(),
         rewards: RewardConfig = RewardConfig(),
         radio: RadioConfig = RadioConfig(),
@@ -146,6 +147,9 @@ class SoccerEnv(ParallelEnv, EzPickle):
             raise ValueError(f"halves must be an integer >= 1, got {halves!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        if camera is None:
+            # The committed calibration against the pixel pipeline (cmdash-team calibrate-camera).
+            camera = calibrated_camera_config()
         if max_cycles is None:
             # The whole game plus room for stoppages; the game normally ends (terminates) first.
             max_cycles = int(math.ceil(halves * half_duration_s * robot.frame_rate * 1.5)) + 300
