@@ -60,6 +60,8 @@ class LocalizationReportConfig:
         kidnap_first: Game time of the first kidnap (s).
         kidnap_period: Seconds between kidnaps (one robot each).
         kidnap_distance: How far a kidnapped robot is moved (m).
+        removal_first: Game time of the first forced removal (s).
+        removal_period: Seconds between forced removals (one robot each); 0 for none.
         recovery_tol: Position error under which a robot counts as localized (m).
         hold_frames: Frames the error must stay under the tolerance to count as recovered (frames).
         recovery_window: Seconds after a re-entry or kidnap after which a robot not yet recovered
@@ -74,6 +76,8 @@ class LocalizationReportConfig:
     kidnap_first: float = 12.0
     kidnap_period: float = 15.0
     kidnap_distance: float = 1.5
+    removal_first: float = 5.0
+    removal_period: float = 20.0
     recovery_tol: float = 0.3
     hold_frames: int = 15
     recovery_window: float = 10.0
@@ -91,6 +95,8 @@ class LocalizationReportConfig:
             v = getattr(self, name)
             if not (v > 0 and math.isfinite(v)):
                 raise ValueError(f"{name} must be positive, got {v!r}")
+        if not (self.removal_period >= 0 and math.isfinite(self.removal_period)):
+            raise ValueError(f"removal_period must be >= 0 (0: no forced removals), got {self.removal_period!r}")
 
 
 @dataclass
@@ -118,13 +124,16 @@ class GameRecord:
     truth_digest: str = ""
 
 
-class _Kidnapper:
-    """Moves one field player by a fixed distance at fixed game times, the same rule every method.
+class _Disturber:
+    """Kidnaps and forced removals at fixed game times, by the same rule for every method.
 
-    The victim is the next field player in a seeded rotation that is on the field and has not
-    been disturbed (removed, put back, kidnapped) within the recovery window; the direction is
-    the first of a seeded list of angles whose target lies inside the lines, outside both penalty
-    areas and clear of the other robots.
+    A kidnap moves a field player by ``kidnap_distance``; a forced removal puts a field player in
+    its own penalty area, where the referee removes it as an illegal defender at once, so that
+    the game has removals (and, 30 s later, re-entries) at known times and not only when the
+    behaviour happens to break a rule. The victim is the next field player in a seeded rotation
+    that is on the field and has not been disturbed (removed, put back, kidnapped) within the
+    recovery window; a kidnap's direction is the first of a seeded list of angles whose target
+    lies inside the lines, outside both penalty areas and clear of the other robots.
     """
 
     def __init__(self, cfg: LocalizationReportConfig, seed: int, agents: tuple[str, ...]) -> None:
@@ -134,12 +143,15 @@ class _Kidnapper:
         shift = int(rng.integers(len(players))) if players else 0
         self.order = players[shift:] + players[:shift]
         self.angles = rng.uniform(-math.pi, math.pi, 24)
-        self.next_time = cfg.kidnap_first
+        self.next_kidnap = cfg.kidnap_first
+        self.next_removal = cfg.removal_first if cfg.removal_period > 0 else math.inf
         self.count = 0
+        self.removal_count = 0
         self.last_disturbed: dict[str, float] = {}
         self.kidnaps: list[dict[str, Any]] = []
+        self.removals: list[dict[str, Any]] = []
 
-    def _target(self, env: Any, i: int, poses: np.ndarray, active: np.ndarray) -> np.ndarray | None:
+    def _target(self, i: int, poses: np.ndarray, active: np.ndarray) -> np.ndarray | None:
         f, d = FIELD, self.cfg.kidnap_distance
         x_max = f.half_length - f.penalty_area_depth - 0.3
         y_max = f.half_width - 0.25
@@ -154,51 +166,75 @@ class _Kidnapper:
             return np.array([x, y, poses[i, 2]])
         return None
 
-    def __call__(self, env: Any, frame: int) -> None:
-        truth = env.truth()
-        if truth.time < self.next_time or truth.game_state != "playing":
-            return
-        active = np.array([a not in truth.penalized for a in truth.agents])
-        w = self.cfg.recovery_window
+    def _victims(self, truth: Any, active: np.ndarray, start: int) -> list[tuple[str, int]]:
+        out = []
         for k in range(len(self.order)):
-            agent = self.order[(self.count + k) % len(self.order)]
+            agent = self.order[(start + k) % len(self.order)]
             i = truth.agents.index(agent)
-            if not active[i] or truth.time - self.last_disturbed.get(agent, -math.inf) < w:
-                continue
-            target = self._target(env, i, truth.poses, active)
-            if target is None:
-                continue
-            env.place(agent, tuple(target))
-            self.kidnaps.append({"agent": agent, "row": frame, "time": round(truth.time, 4),
-                                 "from": [round(float(v), 3) for v in truth.poses[i]],
-                                 "to": [round(float(v), 3) for v in target]})
-            self.last_disturbed[agent] = truth.time
-            break
-        # One attempt per scheduled time: if nobody could be moved, the next slot tries again.
-        self.count += 1
-        self.next_time += self.cfg.kidnap_period
+            if active[i] and truth.time - self.last_disturbed.get(agent, -math.inf) >= self.cfg.recovery_window:
+                out.append((agent, i))
+        return out
+
+    def __call__(self, env: Any, frame: int) -> list[tuple[str, str]]:
+        """Disturb whoever is due before the next step; returns ``(kind, agent)`` of each move."""
+        truth = env.truth()
+        if truth.game_state != "playing":
+            return []
+        done: list[tuple[str, str]] = []
+        active = np.array([a not in truth.penalized for a in truth.agents])
+        if truth.time >= self.next_removal:
+            for agent, i in self._victims(truth, active, 3 * self.removal_count + 1):
+                team = agent.split("_")[0]
+                gx = FIELD.goal_x(team)
+                goalie = truth.poses[truth.agents.index(f"{team}_0")]
+                # Inside the own area, on the side away from the goalie so the bodies do not overlap.
+                y = -0.45 if goalie[1] > 0 else 0.45
+                pose = (gx - math.copysign(FIELD.penalty_area_depth / 2, gx), y, float(truth.poses[i, 2]))
+                env.place(agent, pose)
+                self.removals.append({"agent": agent, "row": frame, "time": round(truth.time, 4)})
+                self.last_disturbed[agent] = truth.time
+                active[i] = False
+                done.append(("removal", agent))
+                break
+            self.removal_count += 1
+            self.next_removal += self.cfg.removal_period
+        if truth.time >= self.next_kidnap:
+            for agent, i in self._victims(truth, active, self.count):
+                target = self._target(i, truth.poses, active)
+                if target is None:
+                    continue
+                env.place(agent, tuple(target))
+                self.kidnaps.append({"agent": agent, "row": frame, "time": round(truth.time, 4),
+                                     "from": [round(float(v), 3) for v in truth.poses[i]],
+                                     "to": [round(float(v), 3) for v in target]})
+                self.last_disturbed[agent] = truth.time
+                done.append(("kidnap", agent))
+                break
+            # One attempt per scheduled time: if nobody could be moved, the next slot tries again.
+            self.count += 1
+            self.next_kidnap += self.cfg.kidnap_period
+        return done
 
 
-def record_game(cfg: LocalizationReportConfig, seed: int, method: str) -> tuple[GameRecord, list[dict]]:
+def record_game(cfg: LocalizationReportConfig, seed: int, method: str) -> tuple[GameRecord, dict[str, list[dict]]]:
     """Play one scripted game with ``method`` and record every robot's pose error each frame.
 
     Returns:
-        The record and the list of kidnaps made.
+        The record, and the kidnaps and forced removals made (``{"kidnaps": [...], "removals": [...]}``).
     """
     rows_t, rows_play, rows_pen, rows_pos, rows_head = [], [], [], [], []
     digest = hashlib.sha256()
     disturbances: list[tuple[str, int, int]] = []
-    kidnapper: _Kidnapper | None = None
+    kidnapper: _Disturber | None = None
 
     def before(env: Any, frame: int) -> None:
         nonlocal kidnapper
         if kidnapper is None:
-            kidnapper = _Kidnapper(cfg, seed, tuple(env.possible_agents))
-        n_before = len(kidnapper.kidnaps)
-        kidnapper(env, frame)
-        if len(kidnapper.kidnaps) > n_before:
-            k = kidnapper.kidnaps[-1]
-            disturbances.append(("kidnap", env.possible_agents.index(k["agent"]), frame))
+            kidnapper = _Disturber(cfg, seed, tuple(env.possible_agents))
+        for kind, agent in kidnapper(env, frame):
+            # A forced removal shows up as the referee's penalty event; only kidnaps are recorded here.
+            if kind == "kidnap":
+                disturbances.append(("kidnap", env.possible_agents.index(agent), frame))
 
     def after(gf: GameFrame) -> None:
         env = gf.env
@@ -224,7 +260,7 @@ def record_game(cfg: LocalizationReportConfig, seed: int, method: str) -> tuple[
         penalized=np.array(rows_pen, dtype=bool), pos_error=np.array(rows_pos), heading_error=np.array(rows_head),
         disturbances=disturbances, truth_digest=digest.hexdigest()[:16],
     )
-    return rec, (kidnapper.kidnaps if kidnapper else [])
+    return rec, {"kidnaps": kidnapper.kidnaps if kidnapper else [], "removals": kidnapper.removals if kidnapper else []}
 
 
 def recoveries(rec: GameRecord, cfg: LocalizationReportConfig) -> tuple[list[dict], np.ndarray]:
@@ -276,6 +312,7 @@ def _recovery_stats(events: list[dict], kind: str, window: float) -> dict[str, A
             "failed": sum(e["outcome"] == "failed" for e in mine),
             "censored": sum(e["outcome"] == "censored" for e in mine),
             "median_s": json_number(med), "p90_s": json_number(p90),
+            "median_is_failure": med is not None and math.isinf(med),
             "p90_is_failure": p90 is not None and math.isinf(p90), "window_s": window}
 
 
@@ -295,6 +332,7 @@ def method_summary(records: list[GameRecord], cfg: LocalizationReportConfig) -> 
         "normal_play": {"frames": int(p.size), "pos_median_m": json_number(pm), "pos_p95_m": json_number(p95),
                         "heading_median_deg": json_number(hm), "heading_p95_deg": json_number(h95),
                         "share_over_tol": float(np.mean(p > cfg.recovery_tol)) if p.size else None},
+        "removals": sum(kind == "penalty" for rec in records for kind, _, _ in rec.disturbances),
         "reentry": _recovery_stats(all_events, "reentry", cfg.recovery_window),
         "kidnap": _recovery_stats(all_events, "kidnap", cfg.recovery_window),
         "events": all_events,
@@ -313,12 +351,12 @@ def run_localization_report(cfg: LocalizationReportConfig, out: str | Path | Non
     """
     t0 = time.perf_counter()
     records: dict[str, list[GameRecord]] = {m: [] for m in cfg.methods}
-    kidnaps: dict[int, list[dict]] = {}
+    moves: dict[str, dict[str, dict[str, list[dict]]]] = {}
     for seed in range(cfg.seeds):
         for method in cfg.methods:
-            rec, kid = record_game(cfg, seed, method)
+            rec, made = record_game(cfg, seed, method)
             records[method].append(rec)
-            kidnaps.setdefault(seed, kid)
+            moves.setdefault(str(seed), {})[method] = made
     digests = {s: {m: records[m][s].truth_digest for m in cfg.methods} for s in range(cfg.seeds)}
     same = all(len(set(d.values())) == 1 for d in digests.values())
     report: dict[str, Any] = {
@@ -327,7 +365,9 @@ def run_localization_report(cfg: LocalizationReportConfig, out: str | Path | Non
                    "policy": cfg.policy or scripted_policy_name()},
         "identical_games_across_methods": same,
         "truth_digests": {str(s): d for s, d in digests.items()},
-        "kidnaps": {str(s): k for s, k in kidnaps.items()},
+        # Per seed and method: with a policy that acts on its beliefs the games, and so who is on
+        # the field when a kidnap or removal is due, differ between methods.
+        "disturbances": moves,
         "methods": {m: method_summary(records[m], cfg) for m in cfg.methods},
         "frames_per_game": [len(r.time) for r in records[cfg.methods[0]]],
     }
@@ -343,8 +383,9 @@ def run_localization_report(cfg: LocalizationReportConfig, out: str | Path | Non
 
 
 def _recovery_cell(r: dict[str, Any]) -> str:
+    med = f"> {r['window_s']:g}" if r["median_is_failure"] else fmt(r["median_s"], 2)
     p90 = f"> {r['window_s']:g}" if r["p90_is_failure"] else fmt(r["p90_s"], 2)
-    return (f"{fmt(r['median_s'], 2)} | {p90} | {r['failed']}/{r['events'] - r['censored']}"
+    return (f"{med} | {p90} | {r['failed']}/{r['events'] - r['censored']}"
             + (f" ({r['censored']} cens.)" if r["censored"] else ""))
 
 
@@ -360,7 +401,10 @@ def markdown(report: dict[str, Any]) -> str:
         f"Normal play excludes penalized robots and recovery periods. Recovery: seconds until the "
         f"position error stays under {c['recovery_tol']} m for {c['hold_frames']} frames; failure = "
         f"not within {c['recovery_window']:g} s. Kidnaps: a field player moved {c['kidnap_distance']} m "
-        f"by `env.unwrapped.place` every {c['kidnap_period']:g} s from t = {c['kidnap_first']:g} s."),
+        f"by `env.unwrapped.place` every {c['kidnap_period']:g} s from t = {c['kidnap_first']:g} s. "
+        + (f"Re-entries follow the game's own removals and forced ones: every {c['removal_period']:g} s from "
+           f"t = {c['removal_first']:g} s a field player is placed in its own penalty area, and the referee "
+           "removes it (illegal defender) for 30 s." if c["removal_period"] > 0 else "")),
         "",
         ("| method | pos median (m) | pos p95 (m) | heading median (deg) | heading p95 (deg) | "
         "re-entry median (s) | re-entry p90 (s) | re-entry failed | kidnap median (s) | kidnap p90 (s) | kidnap failed |"),
@@ -372,8 +416,11 @@ def markdown(report: dict[str, Any]) -> str:
             f"| {m} | {fmt(n['pos_median_m'])} | {fmt(n['pos_p95_m'])} | {fmt(n['heading_median_deg'], 1)} | "
             f"{fmt(n['heading_p95_deg'], 1)} | {_recovery_cell(s['reentry'])} | {_recovery_cell(s['kidnap'])} |"
         )
-    lines += ["", (f"Frames of normal play per method: {next(iter(report['methods'].values()))['normal_play']['frames']}; "
-              f"wall time {report['wall_time_s']:.0f} s."), ""]
+    counts = "; ".join(f"{m}: {s['normal_play']['frames']} robot-frames of normal play, {s['removals']} removals, "
+                       f"{s['reentry']['events']} re-entries, {s['kidnap']['events']} kidnaps"
+                       for m, s in report["methods"].items())
+    lines += ["", (f"{counts}. Failed = failures / events not censored (cut short by the game's end or another "
+              f"removal). Wall time {report['wall_time_s']:.0f} s."), ""]
     return "\n".join(lines)
 
 

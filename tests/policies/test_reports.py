@@ -51,7 +51,7 @@ def localization_report(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict,
     # The chaser reads only its camera, so the three methods see the very same game; kidnaps
     # early and often so that a 4 s game has some.
     cfg = LocalizationReportConfig(seeds=1, half_duration=4.0, halves=1, kidnap_first=1.0, kidnap_period=1.5,
-                                   recovery_window=2.0, policy="chaser")
+                                   removal_first=0.5, removal_period=10.0, recovery_window=2.0, policy="chaser")
     return run_localization_report(cfg, out), out
 
 
@@ -63,8 +63,11 @@ def test_localization_report_files_and_numbers(localization_report: tuple[dict, 
     assert json.loads((out / "localization.json").read_text()) == json.loads(json.dumps(report))
     assert set(report["methods"]) == set(METHODS)
     assert report["identical_games_across_methods"]
-    kidnaps = report["kidnaps"]["0"]
-    assert len(kidnaps) >= 1
+    moves = report["disturbances"]["0"]
+    # The same game for every method, so the same robots were moved at the same times.
+    assert all(m == moves[METHODS[0]] for m in moves.values())
+    kidnaps = moves[METHODS[0]]["kidnaps"]
+    assert len(kidnaps) >= 1 and len(moves[METHODS[0]]["removals"]) >= 1
     for k in kidnaps:
         moved = np.hypot(k["to"][0] - k["from"][0], k["to"][1] - k["from"][1])
         assert moved == pytest.approx(1.5, abs=2e-3)
@@ -79,6 +82,8 @@ def test_localization_report_files_and_numbers(localization_report: tuple[dict, 
         assert _ordered(k["median_s"], k["p90_s"])
         if k["median_s"] is not None:
             assert 0 <= k["median_s"] <= 2.0
+        # The forced removal is the referee's own; it lasts 30 s, longer than this game.
+        assert s["removals"] >= 1 and s["reentry"]["events"] == 0
         assert f"| {method} | {n['pos_median_m']:.3f} | {n['pos_p95_m']:.3f} |" in md
 
 
