@@ -80,9 +80,18 @@ class CMDashPolicy(BasePolicy):
 
     @property
     def stack_config(self) -> StackConfig:
-        """The stack configuration for the robots this policy drives (honours ``world_model_mode``)."""
-        base = StackConfig()
-        return with_simple_world_model(base) if self.world_model_mode == "simple" else base
+        """The default stack configuration with the world model in ``world_model_mode``.
+
+        Pass it for the robots this policy drives, e.g. ``soccer_v0.parallel_env(stack={"red":
+        policy.stack_config})``; :meth:`stack_for` applies the mode to another base configuration.
+        """
+        return self.stack_for(StackConfig())
+
+    def stack_for(self, base: StackConfig) -> StackConfig:
+        """``base`` with its world model switched to this policy's ``world_model_mode``."""
+        if self.world_model_mode == "simple":
+            return with_simple_world_model(base)
+        return replace(base, world_model=replace(base.world_model, robot_model_mode=self.world_model_mode))
 
     def bind(self, layouts: dict[str, Layout], action_spaces: dict[str, spaces.Space]) -> None:
         for agent, layout in layouts.items():

@@ -166,3 +166,27 @@ def test_belief_reader_gives_the_same_frame_as_decode_belief():
             compared += bool(fast.teammates) and bool(fast.robots) and fast.ball_valid
         obs, *_ = env.step({a: p.act(a, o) for a, o in obs.items()})
     assert compared > 0
+
+
+def test_simple_wm_stack_config_builds_simple_world_models_in_the_env():
+    p = policies.make("cmdash_simple_wm")
+    env = scene(stack={"red": p.stack_config})
+    assert env.unwrapped.stack("red_1").world_model.config.robot_model_mode == "simple"
+    assert env.unwrapped.stack("blue_1").world_model.config.robot_model_mode == "tracking"
+
+
+@pytest.mark.slow
+def test_ready_state_walks_every_robot_to_its_kickoff_spot():
+    from cmdash_team.formation import kickoff_formation
+    from envs.soccer.config import RefereeConfig
+
+    start = {"red_0": (-1.0, 1.2, 1.0), "red_1": (-2.0, -1.3, 0.0), "red_2": (0.5, -1.0, 2.0), "red_3": (-0.3, 1.5, -1.0)}
+    env = scene(start, referee=replace(RefereeConfig(), auto_place_ready=False))
+    env.reset(seed=0, options={"positions": {**start}, "game_state": "ready", "kickoff": "red"})
+    truths, _, _ = _play(env, policies.make("cmdash"), policies.make("still"), 25 * 30)
+    spots = kickoff_formation(4, True, 1.0)
+    end = truths[-1]
+    assert end.game_state == "ready"
+    for k in range(4):
+        i = env.possible_agents.index(f"red_{k}")
+        assert np.hypot(*(end.poses[i, :2] - spots[k, :2])) < 0.2, (k, end.poses[i], spots[k])
