@@ -11,5 +11,18 @@ from policies.arena.match import MatchResult, MatchStats, TeamSpec, play_match, 
 from policies.arena.replay import Replay, ReplayError, render_replay, resimulate
 from policies.arena.tournament import TournamentError, TournamentResult, tournament
 
-__all__ = ["MatchResult", "MatchStats", "TeamSpec", "play_match", "resolve_team", "truth_hash", "Replay",
-           "ReplayError", "render_replay", "resimulate", "TournamentError", "TournamentResult", "tournament"]
+__all__ = [
+           "MatchResult",
+           "MatchStats",
+           "Replay",
+           "ReplayError",
+           "TeamSpec",
+           "TournamentError",
+           "TournamentResult",
+           "play_match",
+           "render_replay",
+           "resimulate",
+           "resolve_team",
+           "tournament",
+           "truth_hash",
+]

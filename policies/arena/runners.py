@@ -19,6 +19,8 @@ on the others), then run ``cmdash-team tournament ... --backend ray --address HE
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import importlib
 import multiprocessing
 import time
@@ -27,6 +29,7 @@ from collections.abc import Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 BACKENDS = ("process", "ray")
@@ -85,13 +88,31 @@ def import_modules(modules: Sequence[str]) -> None:
         importlib.import_module(m)
 
 
+@functools.cache
+def code_fingerprint() -> str:
+    """SHA-256 (first 16 hex digits) of the project's Python sources (``cmdash_team``, ``envs``,
+    ``policies``), as this process sees them.
+
+    Match results depend on the code as much as on the seed; records carry this so a table that
+    mixes matches of different code versions (a resume after an edit, a cluster node with other
+    code) can say so.
+    """
+    h = hashlib.sha256()
+    root = Path(__file__).resolve().parents[2]
+    for pkg in ("cmdash_team", "envs", "policies"):
+        for f in sorted((root / pkg).rglob("*.py")):
+            h.update(str(f.relative_to(root)).encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
 def run_task(task: MatchTask) -> dict[str, Any]:
     """Play one match; return its record (errors are reported in the record, not raised)."""
     from policies.arena.match import play_match
 
     t0 = time.perf_counter()
     base = {"key": task.key, "a": task.a, "b": task.b, "seed": task.seed, "side": task.side,
-            "red": task.red, "blue": task.blue, "kickoff": "red"}
+            "red": task.red, "blue": task.blue, "kickoff": "red", "code": code_fingerprint()}
     try:
         import_modules(task.imports)
         res = play_match(team_spec(task.red), team_spec(task.blue), seed=task.seed, kickoff="red",

@@ -37,7 +37,15 @@ from typing import Any, TextIO
 import numpy as np
 
 from policies.arena.ratings import Game, Rating, elo_ratings
-from policies.arena.runners import BACKENDS, MatchTask, import_modules, make_runner, match_key, require_ray
+from policies.arena.runners import (
+    BACKENDS,
+    MatchTask,
+    code_fingerprint,
+    import_modules,
+    make_runner,
+    match_key,
+    require_ray,
+)
 
 MANIFEST = "tournament.json"
 RECORDS = "matches.jsonl"
@@ -306,6 +314,10 @@ def write_reports(out: Path, result: TournamentResult, env_kwargs: dict[str, Any
     md += [header, "|" + "---|" * (len(pol) + 1)]
     for i, p in enumerate(pol):
         md.append(f"| {p} | " + " | ".join("-" if math.isnan(v) else f"{v:.2f}" for v in result.score_rate[i]) + " |")
+    codes = sorted({r.get("code", "?") for r in result.records})
+    if len(codes) > 1:
+        md += ["", (f"**Warning:** these matches ran on {len(codes)} versions of the code ({', '.join(codes)}): "
+                    "a rerun in a new directory gives a table of one version.")]
     if result.errors:
         md += ["", "## Failed matches", ""]
         for e in result.errors:
@@ -469,8 +481,12 @@ def tournament(policies: Sequence[str], seeds: int | Sequence[int], out: str | P
         if {k: old.get(k) for k in match_config} != match_config:
             raise TournamentError(f"{out} holds a tournament with another match configuration "
                                   f"({json.dumps(old.get('env_kwargs'))}); use a new --out or the same settings")
+        if old.get("code") not in (None, code_fingerprint()):
+            warnings.warn(f"{out}: resuming a tournament whose earlier matches ran another version of the code "
+                          f"({old.get('code')} != {code_fingerprint()}); table.md will say so", stacklevel=2)
     out.mkdir(parents=True, exist_ok=True)
-    manifest_path.write_text(json.dumps({**match_config, "policies": pols, "seeds": seed_list}, indent=1) + "\n")
+    manifest_path.write_text(json.dumps({**match_config, "policies": pols, "seeds": seed_list,
+                                         "code": code_fingerprint()}, indent=1) + "\n")
 
     replay_dir = out / "replays" if replays else None
     tasks = schedule(pols, seed_list, env_kwargs, imports, replay_dir)

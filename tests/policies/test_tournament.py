@@ -41,11 +41,12 @@ if "crashy" not in policies.names():
 
 
 def comparable(records):
-    """Records without their wall-clock times (everything else must be identical)."""
+    """Records without their wall-clock times and code fingerprint (the rest must be identical)."""
     out = []
     for r in records:
         r = json.loads(json.dumps(r))
         r.pop("wall_time", None)
+        r.pop("code", None)  # the source fingerprint; other sessions may edit the tree mid-test
         r.get("result", {}).pop("wall_time", None)
         out.append(r)
     return out
