@@ -396,10 +396,12 @@ def markdown(report: dict[str, Any]) -> str:
         "### Localization report",
         "",
         (f"{c['seeds']} scripted games ({c['policy']} vs {c['policy']}, 8 robots in belief mode, "
-        f"{c['halves']} x {c['half_duration']:g} s), the same games for every method "
-        f"(identical true trajectories: {'yes' if report['identical_games_across_methods'] else 'NO'}). "
-        f"Normal play excludes penalized robots and recovery periods. Recovery: seconds until the "
-        f"position error stays under {c['recovery_tol']} m for {c['hold_frames']} frames; failure = "
+        f"{c['halves']} x {c['half_duration']:g} s), the same seeds, policies and kidnap/removal schedule for "
+        f"every method; "
+        + ("the true trajectories are identical across methods. " if report["identical_games_across_methods"] else
+           "the policy acts on its beliefs, so the games diverge once the estimates differ. ")
+        + "Normal play excludes penalized robots and recovery periods. Recovery: seconds until the "
+        + f"position error stays under {c['recovery_tol']} m for {c['hold_frames']} frames; failure = "
         f"not within {c['recovery_window']:g} s. Kidnaps: a field player moved {c['kidnap_distance']} m "
         f"by `env.unwrapped.place` every {c['kidnap_period']:g} s from t = {c['kidnap_first']:g} s. "
         + (f"Re-entries follow the game's own removals and forced ones: every {c['removal_period']:g} s from "

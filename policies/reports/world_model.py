@@ -390,8 +390,10 @@ def markdown(report: dict[str, Any]) -> str:
         lines += [
             (f"{c['seeds']} scripted games ({c['policy']} vs {c['policy']}, 8 robots in belief mode, "
             f"{c['halves']} x {c['half_duration']:g} s), every frame of play, every robot on the field as observer; "
-            f"the same games for both variants (identical true trajectories: "
-            f"{'yes' if report['identical_games_across_variants'] else 'NO'}). A model matches a true robot "
+            "the same seeds and policies for both variants; "
+            + ("the true trajectories are identical. " if report["identical_games_across_variants"] else
+               "the policy acts on its beliefs, so the games diverge. ")
+            + f"A model matches a true robot "
             f"within {c['match_radius']} m; recall counts true robots inside the observer's view wedge "
             f"(true pose, no occlusion); velocity angle only for robots faster than {c['moving_speed']} m/s."),
             "",
