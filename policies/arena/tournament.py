@@ -444,6 +444,12 @@ def tournament(policies: Sequence[str], seeds: int | Sequence[int], out: str | P
     Raises:
         TournamentError: Before any match starts, for an unknown policy, a bad argument or an
             output directory that holds a tournament with another match configuration.
+
+    Note:
+        With ``workers > 1`` the matches run in spawned processes, which import the calling
+        script again: a script must call ``tournament`` under ``if __name__ == "__main__":``.
+        Policies registered at run time must be registered by a module named in ``imports``, so
+        the workers (which start fresh) register them too.
     """
     t0 = time.perf_counter()
     if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
