@@ -17,7 +17,7 @@ NEEDED = ("cmdash", "cmdash_no_avoid", "cmdash_no_dodge")
 @pytest.mark.skipif(not set(NEEDED) <= set(policies.names()), reason="cmdash and its ablations are not registered")
 def test_paper_claims_tiny_budget(tmp_path):
     out = subprocess.run([sys.executable, str(SCRIPT), "--seeds", "2", "--half-duration", "3", "--team-size", "2",
-                          "--workers", "1", "--bootstrap", "100", "--out", str(tmp_path)],
+                          "--workers", "2", "--bootstrap", "100", "--out", str(tmp_path)],
                          check=False, capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert out.returncode == 0, out.stderr
     report = (tmp_path / "paper_claims.md").read_text()
