@@ -33,6 +33,10 @@ class Colour(IntEnum):
 
 N_COLOURS = len(Colour)
 
+# The same classes as plain ints: per-frame code compares many pixels, and IntEnum attribute
+# lookups and comparisons are slow there.
+UNKNOWN, GREEN, WHITE, ORANGE, YELLOW, SKYBLUE, PINK, RED, BLUE, BLACK = (int(c) for c in Colour)
+
 
 class LandmarkKind(IntEnum):
     """What a landmark is; localization weights kinds differently."""

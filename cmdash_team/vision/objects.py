@@ -16,18 +16,20 @@ from dataclasses import dataclass
 import numpy as np
 
 from cmdash_team.camera import CameraView
-from cmdash_team.field import Colour, FieldSpec, LandmarkKind
+from cmdash_team.field import (
+    BLUE,
+    GREEN,
+    ORANGE,
+    PINK,
+    RED,
+    SKYBLUE,
+    WHITE,
+    YELLOW,
+    Colour,
+    FieldSpec,
+    LandmarkKind,
+)
 from cmdash_team.vision.cmvision import Regions
-
-# Plain ints: IntEnum attribute lookups are slow in the per-frame code.
-_BLUE = int(Colour.BLUE)
-_GREEN = int(Colour.GREEN)
-_ORANGE = int(Colour.ORANGE)
-_PINK = int(Colour.PINK)
-_RED = int(Colour.RED)
-_SKYBLUE = int(Colour.SKYBLUE)
-_WHITE = int(Colour.WHITE)
-_YELLOW = int(Colour.YELLOW)
 
 
 @dataclass(frozen=True)
@@ -64,7 +66,7 @@ class Source:
 
 
 #: Colours of things that may stand in front of a goal (robots, their shadows, the ball).
-OCCLUDERS = np.array([_WHITE, _RED, _BLUE, _ORANGE], dtype=np.uint8)
+OCCLUDERS = np.array([WHITE, RED, BLUE, ORANGE], dtype=np.uint8)
 
 
 @dataclass(frozen=True)
@@ -156,7 +158,7 @@ def detect_ball(src: Source, regions: Regions, view: CameraView, fs: FieldSpec,
     (the ground projection); when that ray is nearly horizontal, the region's radius gives the
     distance instead: ``D = r / sin(alpha)`` with ``alpha`` the angular radius.
     """
-    idx = regions.of(_ORANGE, cfg.min_area)
+    idx = regions.of(ORANGE, cfg.min_area)
     if len(idx) == 0:
         return None
     k = int(idx[0])
@@ -188,8 +190,8 @@ def detect_ball(src: Source, regions: Regions, view: CameraView, fs: FieldSpec,
 
 def _beacon_pairs(regions: Regions, cfg: BeaconConfig) -> list[tuple[int, int]]:
     """(upper, lower) region pairs that form a pink-and-goal-colour beacon."""
-    pinks = regions.of(_PINK, cfg.min_area)
-    others = np.concatenate([regions.of(_YELLOW, 1.0), regions.of(_SKYBLUE, 1.0)])
+    pinks = regions.of(PINK, cfg.min_area)
+    others = np.concatenate([regions.of(YELLOW, 1.0), regions.of(SKYBLUE, 1.0)])
     pairs = []
     used = set()
     for p in pinks:
@@ -289,9 +291,9 @@ def _beacon_base_distance(src: Source, view: CameraView, regions: Regions, lower
     r = int(regions.ymax[lower]) + 1
     h = img.shape[0]
     start = r
-    while r < h and src.valid[r, c] and img[r, c] == _WHITE:
+    while r < h and src.valid[r, c] and img[r, c] == WHITE:
         r += 1
-    if r == start or r >= h or not src.valid[r, c] or img[r, c] != _GREEN:
+    if r == start or r >= h or not src.valid[r, c] or img[r, c] != GREEN:
         return None  # no base seen, or it runs out of the image or behind something
     u, v = src.to_pixels(r - 0.5, col)
     ray = view.pixel_to_ray(u, v)
@@ -337,7 +339,7 @@ def detect_goals(src: Source, regions: Regions, view: CameraView, fs: FieldSpec,
     posts, reported only when both are seen.
     """
     out: list[tuple[int, np.ndarray]] = []
-    for colour in (_YELLOW, _SKYBLUE):
+    for colour in (YELLOW, SKYBLUE):
         cand = [int(k) for k in regions.of(colour, cfg.min_area)
                 if int(k) not in exclude and regions.xmax[k] - regions.xmin[k] + 1 >= cfg.min_width]
         if not cand:
@@ -354,7 +356,7 @@ def detect_goals(src: Source, regions: Regions, view: CameraView, fs: FieldSpec,
         if bottom_cut:
             continue  # the goal's foot is out of view: no distance
         below = src.classes[y1 + 1, x0:x1 + 1]
-        if np.mean(below == _WHITE) > 0.5:
+        if np.mean(below == WHITE) > 0.5:
             continue  # a beacon's band over its white base (its pink band out of view)
         feet = {}
         reach = max(1, round(cfg.post_search * (x1 - x0 + 1)))
@@ -393,8 +395,8 @@ def detect_line_points(src: Source, view: CameraView, cfg: LineConfig,
         ``(P, 2)`` points.
     """
     img = src.classes
-    green = img == _GREEN
-    white = img == _WHITE
+    green = img == GREEN
+    white = img == WHITE
     edge = np.zeros_like(white)
     edge[1:, :] |= white[1:, :] & green[:-1, :]
     edge[:-1, :] |= white[:-1, :] & green[1:, :]

@@ -31,18 +31,9 @@ import numpy as np
 from numba import njit
 
 from cmdash_team.camera import CameraView
-from cmdash_team.field import Colour
+from cmdash_team.field import BLACK, BLUE, PINK, RED, SKYBLUE, WHITE, YELLOW, Colour
 from cmdash_team.vision.grid import ScanGrid
 from cmdash_team.vision.percepts import TEAM_BLUE, TEAM_RED
-
-# Plain ints: IntEnum attribute lookups are slow in the per-frame code.
-_BLACK = int(Colour.BLACK)
-_BLUE = int(Colour.BLUE)
-_PINK = int(Colour.PINK)
-_RED = int(Colour.RED)
-_SKYBLUE = int(Colour.SKYBLUE)
-_WHITE = int(Colour.WHITE)
-_YELLOW = int(Colour.YELLOW)
 
 
 @dataclass(frozen=True)
@@ -284,7 +275,7 @@ class RobotDetector:
         top = max(horizon - cfg.rows_above, 0)
         r = np.arange(rows)[:, None]
         span = (r >= top) & (r < (starts + lengths)[None, :]) & valid
-        body = ((clean == _WHITE) | (clean == _RED) | (clean == _BLUE)) & span
+        body = ((clean == WHITE) | (clean == RED) | (clean == BLUE)) & span
         lengths[body.sum(axis=0) < cfg.min_column_body] = 0
         boxes: list[RobotBox] = []
         rejected: list[tuple[int, int, str]] = []
@@ -307,8 +298,8 @@ class RobotDetector:
         n = int(valid.sum())
         if n == 0:
             return []
-        white = float(((img == _WHITE) & valid).sum()) / n
-        body = float((np.isin(img, (_WHITE, _RED, _BLUE, _BLACK)) & valid).sum()) / n
+        white = float(((img == WHITE) & valid).sum()) / n
+        body = float((np.isin(img, (WHITE, RED, BLUE, BLACK)) & valid).sum()) / n
         if white < cfg.blocked_min_white or body < cfg.blocked_min_body:
             return []
         rows = np.flatnonzero(valid.any(axis=1))
@@ -319,7 +310,7 @@ class RobotDetector:
         pts, ok = view.pixel_to_ground(u, v)
         if not bool(ok):
             return []
-        red = int(((img == _RED) & valid).sum())
+        red = int(((img == RED) & valid).sum())
         team = TEAM_RED if red >= max(cfg.min_red_samples, cfg.min_red_fraction * n) else TEAM_BLUE
         return [RobotBox(int(cols[0]), int(cols[-1]), float(rows[0]), r1 + 0.5, r1 + 0.5 - rows[0], team,
                          np.asarray(pts, dtype=np.float64), float(np.hypot(*pts)), float(np.arctan2(pts[1], pts[0])),
@@ -369,13 +360,13 @@ class RobotDetector:
         n = int(ok.sum())
         if n == 0:
             return None, "empty"
-        white = float(((patch == _WHITE) & ok).sum()) / n
-        landmark = float((((patch == _PINK) | (patch == _YELLOW) | (patch == _SKYBLUE))
+        white = float(((patch == WHITE) & ok).sum()) / n
+        landmark = float((((patch == PINK) | (patch == YELLOW) | (patch == SKYBLUE))
                           & ok).sum()) / n
         if landmark > cfg.max_landmark_fraction:
             return None, "landmark colour"
         above = img[:int(horizon) + 1, c0:c1 + 1]
-        marked = (above == _PINK).any(axis=0)
+        marked = (above == PINK).any(axis=0)
         if marked.size and marked.mean() >= cfg.beacon_columns:
             return None, "beacon base"
         if white < cfg.min_white_fraction:
@@ -383,10 +374,10 @@ class RobotDetector:
         band = img[top:int(horizon), c0:c1 + 1]
         band_ok = valid[top:int(horizon), c0:c1 + 1]
         if band_ok.sum() >= c1 - c0 + 1:  # only when the band is in the image
-            body = ((band == _WHITE) | (band == _RED) | (band == _BLUE)) & band_ok
+            body = ((band == WHITE) | (band == RED) | (band == BLUE)) & band_ok
             if body.sum() < cfg.min_body_above * band_ok.sum():
                 return None, "no body above horizon"
-        red = int(((patch == _RED) & ok).sum())
+        red = int(((patch == RED) & ok).sum())
         n_team = n + int(band_ok.sum()) if band_ok.size else n
         team = TEAM_RED if red >= max(cfg.min_red_samples, cfg.min_red_fraction * n_team) else TEAM_BLUE
         # Bottom-centre: the boundary between the box's last row and the floor below it.
