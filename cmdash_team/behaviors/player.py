@@ -21,7 +21,7 @@ import numpy as np
 
 from cmdash_team.behaviors.areas import OwnArea
 from cmdash_team.behaviors.config import BehaviorConfig
-from cmdash_team.behaviors.engine import BeliefReader, Command, Frame, StateMachine
+from cmdash_team.behaviors.engine import BeliefReader, Command, Frame, StateMachine, clip
 from cmdash_team.behaviors.head import HeadControl
 from cmdash_team.behaviors.navigation import Navigator
 from cmdash_team.behaviors.roles import RoleAssigner, RoleSpots, teammate_id
@@ -142,7 +142,7 @@ class Player:
 
         Args:
             belief: This frame's decoded belief, or its :class:`Frame` (from :meth:`frame` or
-                :meth:`reader`).
+                :meth:`read`).
             mem: The robot's memory.
             out: The action vector to fill (length 7 + comm_dim).
             play: What to do in the "playing" state; :meth:`play` (the role machine) if omitted.
@@ -243,7 +243,7 @@ class Player:
             mem.shooter.machine.tick(self.dt)
             cmd.grab = True
             aim_err = f.bearing_to(*mem.aim)
-            cmd.turn = max(-c.robot.max_turn, min(c.robot.max_turn, c.shoot.turn_gain * aim_err))
+            cmd.turn = clip(c.shoot.turn_gain * aim_err, -c.robot.max_turn, c.robot.max_turn)
             if f.hold_time + 1e-9 >= c.shoot.kick_deadline:
                 cmd.grab, cmd.kick = False, True
         else:
