@@ -122,7 +122,14 @@ class SB3Policy(BasePolicy):
     def act(self, agent: str, observation: np.ndarray) -> np.ndarray | int:
         """The model's action for one robot."""
         self._space(agent)
-        action, _ = self.model.predict(np.asarray(observation, dtype=np.float32), deterministic=self.deterministic)
+        import torch
+
+        # The policy network directly, not model.predict(): predict's per-call checks and
+        # conversions cost several times the forward pass of a small MLP, and a match makes one
+        # call per robot per frame.
+        with torch.no_grad():
+            obs = torch.as_tensor(np.asarray(observation, dtype=np.float32)).unsqueeze(0)
+            action = self.model.policy._predict(obs, deterministic=self.deterministic).numpy()[0]
         if self._discrete:
             return int(np.asarray(action).reshape(-1)[0])
         return np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0)

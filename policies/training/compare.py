@@ -190,7 +190,8 @@ def _train_one(cfg: TrainConfig) -> dict[str, Any]:
 
 
 def final_matches(models: dict[Any, str], opponents: Sequence[str], seeds: Sequence[int],
-                  env_kwargs: dict[Any, dict[str, Any]], workers: int = 1) -> list[dict[str, Any]]:
+                  env_kwargs: dict[Any, dict[str, Any]], workers: int = 1,
+                  cache: Path | None = None) -> list[dict[str, Any]]:
     """Play every final model against every opponent on every seed from both sides.
 
     Uses the tournament's match runners (:mod:`policies.arena.runners`): each match is a
@@ -205,10 +206,12 @@ def final_matches(models: dict[Any, str], opponents: Sequence[str], seeds: Seque
         seeds: Match seeds.
         env_kwargs: Run key -> env arguments of its matches (``comm_dim`` etc. differ per variant).
         workers: Matches at once.
+        cache: A JSON-lines file of finished matches: matches found there with the same key and
+            env arguments are not played again, and newly played ones are appended.
 
     Returns:
-        One record per match (see :func:`policies.arena.runners.run_task`), with ``run`` (the run
-        key) and ``opponent`` added.
+        One record per match (key, red, blue, seed, side, score, goals_a, goals_b, winner,
+        wall_time, env_kwargs), with ``run`` (the run key) and ``opponent`` added.
 
     Raises:
         RuntimeError: If any match failed (its error is in the message).
@@ -224,19 +227,46 @@ def final_matches(models: dict[Any, str], opponents: Sequence[str], seeds: Seque
                     t = MatchTask(name, o, int(s), side, kw)
                     tasks.append(t)
                     # Model names (their paths) differ between runs, so a match key names its run.
-                    owner[t.key] = key
-    runner = make_runner("process", max(1, workers))
-    records = []
-    try:
-        for r in runner.run(tasks):
-            if r.get("error"):
-                raise RuntimeError(f"final-evaluation match {r['key']} failed: {r['error']}\n{r.get('traceback', '')}")
-            records.append(r)
-    finally:
-        runner.close()
+                    owner[t.key] = (key, o)
     if len(owner) != len(tasks):
         raise ValueError("two runs share a model path; every run needs its own output directory")
-    return [{**r, "run": owner[r["key"]], "opponent": r["b"]} for r in records]
+    done: dict[str, dict[str, Any]] = {}
+    if cache is not None and cache.exists():
+        for line in cache.read_text().splitlines():
+            try:
+                r = json.loads(line)
+            except json.JSONDecodeError:  # a line cut short by a kill
+                continue
+            done[r["key"]] = r
+    fields_kept = ("key", "red", "blue", "seed", "side", "score", "goals_a", "goals_b", "winner", "wall_time")
+    records, todo = [], []
+    for t in tasks:
+        r = done.get(t.key)
+        if r is not None and r.get("env_kwargs") == dict(t.env_kwargs):
+            records.append(r)
+        else:
+            todo.append(t)
+    if todo:
+        runner = make_runner("process", max(1, workers))
+        log = open(cache, "a") if cache is not None else None
+        try:
+            for r in runner.run(todo):
+                if r.get("error"):
+                    raise RuntimeError(f"final-evaluation match {r['key']} failed: {r['error']}\n"
+                                       f"{r.get('traceback', '')}")
+                # The env arguments the task asked for (the match's own config adds obs_mode).
+                kw = {k: v for k, v in r["result"]["config"].items() if k != "obs_mode"}
+                kept = {k: r[k] for k in fields_kept} | {"env_kwargs": kw}
+                records.append(kept)
+                if log is not None:
+                    log.write(json.dumps(kept) + "\n")
+                    log.flush()
+        finally:
+            runner.close()
+            if log is not None:
+                log.close()
+    wanted = {t.key for t in tasks}
+    return [{**r, "run": owner[r["key"]][0], "opponent": owner[r["key"]][1]} for r in records if r["key"] in wanted]
 
 
 def summarize_matches(records: Sequence[dict[str, Any]], opponent: str) -> dict[str, float]:
@@ -360,13 +390,9 @@ def run_compare(cfg: CompareConfig, log: Any = print) -> dict[str, Path]:
     match_kwargs = {}
     for c, t in zip(configs, tasks):
         match_kwargs[t] = {**c.eval_env_kwargs(), "half_duration_s": cfg.eval_half_duration_s}
-    matches = final_matches(models, opponents, seeds, match_kwargs, workers=cfg.parallel) if opponents else []
+    matches = final_matches(models, opponents, seeds, match_kwargs, workers=cfg.parallel,
+                            cache=out / "final_matches.jsonl") if opponents else []
     eval_wall = time.perf_counter() - t1
-    with open(out / "final_matches.jsonl", "w") as f:
-        for r in matches:
-            f.write(json.dumps({k: r[k] for k in ("key", "red", "blue", "seed", "side", "score", "goals_a",
-                                                    "goals_b", "winner", "wall_time")}
-                               | {"run": f"{r['run'][0].label}/seed_{r['run'][1]}"}) + "\n")
     records: dict[tuple[Variant, int], dict[str, Any]] = {}
     for t in tasks:
         mine = [r for r in matches if r["run"] == t]
