@@ -16,8 +16,8 @@ spots (the rules say where, not which side); before a kick-off, the team's forma
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
-from typing import Sequence
 
 import numpy as np
 
@@ -57,7 +57,7 @@ class StackConfig:
 class RobotStack:
     """One robot's view into the batched stacks: its pose estimate, world model and particles."""
 
-    def __init__(self, batch: "TeamStacks", index: int) -> None:
+    def __init__(self, batch: TeamStacks, index: int) -> None:
         self._batch = batch
         self.index = index
 

@@ -111,4 +111,4 @@ def env(**kwargs):
     return raw_env(**kwargs)
 
 
-__all__ = ["env", "parallel_env", "raw_env", "SoccerEnv"]
+__all__ = ["SoccerEnv", "env", "parallel_env", "raw_env"]

@@ -3,4 +3,4 @@
 from policies.base import BasePolicy, Policy
 from policies.registry import make, names, register
 
-__all__ = ["Policy", "BasePolicy", "make", "names", "register"]
+__all__ = ["BasePolicy", "Policy", "make", "names", "register"]

@@ -13,8 +13,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cmdash_team.field import FIELD
-from envs.soccer.actions import N_MOTION
 from cmdash_team.game import GAME_STATES
+from envs.soccer.actions import N_MOTION
 from policies.base import BasePolicy
 
 PLAYING = GAME_STATES.index("playing")
@@ -190,4 +190,4 @@ class ChaserPolicy(BasePolicy):
         return action
 
 
-__all__ = ["StillPolicy", "RandomPolicy", "ChaserPolicy", "ChaserConfig", "N_MOTION"]
+__all__ = ["N_MOTION", "ChaserConfig", "ChaserPolicy", "RandomPolicy", "StillPolicy"]

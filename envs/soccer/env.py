@@ -17,16 +17,16 @@ from gymnasium.utils import EzPickle
 from pettingzoo import ParallelEnv
 
 from cmdash_team.belief import belief_layout
-from cmdash_team.field import FIELD, FieldSpec
-from cmdash_team.formation import kickoff_formation
+from cmdash_team.field import FIELD, N_COLOURS, FieldSpec
+from cmdash_team.layout import Layout, game_blocks
 from cmdash_team.localization import LocalizationConfig
 from cmdash_team.messaging import TeamMessage, decode, encode
-from cmdash_team.field import N_COLOURS
+from cmdash_team.robot import ERS7, RobotSpec
 from cmdash_team.stack import RobotStack, StackConfig, TeamStacks
 from cmdash_team.vision.detector import VisionConfig
-from cmdash_team.robot import ERS7, RobotSpec
 from cmdash_team.vision.percepts import TEAM_RED, Percepts
 from envs.soccer.actions import ActionValidator, motion_space
+from envs.soccer.calibration import calibrated_camera_config
 from envs.soccer.config import (
     GAME_STATES,
     TEAMS,
@@ -36,12 +36,10 @@ from envs.soccer.config import (
     RefereeConfig,
     RewardConfig,
 )
-from envs.soccer.calibration import calibrated_camera_config
 from envs.soccer.geometric_camera import FrameDetections, GeometricCamera
-from envs.soccer.motion import MotorSystem
-from cmdash_team.layout import Layout, game_blocks
-from envs.soccer.observations import box, detections_layout, global_state_layout, pixels_layout, state_layout
 from envs.soccer.imaging import ImagingConfig
+from envs.soccer.motion import MotorSystem
+from envs.soccer.observations import box, detections_layout, global_state_layout, pixels_layout, state_layout
 from envs.soccer.physics import World
 from envs.soccer.radio import Radio, RadioConfig
 from envs.soccer.referee import Referee

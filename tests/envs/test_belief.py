@@ -1,6 +1,5 @@
 """The belief observation and the robot stacks inside the env: own sensors only, messages over the radio."""
 
-import dataclasses
 import math
 
 import numpy as np

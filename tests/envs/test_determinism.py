@@ -1,6 +1,5 @@
 """Same seed and actions, bit-identical trajectories: in one process, across processes, after reset, after pickling."""
 
-import hashlib
 import pickle
 import subprocess
 import sys

@@ -1,13 +1,12 @@
 """The league's rules as placed scenes, through reset(options=...)."""
 
-import dataclasses
 import math
 
 import numpy as np
 import pytest
 
 from envs.soccer.config import PhysicsConfig, RefereeConfig
-from tests.envs.scenes import FAR, of_type, run, scene
+from tests.envs.scenes import of_type, run, scene
 
 GRAB = [0, 0, 0, 0, 0, 0, 1]
 KICK = [0, 0, 0, 0, 1, 0, 0]
