@@ -65,29 +65,41 @@ def synthetic_beliefs(team_size: int, frames: int, seed: int = 0) -> list[np.nda
     return out
 
 
-def bench(team_size: int = 4, frames: int = 600, seed: int = 0) -> dict[str, float]:
-    """Microseconds per robot and frame of reading, acting, and (for comparison) typed decoding."""
+def bench(team_size: int = 4, frames: int = 600, seed: int = 0, repeats: int = 3) -> dict[str, float]:
+    """Microseconds per robot and frame of reading, acting, and (for comparison) typed decoding.
+
+    Each is the best of ``repeats`` runs, since other processes on a shared machine only ever add time.
+    """
     lay = belief_layout(team_size)
     data = synthetic_beliefs(team_size, frames, seed)
     n = 2 * team_size
     player = Player()
     reader = BeliefReader(lay)
-    mems = [player.new_memory(i % team_size, team_size) for i in range(n)]
     out = np.zeros(7, np.float32)
-    t0 = time.perf_counter()
-    views = [[player.read(reader, rows[i]) for i in range(n)] for rows in data]
-    t1 = time.perf_counter()
-    for fr in views:
-        for i in range(n):
-            player.act(fr[i], mems[i], out)
-    t2 = time.perf_counter()
-    for rows in data[: max(1, frames // 4)]:
-        for i in range(n):
-            decode_belief(lay, rows[i])
-    t3 = time.perf_counter()
-    k = frames * n
-    return {"read_us": (t1 - t0) / k * 1e6, "act_us": (t2 - t1) / k * 1e6,
-            "decode_belief_us": (t3 - t2) / (max(1, frames // 4) * n) * 1e6}
+    best = {"read_us": math.inf, "act_us": math.inf, "decode_belief_us": math.inf}
+    few = data[: max(1, frames // 4)]
+    for _ in range(repeats):
+        mems = [player.new_memory(i % team_size, team_size) for i in range(n)]
+        read = act = 0.0
+        # Frame by frame, as the policy runs: each frame's views are dropped before the next.
+        for rows in data:
+            t0 = time.perf_counter()
+            views = [player.read(reader, rows[i]) for i in range(n)]
+            t1 = time.perf_counter()
+            for i in range(n):
+                player.act(views[i], mems[i], out)
+            t2 = time.perf_counter()
+            read += t1 - t0
+            act += t2 - t1
+        t2 = time.perf_counter()
+        for rows in few:
+            for i in range(n):
+                decode_belief(lay, rows[i])
+        t3 = time.perf_counter()
+        k = frames * n
+        for key, v in (("read_us", read / k), ("act_us", act / k), ("decode_belief_us", (t3 - t2) / (len(few) * n))):
+            best[key] = min(best[key], v * 1e6)
+    return best
 
 
 def main() -> None:
@@ -96,8 +108,9 @@ def main() -> None:
     ap.add_argument("--team-size", type=int, default=4)
     ap.add_argument("--frames", type=int, default=600)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
-    r = bench(args.team_size, args.frames, args.seed)
+    r = bench(args.team_size, args.frames, args.seed, args.repeats)
     n = 2 * args.team_size
     per = r["read_us"] + r["act_us"]
     print(f"{n} robots, {args.frames} frames: read {r['read_us']:.1f} us + act {r['act_us']:.1f} us = "

@@ -15,7 +15,7 @@ that the behaviours read, extracted once per frame so the machines do scalar mat
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Callable, NamedTuple
 
 import numpy as np
 
@@ -198,7 +198,6 @@ class Frame:
         robots: ``(x, y)`` of every robot model.
         opponents: ``(x, y)`` of models that are not known teammates (opponents and unknown).
         mates_seen: ``(x, y)`` of models known to be teammates.
-        teammates: Teammates' reports (:class:`Mate`; empty without communication).
         holding, kicking: Chin sensor and kick motion flags.
         hold_time: Seconds the ball has been held.
         head_pan: Current head pan (rad).
@@ -206,8 +205,8 @@ class Frame:
 
     __slots__ = ("game_state", "penalized", "own_kickoff", "x", "y", "theta", "cos", "sin", "confidence",
                  "ball_valid", "ball_seen", "bx", "by", "bvx", "bvy", "ball_age", "ball_source", "ball_distance",
-                 "ball_bearing", "occluder", "robots", "opponents", "mates_seen", "teammates", "holding", "kicking",
-                 "hold_time", "head_pan")
+                 "ball_bearing", "occluder", "robots", "opponents", "mates_seen", "holding", "kicking",
+                 "hold_time", "head_pan", "_mates", "_mates_src", "_use_comm", "_bounds")
 
     def __init__(self, belief: Belief, use_comm: bool = True, bounds: tuple[float, float] = (math.inf, math.inf)) -> None:
         b = belief.ball
@@ -226,7 +225,8 @@ class Frame:
     def _set(self, game_state: str, penalized: bool, own_kickoff: bool, x: float, y: float, theta: float,
              confidence: float, ball_valid: bool, source: Source | None, bx: float, by: float, bvx: float, bvy: float,
              ball_age: float, ball_distance: float, ball_bearing: float, occluder: tuple[float, float] | None,
-             robots: list[tuple[float, float, bool]], mates: list[Mate], holding: bool, kicking: bool,
+             robots: list[tuple[float, float, bool]], mates: list[Mate] | Callable[[], list[Mate]], holding: bool,
+             kicking: bool,
              hold_time: float, head_pan: float, use_comm: bool, bounds: tuple[float, float]) -> None:
         self.game_state, self.penalized, self.own_kickoff = game_state, penalized, own_kickoff
         self.x, self.y, self.theta = x, y, theta
@@ -253,15 +253,27 @@ class Frame:
             self.mates_seen = [p for p, r in zip(pts, robots) if r[2]]
         else:
             self.opponents, self.mates_seen = pts, []
-        if not use_comm:
-            mates = []
-        else:
-            for k, m in enumerate(mates):
-                if m.ball is not None and (abs(m.ball[0]) > lim_x or abs(m.ball[1]) > lim_y):
-                    mates[k] = m._replace(ball=None)
-        self.teammates = mates
+        # Teammates are built on first use: only role assignment and passing read them.
+        self._mates, self._mates_src, self._use_comm, self._bounds = None, mates, use_comm, bounds
         self.holding, self.kicking, self.hold_time, self.head_pan = holding, kicking, hold_time, head_pan
 
+
+    @property
+    def teammates(self) -> list[Mate]:
+        """Teammates' reports (:class:`Mate`; empty without communication; implausible balls dropped)."""
+        mates = self._mates
+        if mates is None:
+            if not self._use_comm:
+                mates = []
+            else:
+                src = self._mates_src
+                mates = list(src() if callable(src) else src)
+                lim_x, lim_y = self._bounds
+                for k, m in enumerate(mates):
+                    if m.ball is not None and (abs(m.ball[0]) > lim_x or abs(m.ball[1]) > lim_y):
+                        mates[k] = m._replace(ball=None)
+            self._mates = mates
+        return mates
 
     def local(self, px: float, py: float) -> tuple[float, float]:
         """A team-frame point in the robot frame (m): ahead, to the left."""
@@ -319,9 +331,12 @@ class BeliefReader:
         o = self.occluder
         occ = (v[o + 1], v[o + 2]) if v[o] > 0.5 else None
         robots = [(v[i + 1], v[i + 2], v[i + 6] > 0.5) for i in self.robots if v[i] > 0.5]
-        mates = [Mate(k, v[i + 1], v[i + 2], math.atan2(v[i + 4], v[i + 3]), v[i + 5], v[i + 6], int(round(v[i + 7])),
-                      (v[i + 10], v[i + 11]) if v[i + 9] > 0.5 else None)
-                 for k, i in enumerate(self.mates) if v[i] > 0.5] if use_comm else []
+        slots = self.mates
+
+        def mates() -> list[Mate]:
+            return [Mate(k, v[i + 1], v[i + 2], math.atan2(v[i + 4], v[i + 3]), v[i + 5], v[i + 6], int(round(v[i + 7])),
+                         (v[i + 10], v[i + 11]) if v[i + 9] > 0.5 else None)
+                    for k, i in enumerate(slots) if v[i] > 0.5]
         f = Frame.__new__(Frame)
         r = self.relative
         f._set(game_state, v[i_pen] > 0.5, v[i_kick_off] > 0.5, x, y, math.atan2(s, c), v[self.quality], valid > 0.5,

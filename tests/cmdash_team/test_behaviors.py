@@ -424,5 +424,5 @@ def test_pass_skill_kicks_to_an_open_teammate_up_the_field():
 def test_bench_runs_on_a_synthetic_game():
     from cmdash_team.behaviors.bench import bench
 
-    r = bench(team_size=2, frames=20)
+    r = bench(team_size=2, frames=20, repeats=1)
     assert set(r) == {"read_us", "act_us", "decode_belief_us"} and all(v > 0 for v in r.values())

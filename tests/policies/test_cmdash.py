@@ -160,7 +160,7 @@ def test_belief_reader_gives_the_same_frame_as_decode_belief():
     for _ in range(45):
         for a, o in obs.items():
             slow, fast = Frame(decode_belief(env.layout(a), o)), reader[a].frame(o)
-            for name in Frame.__slots__:
+            for name in [n for n in Frame.__slots__ if not n.startswith("_")] + ["teammates"]:
                 x, y = getattr(slow, name), getattr(fast, name)
                 assert x == pytest.approx(y, abs=1e-6) if isinstance(x, float) else x == y, (a, name, x, y)
             compared += bool(fast.teammates) and bool(fast.robots) and fast.ball_valid
