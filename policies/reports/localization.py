@@ -280,7 +280,7 @@ def recoveries(rec: GameRecord, cfg: LocalizationReportConfig) -> tuple[list[dic
             continue
         # The window ends early at the robot's next disturbance of any kind.
         later = [r for _, j, r in rec.disturbances if j == i and r > row]
-        stop = min([T, row + window] + later)
+        stop = min([T, row + window, *later])
         ok = rec.pos_error[row:stop, i] <= cfg.recovery_tol
         found = None
         if len(ok) >= hold:
@@ -291,7 +291,7 @@ def recoveries(rec: GameRecord, cfg: LocalizationReportConfig) -> tuple[list[dic
         if found is not None:
             outcome, seconds = "recovered", found / FPS
             mask[row : row + found + hold, i] = True
-        elif row + window <= min([T] + later):
+        elif row + window <= min([T, *later]):
             outcome, seconds = "failed", None
             mask[row:stop, i] = True
         else:
@@ -409,7 +409,8 @@ def markdown(report: dict[str, Any]) -> str:
            "removes it (illegal defender) for 30 s." if c["removal_period"] > 0 else "")),
         "",
         ("| method | pos median (m) | pos p95 (m) | heading median (deg) | heading p95 (deg) | "
-        "re-entry median (s) | re-entry p90 (s) | re-entry failed | kidnap median (s) | kidnap p90 (s) | kidnap failed |"),
+         "re-entry median (s) | re-entry p90 (s) | re-entry failed | "
+         "kidnap median (s) | kidnap p90 (s) | kidnap failed |"),
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for m, s in report["methods"].items():
@@ -445,7 +446,7 @@ def plot_errors(records: dict[str, GameRecord], cfg: LocalizationReportConfig, p
     i = int(np.argmax(counts))
     fig, axes = plt.subplots(len(records), 1, figsize=(9, 1.9 * len(records) + 0.6), sharex=True, sharey=True)
     axes = np.atleast_1d(axes)
-    for ax, (method, rec) in zip(axes, records.items()):
+    for ax, (method, rec) in zip(axes, records.items(), strict=True):
         t = rec.time
         err = np.where(rec.penalized[:, i], np.nan, rec.pos_error[:, i])
         ax.plot(t, err, lw=0.8, color="tab:blue")
@@ -453,7 +454,7 @@ def plot_errors(records: dict[str, GameRecord], cfg: LocalizationReportConfig, p
         pen = rec.penalized[:, i].astype(int)
         starts = np.flatnonzero(np.diff(np.r_[0, pen]) == 1)
         ends = np.flatnonzero(np.diff(np.r_[pen, 0]) == -1)
-        for s, e in zip(starts, ends):
+        for s, e in zip(starts, ends, strict=True):
             ax.axvspan(t[s], t[e], color="0.85", lw=0)
         for kind, j, row in rec.disturbances:
             if j != i or row >= len(t):
@@ -520,7 +521,7 @@ def render_kidnap(cfg: LocalizationReportConfig, path: str | Path, agent: str = 
 
     h, w, _ = frames[0].shape
     fig, axes = plt.subplots(1, len(frames), figsize=(len(frames) * w / 100, h / 100 + 0.35), dpi=100)
-    for ax, method, frame in zip(np.atleast_1d(axes), cfg.methods, frames):
+    for ax, method, frame in zip(np.atleast_1d(axes), cfg.methods, frames, strict=True):
         ax.imshow(frame)
         ax.set_title(f"{method}: {agent}, {after:g} s after kidnap", fontsize=8)
         ax.axis("off")

@@ -139,7 +139,8 @@ class _TrackingTally:
             tp = truth.poses[others, :2]
             models = wm.robots
             mpos = np.array([m.position for m in models]).reshape(-1, 2)
-            d = np.hypot(mpos[:, None, 0] - tp[None, :, 0], mpos[:, None, 1] - tp[None, :, 1]).reshape(len(models), len(others))
+            d = np.hypot(mpos[:, None, 0] - tp[None, :, 0], mpos[:, None, 1] - tp[None, :, 1])
+            d = d.reshape(len(models), len(others))
             self.models += len(models)
             if len(others):
                 nearest = np.argmin(d, axis=1) if len(models) else np.zeros(0, dtype=int)
@@ -262,6 +263,11 @@ class Figure4Run:
     models_at_1s: int | None
 
 
+def default_camera() -> GeometricCameraConfig:
+    """The camera the env uses when none is given (its calibrated default)."""
+    return soccer_v0.parallel_env(obs_mode="state").unwrapped.camera_config
+
+
 def figure4_scene(cfg: WorldModelReportConfig, seed: int, camera: GeometricCameraConfig | None = None) -> Figure4Run:
     """Play the Figure 4 scene once: ``red_1`` stands, ``blue_1`` walks left to right in front of it.
 
@@ -357,7 +363,8 @@ def run_world_model_report(cfg: WorldModelReportConfig, out: str | Path | None =
             tallies[variant].append(tally)
             digests.setdefault(seed, {})[variant] = digest
     default_runs = [figure4_scene(cfg, s) for s in range(cfg.fig4_seeds)]
-    low = dataclasses.replace(GeometricCameraConfig(), distance_noise=cfg.low_noise_distance)
+    camera = default_camera()
+    low = dataclasses.replace(camera, distance_noise=cfg.low_noise_distance)
     low_runs = [figure4_scene(cfg, s, low) for s in range(cfg.fig4_seeds)]
     report: dict[str, Any] = {
         "report": "world_model",
@@ -368,8 +375,10 @@ def run_world_model_report(cfg: WorldModelReportConfig, out: str | Path | None =
             "seed0": {"speed_error_pct": json_number(default_runs[0].speed_error_pct),
                       "angle_error_deg": json_number(default_runs[0].angle_error_deg),
                       "true_speed_mps": float(np.median(np.hypot(*default_runs[0].walker_velocity.T)))},
-            "default_camera": {"distance_noise": GeometricCameraConfig().distance_noise, **_fig4_stats(default_runs)},
-            "low_noise_camera": {"distance_noise": cfg.low_noise_distance, **_fig4_stats(low_runs)},
+            "default_camera": {"distance_noise": camera.distance_noise,
+                               "bearing_noise_deg": math.degrees(camera.bearing_noise), **_fig4_stats(default_runs)},
+            "low_noise_camera": {"distance_noise": cfg.low_noise_distance,
+                                 "bearing_noise_deg": math.degrees(low.bearing_noise), **_fig4_stats(low_runs)},
         },
     }
     report["wall_time_s"] = round(time.perf_counter() - t0, 2)
@@ -422,10 +431,12 @@ def markdown(report: dict[str, Any]) -> str:
         "within 20 % and 15 deg |"),
         "|---|---|---|---|---|---|---|",
     ]
-    for name, key in (("default (distance noise {:.0%})", "default_camera"), ("low noise ({:.0%})", "low_noise_camera")):
+    for name, key in (("env default (distance noise {:.1%}, bearing {:.1f} deg)", "default_camera"),
+                      ("low distance noise ({:.1%}, bearing {:.1f} deg)", "low_noise_camera")):
         s = f4[key]
         lines.append(
-            f"| {name.format(s['distance_noise'])} | {s['runs']} | {fmt(s['abs_speed_error_median_pct'], 1)} | "
+            f"| {name.format(s['distance_noise'], s['bearing_noise_deg'])} | {s['runs']} | "
+            f"{fmt(s['abs_speed_error_median_pct'], 1)} | "
             f"{fmt(s['abs_speed_error_p90_pct'], 1)} | {fmt(s['angle_error_median_deg'], 1)} | "
             f"{fmt(s['angle_error_p90_deg'], 1)} | {s['share_within_20pct_and_15deg']:.0%} |"
         )
