@@ -122,3 +122,14 @@ def test_default_config_loads() -> None:
     assert labels == ["belief-comm0-motion", "detections-comm0-motion", "state-comm0-motion",
                       "belief-comm8-motion", "belief-comm0-skills"]
     assert len(cfg.seeds) >= 3 and set(cfg.opponents) == {"cmdash", "chaser", "random"}
+
+
+def test_rllib_example_smoke(tmp_path: pathlib.Path) -> None:
+    # Only where Ray RLlib imports (ray[rllib] installed with its dependencies).
+    pytest.importorskip("ray.rllib.algorithms.ppo")
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    run = subprocess.run([sys.executable, str(ROOT / "examples" / "train_rllib.py"), "--iterations", "1",
+                          "--team-size", "2", "--half-duration", "1", "--batch", "200", "--out", str(tmp_path / "rl")],
+                         capture_output=True, text=True, cwd=ROOT, timeout=600, env=env)
+    assert run.returncode == 0, run.stderr[-3000:]
+    assert "iteration 1:" in run.stdout and "checkpoint:" in run.stdout
