@@ -93,7 +93,8 @@ def main() -> int:
         full_view = head_to_head(res.records, args.full, abl)
         abl_view = {r["seed"]: r for r in head_to_head(res.records, abl, args.full)}
         if not full_view:
-            print(f"error: no finished {args.full} vs {abl} seed (both sides); see {out / abl / 'table.md'}", file=sys.stderr)
+            print(f"error: no finished {args.full} vs {abl} seed (both sides); see {out / abl / 'table.md'}",
+                  file=sys.stderr)
             return 1
         # Per seed, per match (two matches a seed).
         gd = np.array([r["goal_diff"] / 2.0 for r in full_view])
@@ -138,7 +139,7 @@ def main() -> int:
     plt.close(fig)
 
     fig, axes = plt.subplots(1, len(names), figsize=(4.5 * len(names), 3.2))
-    for ax, c in zip(np.atleast_1d(axes), names):
+    for ax, c in zip(np.atleast_1d(axes), names, strict=True):
         mech = results[c]["mechanism"]
         keys = list(mech)
         x = np.arange(len(keys))
@@ -162,7 +163,8 @@ def main() -> int:
     for c, e in results.items():
         sr = e["score_rate"]
         lines.append(f"| {c} ({args.full} vs {e['ablation']}) | {e['matches']} | {ci(e['goal_diff'])} | "
-                     f"{sr[0]:.2f} [{sr[1]:.2f}, {sr[2]:.2f}] | {e['cohens_d']:.2f} | {e['p_value']:.3f} | {e['verdict']} |")
+                     f"{sr[0]:.2f} [{sr[1]:.2f}, {sr[2]:.2f}] | {e['cohens_d']:.2f} | {e['p_value']:.3f} | "
+                     f"{e['verdict']} |")
     lines += ["", "## Mechanisms (per match, same matches)", "",
               "| claim | measure | full team | ablation | difference [95 % CI] |", "|---|---|---|---|---|"]
     for c, e in results.items():

@@ -76,7 +76,7 @@ def _cmd_calibrate_camera(args: argparse.Namespace) -> int:
 def _cmd_bench(args: argparse.Namespace) -> int:
     from policies.bench import run_bench
 
-    run_bench(steps=args.steps, pistonball=not args.no_pistonball, out=sys.stdout)
+    run_bench(steps=args.steps, pistonball=not args.no_pistonball, out=sys.stdout, stack_steps=args.stack_steps)
     return 0
 
 
@@ -226,6 +226,8 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="env steps per second per observation mode, against pistonball")
     b.add_argument("--steps", type=int, default=3000, help="env steps per measurement (default 3000)")
     b.add_argument("--no-pistonball", action="store_true", help="skip the PettingZoo pistonball reference")
+    b.add_argument("--stack-steps", type=int, default=None,
+                   help="steps of the whole-stack measurement (default: a tenth of --steps, at least 50)")
     b.set_defaults(func=_cmd_bench)
 
     for cmd, what, func in (
@@ -257,18 +259,21 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--workers", type=_positive_int, default=1, help="matches at a time (default 1)")
     t.add_argument("--backend", choices=("process", "ray"), default="process",
                    help="process: local worker processes; ray: Ray tasks (pip install 'cmdash-team[ray]')")
-    t.add_argument("--address", default=None, help="Ray cluster address (HOST:PORT or auto); default starts a local Ray")
+    t.add_argument("--address", default=None,
+                   help="Ray cluster address (HOST:PORT or auto); default starts a local Ray")
     t.add_argument("--import", dest="imports", action="append", default=[], metavar="MODULE",
                    help="import MODULE in every worker first (to register extra policies); repeatable")
     t.add_argument("--replays", action="store_true", help="also record every match as a replay under OUT/replays")
-    t.add_argument("--bootstrap", type=int, default=1000, help="bootstrap replicates of the rating intervals (default 1000)")
+    t.add_argument("--bootstrap", type=int, default=1000,
+                   help="bootstrap replicates of the rating intervals (default 1000)")
     t.add_argument("--out", required=True, help="output directory (reuse it to resume a stopped tournament)")
     t.set_defaults(func=_cmd_tournament)
 
     rp = sub.add_parser("replay", help="re-simulate a recorded match bit-exactly and render it")
     rp.add_argument("file", help="replay file (.npz) written by a match or tournament with replays on")
     rp.add_argument("--gif", default=None, metavar="OUT", help="write an animated GIF of the match")
-    rp.add_argument("--robot", default=None, help="highlight this robot (e.g. red_2): its percepts, camera image, beliefs")
+    rp.add_argument("--robot", default=None,
+                    help="highlight this robot (e.g. red_2): its percepts, camera image, beliefs")
     rp.add_argument("--gif-fps", type=_positive_float, default=10.0, help="GIF frames per second (default 10)")
     rp.add_argument("--gif-scale", type=_positive_float, default=50.0, help="GIF pixels per metre (default 50)")
     rp.add_argument("--no-camera", action="store_true", help="leave out the camera-image panel (faster)")

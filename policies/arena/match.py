@@ -249,7 +249,7 @@ class MatchStats:
         touching = (d < self.contact) & active[:, None] & active[None, :]
         onset = touching & ~self._in_contact & self._upper
         self._in_contact = touching
-        for i, j in zip(*np.nonzero(onset)):
+        for i, j in zip(*np.nonzero(onset), strict=True):
             ti, tj = self.team[i], self.team[j]
             self.collisions[TEAMS[ti] if ti == tj else "opponents"] += 1
             self.robots[self.agents[i]]["collisions"] += 1
@@ -291,7 +291,8 @@ def _jsonable(kwargs: dict) -> dict:
     out = {}
     for k, v in kwargs.items():
         if hasattr(v, "__dataclass_fields__"):
-            out[k] = {"type": type(v).__name__, **{f: getattr(v, f) for f in v.__dataclass_fields__ if f != "landmarks"}}
+            fields_ = {f: getattr(v, f) for f in v.__dataclass_fields__ if f != "landmarks"}
+            out[k] = {"type": type(v).__name__, **fields_}
         else:
             out[k] = v
     return json.loads(json.dumps(out, default=str))

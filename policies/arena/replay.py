@@ -348,7 +348,7 @@ def render_replay(replay: Replay, gif: str | Path, *, robot: str | None = None, 
             if robot and camera:
                 try:
                     state["camera"] = CameraPanel(env)
-                except Exception as exc:  # noqa: BLE001 - the camera panel is optional for a replay
+                except Exception as exc:  # the camera panel is optional for a replay
                     warnings.warn(f"no camera panel: {exc}", stacklevel=2)
         rec = state["recorder"]
         if not rec.wants():

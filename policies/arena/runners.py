@@ -23,6 +23,7 @@ import functools
 import hashlib
 import importlib
 import multiprocessing
+import os
 import time
 import traceback
 from collections.abc import Iterator, Sequence
@@ -33,6 +34,8 @@ from pathlib import Path
 from typing import Any
 
 BACKENDS = ("process", "ray")
+#: Thread-count variables of the numeric libraries, set to 1 in pool workers.
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
 
 
 @dataclass(frozen=True)
@@ -117,7 +120,7 @@ def run_task(task: MatchTask) -> dict[str, Any]:
         import_modules(task.imports)
         res = play_match(team_spec(task.red), team_spec(task.blue), seed=task.seed, kickoff="red",
                          record=task.replay_path, **dict(task.env_kwargs))
-    except Exception as exc:  # noqa: BLE001 - a crashing policy or bad action must not stop the tournament
+    except Exception as exc:  # a crashing policy or bad action must not stop the tournament
         tb = traceback.format_exc(limit=-4)
         return {**base, "error": f"{type(exc).__name__}: {exc}", "traceback": tb,
                 "wall_time": round(time.perf_counter() - t0, 3)}
@@ -167,9 +170,22 @@ class ProcessRunner(Runner):
 
     def run(self, tasks: Sequence[MatchTask]) -> Iterator[dict[str, Any]]:
         ctx = multiprocessing.get_context(self.start_method)
-        self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx, initializer=_init_worker,
-                                         initargs=(tuple(self.imports),))
-        pending: dict[Future, MatchTask] = {self._pool.submit(run_task, t): t for t in tasks}
+        # One match per core: keep each worker's numeric libraries to one thread, or W workers
+        # with W threads each oversubscribe the cores. Workers inherit the environment when they
+        # start, which happens during the submits below; the caller's environment is restored after.
+        saved = {k: os.environ.get(k) for k in _THREAD_VARS}
+        for k in _THREAD_VARS:
+            os.environ.setdefault(k, "1")
+        try:
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx, initializer=_init_worker,
+                                             initargs=(tuple(self.imports),))
+            pending: dict[Future, MatchTask] = {self._pool.submit(run_task, t): t for t in tasks}
+        finally:
+            for k, v in saved.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
         try:
             while pending:
                 done, _ = wait(pending, return_when=FIRST_COMPLETED)
@@ -231,7 +247,7 @@ class RayRunner(Runner):
                     task = pending.pop(ref)
                     try:
                         yield ray.get(ref)
-                    except Exception as exc:  # noqa: BLE001 - a worker crash surfaces here (RayTaskError, WorkerCrashedError)
+                    except Exception as exc:  # a worker crash surfaces here (RayTaskError, WorkerCrashedError)
                         yield {"key": task.key, "a": task.a, "b": task.b, "seed": task.seed, "side": task.side,
                                "red": task.red, "blue": task.blue, "kickoff": "red",
                                "error": f"ray task failed: {type(exc).__name__}: {exc}", "wall_time": 0.0}
@@ -253,7 +269,7 @@ def require_ray() -> Any:
     try:
         import ray
     except ImportError:
-        raise ValueError("the ray backend needs Ray: pip install 'cmdash-team[ray]' (or pip install 'ray>=2.9')") from None
+        raise ValueError("the ray backend needs Ray: pip install 'cmdash-team[ray]' (or 'ray>=2.9')") from None
     return ray
 
 

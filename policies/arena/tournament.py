@@ -114,7 +114,7 @@ def _check_policies(policies: Sequence[str], team_size: int) -> list[str]:
                 make(name)
             except ValueError as exc:
                 raise TournamentError(str(exc)) from None
-            except Exception as exc:  # noqa: BLE001 - a factory that fails to build is as fatal as an unknown name
+            except Exception as exc:  # a factory that fails to build is as fatal as an unknown name
                 raise TournamentError(f"policy {name!r} cannot be built: {type(exc).__name__}: {exc}; "
                                       f"known policies: {', '.join(names())}") from None
     return out
@@ -268,7 +268,8 @@ _COLUMNS = ("policy", "played", "won", "drawn", "lost", "goals_for", "goals_agai
             "rating", "rating_low", "rating_high")
 
 
-def _markdown_table(rows: Sequence[dict[str, Any]], columns: Sequence[str], headers: Sequence[str] | None = None) -> str:
+def _markdown_table(rows: Sequence[dict[str, Any]], columns: Sequence[str],
+                    headers: Sequence[str] | None = None) -> str:
     headers = headers or columns
     lines = ["| " + " | ".join(headers) + " |", "|" + "|".join("---" for _ in headers) + "|"]
     for r in rows:
@@ -276,7 +277,8 @@ def _markdown_table(rows: Sequence[dict[str, Any]], columns: Sequence[str], head
     return "\n".join(lines)
 
 
-def write_reports(out: Path, result: TournamentResult, env_kwargs: dict[str, Any], *, plots: bool = True) -> dict[str, Path]:
+def write_reports(out: Path, result: TournamentResult, env_kwargs: dict[str, Any], *,
+                  plots: bool = True) -> dict[str, Path]:
     """Write ``table.md``, ``table.csv``, ``winrate.csv`` and (``plots``) the two PNGs."""
     paths: dict[str, Path] = {}
     pol = result.policies
@@ -420,7 +422,7 @@ class Progress:
 def tournament(policies: Sequence[str], seeds: int | Sequence[int], out: str | Path, *, workers: int = 1,
                backend: str = "process", address: str | None = None, imports: Sequence[str] = (),
                replays: bool = False, bootstrap: int = 1000, rating_seed: int = 0, plots: bool = True,
-               progress: TextIO | None | bool = True, **env_kwargs: Any) -> TournamentResult:
+               progress: TextIO | bool | None = True, **env_kwargs: Any) -> TournamentResult:
     """Run (or resume) a round-robin tournament and write its reports.
 
     Args:

@@ -21,7 +21,8 @@ def test_paper_claims_tiny_budget(tmp_path):
                          check=False, capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert out.returncode == 0, out.stderr
     report = (tmp_path / "paper_claims.md").read_text()
-    assert "obstacle avoidance (cmdash vs cmdash_no_avoid)" in report and "dodging (cmdash vs cmdash_no_dodge)" in report
+    assert "obstacle avoidance (cmdash vs cmdash_no_avoid)" in report
+    assert "dodging (cmdash vs cmdash_no_dodge)" in report
     assert "goal diff / match" in report and "Mechanisms" in report
     for name in ("effects.png", "mechanisms.png", "paper_claims.json", "cmdash_no_avoid/table.md"):
         assert (tmp_path / name).stat().st_size > 0, name

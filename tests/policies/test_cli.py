@@ -41,5 +41,13 @@ def test_bad_numbers_are_rejected():
 def test_bench_reports_ratios():
     from policies.bench import run_bench
 
-    res = run_bench(steps=100, pistonball=False)
+    import io
+
+    out = io.StringIO()
+    res = run_bench(steps=60, pistonball=False, out=out, stack_steps=20)
     assert res["env detections (steps/s)"] > 0 and res["physics only (frames/s)"] > res["env detections (steps/s)"]
+    text = out.getvalue()
+    assert "physics" in text and "localization" in text and "cameras and vision" in text
+    # The stage shares add up to the whole.
+    shares = [float(line.split("|")[2].strip(" %")) for line in text.splitlines() if line.endswith("% |")]
+    assert abs(sum(shares) - 100.0) < 0.5

@@ -68,7 +68,8 @@ def test_tiny_tournament_table_is_consistent(base):
         red_is_a = r["side"] == 0
         assert r["red"] == (r["a"] if red_is_a else r["b"]) and r["kickoff"] == "red"
         score = r["result"]["score"]
-        assert (r["goals_a"], r["goals_b"]) == ((score["red"], score["blue"]) if red_is_a else (score["blue"], score["red"]))
+        expected = (score["red"], score["blue"]) if red_is_a else (score["blue"], score["red"])
+        assert (r["goals_a"], r["goals_b"]) == expected
         assert sum(score.values()) == r["result"]["event_counts"].get("goal", 0)
     for row in res.standings:
         assert row["won"] + row["drawn"] + row["lost"] == row["played"] == 2 * 2 * (len(THREE) - 1)
@@ -200,9 +201,9 @@ def test_ratings_order_finite_and_reproducible():
     # 0 beats 1 beats 2, mostly; 0 beats 2 always (a perfect record stays finite thanks to the prior).
     rng = np.random.default_rng(7)
     games, c = [], 0
-    for s in range(20):
+    for _seed in range(20):
         for a, b, p in ((0, 1, 0.8), (1, 2, 0.7), (0, 2, 1.0)):
-            for side in range(2):
+            for _side in range(2):
                 games.append(Game(a, b, float(rng.random() < p), c))
             c += 1
     r1 = elo_ratings(games, 3, bootstrap=300, seed=1)
@@ -219,10 +220,13 @@ def test_ratings_order_finite_and_reproducible():
 def test_bootstrap_mean_ci_and_head_to_head():
     m, lo, hi = bootstrap_mean_ci(np.array([1.0, 2.0, 3.0, 4.0]), seed=0)
     assert m == 2.5 and lo < m < hi
-    rec = lambda side, red_goals, blue_goals: {
-        "a": "p", "b": "q", "seed": 0, "side": side, "red": "p" if side == 0 else "q", "error": None,
-        "result": {"score": {"red": red_goals, "blue": blue_goals}, "collisions": {"red": 1, "blue": 2, "opponents": 3},
-                   "shots": {"red": 4, "blue": 5}, "penalties": [{"agent": "red_1"}], "possession": {"red": 0.6, "blue": 0.2}}}
+    def rec(side, red_goals, blue_goals):
+        result = {"score": {"red": red_goals, "blue": blue_goals}, "collisions": {"red": 1, "blue": 2, "opponents": 3},
+                  "shots": {"red": 4, "blue": 5}, "penalties": [{"agent": "red_1"}],
+                  "possession": {"red": 0.6, "blue": 0.2}}
+        return {"a": "p", "b": "q", "seed": 0, "side": side, "red": "p" if side == 0 else "q", "error": None,
+                "result": result}
+
     rows = head_to_head([rec(0, 2, 0), rec(1, 1, 1)], "p", "q")
     assert rows == [{"seed": 0, "goal_diff": 2, "points": 1.5, "own_collisions": 3, "opponent_collisions": 6,
                      "shots": 9, "shots_against": 9, "penalties": 1, "penalties_against": 1,
