@@ -27,8 +27,7 @@ from dataclasses import replace
 import numpy as np
 from gymnasium import spaces
 
-from cmdash_team.behaviors import BehaviorConfig, Player, RobotMemory
-from cmdash_team.behaviors.engine import BeliefReader
+from cmdash_team.behaviors import BehaviorConfig, BeliefReader, Player, RobotMemory
 from cmdash_team.belief import TEAMMATE_FIELDS, decode_belief
 from cmdash_team.layout import Layout
 from cmdash_team.messaging import Intent, Role

@@ -5,7 +5,8 @@ state itself, so one Player drives a team, each robot with its own :class:`Robot
 :class:`Skills` runs one named skill per frame (for ``action_mode="skills"``). The parts:
 
 - :mod:`~cmdash_team.behaviors.engine`: state machines with ``state_time``, the motion command,
-  the per-frame view of a belief.
+  the per-frame view of a belief (:class:`Frame`, built from a ``Belief`` or, cheaper, straight
+  from the observation vector by :class:`BeliefReader`).
 - :mod:`~cmdash_team.behaviors.navigation`: Go To Point and Avoid (section 5.1).
 - :mod:`~cmdash_team.behaviors.shoot`: grab, turn, dodge and kick (section 5.2).
 - :mod:`~cmdash_team.behaviors.search`: ball search that reasons about occlusion.
@@ -28,15 +29,17 @@ from cmdash_team.behaviors.config import (
     SearchConfig,
     ShootConfig,
 )
-from cmdash_team.behaviors.engine import Command, Frame, StateMachine
+from cmdash_team.behaviors.engine import BeliefReader, Command, Frame, Mate, StateMachine
 from cmdash_team.behaviors.player import Player, RobotMemory
 from cmdash_team.behaviors.skills import N_SKILLS, SKILLS, Skills
 
 __all__ = [
     "BehaviorConfig",
+    "BeliefReader",
     "Command",
     "Frame",
     "HeadConfig",
+    "Mate",
     "N_SKILLS",
     "NavigationConfig",
     "Player",
