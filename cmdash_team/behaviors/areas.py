@@ -20,17 +20,20 @@ class OwnArea:
         margin: Field players' targets stay this far outside the area (m).
         inset: The goalie's targets stay this far inside it (m).
         clear_margin: The goalie walks onto a ball up to this far outside the area to clear it (m).
+        corner_clearance: A path around the area passes its grown corner this far out (m).
     """
 
-    __slots__ = ("goal_x", "front_x", "half_width", "margin", "inset", "clear_margin", "out_x", "out_y")
+    __slots__ = ("goal_x", "front_x", "half_width", "margin", "inset", "clear_margin", "corner", "out_x", "out_y")
 
-    def __init__(self, field: FieldSpec, margin: float, inset: float, clear_margin: float = 0.0) -> None:
+    def __init__(self, field: FieldSpec, margin: float, inset: float, clear_margin: float = 0.0,
+                 corner_clearance: float = 0.1) -> None:
         self.goal_x = -field.half_length
         self.front_x = -field.half_length + field.penalty_area_depth
         self.half_width = field.penalty_area_width / 2
         self.margin = margin
         self.inset = inset
         self.clear_margin = clear_margin
+        self.corner = corner_clearance
         self.out_x = self.front_x + margin
         self.out_y = self.half_width + margin
 
@@ -60,7 +63,7 @@ class OwnArea:
             return tx, ty
         # Go round the corner on the robot's side (the target's side if the robot is in front).
         side = py if abs(py) >= self.out_y else ty
-        return self.out_x + 0.1, (self.out_y + 0.1) * (1.0 if side >= 0.0 else -1.0)
+        return self.out_x + self.corner, (self.out_y + self.corner) * (1.0 if side >= 0.0 else -1.0)
 
     def goalie_target(self, x: float, y: float) -> tuple[float, float]:
         """``(x, y)`` clamped into the goalie's area shrunk by the inset."""

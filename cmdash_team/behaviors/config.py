@@ -34,11 +34,15 @@ class NavigationConfig:
         closed_cost: Cost added to a side that leaves the field or enters a forbidden area (m).
         min_distance: Avoid keeps obstacle centres at least this far ahead (m).
         forward_ramp: Forward speed in Avoid rises from zero at ``min_distance`` to full over this (m).
+        max_backoff: Closer than ``min_distance``, Avoid backs off at up to this fraction of the
+            forward speed (ratio).
         avoid_turn_factor: Avoid turns towards the target this much slower than Go To Point (ratio).
         obstacle_match_radius: The avoided robot is followed to the nearest model within this (m).
         turn_gain: Turn rate per radian of bearing error (1/s).
         distance_gain: Walk speed per metre of distance to the target (1/s).
         walk_cone: Beyond this target bearing the robot turns in place before walking (rad).
+        far_sideways_factor: Far from the target, the sideways correction is scaled by this so the
+            robot mostly turns towards the target instead of crabbing (ratio).
         arrive_distance: The target counts as reached within this distance (m).
         heading_blend_distance: Within this of the target the robot walks omnidirectionally and
             turns to the requested final heading (m).
@@ -58,11 +62,13 @@ class NavigationConfig:
     closed_cost: float = 3.0
     min_distance: float = 0.45
     forward_ramp: float = 0.3
+    max_backoff: float = 0.5
     avoid_turn_factor: float = 0.5
     obstacle_match_radius: float = 0.5
     turn_gain: float = 3.0
     distance_gain: float = 1.5
     walk_cone: float = 0.9
+    far_sideways_factor: float = 0.5
     arrive_distance: float = 0.06
     heading_blend_distance: float = 0.4
 
@@ -213,6 +219,7 @@ class RoleConfig:
         goalie_clear_margin: The goalie clears a ball up to this far outside its area (m).
         goalie_area_inset: Goalie targets stay this far inside its area's edges (m).
         field_player_margin: Field player targets stay this far outside the own penalty area (m).
+        corner_clearance: A path around the own penalty area passes its grown corner this far out (m).
         open_candidates: Offsets of the candidate spots tried by open positioning (m).
         open_weight: Open positioning trades this much distance from the nominal spot per metre
             of distance gained from the nearest opponent (m/m).
@@ -247,6 +254,7 @@ class RoleConfig:
     goalie_clear_margin: float = 0.25
     goalie_area_inset: float = 0.05
     field_player_margin: float = 0.15
+    corner_clearance: float = 0.1
     open_candidates: tuple[float, ...] = (-0.4, 0.0, 0.4)
     open_weight: float = 0.6
     open_distance_cap: float = 2.0

@@ -175,7 +175,7 @@ class Navigator:
             angle = bearing
             scale = max(0.0, 1.0 - abs(bearing) / c.walk_cone)
             cmd.forward = min(r.max_forward, c.distance_gain * d) * scale
-            cmd.sideways = clip(c.distance_gain * ly, -r.max_sideways, r.max_sideways) * 0.5 * scale
+            cmd.sideways = clip(c.distance_gain * ly, -r.max_sideways, r.max_sideways) * c.far_sideways_factor * scale
         cmd.turn = clip(c.turn_gain * angle, -r.max_turn, r.max_turn)
 
     def _avoid(self, f: Frame, cmd: Command, tx: float, ty: float) -> None:
@@ -190,6 +190,6 @@ class Navigator:
             if olx > 0.0 and abs(oly) < c.corridor_half_width:
                 gap = math.hypot(olx, oly) - c.min_distance
                 # Negative gap backs off: the minimum distance is kept, not just not-approached.
-                forward = r.max_forward * clip(gap / c.forward_ramp, -0.5, 1.0)
+                forward = r.max_forward * clip(gap / c.forward_ramp, -c.max_backoff, 1.0)
         cmd.forward = forward
         cmd.turn = clip(c.turn_gain * c.avoid_turn_factor * f.bearing_to(tx, ty), -r.max_turn, r.max_turn)
