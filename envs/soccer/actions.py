@@ -14,6 +14,10 @@ idx   name         meaning
 6     grab         > 0 grabs the ball under the chin when it is in reach, and holds it
 7..   comm         ``comm_dim`` message floats carried to teammates by the radio
 ====  ===========  =================================================================
+
+With ``action_mode="skills"`` an agent's action is instead one integer, the index of a CMDash
+skill (:data:`cmdash_team.behaviors.skills.SKILLS`), which the env runs for the frame on the
+robot's own belief.
 """
 
 from __future__ import annotations
@@ -42,16 +46,34 @@ class ActionValidator:
     """Turns an agent -> action dict into one ``(n, dim)`` array, or refuses it whole.
 
     Bad input raises ``ValueError`` naming the agent and the problem, before anything in the
-    world changes. Finite values outside [-1, 1] are clipped; the first clip of an episode warns.
+    world changes. Finite motion values outside [-1, 1] are clipped; the first clip of an episode
+    warns. Agents in skills mode send one integer skill index, collected in :attr:`skills`.
+
+    Args:
+        dim: Length of a motion action.
+        skill_agents: Agent index -> True for agents whose action is a skill index.
+        n_skills: Number of skills.
     """
 
-    def __init__(self, dim: int) -> None:
+    def __init__(self, dim: int, skill_agents: np.ndarray | None = None, n_skills: int = 0) -> None:
         self.dim = dim
         self.warned = False
+        self.skill_agents = skill_agents
+        self.n_skills = n_skills
+        self.skills = np.zeros(0 if skill_agents is None else len(skill_agents), dtype=np.int64)
 
     def reset(self) -> None:
         """Start a new episode: the next clip warns again."""
         self.warned = False
+
+    def _skill(self, agent: str, a: object) -> int:
+        arr = np.asarray(a)
+        if arr.shape not in ((), (1,)) or arr.dtype.kind not in "iu":
+            raise ValueError(f"action for {agent} must be one integer skill index, got {a!r}")
+        k = int(arr.reshape(()))
+        if not 0 <= k < self.n_skills:
+            raise ValueError(f"skill index for {agent} must be 0..{self.n_skills - 1}, got {k}")
+        return k
 
     def __call__(self, actions: object, agents: list[str], out: np.ndarray) -> np.ndarray:
         """Validate ``actions`` for the live ``agents`` into ``out`` (rows in ``agents`` order)."""
@@ -66,8 +88,14 @@ class ActionValidator:
             if unknown:
                 parts.append(f"actions for unknown or finished agents {unknown}")
             raise ValueError("; ".join(parts) + f" (live agents: {agents})")
+        skills = self.skill_agents
+        chosen = self.skills.copy()
+        motion = []
         for i, agent in enumerate(agents):
             arr = actions[agent]
+            if skills is not None and skills[i]:
+                chosen[i] = self._skill(agent, arr)
+                continue
             if not isinstance(arr, np.ndarray):
                 arr = np.asarray(arr)
             if arr.dtype.kind not in "fiu":
@@ -75,15 +103,18 @@ class ActionValidator:
             if arr.shape != (self.dim,):
                 raise ValueError(f"action for {agent} must have shape ({self.dim},), got {arr.shape}")
             out[i] = arr
-        rows = out[: len(agents)]
+            motion.append(i)
+        rows = out[motion] if skills is not None else out[: len(agents)]
         if not np.isfinite(rows).all():
-            bad = agents[int(np.flatnonzero(~np.isfinite(rows).all(axis=1))[0])]
+            bad = [agents[i] for i in (motion if skills is not None else range(len(agents)))
+                   if not np.isfinite(out[i]).all()][0]
             raise ValueError(f"action for {bad} contains NaN or infinity: {np.asarray(actions[bad]).tolist()}")
         # Compare in float32, the space's dtype, so a float32 value at the bound is in range.
         f32 = rows.astype(np.float32)
         clipped = bool((f32 > 1.0).any() or (f32 < -1.0).any())
         if clipped:
-            np.clip(rows, -1.0, 1.0, out=rows)
+            idx = motion if skills is not None else slice(0, len(agents))
+            out[idx] = np.clip(out[idx], -1.0, 1.0)
             if not self.warned:
                 self.warned = True
                 warnings.warn(
@@ -91,4 +122,5 @@ class ActionValidator:
                     RuntimeWarning,
                     stacklevel=3,
                 )
+        self.skills[:] = chosen
         return out

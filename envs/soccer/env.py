@@ -16,7 +16,8 @@ from gymnasium import spaces
 from gymnasium.utils import EzPickle
 from pettingzoo import ParallelEnv
 
-from cmdash_team.belief import belief_layout
+from cmdash_team.behaviors.skills import N_SKILLS, Skills
+from cmdash_team.belief import belief_layout, decode_belief
 from cmdash_team.field import FIELD, N_COLOURS, FieldSpec
 from cmdash_team.layout import Layout, game_blocks
 from cmdash_team.localization import LocalizationConfig
@@ -48,30 +49,29 @@ from envs.soccer.truth import Truth
 
 OBS_MODES = ("belief", "detections", "pixels", "state")
 VISIONS = ("geometric", "pixels")
-ACTION_MODES = ("motion",)
+ACTION_MODES = ("motion", "skills")
 RESET_OPTIONS = ("positions", "ball", "ball_velocity", "kickoff", "game_state")
 
 
-def _resolve_obs_modes(obs_mode: str | dict, agents: list[str]) -> dict[str, str]:
-    """Per-agent observation modes from a mode name or a map of team names / agents to modes."""
-    if isinstance(obs_mode, str):
-        modes = dict.fromkeys(agents, obs_mode)
-    elif isinstance(obs_mode, dict):
-        modes = {}
-        for key in obs_mode:
+def _resolve_modes(mode: str | dict, agents: list[str], allowed: tuple[str, ...], name: str) -> dict[str, str]:
+    """Per-agent modes from a mode name or a map of team names / agents to modes."""
+    if isinstance(mode, str):
+        modes = dict.fromkeys(agents, mode)
+    elif isinstance(mode, dict):
+        for key in mode:
             if key not in TEAMS and key not in agents:
-                raise ValueError(f"obs_mode key {key!r} is neither a team ('red', 'blue') nor an agent of {agents}")
+                raise ValueError(f"{name} key {key!r} is neither a team ('red', 'blue') nor an agent of {agents}")
+        modes = {}
         for a in agents:
-            team = a.split("_")[0]
-            mode = obs_mode.get(a, obs_mode.get(team))
-            if mode is None:
-                raise ValueError(f"obs_mode map gives no mode for {a}")
-            modes[a] = mode
+            m = mode.get(a, mode.get(a.split("_")[0]))
+            if m is None:
+                raise ValueError(f"{name} map gives no mode for {a}")
+            modes[a] = m
     else:
-        raise ValueError(f"obs_mode must be a mode name or a dict, got {type(obs_mode).__name__}")
+        raise ValueError(f"{name} must be a mode name or a dict, got {type(mode).__name__}")
     for a, m in modes.items():
-        if m not in OBS_MODES:
-            raise ValueError(f"unknown obs_mode {m!r} for {a}; expected one of {OBS_MODES}")
+        if m not in allowed:
+            raise ValueError(f"unknown {name} {m!r} for {a}; expected one of {allowed}")
     return modes
 
 
@@ -104,7 +104,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
         team_size: int = 4,
         obs_mode: str | dict[str, str] = "belief",
         vision: str = "geometric",
-        action_mode: str = "motion",
+        action_mode: str | dict[str, str] = "motion",
         comm_dim: int = 0,
         half_duration_s: float = 600.0,
         halves: int = 2,
@@ -135,8 +135,6 @@ class SoccerEnv(ParallelEnv, EzPickle):
             raise ValueError(f"team_size must be an integer from 1 to 5, got {team_size!r}")
         if vision not in VISIONS:
             raise ValueError(f"unknown vision {vision!r}; available: {VISIONS}")
-        if action_mode not in ACTION_MODES:
-            raise ValueError(f"unknown action_mode {action_mode!r}; available: {ACTION_MODES}")
         if not isinstance(comm_dim, int) or isinstance(comm_dim, bool) or not 0 <= comm_dim <= 64:
             raise ValueError(f"comm_dim must be an integer from 0 to 64, got {comm_dim!r}")
         if not (isinstance(half_duration_s, (int, float)) and math.isfinite(half_duration_s) and half_duration_s > 0):
@@ -179,7 +177,12 @@ class SoccerEnv(ParallelEnv, EzPickle):
         self.agents: list[str] = []
         self.n = len(self.possible_agents)
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
-        self.obs_modes = _resolve_obs_modes(obs_mode, self.possible_agents)
+        self.obs_modes = _resolve_modes(obs_mode, self.possible_agents, OBS_MODES, "obs_mode")
+        self.action_modes = _resolve_modes(action_mode, self.possible_agents, ACTION_MODES, "action_mode")
+        skill_agents = np.array([self.action_modes[a] == "skills" for a in self.possible_agents])
+        if skill_agents.any() and comm_dim:
+            raise ValueError("comm_dim > 0 needs action_mode='motion' for every agent: a skill action has no "
+                             "room for message floats")
         self.team = np.array([0] * team_size + [1] * team_size)
 
         n_comm_in = comm_dim * (team_size - 1)
@@ -197,14 +200,19 @@ class SoccerEnv(ParallelEnv, EzPickle):
                 if self.obs_modes[a] == "pixels" else box(self.layouts[self.obs_modes[a]]))
             for a in self.possible_agents
         }
-        self.action_spaces = {a: motion_space(comm_dim) for a in self.possible_agents}
+        self.action_spaces = {a: spaces.Discrete(N_SKILLS) if self.action_modes[a] == "skills" else motion_space(comm_dim)
+                              for a in self.possible_agents}
         self.state_space = box(self.state_layout)
         self._groups = {
             m: np.array([self._index[a] for a in self.possible_agents if self.obs_modes[a] == m], dtype=np.intp)
             for m in OBS_MODES
         }
-        self._validator = ActionValidator(self.action_spaces[self.possible_agents[0]].shape[0])
-        self._act = np.zeros((self.n, self._validator.dim))
+        dim = motion_space(comm_dim).shape[0]
+        self._validator = ActionValidator(dim, skill_agents if skill_agents.any() else None, N_SKILLS)
+        self._act = np.zeros((self.n, dim))
+        self._skill_agents = np.flatnonzero(skill_agents)
+        self._skills = Skills() if len(self._skill_agents) else None
+        self._skill_memory: dict[int, object] = {}
         self._camera = GeometricCamera(self.n, self.team, field, robot, camera)
         self._pixels = None  # the pixel camera, built when vision or an observation needs images
         if vision == "pixels" or len(self._groups["pixels"]):
@@ -216,10 +224,12 @@ class SoccerEnv(ParallelEnv, EzPickle):
         self._motor = MotorSystem(self.n, robot, physics, odometry)
         self._radio = Radio(self.team, radio, np.random.default_rng(0))
         self._stack_configs = _resolve_per_agent(stack, StackConfig, self.possible_agents, "stack")
-        believers = self._groups["belief"]
+        # Robots that run a stack: those observing beliefs, and those whose skills act on beliefs.
+        believers = np.union1d(self._groups["belief"], self._skill_agents).astype(np.intp)
         self._stacks = (TeamStacks(believers, self.team, team_size, [self._stack_configs[self.possible_agents[i]] for i in believers],
                                    localization, self.layouts["belief"], field) if len(believers) else None)
         self._stack_slot = {int(r): k for k, r in enumerate(believers)}
+        self._belief_rows = np.zeros((len(believers), self.layouts["belief"].size), dtype=np.float32)
         self._comm_in = np.zeros((self.n, max(team_size - 1, 0), comm_dim))
         self._send_period = min((c.send_period for c in self._stack_configs.values()), default=6)
         hw = field.half_width
@@ -292,6 +302,9 @@ class SoccerEnv(ParallelEnv, EzPickle):
             rows = self._stacks.robots
             self._stacks.reset([stack_rngs[i] for i in rows], self._world.poses[rows].copy())
             self._update_stacks({})
+        if self._skills is not None:
+            self._skill_memory = {int(i): self._skills.new_memory(int(i) % self.team_size, self.team_size)
+                                  for i in self._skill_agents}
         obs = self._observations()
         infos = {a: {"reward_terms": dict.fromkeys(self.reward_config.terms(), 0.0), "events": ()} for a in self.agents}
         return obs, infos
@@ -341,6 +354,8 @@ class SoccerEnv(ParallelEnv, EzPickle):
             raise RuntimeError("step() called on a finished episode; call reset() first")
         world, ref, motor = self._world, self._referee, self._motor
         act = self._validator(actions, self.agents, self._act)
+        if self._skills is not None:
+            self._run_skills(act)
         events = ref.events
         events.clear()
         self._penalized_before = ~ref.active
@@ -497,6 +512,16 @@ class SoccerEnv(ParallelEnv, EzPickle):
         st.update(ref.time, self._motor.odometry[rows], percepts, [inboxes.get(int(i), ()) for i in rows],
                   penalized, self._reentry_spots)
 
+    def _run_skills(self, act: np.ndarray) -> None:
+        """Each skills robot's chosen skill, run on its last belief, becomes its motion action."""
+        layout = self.layouts["belief"]
+        scratch = np.zeros(act.shape[1], dtype=np.float32)
+        for i in self._skill_agents:
+            belief = decode_belief(layout, self._belief_rows[self._stack_slot[int(i)]])
+            scratch[:] = 0.0
+            self._skills.act(int(self._validator.skills[i]), belief, self._skill_memory[int(i)], out=scratch)
+            act[i] = scratch
+
     def stack(self, agent: str) -> RobotStack:
         """``agent``'s robot stack (pose estimate, world model, particles), for inspection.
 
@@ -504,7 +529,8 @@ class SoccerEnv(ParallelEnv, EzPickle):
         """
         i = self._agent_index(agent)
         if i not in self._stack_slot:
-            raise ValueError(f"{agent} runs no stack: its obs_mode is {self.obs_modes[agent]!r}, stacks run in 'belief' mode")
+            raise ValueError(f"{agent} runs no stack: stacks run for agents with obs_mode 'belief' or action_mode "
+                             f"'skills' (its obs_mode is {self.obs_modes[agent]!r})")
         if self._world is None:
             raise RuntimeError("stack() called before reset()")
         return self._stacks.views[self._stack_slot[i]]
@@ -512,6 +538,18 @@ class SoccerEnv(ParallelEnv, EzPickle):
     # -- observations -----------------------------------------------------------------------------
     def _observations(self) -> dict[str, np.ndarray]:
         out: dict[str, np.ndarray] = {}
+        if self._stacks is not None:
+            # Every stack robot's belief row, once per frame: the belief observations and the
+            # skills both read it.
+            lay = self.layouts["belief"]
+            rows = self._belief_rows
+            rows[:] = 0.0
+            self._write_game_blocks(lay, rows, self._stacks.robots)
+            self._stacks.write_beliefs(rows)
+            if self.comm_dim:
+                rows[:, lay.slices["comm"]] = self._comm_in[self._stacks.robots].reshape(len(rows), -1)
+            np.minimum(rows, lay.high, out=rows)
+            np.maximum(rows, lay.low, out=rows)
         for mode, idx in self._groups.items():
             if len(idx) == 0:
                 continue
@@ -519,8 +557,11 @@ class SoccerEnv(ParallelEnv, EzPickle):
             rows = np.zeros((len(idx), layout.size), dtype=np.float32)
             self._write_game_blocks(layout, rows, idx)
             if mode == "belief":
-                self._stacks.write_beliefs(rows)
-            elif mode == "pixels":
+                rows[:] = self._belief_rows[[self._stack_slot[int(i)] for i in idx]]
+                for r, i in enumerate(idx):
+                    out[self.possible_agents[i]] = rows[r]
+                continue
+            if mode == "pixels":
                 pass  # the image is added below; the vector holds the game blocks (and comm)
             elif mode == "detections":
                 self._write_detections(layout, rows, idx)
