@@ -5,7 +5,7 @@ Env card
 
 ========================  ==============================================================
 Import                    ``from envs import soccer_v0``
-Actions                   Continuous (``action_mode="motion"``)
+Actions                   Continuous (``action_mode="motion"``) or Discrete (``"skills"``)
 Parallel API              Yes (native); AEC through ``pettingzoo.utils.parallel_to_aec``
 Manual control            No
 Agents                    ``red_0 .. red_{k-1}, blue_0 .. blue_{k-1}``; ``*_0`` is the goalie
@@ -37,7 +37,10 @@ Arguments (keyword-only; an unknown one raises ``TypeError``)
   (``cmdash-team calibrate-camera``; the committed file ``envs/soccer/data/geometric_camera.json``).
   ``"pixels"`` renders every robot's colour-segmented camera image and runs the CMDash'07 detectors
   on it (``imaging=ImagingConfig(...)``, ``detector=VisionConfig(...)``); it is about 10x slower.
-- ``action_mode`` (default ``"motion"``): the motion action below.
+- ``action_mode`` (default ``"motion"``): the motion action below, or ``"skills"``: ``Discrete(7)``, the
+  index of a CMDash skill (go_to_ball, dodge_and_shoot, kick_to_goal, pass, go_to_role_position,
+  search_ball, block_goal; :mod:`cmdash_team.behaviors.skills`) that the env runs for the frame on
+  the robot's own belief. A dict per team or agent mixes the two; skills need ``comm_dim=0``.
 - ``comm_dim`` (default 0): learned message floats appended to the action; the radio carries them to
   teammates (same latency, loss and budget as the robots' own messages) and the observation gains
   the latest vector received from each teammate (block ``comm``).
