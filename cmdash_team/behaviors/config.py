@@ -26,7 +26,8 @@ class NavigationConfig:
         lookahead: Robots farther along the path than this do not block it (m).
         corridor_half_width: A robot whose centre is closer than this to the path blocks it (m).
         target_clearance: Robots within this of the target along the path do not block it, so a
-            robot standing at the ball is contested, not avoided (m).
+            robot at the ball is contested, not avoided (m; the rules let the robot nearest the
+            ball push within 0.5 m of it).
         pass_clearance: Lateral offset from the obstacle of the waypoint that scores a side (m).
         crowd_radius: Other robots within this of a side's waypoint make that side less open (m).
         crowd_weight: Cost of a side per metre a robot intrudes into its crowd radius (m/m).
@@ -54,7 +55,7 @@ class NavigationConfig:
     facing_tolerance: float = 0.6
     lookahead: float = 0.9
     corridor_half_width: float = 0.32
-    target_clearance: float = 0.3
+    target_clearance: float = 0.5
     pass_clearance: float = 0.5
     crowd_radius: float = 0.6
     crowd_weight: float = 2.0

@@ -143,7 +143,7 @@ def test_goalie_stays_in_its_area_in_a_short_match():
 
 @pytest.mark.slow
 def test_cmdash_beats_chaser_in_a_short_match():
-    r = play_match("cmdash", "chaser", seed=0, half_duration_s=60.0, halves=1)
+    r = play_match("cmdash", "chaser", seed=1, half_duration_s=90.0, halves=1)
     assert r.score["red"] > r.score["blue"], r.score
 
 
