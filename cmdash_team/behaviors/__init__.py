@@ -34,18 +34,18 @@ from cmdash_team.behaviors.player import Player, RobotMemory
 from cmdash_team.behaviors.skills import N_SKILLS, SKILLS, Skills
 
 __all__ = [
+    "N_SKILLS",
+    "SKILLS",
     "BehaviorConfig",
     "BeliefReader",
     "Command",
     "Frame",
     "HeadConfig",
     "Mate",
-    "N_SKILLS",
     "NavigationConfig",
     "Player",
     "RobotMemory",
     "RoleConfig",
-    "SKILLS",
     "SearchConfig",
     "ShootConfig",
     "Skills",

@@ -23,7 +23,7 @@ class OwnArea:
         corner_clearance: A path around the area passes its grown corner this far out (m).
     """
 
-    __slots__ = ("goal_x", "front_x", "half_width", "margin", "inset", "clear_margin", "corner", "out_x", "out_y")
+    __slots__ = ("clear_margin", "corner", "front_x", "goal_x", "half_width", "inset", "margin", "out_x", "out_y")
 
     def __init__(self, field: FieldSpec, margin: float, inset: float, clear_margin: float = 0.0,
                  corner_clearance: float = 0.1) -> None:

@@ -51,7 +51,7 @@ def synthetic_beliefs(team_size: int, frames: int, seed: int = 0) -> list[np.nda
             lay.view(r, "ball_relative")[:] = (math.hypot(*d), math.remainder(math.atan2(d[1], d[0]) - th, 2 * math.pi))
             slots = lay.view(r, "robots").reshape(-1, ROBOT_FIELDS)
             near = sorted((float(np.hypot(*(poses[j, :2] - poses[i, :2]))), j) for j in range(n) if j != i)
-            for k, (dist, j) in enumerate(t for t in near if t[0] < 1.5):
+            for k, (_, j) in enumerate(t for t in near if t[0] < 1.5):
                 if k < len(slots):
                     mate = (j < team_size) == (i < team_size)
                     slots[k] = (1, s * poses[j, 0], s * poses[j, 1], 0, 0, 0, mate, not mate, 0.2)

@@ -15,7 +15,8 @@ that the behaviours read, extracted once per frame so the machines do scalar mat
 from __future__ import annotations
 
 import math
-from typing import Callable, NamedTuple
+from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 
@@ -46,7 +47,7 @@ class StateMachine:
         previous: The state before the last transition (``None`` at first).
     """
 
-    __slots__ = ("initial", "state", "state_time", "previous")
+    __slots__ = ("initial", "previous", "state", "state_time")
 
     def __init__(self, initial: str) -> None:
         self.initial = initial
@@ -89,7 +90,7 @@ class Command:
         grab: Whether to take (or keep holding) the ball.
     """
 
-    __slots__ = ("forward", "sideways", "turn", "head_pan", "kick", "kick_type", "grab")
+    __slots__ = ("forward", "grab", "head_pan", "kick", "kick_type", "sideways", "turn")
 
     def __init__(self) -> None:
         self.clear()
@@ -203,12 +204,42 @@ class Frame:
         head_pan: Current head pan (rad).
     """
 
-    __slots__ = ("game_state", "penalized", "own_kickoff", "x", "y", "theta", "cos", "sin", "confidence",
-                 "ball_valid", "ball_seen", "bx", "by", "bvx", "bvy", "ball_age", "ball_source", "ball_distance",
-                 "ball_bearing", "occluder", "robots", "opponents", "mates_seen", "holding", "kicking",
-                 "hold_time", "head_pan", "_mates", "_mates_src", "_use_comm", "_bounds")
+    __slots__ = (
+        "_bounds",
+        "_mates",
+        "_mates_src",
+        "_use_comm",
+        "ball_age",
+        "ball_bearing",
+        "ball_distance",
+        "ball_seen",
+        "ball_source",
+        "ball_valid",
+        "bvx",
+        "bvy",
+        "bx",
+        "by",
+        "confidence",
+        "cos",
+        "game_state",
+        "head_pan",
+        "hold_time",
+        "holding",
+        "kicking",
+        "mates_seen",
+        "occluder",
+        "opponents",
+        "own_kickoff",
+        "penalized",
+        "robots",
+        "sin",
+        "theta",
+        "x",
+        "y",
+    )
 
-    def __init__(self, belief: Belief, use_comm: bool = True, bounds: tuple[float, float] = (math.inf, math.inf)) -> None:
+    def __init__(self, belief: Belief, use_comm: bool = True,
+                 bounds: tuple[float, float] = (math.inf, math.inf)) -> None:
         b = belief.ball
         occ = belief.ball_occluder
         x, y, th = belief.pose.tolist()
@@ -249,8 +280,8 @@ class Frame:
         self.occluder = occluder
         self.robots = pts = [(r[0], r[1]) for r in robots]
         if any(r[2] for r in robots):
-            self.opponents = [p for p, r in zip(pts, robots) if not r[2]]
-            self.mates_seen = [p for p, r in zip(pts, robots) if r[2]]
+            self.opponents = [p for p, r in zip(pts, robots, strict=True) if not r[2]]
+            self.mates_seen = [p for p, r in zip(pts, robots, strict=True) if r[2]]
         else:
             self.opponents, self.mates_seen = pts, []
         # Teammates are built on first use: only role assignment and passing read them.
@@ -334,7 +365,7 @@ class BeliefReader:
         slots = self.mates
 
         def mates() -> list[Mate]:
-            return [Mate(k, v[i + 1], v[i + 2], math.atan2(v[i + 4], v[i + 3]), v[i + 5], v[i + 6], int(round(v[i + 7])),
+            return [Mate(k, v[i + 1], v[i + 2], math.atan2(v[i + 4], v[i + 3]), v[i + 5], v[i + 6], round(v[i + 7]),
                          (v[i + 10], v[i + 11]) if v[i + 9] > 0.5 else None)
                     for k, i in enumerate(slots) if v[i] > 0.5]
         f = Frame.__new__(Frame)

@@ -15,7 +15,7 @@ its :class:`RobotMemory`, so one Player drives any number of robots.
 from __future__ import annotations
 
 import math
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -65,7 +65,8 @@ class RobotMemory:
         c = config
         self.index = index
         self.team_size = team_size
-        self.area = OwnArea(c.field, c.roles.field_player_margin, c.roles.goalie_area_inset, c.roles.goalie_clear_margin,
+        self.area = OwnArea(c.field, c.roles.field_player_margin, c.roles.goalie_area_inset,
+                            c.roles.goalie_clear_margin,
                             c.roles.corner_clearance)
         self.nav = Navigator(c.navigation, c.robot, c.field, self.area)
         self.head = HeadControl(c.head, c.robot, c.field)

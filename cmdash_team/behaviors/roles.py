@@ -138,7 +138,8 @@ class RoleAssigner:
         self.etas: dict[int, float] = {}
         self.last_attacker: int | None = None
         self._since = math.inf
-        self._home = {i: (float(DEFENDING[i][0]), float(DEFENDING[i][1])) for i in range(min(team_size, len(DEFENDING)))}
+        self._home = {i: (float(DEFENDING[i][0]), float(DEFENDING[i][1]))
+                      for i in range(min(team_size, len(DEFENDING)))}
 
     def reset(self) -> None:
         """Back to the role by index."""

@@ -16,7 +16,7 @@ a head kick if the aim is far to one side), so the ball leaves before the 3 s ho
 from __future__ import annotations
 
 import math
-from typing import Callable
+from collections.abc import Callable
 
 from cmdash_team.behaviors.config import ShootConfig
 from cmdash_team.behaviors.engine import (

@@ -11,7 +11,7 @@ from cmdash_team.behaviors import SKILLS, BehaviorConfig, Command, Player, Skill
 from cmdash_team.behaviors.engine import Frame
 from cmdash_team.behaviors.navigation import AVOID, GO_TO_POINT
 from cmdash_team.behaviors.search import AROUND, SCAN, TEAMMATE, TURN
-from cmdash_team.behaviors.shoot import DODGE, KICK
+from cmdash_team.behaviors.shoot import DODGE
 from cmdash_team.belief import BallBelief, Belief, RobotBelief, TeammateBelief
 from cmdash_team.field import FIELD
 from cmdash_team.messaging import Role
@@ -159,7 +159,8 @@ def _shoot_frames(shooter, beliefs, dodge=True):
 def _holding(pose, opp=True, start=0.0, n=120):
     c, s = math.cos(pose[2]), math.sin(pose[2])
     robots = [(pose[0] + 0.5 * c, pose[1] + 0.5 * s, "opp")] if opp else []  # straight ahead
-    return [make_belief(pose=pose, ball=(pose[0] + 0.19 * c, pose[1] + 0.19 * s), holding=True, hold_time=start + k * DT, robots=robots)
+    return [make_belief(pose=pose, ball=(pose[0] + 0.19 * c, pose[1] + 0.19 * s), holding=True,
+                        hold_time=start + k * DT, robots=robots)
             for k in range(n)]
 
 
@@ -167,7 +168,7 @@ def _holding(pose, opp=True, start=0.0, n=120):
 def test_dodge_steps_sideways_at_full_speed_towards_the_inside(y, side):
     pose = (1.8, y, math.atan2(-y, FIELD.half_length - 1.8))  # lined up with the goal centre
     shooter = Player().new_memory(1, 4).shooter
-    for k, cmd, state in _shoot_frames(shooter, _holding(pose, n=5)):
+    for _, cmd, state in _shoot_frames(shooter, _holding(pose, n=5)):
         if state == DODGE:
             assert cmd.sideways == pytest.approx(side * ERS7.max_sideways) and cmd.forward == 0.0 and cmd.grab
             break
@@ -189,7 +190,7 @@ def test_the_dodge_kicks_before_2_6_s_of_holding_when_the_opponent_stays_in_fron
     pose = (1.8, 0.0, 0.0)
     shooter = Player().new_memory(1, 4).shooter
     beliefs = _holding(pose, n=90)
-    kicks = [b.hold_time for (k, cmd, _), b in zip(_shoot_frames(shooter, beliefs), beliefs) if cmd.kick]
+    kicks = [b.hold_time for (_, cmd, _), b in zip(_shoot_frames(shooter, beliefs), beliefs, strict=True) if cmd.kick]
     assert kicks and kicks[0] < 2.6
 
 
@@ -227,7 +228,8 @@ def test_a_ball_hidden_behind_a_robot_is_searched_by_walking_around_it():
     player = Player()
     mem = player.new_memory(1, 4)
     out = np.zeros(7, np.float32)
-    b = make_belief(ball=(1.2, 0.0), source=Source.MEMORY, ball_age=0.5, occluder=(1.0, 0.0), robots=[(1.0, 0.0, "opp")])
+    b = make_belief(ball=(1.2, 0.0), source=Source.MEMORY, ball_age=0.5, occluder=(1.0, 0.0),
+                    robots=[(1.0, 0.0, "opp")])
     for _ in range(10):
         player.act(b, mem, out)
     assert mem.search.machine.state == AROUND and out[0] > 0
@@ -294,7 +296,8 @@ def _roles(beliefs):
 def test_roles_exactly_one_attacker_with_full_information():
     rng = np.random.default_rng(3)
     for _ in range(200):
-        poses = [(-2.4, 0.0, 0.0)] + [(rng.uniform(-2, 2.5), rng.uniform(-1.7, 1.7), rng.uniform(-3, 3)) for _ in range(3)]
+        poses = [(-2.4, 0.0, 0.0)] + [(rng.uniform(-2, 2.5), rng.uniform(-1.7, 1.7), rng.uniform(-3, 3))
+                                      for _ in range(3)]
         ball = (rng.uniform(-2.5, 2.5), rng.uniform(-1.7, 1.7))
         roles = _roles(_team_beliefs(poses, ball))
         assert roles[0] == Role.GOALIE and roles.count(Role.ATTACKER) == 1
@@ -322,16 +325,17 @@ def test_roles_a_silent_attacker_seen_at_the_ball_keeps_the_others_off_it():
     heard = {0: {2, 3}, 1: {0, 2, 3}, 2: {0, 3}, 3: {0, 2}}
     beliefs = _team_beliefs(poses, ball, heard)
     # 2 and 3 see robot 1 (a teammate model) at the ball.
-    beliefs = [b if i in (0, 1) else Belief(**{**b.__dict__, "robots": [RobotBelief(np.array(poses[1][:2]), None, True, False, 0.0)]})
-               for i, b in enumerate(beliefs)]
+    seen = [RobotBelief(np.array(poses[1][:2]), None, True, False, 0.0)]
+    beliefs = [b if i in (0, 1) else Belief(**{**b.__dict__, "robots": seen}) for i, b in enumerate(beliefs)]
     roles = _roles(beliefs)
     assert roles.count(Role.ATTACKER) == 1 and roles[1] == Role.ATTACKER
 
 
 def test_roles_stale_teammate_reports_age_out():
     poses = [(-2.4, 0.0, 0.0), (-0.2, 0.0, 0.0), (-1.0, 0.0, 0.0), (-1.8, 0.0, 0.0)]
+    stale = CFG.roles.teammate_max_age + 1
     b = make_belief(pose=poses[2], ball=(0.0, 0.0), teammates=[(0, poses[0], 1, 0.1, 1, None),
-                                                                (1, poses[1], 1, CFG.roles.teammate_max_age + 1, 2, (0.0, 0.0)),
+                                                                (1, poses[1], 1, stale, 2, (0.0, 0.0)),
                                                                 (2, poses[3], 1, 0.1, 4, None)])
     player = Player()
     mem = player.new_memory(2, 4)

@@ -180,7 +180,8 @@ def test_ready_state_walks_every_robot_to_its_kickoff_spot():
     from cmdash_team.formation import kickoff_formation
     from envs.soccer.config import RefereeConfig
 
-    start = {"red_0": (-1.0, 1.2, 1.0), "red_1": (-2.0, -1.3, 0.0), "red_2": (0.5, -1.0, 2.0), "red_3": (-0.3, 1.5, -1.0)}
+    start = {"red_0": (-1.0, 1.2, 1.0), "red_1": (-2.0, -1.3, 0.0), "red_2": (0.5, -1.0, 2.0),
+             "red_3": (-0.3, 1.5, -1.0)}
     env = scene(start, referee=replace(RefereeConfig(), auto_place_ready=False))
     env.reset(seed=0, options={"positions": {**start}, "game_state": "ready", "kickoff": "red"})
     truths, _, _ = _play(env, policies.make("cmdash"), policies.make("still"), 25 * 30)
