@@ -23,8 +23,9 @@ walk left to right across its view in a straight line at ``walker_speed`` about 
 ahead. Plotted: the detections projected with the watcher's true pose, the model track and its
 velocity vectors over time, and the estimated speed and direction against the truth. The velocity
 error one second after the walker was first detected is reported for ``fig4_seeds`` seeds with
-the default camera, and with a camera of lower distance noise (to show how much of the error is
-the camera's).
+the env's default (calibrated) camera, and with the same camera at lower distance and bearing
+noise, to show how much of the error is the camera's: the walker crosses the view, so bearing noise
+moves its detections along its path (speed error) and distance noise across it (direction error).
 
 Outputs: ``world_model.json``, ``world_model.md`` and ``world_model.png`` (Figure 4).
 """
@@ -68,6 +69,7 @@ class WorldModelReportConfig:
         walker_start: How far to the watcher's left it starts (m).
         fig4_duration: Length of the Figure 4 scene (s).
         low_noise_distance: Relative distance noise of the low-noise camera variant of Figure 4 (unitless).
+        low_noise_bearing: Bearing noise of the low-noise camera variant of Figure 4 (rad).
         policy: Scripted policy of both teams; ``None`` picks ``cmdash`` if registered, else ``chaser``.
     """
 
@@ -82,6 +84,7 @@ class WorldModelReportConfig:
     walker_start: float = 0.7
     fig4_duration: float = 6.5
     low_noise_distance: float = 0.02
+    low_noise_bearing: float = math.radians(1.0)
     policy: str | None = None
 
     def __post_init__(self) -> None:
@@ -364,7 +367,7 @@ def run_world_model_report(cfg: WorldModelReportConfig, out: str | Path | None =
             digests.setdefault(seed, {})[variant] = digest
     default_runs = [figure4_scene(cfg, s) for s in range(cfg.fig4_seeds)]
     camera = default_camera()
-    low = dataclasses.replace(camera, distance_noise=cfg.low_noise_distance)
+    low = dataclasses.replace(camera, distance_noise=cfg.low_noise_distance, bearing_noise=cfg.low_noise_bearing)
     low_runs = [figure4_scene(cfg, s, low) for s in range(cfg.fig4_seeds)]
     report: dict[str, Any] = {
         "report": "world_model",
@@ -432,7 +435,7 @@ def markdown(report: dict[str, Any]) -> str:
         "|---|---|---|---|---|---|---|",
     ]
     for name, key in (("env default (distance noise {:.1%}, bearing {:.1f} deg)", "default_camera"),
-                      ("low distance noise ({:.1%}, bearing {:.1f} deg)", "low_noise_camera")):
+                      ("low noise (distance {:.1%}, bearing {:.1f} deg)", "low_noise_camera")):
         s = f4[key]
         lines.append(
             f"| {name.format(s['distance_noise'], s['bearing_noise_deg'])} | {s['runs']} | "
