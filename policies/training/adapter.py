@@ -154,15 +154,23 @@ class TeamGame:
                 for i in range(cfg.team_size):
                     if i not in self.controlled:
                         obs_mode[f"{colour}_{i}"] = self.teammates.obs_mode
-            modes = {self.opponent.action_mode, cfg.action_mode}
-            if self.teammates is not None:
-                modes.add(self.teammates.action_mode)
-            if len(modes) > 1:
-                # The env takes one action mode for everybody; a learner on skills against a motion
-                # opponent needs a per-team action_mode in the env (asked for in the issue).
-                raise ValueError(f"learner action_mode {cfg.action_mode!r} differs from the scripted robots' "
-                                 f"({self.opponent.action_mode!r}); the env has one action mode for all robots")
-            env = soccer_v0.parallel_env(obs_mode=obs_mode, action_mode=cfg.action_mode, **cfg.env_arguments())
+            action_mode: str | dict[str, str] = cfg.action_mode
+            if self.opponent.action_mode != cfg.action_mode or (
+                    self.teammates is not None and self.teammates.action_mode != cfg.action_mode):
+                # Learner and scripted robots write different actions (e.g. skills against the
+                # motion-driven chaser): ask the env for one mode per team, as obs_mode does.
+                action_mode = {colour: cfg.action_mode, other: self.opponent.action_mode}
+                if self.teammates is not None:
+                    action_mode.update({f"{colour}_{i}": self.teammates.action_mode
+                                        for i in range(cfg.team_size) if i not in self.controlled})
+            try:
+                env = soccer_v0.parallel_env(obs_mode=obs_mode, action_mode=action_mode, **cfg.env_arguments())
+            except (TypeError, ValueError) as exc:
+                if isinstance(action_mode, dict):
+                    raise ValueError(f"the learner's action_mode {cfg.action_mode!r} differs from the scripted "
+                                     f"robots' ({self.opponent.action_mode!r}) and the env refused a per-team "
+                                     f"action_mode {action_mode}: {exc}") from exc
+                raise
             self._envs[colour] = env
             drivers: list[tuple[Policy, list[str]]] = [(self.opponent, [f"{other}_{i}" for i in range(cfg.team_size)])]
             if self.teammates is not None:

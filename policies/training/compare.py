@@ -32,6 +32,7 @@ import itertools
 import json
 import math
 import os
+import resource
 import time
 import tomllib
 from concurrent.futures import ProcessPoolExecutor
@@ -218,12 +219,18 @@ def final_matches(models: dict[Any, str], opponents: Sequence[str], seeds: Seque
     """
     from policies.arena.runners import MatchTask, make_runner
 
+    from policies.learned import PREFIX, read_metadata
+    from policies.registry import make
+    from policies.training.evaluate import action_mode_kwargs
+
+    opp_modes = {o: make(o).action_mode for o in opponents}
     tasks, owner = [], {}
     for key, name in models.items():
-        kw = tuple(sorted(env_kwargs[key].items()))
+        mode = read_metadata(name[len(PREFIX):])["action_mode"] if name.startswith(PREFIX) else make(name).action_mode
         for o in opponents:
             for s in seeds:
                 for side in (0, 1):
+                    kw = tuple(sorted({**env_kwargs[key], **action_mode_kwargs(mode, opp_modes[o], side == 0)}.items()))
                     t = MatchTask(name, o, int(s), side, kw)
                     tasks.append(t)
                     # Model names (their paths) differ between runs, so a match key names its run.
@@ -344,6 +351,13 @@ def plot_curves(cfg: CompareConfig, variants: Sequence[Variant], path: Path) -> 
     return path
 
 
+def _cpu_seconds() -> float:
+    """CPU time of this process and of its finished children (worker pools count once they exit)."""
+    me = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 def _fmt(m: float, h: float, digits: int = 2) -> str:
     if math.isnan(m):
         return "-"
@@ -370,7 +384,7 @@ def run_compare(cfg: CompareConfig, log: Any = print) -> dict[str, Path]:
         log(f"final evaluation leaves out unregistered opponent(s) {missing}")
     seeds = [cfg.eval_seed + k for k in range(cfg.matches)]
     tasks = [(v, s) for v in runnable for s in cfg.seeds]
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), _cpu_seconds()
     trained: dict[tuple[Variant, int], dict[str, Any]] = {}
     configs = [cfg.train_config(v, s) for v, s in tasks]
     if cfg.parallel > 1:
@@ -383,16 +397,16 @@ def run_compare(cfg: CompareConfig, log: Any = print) -> dict[str, Path]:
         for c, t in zip(configs, tasks):
             trained[t] = _train_one(c)
             log(f"trained {t[0].label} seed {t[1]} ({time.perf_counter() - t0:.0f} s)")
-    train_wall = time.perf_counter() - t0
+    train_wall, train_cpu = time.perf_counter() - t0, _cpu_seconds() - c0
 
-    t1 = time.perf_counter()
+    t1, c1 = time.perf_counter(), _cpu_seconds()
     models = {t: "sb3:" + trained[t]["model"] for t in tasks}
     match_kwargs = {}
     for c, t in zip(configs, tasks):
         match_kwargs[t] = {**c.eval_env_kwargs(), "half_duration_s": cfg.eval_half_duration_s}
     matches = final_matches(models, opponents, seeds, match_kwargs, workers=cfg.parallel,
                             cache=out / "final_matches.jsonl") if opponents else []
-    eval_wall = time.perf_counter() - t1
+    eval_wall, eval_cpu = time.perf_counter() - t1, _cpu_seconds() - c1
     records: dict[tuple[Variant, int], dict[str, Any]] = {}
     for t in tasks:
         mine = [r for r in matches if r["run"] == t]
@@ -451,6 +465,7 @@ def run_compare(cfg: CompareConfig, log: Any = print) -> dict[str, Path]:
           "|---|---|---|" + "---|" * len(opponents), *md_rows, "", f"![learning curves]({plot.name})", ""]
     (out / "results.md").write_text("\n".join(md))
     (out / "timing.json").write_text(json.dumps({"wall_time_s": round(total_time, 2), "train_s": round(train_wall, 2),
-                                                 "final_eval_s": round(eval_wall, 2), "runs": len(tasks),
+                                                 "final_eval_s": round(eval_wall, 2), "train_cpu_s": round(train_cpu, 2),
+                                                 "final_eval_cpu_s": round(eval_cpu, 2), "runs": len(tasks),
                                                  "final_matches": len(matches), "parallel": cfg.parallel}, indent=1))
     return {"markdown": out / "results.md", "csv": out / "results.csv", "runs": out / "runs.csv", "plot": plot}

@@ -12,6 +12,7 @@ from dataclasses import asdict, dataclass
 from typing import Any, Sequence
 
 from policies.arena.match import TeamSpec, play_match
+from policies.registry import make
 
 #: Two-sided 97.5 % quantiles of Student's t for 1..30 degrees of freedom (95 % intervals
 #: with few seeds; scipy is not a dependency).
@@ -37,6 +38,24 @@ def mean_ci(values: Sequence[float]) -> tuple[float, float]:
         return m, float("nan")
     sd = math.sqrt(sum((v - m) ** 2 for v in values) / (n - 1))
     return m, t_quantile(n - 1) * sd / math.sqrt(n)
+
+
+def action_mode_kwargs(mine: str, theirs: str, mine_red: bool) -> dict[str, Any]:
+    """The ``action_mode`` argument of a match between teams writing ``mine`` and ``theirs`` actions.
+
+    Nothing for two motion teams (the env's default), the one mode when both agree, and a map of
+    team to mode when they differ (a skills model against a motion opponent).
+    """
+    if mine == theirs:
+        return {} if mine == "motion" else {"action_mode": mine}
+    red, blue = (mine, theirs) if mine_red else (theirs, mine)
+    return {"action_mode": {"red": red, "blue": blue}}
+
+
+def _action_mode(spec: TeamSpec) -> str:
+    if isinstance(spec, str):
+        return make(spec).action_mode
+    return getattr(spec, "action_mode", "motion")
 
 
 @dataclass
@@ -82,16 +101,18 @@ def evaluate(policy: TeamSpec, opponent: str, seeds: Sequence[int], **env_kwargs
         opponent: The opponent's policy name.
         seeds: Match seeds; the evaluated team is red on even positions, blue on odd ones.
         **env_kwargs: Passed to :func:`~policies.arena.match.play_match` (``half_duration_s``,
-            ``halves``, ``comm_dim``, ``team_size``, ...).
+            ``halves``, ``comm_dim``, ``team_size``, ...); ``action_mode`` is set from the two
+            teams' policies (see :func:`action_mode_kwargs`).
     """
     if not seeds:
         raise ValueError("evaluate needs at least one seed")
     wins = draws = losses = gf = ga = 0
     diffs: list[float] = []
+    mine, theirs = _action_mode(policy), _action_mode(opponent)
     for k, seed in enumerate(seeds):
         red_side = k % 2 == 0
         res = play_match(policy if red_side else opponent, opponent if red_side else policy, seed=int(seed),
-                         **env_kwargs)
+                         **env_kwargs, **action_mode_kwargs(mine, theirs, red_side))
         mine, theirs = ("red", "blue") if red_side else ("blue", "red")
         f, a = res.score[mine], res.score[theirs]
         gf += f

@@ -128,12 +128,13 @@ class TrainConfig:
                              opponent=self.self_play_start if self.opponent == "self" else self.opponent)
 
     def eval_env_kwargs(self) -> dict[str, Any]:
-        """``play_match`` arguments of the evaluation matches (one half, the run's comm and action modes)."""
-        kw: dict[str, Any] = dict(team_size=self.team_size, comm_dim=self.comm_dim,
-                                  half_duration_s=self.eval_half_duration_s, halves=1)
-        if self.action_mode != "motion":
-            kw["action_mode"] = self.action_mode
-        return kw
+        """``play_match`` arguments of the evaluation matches: one half, the run's ``comm_dim``.
+
+        The action mode is not here: it depends on both teams (see
+        :func:`policies.training.evaluate.action_mode_kwargs`).
+        """
+        return dict(team_size=self.team_size, comm_dim=self.comm_dim, half_duration_s=self.eval_half_duration_s,
+                    halves=1)
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)

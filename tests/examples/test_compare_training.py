@@ -12,6 +12,12 @@ pytest.importorskip("stable_baselines3")
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
+
+def _has_skills() -> bool:
+    from envs.soccer import env as soccer_env
+
+    return "skills" in soccer_env.ACTION_MODES
+
 TINY = """
 out = "{out}"
 seeds = [0, 1, 2]
@@ -59,16 +65,19 @@ def _check_outputs(out: pathlib.Path, seeds: int = 3, matches: int = 2) -> None:
         rows = list(csv.DictReader(f))
     by = {r["variant"]: r for r in rows}
     assert {"state-comm0-motion", "detections-comm0-motion", "state-comm0-skills"} <= set(by)
-    for v in ("state-comm0-motion", "detections-comm0-motion"):
+    # The skills variant runs once the env offers it; before that it is listed as unavailable.
+    trained = ["state-comm0-motion", "detections-comm0-motion"] + (["state-comm0-skills"] if _has_skills() else [])
+    assert (by["state-comm0-skills"]["seeds"] == str(seeds)) == _has_skills()
+    for v in trained:
         assert 0.0 <= float(by[v]["random_win_rate"]) <= 1.0
         assert by[v]["seeds"] == str(seeds)
     with open(out / "runs.csv") as f:
-        assert len(list(csv.DictReader(f))) == 2 * seeds
-    # 2 variants x seeds models, 2 opponents, every match seed from both sides.
-    assert len((out / "final_matches.jsonl").read_text().splitlines()) == 2 * seeds * 2 * matches * 2
+        assert len(list(csv.DictReader(f))) == len(trained) * seeds
+    # Every model, 2 opponents, every match seed from both sides.
+    assert len((out / "final_matches.jsonl").read_text().splitlines()) == len(trained) * seeds * 2 * matches * 2
     png = (out / "curves.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
-    for v in ("state-comm0-motion", "detections-comm0-motion"):
+    for v in trained:
         for s in range(seeds):
             assert (out / "runs" / v / f"seed_{s}" / "model.zip").is_file()
 

@@ -18,6 +18,7 @@ from envs.soccer.config import RewardConfig  # noqa: E402
 from policies import make  # noqa: E402
 from policies.arena.match import play_match  # noqa: E402
 from policies.learned import SB3Policy, read_metadata  # noqa: E402
+from policies.training.evaluate import action_mode_kwargs  # noqa: E402
 from policies.training.train import TrainConfig, parse_rewards, train  # noqa: E402
 
 HAS_SKILLS = "skills" in soccer_env.ACTION_MODES
@@ -56,7 +57,8 @@ def test_tiny_run_saves_a_policy_that_plays(tmp_path: Path, algo: str, action: s
     for path in (res.model, res.checkpoints[0]):
         policy = make(f"sb3:{path}")
         assert isinstance(policy, SB3Policy) and policy.obs_mode == "state"
-        kw = {"action_mode": action} if action != "motion" else {}
+        # A skills model against the motion-driven random team: one action mode per team.
+        kw = action_mode_kwargs(action, "motion", mine_red=True)
         result = play_match(policy, "random", seed=4, team_size=2, half_duration_s=1.0, halves=1, **kw)
         assert result.cycles > 0 and set(result.score) == {"red", "blue"}
 
