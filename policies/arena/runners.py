@@ -137,6 +137,9 @@ def _init_worker(imports: tuple[str, ...]) -> None:
 class Runner:
     """Runs tasks and yields their records as they finish."""
 
+    def start(self) -> None:
+        """Acquire workers before any match is sent (raises ValueError when that is impossible)."""
+
     def run(self, tasks: Sequence[MatchTask]) -> Iterator[dict[str, Any]]:  # pragma: no cover - interface
         raise NotImplementedError
 
@@ -228,16 +231,25 @@ class RayRunner(Runner):
     imports: tuple[str, ...] = ()
     _started: bool = field(default=False, init=False, repr=False)
 
+    def start(self) -> None:
+        ray = require_ray()
+        if ray.is_initialized():
+            return  # the caller's Ray (a test, a notebook) is used as it is
+        kw: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
+        if self.address is None:
+            kw["num_cpus"] = self.workers
+        else:
+            kw["address"] = self.address
+        try:
+            ray.init(**kw)
+        except Exception as exc:  # Ray raises ConnectionError, RuntimeError, ... depending on the failure
+            where = f"the Ray cluster at {self.address!r}" if self.address else "a local Ray"
+            raise ValueError(f"cannot start {where}: {type(exc).__name__}: {exc}") from None
+        self._started = True
+
     def run(self, tasks: Sequence[MatchTask]) -> Iterator[dict[str, Any]]:
         ray = require_ray()
-        if not ray.is_initialized():
-            kw: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
-            if self.address is None:
-                kw["num_cpus"] = self.workers
-            else:
-                kw["address"] = self.address
-            ray.init(**kw)
-            self._started = True
+        self.start()
         remote = ray.remote(num_cpus=1, max_retries=0)(run_task)
         pending = {remote.remote(t): t for t in tasks}
         try:

@@ -510,6 +510,10 @@ def tournament(policies: Sequence[str], seeds: int | Sequence[int], out: str | P
     t_run = time.perf_counter()
     if todo:
         runner = make_runner(backend, min(workers, len(todo)), address, imports)
+        try:
+            runner.start()
+        except ValueError as exc:
+            raise TournamentError(str(exc)) from None
         with records_path.open("a") as f:
             for rec in runner.run(todo):
                 f.write(json.dumps(rec, sort_keys=True) + "\n")
