@@ -123,9 +123,9 @@ def main() -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.4))
     names = list(results)
-    for ax, key, title, ref in ((axes[0], "goal_diff", "goal difference per match", 0.0),
+    for ax, key, title, ref in ((axes[0], "goal_diff", "goal diff per match", 0.0),
                                 (axes[1], "score_rate", "score rate of the full team", 0.5)):
         m = np.array([results[c][key][0] for c in names])
         lo = np.array([results[c][key][1] for c in names])
