@@ -25,7 +25,7 @@ from pathlib import Path
 # One thread per process: the runs themselves are the parallelism (set before torch loads).
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-from policies.training.compare import load_config, run_compare  # noqa: E402
+from policies.training.compare import load_config, run_compare
 
 HERE = Path(__file__).resolve().parent
 parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -84,7 +84,7 @@ class ScriptedOpponent(ParallelEnv):
             self._seq = np.random.SeedSequence(seed)
         episode = self._seq.spawn(1)[0]
         env_seed, opp_seed = (int(s) for s in episode.generate_state(2))
-        obs, infos = self.env.reset(seed=env_seed, options=options)
+        obs, _ = self.env.reset(seed=env_seed, options=options)
         self.opponent.reset(seed=opp_seed)
         self._obs = obs
         self.agents = list(self.possible_agents)

@@ -27,8 +27,9 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import time
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any, Iterable, Sequence
+from typing import Any
 
 import gymnasium
 import numpy as np
@@ -441,7 +442,7 @@ class TeamVecEnv(VecEnv):
                 results.append(game.remote.recv())
             else:
                 results.append(game.step(acts[g * self.slots:(g + 1) * self.slots]))
-        obs, rew, done, infos = zip(*results)
+        obs, rew, done, infos = zip(*results, strict=True)
         return (np.concatenate(obs), np.concatenate(rew), np.concatenate(done),
                 [i for game_infos in infos for i in game_infos])
 
@@ -523,7 +524,7 @@ class SingleRobotEnv(gymnasium.Env):
         if isinstance(self.action_space, spaces.Discrete):
             batch = action.reshape(1)
         else:
-            batch = action.reshape((1,) + self.action_space.shape)
+            batch = action.reshape((1, *self.action_space.shape))
         obs, r, done, infos = self.game.step(batch)
         info = infos[0]
         if done[0]:

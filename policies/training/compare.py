@@ -35,11 +35,12 @@ import os
 import resource
 import time
 import tomllib
+from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, fields
 from multiprocessing import get_context
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -218,7 +219,6 @@ def final_matches(models: dict[Any, str], opponents: Sequence[str], seeds: Seque
         RuntimeError: If any match failed (its error is in the message).
     """
     from policies.arena.runners import MatchTask, make_runner
-
     from policies.learned import PREFIX, read_metadata
     from policies.registry import make
     from policies.training.evaluate import action_mode_kwargs
@@ -327,7 +327,7 @@ def plot_curves(cfg: CompareConfig, variants: Sequence[Variant], path: Path) -> 
     for v in variants:
         runs = [Path(cfg.train_config(v, s).out) for s in cfg.seeds]
         for ax, (fname, col, where) in zip(axes, (("eval.csv", "goal_diff", ("opponent", opponent)),
-                                                  ("episodes.csv", "return", None))):
+                                                  ("episodes.csv", "return", None)), strict=True):
             m, h = _binned_curve([r / fname for r in runs], "timesteps", col, bins, where)
             ok = ~np.isnan(m)
             if not ok.any():
@@ -389,12 +389,12 @@ def run_compare(cfg: CompareConfig, log: Any = print) -> dict[str, Path]:
     configs = [cfg.train_config(v, s) for v, s in tasks]
     if cfg.parallel > 1:
         with ProcessPoolExecutor(max_workers=cfg.parallel, mp_context=get_context("spawn")) as pool:
-            futures = {pool.submit(_train_one, c): t for c, t in zip(configs, tasks)}
+            futures = {pool.submit(_train_one, c): t for c, t in zip(configs, tasks, strict=True)}
             for fut, t in futures.items():
                 trained[t] = fut.result()
                 log(f"trained {t[0].label} seed {t[1]} ({time.perf_counter() - t0:.0f} s)")
     else:
-        for c, t in zip(configs, tasks):
+        for c, t in zip(configs, tasks, strict=True):
             trained[t] = _train_one(c)
             log(f"trained {t[0].label} seed {t[1]} ({time.perf_counter() - t0:.0f} s)")
     train_wall, train_cpu = time.perf_counter() - t0, _cpu_seconds() - c0
@@ -402,7 +402,7 @@ def run_compare(cfg: CompareConfig, log: Any = print) -> dict[str, Path]:
     t1, c1 = time.perf_counter(), _cpu_seconds()
     models = {t: "sb3:" + trained[t]["model"] for t in tasks}
     match_kwargs = {}
-    for c, t in zip(configs, tasks):
+    for c, t in zip(configs, tasks, strict=True):
         match_kwargs[t] = {**c.eval_env_kwargs(), "half_duration_s": cfg.eval_half_duration_s}
     matches = final_matches(models, opponents, seeds, match_kwargs, workers=cfg.parallel,
                             cache=out / "final_matches.jsonl") if opponents else []
@@ -464,8 +464,8 @@ def run_compare(cfg: CompareConfig, log: Any = print) -> dict[str, Path]:
           "| variant | seeds | env steps/s | " + " | ".join(f"vs {o}" for o in opponents) + " |",
           "|---|---|---|" + "---|" * len(opponents), *md_rows, "", f"![learning curves]({plot.name})", ""]
     (out / "results.md").write_text("\n".join(md))
-    (out / "timing.json").write_text(json.dumps({"wall_time_s": round(total_time, 2), "train_s": round(train_wall, 2),
-                                                 "final_eval_s": round(eval_wall, 2), "train_cpu_s": round(train_cpu, 2),
-                                                 "final_eval_cpu_s": round(eval_cpu, 2), "runs": len(tasks),
-                                                 "final_matches": len(matches), "parallel": cfg.parallel}, indent=1))
+    timing = {"wall_time_s": round(total_time, 2), "train_s": round(train_wall, 2), "final_eval_s": round(eval_wall, 2),
+              "train_cpu_s": round(train_cpu, 2), "final_eval_cpu_s": round(eval_cpu, 2), "runs": len(tasks),
+              "final_matches": len(matches), "parallel": cfg.parallel}
+    (out / "timing.json").write_text(json.dumps(timing, indent=1))
     return {"markdown": out / "results.md", "csv": out / "results.csv", "runs": out / "runs.csv", "plot": plot}

@@ -8,8 +8,9 @@ count equally and two models are compared on the same games.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
-from typing import Any, Sequence
+from typing import Any
 
 from policies.arena.match import TeamSpec, play_match
 from policies.registry import make

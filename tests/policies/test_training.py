@@ -83,7 +83,7 @@ def test_same_seed_gives_identical_weights(tmp_path: Path, algo: str) -> None:
 
 def test_learned_policy_refuses_other_spaces_and_bad_paths(tmp_path: Path) -> None:
     res = train(tiny(tmp_path, timesteps=64, eval_every=0, eval_opponents=("random",)))
-    with pytest.raises(ValueError, match="action space|observes"):
+    with pytest.raises(ValueError, match=r"action space|observes"):
         play_match(f"sb3:{res.model}", "still", seed=0, team_size=2, half_duration_s=1.0, comm_dim=4)
     with pytest.raises(ValueError, match="no saved model"):
         make(f"sb3:{tmp_path / 'missing.zip'}")

@@ -7,10 +7,10 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from envs import soccer_v0  # noqa: E402
-from envs.soccer.config import RewardConfig  # noqa: E402
-from policies import make  # noqa: E402
-from policies.training.adapter import SingleRobotEnv, TeamEnvConfig, TeamGame, TeamVecEnv, _seed_int  # noqa: E402
+from envs import soccer_v0
+from envs.soccer.config import RewardConfig
+from policies import make
+from policies.training.adapter import SingleRobotEnv, TeamEnvConfig, TeamGame, TeamVecEnv, _seed_int
 
 # Short games with a shaping term, so rewards are non-zero on most steps and episodes end quickly.
 SHAPED = RewardConfig(ball_distance=-0.1, ball_progress=1.0)
@@ -136,7 +136,7 @@ def test_same_seed_same_trajectories_and_workers_agree() -> None:
         trace = [vec.reset()]
         colours = []
         for a in acts:
-            o, r, d, infos = vec.step(a)
+            o, r, _, infos = vec.step(a)
             trace += [o, r[:, None]]
             colours += [i["colour"] for i in infos if "colour" in i]
         vec.close()
