@@ -109,11 +109,11 @@ def evaluate(policy: TeamSpec, opponent: str, seeds: Sequence[int], **env_kwargs
         raise ValueError("evaluate needs at least one seed")
     wins = draws = losses = gf = ga = 0
     diffs: list[float] = []
-    mine, theirs = _action_mode(policy), _action_mode(opponent)
+    my_mode, their_mode = _action_mode(policy), _action_mode(opponent)
     for k, seed in enumerate(seeds):
         red_side = k % 2 == 0
         res = play_match(policy if red_side else opponent, opponent if red_side else policy, seed=int(seed),
-                         **env_kwargs, **action_mode_kwargs(mine, theirs, red_side))
+                         **env_kwargs, **action_mode_kwargs(my_mode, their_mode, red_side))
         mine, theirs = ("red", "blue") if red_side else ("blue", "red")
         f, a = res.score[mine], res.score[theirs]
         gf += f

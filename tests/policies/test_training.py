@@ -28,7 +28,7 @@ CASES = [("ppo", "motion"), ("a2c", "motion"), ("sac", "motion"), ("ppo", "skill
 def tiny(tmp_path: Path, **kw) -> TrainConfig:
     """A run of a few hundred timesteps on a 2-a-side, 1-second game."""
     base = dict(obs_mode="state", timesteps=256, team_size=2, half_duration_s=1.0, eval_every=128,
-                eval_seeds=(1000,), eval_half_duration_s=1.0, rewards=RewardConfig(ball_distance=-0.1),
+                eval_seeds=(1000, 1001), eval_half_duration_s=1.0, rewards=RewardConfig(ball_distance=-0.1),
                 out=str(tmp_path / "run"), tensorboard=False,
                 algo_kwargs={"ppo": {"n_steps": 32, "batch_size": 64}, "a2c": {"n_steps": 8},
                              "sac": {"learning_starts": 32, "batch_size": 32}}[kw.get("algo", "ppo")])
@@ -125,3 +125,15 @@ def test_cli_train(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert rc == 0 and (out / "model.zip").is_file()
     assert "sb3:" in capsys.readouterr().out
     assert main(["train", "--algo", "sac", "--action", "skills", "--out", str(out)]) == 2
+
+
+def test_evaluate_alternates_colours_and_counts_consistently() -> None:
+    from policies.training.evaluate import evaluate, mean_ci
+
+    res = evaluate("chaser", "still", (7, 8, 9), team_size=2, half_duration_s=2.0, halves=1)
+    assert res.matches == 3 == res.wins + res.draws + res.losses
+    assert res.goal_diff == pytest.approx((res.goals_for - res.goals_against) / 3)
+    assert res.win_rate == res.wins / 3
+    assert mean_ci([1.0, 1.0]) == (1.0, 0.0) and mean_ci([2.0])[0] == 2.0
+    assert action_mode_kwargs("motion", "motion", True) == {}
+    assert action_mode_kwargs("skills", "motion", False) == {"action_mode": {"red": "motion", "blue": "skills"}}
