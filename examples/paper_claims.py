@@ -99,7 +99,8 @@ def main() -> int:
         # Per seed, per match (two matches a seed).
         gd = np.array([r["goal_diff"] / 2.0 for r in full_view])
         sr = np.array([r["points"] / 2.0 for r in full_view])
-        entry = {"ablation": abl, "seeds": len(full_view), "matches": 2 * len(full_view), "errors": len(res.errors)}
+        entry = {"ablation": abl, "seeds": len(full_view), "matches": 2 * len(full_view), "errors": len(res.errors),
+                 "code_versions": sorted({r.get("code", "?") for r in res.records})}
         entry["goal_diff"] = bootstrap_mean_ci(gd, args.bootstrap, seed=1)
         entry["score_rate"] = bootstrap_mean_ci(sr, args.bootstrap, seed=2)
         entry["cohens_d"] = float(gd.mean() / gd.std(ddof=1)) if len(gd) > 1 and gd.std(ddof=1) > 0 else float("nan")
@@ -173,6 +174,10 @@ def main() -> int:
     lines += ["", "![effects](effects.png)", "", "![mechanisms](mechanisms.png)", "",
               "Match records, tables and ratings of each tournament: " +
               ", ".join(f"`{e['ablation']}/`" for e in results.values()) + "."]
+    mixed = {c: e["code_versions"] for c, e in results.items() if len(e["code_versions"]) > 1}
+    if mixed:
+        lines += ["", "**Warning:** some tournaments mix matches of several code versions "
+                  f"({json.dumps(mixed)}); rerun them in a new --out for a single version."]
     if any(e["errors"] for e in results.values()):
         lines += ["", "Some matches failed and are left out: " +
                   ", ".join(f"{e['errors']} in {e['ablation']}" for e in results.values() if e["errors"]) + "."]
