@@ -183,10 +183,11 @@ class TeamStacks:
             sth = math.sqrt(max(cov[k, 2, 2], 0.0))
             enc.write(rows[k], wm, int(self.robots[k] % self.team_size), (sxy, sth))
 
-    def message(self, k: int, comm: Sequence[float] = ()) -> bytes:
-        """Robot ``k``'s team message, encoded."""
+    def message(self, k: int, comm: Sequence[float] = (), role: int = 0, intent: int = 0) -> bytes:
+        """Robot ``k``'s team message, encoded, announcing ``role`` and ``intent``."""
         cfg = self.configs[k]
-        msg = self.world_models[k].to_message(comm=tuple(float(c) for c in comm), max_robots=cfg.max_reported_robots)
+        msg = self.world_models[k].to_message(role, intent, comm=tuple(float(c) for c in comm),
+                                              max_robots=cfg.max_reported_robots)
         return encode(msg, cfg.message)
 
 

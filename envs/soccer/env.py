@@ -16,8 +16,9 @@ from gymnasium import spaces
 from gymnasium.utils import EzPickle
 from pettingzoo import ParallelEnv
 
+from cmdash_team.behaviors.engine import BeliefReader
 from cmdash_team.behaviors.skills import N_SKILLS, Skills
-from cmdash_team.belief import belief_layout, decode_belief
+from cmdash_team.belief import belief_layout
 from cmdash_team.field import FIELD, N_COLOURS, FieldSpec
 from cmdash_team.layout import Layout, game_blocks
 from cmdash_team.localization import LocalizationConfig
@@ -230,6 +231,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
                                    localization, self.layouts["belief"], field) if len(believers) else None)
         self._stack_slot = {int(r): k for k, r in enumerate(believers)}
         self._belief_rows = np.zeros((len(believers), self.layouts["belief"].size), dtype=np.float32)
+        self._belief_reader = BeliefReader(self.layouts["belief"])
         self._comm_in = np.zeros((self.n, max(team_size - 1, 0), comm_dim))
         self._send_period = min((c.send_period for c in self._stack_configs.values()), default=6)
         hw = field.half_width
@@ -489,7 +491,8 @@ class SoccerEnv(ParallelEnv, EzPickle):
             comm = act[i, -self.comm_dim:] if self.comm_dim else ()
             slot = self._stack_slot.get(i)
             if slot is not None:
-                payload = self._stacks.message(slot, comm)
+                mem = self._skill_memory.get(i)  # skills robots announce the role and intent they play
+                payload = self._stacks.message(slot, comm, *((int(mem.role), int(mem.intent)) if mem else ()))
             else:
                 msg = TeamMessage(sender=i % k, time=now, pose=(0.0, 0.0, 0.0), pose_confidence=0.0,
                                   comm=tuple(float(c) for c in comm))
@@ -514,12 +517,11 @@ class SoccerEnv(ParallelEnv, EzPickle):
 
     def _run_skills(self, act: np.ndarray) -> None:
         """Each skills robot's chosen skill, run on its last belief, becomes its motion action."""
-        layout = self.layouts["belief"]
         scratch = np.zeros(act.shape[1], dtype=np.float32)
         for i in self._skill_agents:
-            belief = decode_belief(layout, self._belief_rows[self._stack_slot[int(i)]])
+            frame = self._belief_reader.frame(self._belief_rows[self._stack_slot[int(i)]])
             scratch[:] = 0.0
-            self._skills.act(int(self._validator.skills[i]), belief, self._skill_memory[int(i)], out=scratch)
+            self._skills.act(int(self._validator.skills[i]), frame, self._skill_memory[int(i)], out=scratch)
             act[i] = scratch
 
     def stack(self, agent: str) -> RobotStack:
