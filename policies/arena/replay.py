@@ -66,8 +66,7 @@ class ActionLog:
         """All steps as ``(steps, agents, dim)``, in the widest dtype the policies returned."""
         if not self._rows:
             return np.zeros((0, len(self.agents), 0), dtype=np.float32)
-        dtype = np.result_type(*[a.dtype for row in self._rows[:1] for a in row],
-                               *{a.dtype for row in self._rows for a in row})
+        dtype = np.result_type(*{a.dtype for row in self._rows for a in row})
         if dtype.kind != "f":
             # Integer actions are exact in float64.
             dtype = np.dtype(np.float64)
