@@ -43,6 +43,9 @@ class StackConfig:
             its spot by hand); otherwise its particles start uniform on the carpet.
         start_std_xy: Position spread of the particles around a known start pose (m).
         start_std_theta: Heading spread of the particles around a known start pose (rad).
+        reentry_hint: When the game controller shows that a removal ended, spread the particles
+            over the two spots where the rules put a robot back; False leaves the robot to find out
+            from its sensors alone (a harder kidnap).
     """
 
     world_model: WorldModelConfig = field(default_factory=lambda: WorldModelConfig(view_range=1.5, view_range_min=0.0))
@@ -52,6 +55,7 @@ class StackConfig:
     known_start_pose: bool = True
     start_std_xy: float = 0.05
     start_std_theta: float = math.radians(5.0)
+    reentry_hint: bool = True
 
 
 class RobotStack:
@@ -162,7 +166,8 @@ class TeamStacks:
         """
         back = self._was_penalized & ~penalized
         for k in np.flatnonzero(back):
-            self.relocate(int(k), reentry_spots, 0.15, math.radians(8.0))
+            if self.configs[k].reentry_hint:
+                self.relocate(int(k), reentry_spots, 0.15, math.radians(8.0))
         self._was_penalized[:] = penalized
         odo = self._odometry
         odo[:] = odometry

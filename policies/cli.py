@@ -84,7 +84,7 @@ def _cmd_localization_report(args: argparse.Namespace) -> int:
     from policies.reports.localization import LocalizationReportConfig, run_localization_report
 
     cfg = LocalizationReportConfig(seeds=args.seeds, half_duration=args.half_duration, halves=args.halves,
-                                   policy=args.policy)
+                                   policy=args.policy, reentry_hint=not args.no_reentry_hint)
     report = run_localization_report(cfg, args.out)
     print((Path(args.out) / "localization.md").read_text())
     print(f"wrote {args.out}/localization.json, .md, .png in {report['wall_time_s']:.0f} s")
@@ -240,6 +240,9 @@ def build_parser() -> argparse.ArgumentParser:
         r.add_argument("--seeds", type=_positive_int, default=4, help="games (seeds 0..N-1) per variant (default 4)")
         r.add_argument("--half-duration", type=_positive_float, default=90.0, help="seconds per half (default 90)")
         r.add_argument("--halves", type=_positive_int, default=2, help="halves per game (default 2)")
+        if cmd == "localization-report":
+            r.add_argument("--no-reentry-hint", action="store_true",
+                           help="do not tell a robot put back after a removal where the rules put it")
         if cmd == "world-model-report":
             r.add_argument("--fig4-seeds", type=_positive_int, default=20,
                            help="runs of the Figure 4 scene for its error distribution (default 20)")

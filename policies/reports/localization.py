@@ -43,6 +43,7 @@ from cmdash_team.geometry import wrap_angle
 from cmdash_team.localization import LocalizationConfig
 from cmdash_team.localization.config import METHODS
 from cmdash_team.robot import ERS7
+from cmdash_team.stack import StackConfig
 from policies.reports import GameFrame, fmt, json_number, play_scripted_game, quantiles, scripted_policy_name
 
 FPS = ERS7.frame_rate
@@ -67,6 +68,8 @@ class LocalizationReportConfig:
         recovery_window: Seconds after a re-entry or kidnap after which a robot not yet recovered
             is a failure (s).
         policy: Scripted policy of both teams; ``None`` picks ``cmdash`` if registered, else ``chaser``.
+        reentry_hint: Whether a robot put back after a removal is told the two re-entry spots
+            (``StackConfig.reentry_hint``); False makes re-entry a kidnap the filter must detect.
     """
 
     seeds: int = 4
@@ -82,6 +85,7 @@ class LocalizationReportConfig:
     hold_frames: int = 15
     recovery_window: float = 10.0
     policy: str | None = None
+    reentry_hint: bool = True
 
     def __post_init__(self) -> None:
         if not isinstance(self.seeds, int) or self.seeds < 1:
@@ -254,7 +258,8 @@ def record_game(cfg: LocalizationReportConfig, seed: int, method: str) -> tuple[
 
     env = play_scripted_game(seed, policy=cfg.policy, half_duration=cfg.half_duration, halves=cfg.halves,
                              before_step=before, on_frame=after,
-                             localization=LocalizationConfig(method=method))
+                             localization=LocalizationConfig(method=method),
+                             stack=StackConfig(reentry_hint=cfg.reentry_hint))
     rec = GameRecord(
         agents=tuple(env.possible_agents), time=np.array(rows_t), playing=np.array(rows_play, dtype=bool),
         penalized=np.array(rows_pen, dtype=bool), pos_error=np.array(rows_pos), heading_error=np.array(rows_head),

@@ -127,3 +127,23 @@ def test_stack_config_per_team_selects_the_simple_world_model():
     env = scene(obs_mode="belief", stack={"blue": with_simple_world_model(StackConfig())})
     assert env.unwrapped.stack("blue_1").world_model.config.robot_model_mode == "simple"
     assert env.unwrapped.stack("red_1").world_model.config.robot_model_mode == "tracking"
+
+
+def test_without_the_reentry_hint_a_returning_robot_must_find_itself():
+    from cmdash_team.stack import StackConfig
+    from envs.soccer.config import RefereeConfig
+
+    def after_reentry(hint):
+        env = _belief_env(positions={"red_1": (-1.0, 0.8, 0.0)}, ball=(-0.8, 0.8), stack=StackConfig(reentry_hint=hint),
+                          referee=RefereeConfig(removal_duration=2.0, game_stuck=False))
+        run(env, 130, {"red_1": [0, 0, 0, 0, 0, 0, 1]})  # held too long: removed for 2 s
+        errs = []
+        for k in range(150):
+            run(env, 1, {"red_1": [0, 0, 0, math.sin(k / 8), 0, 0, -1]})
+            if "red_1" not in env.truth().penalized:
+                errs.append(np.hypot(*(env.unwrapped.stack("red_1").pose_estimate[:2] - env.truth().pose("red_1")[:2])))
+        return errs
+    told, untold = after_reentry(True), after_reentry(False)
+    assert told[0] < 0.3  # told: on one of the two spots at once
+    assert untold[0] > 0.5  # not told: it still believes it is where it was picked up
+    assert min(untold) < 0.3  # and sensor resetting finds it again
