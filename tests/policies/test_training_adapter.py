@@ -21,11 +21,17 @@ def tiny(**kw) -> TeamEnvConfig:
     return TeamEnvConfig(**{**base, **kw})
 
 
-def test_single_robot_view_passes_sb3_and_gymnasium_checkers() -> None:
+@pytest.mark.parametrize("action_mode", ["motion", "skills"])
+def test_single_robot_view_passes_sb3_and_gymnasium_checkers(action_mode: str) -> None:
     from gymnasium.utils.env_checker import check_env as gym_check
     from stable_baselines3.common.env_checker import check_env as sb3_check
 
-    env = SingleRobotEnv(tiny(obs_mode="belief", team_size=2), robot=1)
+    from envs.soccer import env as soccer_env
+
+    if action_mode not in soccer_env.ACTION_MODES:
+        pytest.skip(f"the env has no action_mode={action_mode!r}")
+    # Skills against scripted motion robots: the view asks the env for per-team action modes.
+    env = SingleRobotEnv(tiny(obs_mode="belief", team_size=2, action_mode=action_mode), robot=1)
     sb3_check(env, warn=True)
     gym_check(env, skip_render_check=True)
     env.close()
