@@ -33,9 +33,13 @@ def _team_size(text: str) -> int:
 def _cmd_match(args: argparse.Namespace) -> int:
     from policies.arena.match import play_match
 
+    from policies.registry import check_name
+
     for side in (args.red, args.blue):
-        if side not in names():
-            print(f"error: unknown policy {side!r}; known: {', '.join(names())}", file=sys.stderr)
+        try:
+            check_name(side)
+        except ValueError as exc:
+            print(f"error: {exc}", file=sys.stderr)
             return 2
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -199,7 +203,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
 
     m = sub.add_parser("match", help="play one match and write its result as JSON (and a GIF)")
-    m.add_argument("--red", required=True, help=f"red team policy ({', '.join(names())})")
+    m.add_argument("--red", required=True, help=f"red team policy ({', '.join(names())}, or sb3:PATH)")
     m.add_argument("--blue", required=True, help="blue team policy")
     m.add_argument("--seed", type=int, default=0, help="env and policy seed (default 0)")
     m.add_argument("--half-duration", type=_positive_float, default=600.0, help="seconds per half (default 600)")

@@ -21,6 +21,22 @@ def names() -> list[str]:
     return sorted(_REGISTRY)
 
 
+def check_name(name: object) -> None:
+    """Raise ``ValueError`` unless ``name`` is a registered policy or an ``sb3:PATH`` to an existing file.
+
+    Cheap: nothing is built or loaded, so callers can check every name before a match starts.
+    """
+    if isinstance(name, str) and name.startswith("sb3:"):
+        from pathlib import Path
+
+        path = Path(name[4:])
+        if not (path.is_file() or path.with_suffix(".zip").is_file()):
+            raise ValueError(f"policy {name!r}: no saved model at {path}")
+        return
+    if not isinstance(name, str) or name not in _REGISTRY:
+        raise ValueError(f"unknown policy {name!r}; known policies: {', '.join(names())}, or sb3:PATH")
+
+
 def make(name: str, **kwargs) -> Policy:
     """A new policy instance by registry name, or ``"sb3:PATH"`` for a saved model.
 
@@ -31,8 +47,7 @@ def make(name: str, **kwargs) -> Policy:
         from policies.learned import make_sb3  # lazy: needs the train extra
 
         return make_sb3(name, **kwargs)
-    if not isinstance(name, str) or name not in _REGISTRY:
-        raise ValueError(f"unknown policy {name!r}; known policies: {', '.join(names())}")
+    check_name(name)
     return _REGISTRY[name](**kwargs)
 
 

@@ -51,3 +51,8 @@ def test_bench_reports_ratios():
     # The stage shares add up to the whole.
     shares = [float(line.split("|")[2].strip(" %")) for line in text.splitlines() if line.endswith("% |")]
     assert abs(sum(shares) - 100.0) < 0.5
+
+
+def test_a_missing_saved_model_fails_before_the_match(tmp_path, capsys):
+    assert main(["match", "--red", f"sb3:{tmp_path}/nope.zip", "--blue", "random", "--out", str(tmp_path)]) == 2
+    assert "no saved model" in capsys.readouterr().err
