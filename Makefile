@@ -1,30 +1,34 @@
 # Two commands do everything on a fresh machine with Python 3.11:
-#   make demo   create .venv, install, play a short match, write a JSON result and an animated GIF
-#   make test   create .venv, install with the dev extra, run the test suite
+#   make demo   create .venv, install, play a short match cmdash vs chaser, write a JSON result and an animated GIF
+#   make test   create .venv, install with the dev and train extras, run the whole test suite (CI runs this)
 PYTHON ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
-STAMP := $(VENV)/.installed
+CORE := $(VENV)/.installed-core
+FULL := $(VENV)/.installed-test
 
-.PHONY: demo test bench venv clean
+.PHONY: demo test bench clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
-$(STAMP): $(BIN)/python pyproject.toml
-	$(BIN)/python -m pip install --quiet -e ".[dev]"
-	touch $(STAMP)
+$(CORE): $(BIN)/python pyproject.toml
+	$(BIN)/python -m pip install --quiet -e .
+	touch $(CORE)
 
-venv: $(STAMP)
+# The train extra pins torch==2.13.0, the CPU build (any other torch request pulls a CUDA build).
+$(FULL): $(BIN)/python pyproject.toml
+	$(BIN)/python -m pip install --quiet -e ".[dev,train]"
+	touch $(FULL) $(CORE)
 
-demo: $(STAMP)
-	$(BIN)/cmdash-team match --red chaser --blue random --seed 0 --half-duration 60 --out runs/demo --gif
+demo: $(CORE)
+	$(BIN)/cmdash-team match --red cmdash --blue chaser --seed 0 --half-duration 60 --out runs/demo --gif
 
-test: $(STAMP)
+test: $(FULL)
 	$(BIN)/python -m pytest -q -n 2 tests
 
-bench: $(STAMP)
+bench: $(CORE)
 	$(BIN)/cmdash-team bench
 
 clean:
