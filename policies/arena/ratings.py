@@ -169,6 +169,7 @@ def cluster_bootstrap_weights(games: Sequence[Game], replicates: int, seed: int)
 
     Clusters (e.g. pair and seed) are drawn with replacement within their stratum (the pair of
     players), as many as the stratum has; every match of a drawn cluster counts once per draw.
+    A stratum with a single cluster resamples its matches instead.
     """
     rng = np.random.Generator(np.random.PCG64(seed))
     weights = np.zeros((replicates, len(games)))
@@ -177,6 +178,10 @@ def cluster_bootstrap_weights(games: Sequence[Game], replicates: int, seed: int)
         strata.setdefault((min(g.a, g.b), max(g.a, g.b)), {}).setdefault(g.cluster, []).append(k)
     for key in sorted(strata):
         clusters = [strata[key][c] for c in sorted(strata[key])]
+        if len(clusters) == 1:
+            # One seed: resampling it alone would give zero-width intervals; fall back to its
+            # matches (the two sides), which at least shows how much the outcome varied.
+            clusters = [[k] for k in clusters[0]]
         m = len(clusters)
         draws = rng.integers(0, m, size=(replicates, m))
         counts = np.zeros((replicates, m))

@@ -316,6 +316,9 @@ def write_reports(out: Path, result: TournamentResult, env_kwargs: dict[str, Any
     md += [header, "|" + "---|" * (len(pol) + 1)]
     for i, p in enumerate(pol):
         md.append(f"| {p} | " + " | ".join("-" if math.isnan(v) else f"{v:.2f}" for v in result.score_rate[i]) + " |")
+    if len(result.seeds) < 5:
+        md += ["", (f"Note: with {len(result.seeds)} seed(s) per pair the intervals are rough "
+                    "(a bootstrap needs more independent seeds to be trusted); use more --seeds.")]
     codes = sorted({r.get("code", "?") for r in result.records})
     if len(codes) > 1:
         md += ["", (f"**Warning:** these matches ran on {len(codes)} versions of the code ({', '.join(codes)}): "

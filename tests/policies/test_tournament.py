@@ -249,3 +249,10 @@ def test_tournament_and_replay_subcommands_have_help():
         out = subprocess.run([sys.executable, "-m", "policies.cli", cmd, "--help"], check=False,
                              capture_output=True, text=True)
         assert out.returncode == 0 and "usage" in out.stdout, out.stderr
+
+
+def test_one_seed_still_gives_intervals_of_nonzero_width():
+    # Two sides of one seed that disagree: the interval must show that uncertainty.
+    games = [Game(0, 1, 1.0, 0), Game(0, 1, 0.0, 0), Game(0, 2, 1.0, 1), Game(0, 2, 1.0, 1)]
+    r = elo_ratings(games, 3, bootstrap=200, seed=0)
+    assert r[1].high - r[1].low > 10.0
