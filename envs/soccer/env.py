@@ -399,9 +399,13 @@ class SoccerEnv(ParallelEnv, EzPickle):
 
     def _ball_in_robot_frames(self) -> np.ndarray:
         w = self._world
-        d = w.ball[None, :] - w.poses[:, :2]
+        dx = w.ball[0] - w.poses[:, 0]
+        dy = w.ball[1] - w.poses[:, 1]
         c, s = np.cos(w.poses[:, 2]), np.sin(w.poses[:, 2])
-        return np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], axis=1)
+        out = np.empty((self.n, 2))
+        out[:, 0] = c * dx + s * dy
+        out[:, 1] = c * dy - s * dx
+        return out
 
     def _kicks_and_grabs(self, act: np.ndarray) -> tuple[int, ...]:
         """Fire kicks and take or release the ball; returns the robots whose kick hit the ball."""

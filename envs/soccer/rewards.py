@@ -28,6 +28,9 @@ class RewardFunction:
         self.n = len(team)
         self.attack = np.where(team == 0, field.attack_sign("red"), field.attack_sign("blue"))
         self.names = config.terms()
+        self._zero_terms = dict.fromkeys(self.names, 0.0)
+        self._shaping = any(getattr(config, name) for name in self.names if name != "goal")
+        self._index = {a: i for i, a in enumerate(self._agent_names())}
 
     def reset(self) -> None:
         """Nothing carries over between episodes; kept for symmetry with the other components."""
@@ -36,11 +39,15 @@ class RewardFunction:
                  agents: list[str]) -> tuple[dict[str, float], dict[str, dict[str, float]]]:
         """Rewards and per-term breakdowns for ``agents`` after one frame."""
         c, n = self.config, self.n
-        terms = np.zeros((len(self.names), n))
         goal = 0.0
         for e in events:
             if e["type"] == "goal":
                 goal += 1.0 if e["team"] == "red" else -1.0
+        if goal == 0.0 and not self._shaping:
+            # The common frame: no goal and no shaping terms, so every term is zero.
+            zero = self._zero_terms
+            return dict.fromkeys(agents, 0.0), {a: dict(zero) for a in agents}
+        terms = np.zeros((len(self.names), n))
         # goal is +1 per red goal, -1 per blue goal; turn it into each robot's own sign.
         terms[0] = c.goal * goal * np.where(self.team == 0, 1.0, -1.0)
         if c.ball_progress:
@@ -49,16 +56,16 @@ class RewardFunction:
             d = np.hypot(world.poses[:, 0] - world.ball[0], world.poses[:, 1] - world.ball[1])
             terms[2] = np.where(referee.active, c.ball_distance * d * world.frame_dt, 0.0)
         if c.penalty:
-            newly = penalized_before == False  # noqa: E712 - element-wise on an array
+            newly = ~penalized_before
             terms[3] = c.penalty * (newly & ~referee.active)
         if c.kick and kicked:
             terms[4, list(kicked)] = c.kick
         total = terms.sum(axis=0)
-        index = {a: i for i, a in enumerate(self._agent_names(agents))}
+        index = self._index
         rewards = {a: float(total[index[a]]) for a in agents}
         breakdown = {a: {name: float(terms[k, index[a]]) for k, name in enumerate(self.names)} for a in agents}
         return rewards, breakdown
 
-    def _agent_names(self, agents: list[str]) -> list[str]:
+    def _agent_names(self) -> list[str]:
         k = self.n // 2
         return [f"{t}_{i}" for t in TEAMS for i in range(k)]
