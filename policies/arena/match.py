@@ -328,6 +328,15 @@ def play_match(red: TeamSpec, blue: TeamSpec, seed: int = 0, *, gif: str | Path 
     teams = {"red": resolve_team(red, team_size), "blue": resolve_team(blue, team_size)}
     drivers = {f"{t}_{i}": p for t, ps in teams.items() for i, p in enumerate(ps)}
     obs_mode = {a: p.obs_mode for a, p in drivers.items()}
+    if "stack" not in env_kwargs and any(hasattr(p, "stack_for") for p in drivers.values()):
+        # Policies that need a particular robot software (e.g. cmdash_simple_wm's simple world
+        # model) say so; other robots get the default stack.
+        from cmdash_team.stack import StackConfig
+
+        base = StackConfig()
+        stacks = {a: (p.stack_for(base) if hasattr(p, "stack_for") else base) for a, p in drivers.items()}
+        if any(st != base for st in stacks.values()):
+            env_kwargs = {**env_kwargs, "stack": stacks}
     env = soccer_v0.parallel_env(obs_mode=obs_mode, **env_kwargs)
     t0 = time.perf_counter()
     obs, _ = env.reset(seed=seed, options={"kickoff": kickoff} if kickoff != "red" else None)

@@ -98,3 +98,11 @@ def test_play_match_rejects_bad_teams_before_playing():
         play_match("chaser", "nobody", half_duration_s=2.0)
     with pytest.raises(ValueError, match="one per robot"):
         play_match(["chaser"] * 3, "random", half_duration_s=2.0)
+
+
+def test_play_match_gives_cmdash_simple_wm_robots_the_simple_world_model():
+    res = play_match("cmdash_simple_wm", "cmdash", seed=0, half_duration_s=1.0, halves=1, team_size=2)
+    stack = res.config["stack"]  # the recorded config holds each robot's StackConfig (as text)
+    assert all("robot_model_mode='simple'" in stack[a] for a in ("red_0", "red_1"))
+    assert all("robot_model_mode='tracking'" in stack[a] for a in ("blue_0", "blue_1"))
+    assert "stack" not in play_match("cmdash", "chaser", seed=0, half_duration_s=1.0, halves=1, team_size=2).config
