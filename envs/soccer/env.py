@@ -462,7 +462,8 @@ class SoccerEnv(ParallelEnv, EzPickle):
         return dets
 
     def show_camera(self, agent: str | None) -> None:
-        """Choose the robot whose segmented camera image and detections ``render()`` shows (None: none)."""
+        """Choose the robot whose camera image ``render()`` shows beside the field, with its particles
+        and estimated pose when it runs a stack (``None``: none)."""
         if agent is not None:
             self._agent_index(agent)
         self._show = agent
@@ -745,7 +746,12 @@ class SoccerEnv(ParallelEnv, EzPickle):
                 w = self._world
                 self._pixels.render_scene(w.poses, self._motor.head_pan, self._referee.active, w.ball)
             panels = {f"{self._show} camera": self._pixels.image(self._index[self._show])}
-        frame = self._renderer.draw(self.truth(), percepts, self.camera_config.robot_range, extra_panels=panels)
+        overlays = None
+        if self._show is not None and self._index[self._show] in self._stack_slot:
+            st = self.stack(self._show)  # its particles and estimated pose, beside the true robot
+            overlays = {self._show: {"particles": st.particles, "pose": st.pose_estimate}}
+        frame = self._renderer.draw(self.truth(), percepts, self.camera_config.robot_range, extra_panels=panels,
+                                    overlays=overlays)
         return frame if self.render_mode == "rgb_array" else None
 
     def close(self) -> None:

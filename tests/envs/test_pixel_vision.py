@@ -71,3 +71,15 @@ def test_render_can_show_a_robots_camera_image():
     with pytest.raises(ValueError):
         env.unwrapped.show_camera("red_9")
     env.close()
+
+
+def test_render_shows_the_chosen_robots_particles_and_estimate():
+    env = soccer_v0.parallel_env(render_mode="rgb_array", obs_mode="belief", team_size=2, half_duration_s=5)
+    env.reset(seed=0)
+    env.unwrapped.show_camera("red_1")
+    drawn = env.render()
+    u = env.unwrapped
+    plain = u._renderer.draw(u.truth(), {a: u.percepts(a) for a in u.possible_agents}, u.camera_config.robot_range,
+                             extra_panels={"red_1 camera": u._pixels.image(1)})
+    assert drawn.shape == plain.shape and not np.array_equal(drawn, plain)  # the overlay adds the particles
+    env.close()
