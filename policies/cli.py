@@ -133,8 +133,12 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 
     try:
         rep = Replay.load(args.file, trust_pickle=args.trust)
-        if args.gif:
-            outcome = render_replay(rep, args.gif, robot=args.robot, fps=args.gif_fps, scale=args.gif_scale,
+        video = args.gif or args.mp4
+        if args.gif and args.mp4:
+            print("error: give --gif or --mp4, not both", file=sys.stderr)
+            return 2
+        if video:
+            outcome = render_replay(rep, video, robot=args.robot, fps=args.gif_fps, scale=args.gif_scale,
                                     camera=not args.no_camera)
         else:
             if args.robot:
@@ -147,8 +151,8 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     print(f"replayed {outcome.steps} steps of {rep.meta.get('red', '?')} (red) vs {rep.meta.get('blue', '?')} (blue), "
           f"seed {rep.seed}: {t.score['red']} - {t.score['blue']}; final state matches the recording "
           f"(sha256 {outcome.final_hash[:16]})")
-    if args.gif:
-        print(f"wrote {args.gif}")
+    if video:
+        print(f"wrote {video}")
     return 0
 
 
@@ -279,10 +283,11 @@ def build_parser() -> argparse.ArgumentParser:
     rp = sub.add_parser("replay", help="re-simulate a recorded match bit-exactly and render it")
     rp.add_argument("file", help="replay file (.npz) written by a match or tournament with replays on")
     rp.add_argument("--gif", default=None, metavar="OUT", help="write an animated GIF of the match")
+    rp.add_argument("--mp4", default=None, metavar="OUT", help="write an MP4 video of the match (the video extra)")
     rp.add_argument("--robot", default=None,
                     help="highlight this robot (e.g. red_2): its percepts, camera image, beliefs")
-    rp.add_argument("--gif-fps", type=_positive_float, default=10.0, help="GIF frames per second (default 10)")
-    rp.add_argument("--gif-scale", type=_positive_float, default=50.0, help="GIF pixels per metre (default 50)")
+    rp.add_argument("--gif-fps", type=_positive_float, default=10.0, help="GIF or MP4 frames per second (default 10)")
+    rp.add_argument("--gif-scale", type=_positive_float, default=50.0, help="GIF or MP4 pixels per metre (default 50)")
     rp.add_argument("--no-camera", action="store_true", help="leave out the camera-image panel (faster)")
     rp.add_argument("--trust", action="store_true",
                     help="allow loading pickled env configs stored in the file (only for files you trust)")

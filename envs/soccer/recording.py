@@ -199,3 +199,82 @@ def write_gif(
     for f in arrays:
         rec.add(f)
     return rec.close()
+
+
+class Mp4Recorder:
+    """Writes frames as an H.264 MP4 video as they come (needs the ``video`` extra: imageio-ffmpeg).
+
+    Same interface as :class:`GifRecorder`: :meth:`wants`, :meth:`skip`, :meth:`add`, :meth:`close`.
+    Frames are padded with black to even sizes, as the codec needs, and must all have one size.
+
+    Args:
+        path: Output file; missing parent directories are created.
+        fps: Frames per second of the frames passed to :meth:`add`.
+        max_fps: The video keeps at most this many frames per second (every k-th added frame).
+        quality: imageio's quality setting, 0 (worst) to 10 (best).
+
+    Raises:
+        ValueError: If ``fps`` or ``max_fps`` is not positive.
+        RuntimeError: If imageio-ffmpeg is not installed.
+    """
+
+    def __init__(self, path: str | Path, fps: float, *, max_fps: float = 30.0, quality: float = 7.0) -> None:
+        if not (fps > 0 and math.isfinite(fps)) or not (max_fps > 0 and math.isfinite(max_fps)):
+            raise ValueError(f"fps and max_fps must be positive and finite, got {fps} and {max_fps}")
+        try:
+            import imageio.v2 as imageio
+            import imageio_ffmpeg  # noqa: F401 - the ffmpeg binary ships in this package
+        except ImportError as exc:
+            raise RuntimeError("MP4 output needs the video extra: pip install -e '.[video]'") from exc
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.stride = max(1, math.ceil(fps / max_fps - 1e-9))
+        self._writer = imageio.get_writer(self.path, fps=fps / self.stride, codec="libx264", quality=quality,
+                                          macro_block_size=1, pixelformat="yuv420p")
+        self._added = 0
+        self._size: tuple[int, int] | None = None
+        self.frames = 0
+
+    def wants(self) -> bool:
+        """Whether the next :meth:`add` keeps its frame."""
+        return self._added % self.stride == 0
+
+    def skip(self) -> None:
+        """Count a captured frame that was not drawn because :meth:`wants` was False."""
+        if self.wants():
+            raise ValueError("skip() called for a frame the video keeps; draw it and add() it instead")
+        self._added += 1
+
+    def add(self, frame: np.ndarray) -> None:
+        """Add the next captured frame (kept or dropped by the stride)."""
+        a = _check_frame(frame, self._added)
+        keep = self.wants()
+        self._added += 1
+        if not keep:
+            return
+        h, w = a.shape[0] + a.shape[0] % 2, a.shape[1] + a.shape[1] % 2
+        if self._size is None:
+            self._size = (h, w)
+        if (h, w) != self._size:
+            raise ValueError(f"frame {self._added - 1} is {a.shape[:2]}, the video's frames are {self._size}")
+        if (h, w) != a.shape[:2]:
+            padded = np.zeros((h, w, 3), np.uint8)
+            padded[: a.shape[0], : a.shape[1]] = a
+            a = padded
+        self._writer.append_data(a)
+        self.frames += 1
+
+    def close(self) -> Path:
+        """Finish the file; returns its path."""
+        self._writer.close()
+        return self.path
+
+
+def recorder_for(path: str | Path, fps: float, max_fps: float) -> GifRecorder | Mp4Recorder:
+    """A GIF or MP4 recorder, chosen by the file's suffix."""
+    suffix = Path(path).suffix.lower()
+    if suffix == ".mp4":
+        return Mp4Recorder(path, fps, max_fps=max_fps)
+    if suffix == ".gif":
+        return GifRecorder(path, fps, max_fps=max_fps)
+    raise ValueError(f"unknown video format {suffix!r} for {path}; use .gif or .mp4")

@@ -317,7 +317,7 @@ class CameraPanel:
 
 def render_replay(replay: Replay, gif: str | Path, *, robot: str | None = None, fps: float = 10.0,
                   scale: float = 50.0, camera: bool = True) -> ReplayOutcome:
-    """Re-simulate a replay and write it as an animated GIF.
+    """Re-simulate a replay and write it as an animated GIF, or an MP4 video when ``gif`` ends in ``.mp4``.
 
     Args:
         replay: The replay.
@@ -331,9 +331,11 @@ def render_replay(replay: Replay, gif: str | Path, *, robot: str | None = None, 
     Raises:
         ReplayError: For an unknown ``robot`` or a replay that does not reproduce its match.
     """
-    from envs.soccer.recording import GifRecorder
+    from envs.soccer.recording import recorder_for
     from envs.soccer.render import Renderer
 
+    if Path(gif).suffix.lower() not in (".gif", ".mp4"):
+        raise ReplayError(f"cannot write {gif}: use a .gif or .mp4 file")
     if robot is not None and robot not in replay.agents:
         raise ReplayError(f"unknown robot {robot!r}; the replay's agents are {replay.agents}")
     state: dict[str, Any] = {}
@@ -341,7 +343,7 @@ def render_replay(replay: Replay, gif: str | Path, *, robot: str | None = None, 
     def on_step(env: soccer_v0.SoccerEnv, t: int) -> None:
         if t == 0:
             state["renderer"] = Renderer(env.field, env.robot, "rgb_array", scale)
-            state["recorder"] = GifRecorder(gif, fps=env.robot.frame_rate, max_fps=fps)
+            state["recorder"] = recorder_for(gif, fps=env.robot.frame_rate, max_fps=fps)
             state["belief"] = BeliefPanel(env.field, scale=0.8 * scale) if robot else None
             state["camera"] = None
             if robot and camera:

@@ -88,3 +88,17 @@ def test_tournament_replays_reproduce_their_matches(tmp_path):
     for rec in res.records:
         rep = Replay.load(rec["result"]["replay"])
         assert resimulate(rep).final_hash == rec["result"]["final_hash"]
+
+
+def test_cli_replay_writes_an_mp4(recorded, tmp_path, capsys):
+    imageio = pytest.importorskip("imageio.v2")
+    pytest.importorskip("imageio_ffmpeg")
+    res, _ = recorded
+    mp4 = tmp_path / "m.mp4"
+    assert main(["replay", res.replay, "--mp4", str(mp4), "--gif-fps", "5", "--no-camera"]) == 0
+    reader = imageio.get_reader(mp4)
+    frames = [f for f in reader]
+    assert len(frames) >= 3 and frames[0].ndim == 3 and frames[0].dtype == np.uint8
+    assert main(["replay", res.replay, "--gif", str(tmp_path / "a.gif"), "--mp4", str(mp4)]) == 2
+    with pytest.raises(ReplayError, match=r"\.gif or \.mp4"):
+        render_replay(Replay.load(res.replay), tmp_path / "x.avi")
