@@ -32,7 +32,6 @@ def _team_size(text: str) -> int:
 
 def _cmd_match(args: argparse.Namespace) -> int:
     from policies.arena.match import play_match
-
     from policies.registry import check_name
 
     for side in (args.red, args.blue):

@@ -252,7 +252,7 @@ def encode(message: TeamMessage, config: MessageConfig = DEFAULT_MESSAGE_CONFIG)
             many robots, or the encoding would exceed the size cap.
     """
     if not isinstance(message, TeamMessage):
-        raise ValueError(f"expected a TeamMessage, got {type(message).__name__}")  # noqa: TRY004
+        raise ValueError(f"expected a TeamMessage, got {type(message).__name__}")
     sender = _int(message.sender, "sender", 0, config.max_team_size - 1)
     time = _real(message.time, "time")
     if not 0.0 <= time <= 0xFFFFFFFF / 1000:
@@ -265,14 +265,14 @@ def encode(message: TeamMessage, config: MessageConfig = DEFAULT_MESSAGE_CONFIG)
     intent = _int(message.intent, "intent", 0, 255)
     robots = message.robots
     if not isinstance(robots, (tuple, list)):
-        raise ValueError(f"robots must be a tuple of RobotReport, got {type(robots).__name__}")  # noqa: TRY004
+        raise ValueError(f"robots must be a tuple of RobotReport, got {type(robots).__name__}")
     if len(robots) > config.max_robots:
         raise ValueError(f"a message carries at most {config.max_robots} robots, got {len(robots)}")
     comm = message.comm
     if isinstance(comm, np.ndarray):
         comm = comm.tolist()
     if not isinstance(comm, (tuple, list)):
-        raise ValueError(f"comm must be a tuple of floats, got {type(comm).__name__}")  # noqa: TRY004
+        raise ValueError(f"comm must be a tuple of floats, got {type(comm).__name__}")
     size = encoded_size(message.ball is not None, len(robots), len(comm))
     if size > config.max_bytes:
         raise ValueError(f"message needs {size} bytes, over the {config.max_bytes}-byte cap "
@@ -300,7 +300,7 @@ def encode(message: TeamMessage, config: MessageConfig = DEFAULT_MESSAGE_CONFIG)
         offset += _BALL.size
     for i, r in enumerate(robots):
         if not isinstance(r, RobotReport):
-            raise ValueError(f"robots[{i}] must be a RobotReport, got {type(r).__name__}")  # noqa: TRY004
+            raise ValueError(f"robots[{i}] must be a RobotReport, got {type(r).__name__}")
         rx, ry = _vector(r.position, 2, "robots[{}].position", i)
         if r.velocity is None:
             rvx = rvy = flags = 0
@@ -339,7 +339,7 @@ def decode(data: bytes | bytearray | memoryview, config: MessageConfig = DEFAULT
         ValueError: The bytes are not a valid message; the text says what is wrong.
     """
     if not isinstance(data, (bytes, bytearray, memoryview)):
-        raise ValueError(f"team message must be bytes, got {type(data).__name__}")  # noqa: TRY004
+        raise ValueError(f"team message must be bytes, got {type(data).__name__}")
     data = bytes(data)
     n = len(data)
     if n > config.max_bytes:

@@ -200,7 +200,7 @@ class VisionDetector:
 def _check_image(image: np.ndarray, shape: tuple[int, int]) -> None:
     if not isinstance(image, np.ndarray):
         # ValueError, not TypeError: every bad image is a ValueError to callers (the env contract).
-        raise ValueError(f"segmented image must be a numpy array, got {type(image).__name__}")  # noqa: TRY004
+        raise ValueError(f"segmented image must be a numpy array, got {type(image).__name__}")
     if image.dtype != np.uint8:
         raise ValueError(f"segmented image must have dtype uint8, got {image.dtype}")
     if image.shape != tuple(shape):

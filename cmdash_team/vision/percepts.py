@@ -44,7 +44,7 @@ class Percepts:
     line_points: np.ndarray = field(default_factory=lambda: _EMPTY2.copy())
     head_pan: float = 0.0
 
-    def validate(self, n_landmarks: int = N_LANDMARKS) -> "Percepts":
+    def validate(self, n_landmarks: int = N_LANDMARKS) -> Percepts:
         """Check shapes and values; raise ``ValueError`` naming the problem.
 
         Returns:

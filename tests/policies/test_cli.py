@@ -39,9 +39,9 @@ def test_bad_numbers_are_rejected():
 
 
 def test_bench_reports_ratios():
-    from policies.bench import run_bench
-
     import io
+
+    from policies.bench import run_bench
 
     out = io.StringIO()
     res = run_bench(steps=60, pistonball=False, out=out, stack_steps=20)
