@@ -33,6 +33,30 @@ class Colour(IntEnum):
 
 N_COLOURS = len(Colour)
 
+def _display_palette() -> np.ndarray:
+    colours = {
+        Colour.UNKNOWN: (96, 96, 96),
+        Colour.GREEN: (40, 140, 60),
+        Colour.WHITE: (245, 245, 245),
+        Colour.ORANGE: (255, 140, 0),
+        Colour.YELLOW: (240, 215, 0),
+        Colour.SKYBLUE: (90, 185, 245),
+        Colour.PINK: (255, 105, 180),
+        Colour.RED: (220, 30, 30),
+        Colour.BLUE: (30, 70, 220),
+        Colour.BLACK: (20, 20, 20),
+    }
+    pal = np.zeros((len(Colour), 3), dtype=np.uint8)
+    for c, rgb in colours.items():
+        pal[int(c)] = rgb
+    pal.setflags(write=False)
+    return pal
+
+
+#: Display RGB of each symbolic class, indexed by ``int(Colour)``: ``(N_COLOURS, 3)`` uint8, read-only.
+#: ``COLOUR_RGB[class_map]`` turns an ``(h, w)`` segmented image into an ``(h, w, 3)`` picture.
+COLOUR_RGB: np.ndarray = _display_palette()
+
 # The same classes as plain ints: per-frame code compares many pixels, and IntEnum attribute
 # lookups and comparisons are slow there.
 UNKNOWN, GREEN, WHITE, ORANGE, YELLOW, SKYBLUE, PINK, RED, BLUE, BLACK = (int(c) for c in Colour)

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cmdash_team.camera import Camera, CameraView
-from cmdash_team.field import FIELD, N_COLOURS, FieldSpec
+from cmdash_team.field import COLOUR_RGB, FIELD, N_COLOURS, FieldSpec
 from cmdash_team.vision.cmvision import Regions, find_regions
 from cmdash_team.vision.grid import ScanGrid, ScanGridConfig
 from cmdash_team.vision.objects import (
@@ -226,21 +226,8 @@ def perceive(image: np.ndarray, head_pan: float, camera: Camera | None = None,
     return VisionDetector(camera, config, field_spec).detect(image, head_pan, tilt, roll, pitch)
 
 
-#: RGB display colours of the symbolic classes, indexed by ``Colour`` value.
-PALETTE = np.array([
-    (128, 128, 128),  # UNKNOWN
-    (0, 140, 0),  # GREEN
-    (255, 255, 255),  # WHITE
-    (255, 140, 0),  # ORANGE
-    (255, 230, 0),  # YELLOW
-    (100, 200, 255),  # SKYBLUE
-    (255, 100, 200),  # PINK
-    (220, 0, 0),  # RED
-    (0, 0, 170),  # BLUE
-    (0, 0, 0),  # BLACK
-], dtype=np.uint8)
 
 
 def colourize(image: np.ndarray) -> np.ndarray:
     """``(..., 3)`` uint8 RGB picture of a class map, for display."""
-    return PALETTE[np.clip(np.asarray(image), 0, len(PALETTE) - 1)]
+    return COLOUR_RGB[np.clip(np.asarray(image), 0, len(COLOUR_RGB) - 1)]

@@ -46,7 +46,7 @@ from typing import Any
 
 import numpy as np
 
-from cmdash_team.field import N_COLOURS, Colour, FieldSpec, LandmarkKind
+from cmdash_team.field import COLOUR_RGB, N_COLOURS, Colour, FieldSpec, LandmarkKind
 from cmdash_team.geometry import polar_to_point, to_field_frame
 from cmdash_team.robot import RobotSpec
 from cmdash_team.vision.percepts import TEAM_BLUE, TEAM_RED, Percepts
@@ -55,29 +55,6 @@ from envs.soccer.truth import Truth
 RGB = tuple[int, int, int]
 
 
-def _palette() -> np.ndarray:
-    colours: dict[Colour, RGB] = {
-        Colour.UNKNOWN: (96, 96, 96),
-        Colour.GREEN: (40, 140, 60),
-        Colour.WHITE: (245, 245, 245),
-        Colour.ORANGE: (255, 140, 0),
-        Colour.YELLOW: (240, 215, 0),
-        Colour.SKYBLUE: (90, 185, 245),
-        Colour.PINK: (255, 105, 180),
-        Colour.RED: (220, 30, 30),
-        Colour.BLUE: (30, 70, 220),
-        Colour.BLACK: (20, 20, 20),
-    }
-    pal = np.zeros((N_COLOURS, 3), dtype=np.uint8)
-    for c in Colour:
-        pal[int(c)] = colours[c]
-    pal.setflags(write=False)
-    return pal
-
-
-#: RGB of each symbolic colour class, indexed by ``int(Colour)``: ``(N_COLOURS, 3)`` uint8, read-only.
-#: ``COLOUR_RGB[class_map]`` turns an ``(h, w)`` segmented image into an ``(h, w, 3)`` RGB image.
-COLOUR_RGB: np.ndarray = _palette()
 
 #: Drawing colour of each team's robots.
 TEAM_RGB: dict[str, RGB] = {
