@@ -224,30 +224,3 @@ class RewardConfig:
     def terms(self) -> tuple[str, ...]:
         """Names of all terms, in the order they are reported."""
         return tuple(f.name for f in fields(self))
-
-
-@dataclass(frozen=True)
-class EnvSpec:
-    """Everything that determines one env, resolved from the keyword arguments.
-
-    Attributes:
-        team_size: Robots per team (1..5).
-        obs_modes: Observation mode of each agent.
-        vision: "geometric" or "pixels".
-        action_mode: "motion" (or "skills" once available).
-        comm_dim: Learned message floats per robot.
-        half_duration: Length of a half of play (s).
-        halves: Number of halves.
-        end_on_goal: End the episode at the first goal.
-        max_cycles: Truncate after this many parallel steps.
-    """
-
-    team_size: int
-    obs_modes: dict[str, str] = field(default_factory=dict)
-    vision: str = "geometric"
-    action_mode: str = "motion"
-    comm_dim: int = 0
-    half_duration: float = 600.0
-    halves: int = 2
-    end_on_goal: bool = False
-    max_cycles: int = 36_000
