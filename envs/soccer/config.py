@@ -7,7 +7,7 @@ the env takes one instance of each as a keyword argument (``physics=``, ``refere
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 
 from cmdash_team.game import GAME_STATES, TEAMS  # noqa: F401 - the env and its configs use both
 
