@@ -148,6 +148,7 @@ class SearchConfig:
         memory_trust_age: Own memory of the ball younger than this is chased like a sighting (s).
         teammate_first_distance: A teammate's report of a ball farther than this is followed at
             once, since looking around cannot confirm a ball beyond the camera's range (m).
+        face_gain: Turn rate per radian of ball bearing once the search skill has found the ball (1/s).
     """
 
     occluder_offset: float = 0.45
@@ -162,6 +163,7 @@ class SearchConfig:
     wander_time: float = 3.0
     memory_trust_age: float = 1.5
     teammate_first_distance: float = 2.0
+    face_gain: float = 2.0
 
 
 @dataclass(frozen=True)

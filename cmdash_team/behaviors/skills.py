@@ -25,11 +25,12 @@ from __future__ import annotations
 import numpy as np
 
 from cmdash_team.behaviors.config import BehaviorConfig
-from cmdash_team.behaviors.engine import Command, Frame
+from cmdash_team.behaviors.engine import Command, Frame, clip
 from cmdash_team.behaviors.player import Player, RobotMemory
 from cmdash_team.behaviors.shoot import HELD_STATES
 from cmdash_team.belief import Belief
 from cmdash_team.messaging import Role
+from cmdash_team.robot import ERS7
 
 SKILLS = ("go_to_ball", "dodge_and_shoot", "kick_to_goal", "pass", "go_to_role_position", "search_ball",
           "block_goal")
@@ -112,7 +113,18 @@ class Skills:
             p.go_to_role_position(f, mem, cmd)
 
     def _search_ball(self, f: Frame, mem: RobotMemory, cmd: Command) -> None:
-        self.player.search_ball(f, mem, cmd)
+        p = self.player
+        if p.ball_usable(f) and not f.holding:
+            # Found: the search is over. Turn to face the ball and keep it in view, so that the
+            # next skill starts from a robot that sees it.
+            mem.search.stop()
+            cmd.turn = clip(p.config.search.face_gain * f.ball_bearing, -ERS7.max_turn, ERS7.max_turn)
+            mem.head.follow_ball(f, cmd, p.dt)
+            return
+        p.search_ball(f, mem, cmd)
+        # The full behaviour grabs a ball that slipped under the chin for the state that follows;
+        # as a skill of its own, searching must not hold the ball (the 3 s holding rule).
+        cmd.grab = False
 
     def _block_goal(self, f: Frame, mem: RobotMemory, cmd: Command) -> None:
         self.player.block_goal(f, mem, cmd)

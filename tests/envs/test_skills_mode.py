@@ -70,3 +70,21 @@ def test_skills_mode_is_deterministic():
             out.append(env.unwrapped.truth().poses.copy())
         return np.stack(out)
     assert np.array_equal(roll(), roll())
+
+
+def test_search_ball_skill_faces_a_found_ball_and_never_holds_it():
+    env = soccer_v0.parallel_env(action_mode="skills", obs_mode="state")
+    pos = dict(FAR)
+    pos["red_1"] = (0.0, 0.0, 1.2)  # the ball is ahead and to the right, inside the camera's reach
+    env.reset(seed=2, options={"positions": pos, "ball": (0.7, 0.0)})
+    events = []
+    for _ in range(200):
+        acts = dict.fromkeys(env.agents, SKILLS.index("go_to_role_position"))
+        acts["red_1"] = SKILLS.index("search_ball")
+        *_, infos = env.step(acts)
+        events += infos["red_1"]["events"]
+    assert not [e for e in events if e["type"] == "penalty" and e["agent"] == "red_1"]
+    x, y, th = env.unwrapped.truth().pose("red_1")
+    bearing = math.remainder(math.atan2(0.0 - y, 0.7 - x) - th, 2 * math.pi)
+    assert abs(bearing) < 0.3  # it turned to face the ball
+    assert env.unwrapped.truth().ball_holder != "red_1"
