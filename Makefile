@@ -1,6 +1,6 @@
 # Two commands do everything on a fresh machine with Python 3.11:
 #   make demo   create .venv, install, play a short match cmdash vs chaser, write a JSON result and an animated GIF
-#   make test   create .venv, install with the dev, train, ray and video extras, run the whole test suite (CI runs this)
+#   make test   create .venv, install with the dev, train, ray, video and rllib extras, run the whole test suite (CI runs this)
 PYTHON ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
@@ -19,7 +19,7 @@ $(CORE): $(BIN)/python pyproject.toml
 
 # The train extra pins torch==2.13.0, the CPU build (any other torch request pulls a CUDA build).
 $(FULL): $(BIN)/python pyproject.toml
-	$(BIN)/python -m pip install --quiet -e ".[dev,train,ray,video]"
+	$(BIN)/python -m pip install --quiet -e ".[dev,train,ray,video,rllib]"
 	touch $(FULL) $(CORE)
 
 demo: $(CORE)
