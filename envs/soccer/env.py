@@ -54,22 +54,34 @@ ACTION_MODES = ("motion", "skills")
 RESET_OPTIONS = ("positions", "ball", "ball_velocity", "kickoff", "game_state")
 
 
+_REQUIRED = object()
+
+
+def _per_agent(value, agents: list[str], name: str, is_single, default=_REQUIRED) -> dict:
+    """One value per agent from a single value or a map of team names / agents to values.
+
+    An agent's own key wins over its team's; agents the map leaves out get ``default``, or raise
+    ``ValueError`` when there is none.
+    """
+    if is_single(value):
+        return dict.fromkeys(agents, value)
+    if not isinstance(value, dict):
+        raise ValueError(f"{name} must be a single value or a dict of team/agent -> value, got {type(value).__name__}")
+    for key in value:
+        if key not in TEAMS and key not in agents:
+            raise ValueError(f"{name} key {key!r} is neither a team ('red', 'blue') nor an agent of {agents}")
+    out = {}
+    for a in agents:
+        v = value.get(a, value.get(a.split("_")[0], default))
+        if v is _REQUIRED:
+            raise ValueError(f"{name} map gives no value for {a}")
+        out[a] = v
+    return out
+
+
 def _resolve_modes(mode: str | dict, agents: list[str], allowed: tuple[str, ...], name: str) -> dict[str, str]:
     """Per-agent modes from a mode name or a map of team names / agents to modes."""
-    if isinstance(mode, str):
-        modes = dict.fromkeys(agents, mode)
-    elif isinstance(mode, dict):
-        for key in mode:
-            if key not in TEAMS and key not in agents:
-                raise ValueError(f"{name} key {key!r} is neither a team ('red', 'blue') nor an agent of {agents}")
-        modes = {}
-        for a in agents:
-            m = mode.get(a, mode.get(a.split("_")[0]))
-            if m is None:
-                raise ValueError(f"{name} map gives no mode for {a}")
-            modes[a] = m
-    else:
-        raise ValueError(f"{name} must be a mode name or a dict, got {type(mode).__name__}")
+    modes = _per_agent(mode, agents, name, lambda v: isinstance(v, str))
     for a, m in modes.items():
         if m not in allowed:
             raise ValueError(f"unknown {name} {m!r} for {a}; expected one of {allowed}")
@@ -78,16 +90,11 @@ def _resolve_modes(mode: str | dict, agents: list[str], allowed: tuple[str, ...]
 
 def _resolve_per_agent(value, kind: type, agents: list[str], name: str) -> dict:
     """One ``kind`` per agent from a single value or a map of team names / agents to values."""
-    if isinstance(value, kind):
-        return dict.fromkeys(agents, value)
-    if not isinstance(value, dict):
-        raise ValueError(f"{name} must be a {kind.__name__} or a dict of team/agent -> {kind.__name__}")
-    for key, v in value.items():
-        if key not in TEAMS and key not in agents:
-            raise ValueError(f"{name} key {key!r} is neither a team nor an agent of {agents}")
+    out = _per_agent(value, agents, name, lambda v: isinstance(v, kind), default=kind())
+    for a, v in out.items():
         if not isinstance(v, kind):
-            raise ValueError(f"{name}[{key!r}] must be a {kind.__name__}, got {type(v).__name__}")
-    return {a: value.get(a, value.get(a.split("_")[0], kind())) for a in agents}
+            raise ValueError(f"{name} for {a} must be a {kind.__name__}, got {type(v).__name__}")
+    return out
 
 
 class SoccerEnv(ParallelEnv, EzPickle):
@@ -477,10 +484,17 @@ class SoccerEnv(ParallelEnv, EzPickle):
         inboxes: dict[int, list[TeamMessage]] = {}
         k, cfgs = self.team_size, self._stack_configs
         active = ref.active
+        decoded: dict[tuple[bytes, int], TeamMessage] = {}  # one broadcast reaches several teammates
         for i, items in enumerate(delivered):
             if not items or not active[i]:
                 continue
-            msgs = [decode(p, cfgs[self.possible_agents[i]].message) for _, p in items]
+            mcfg = cfgs[self.possible_agents[i]].message
+            msgs = []
+            for _, p in items:
+                key = (p, id(mcfg))
+                if key not in decoded:
+                    decoded[key] = decode(p, mcfg)
+                msgs.append(decoded[key])
             inboxes[i] = msgs
             if self.comm_dim:
                 for m in msgs:
