@@ -20,6 +20,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from cmdash_team.robot import ERS7, RobotSpec
 
@@ -182,6 +183,32 @@ class Horizon:
         return (np.asarray(u) - self.point[0]) * self.down[0] + (np.asarray(v) - self.point[1]) * self.down[1]
 
 
+@njit(cache=True)
+def ray_kernel(rot, fx, fy, cx, cy, u, v):  # pragma: no cover - compiled
+    """Unit robot-frame ray ``(dx, dy, dz)`` through pixel ``(u, v)``: :meth:`CameraView.pixel_to_ray`
+    for one pixel, callable from compiled detectors (``rot`` is the view's rotation)."""
+    a = (cx - u) / fx
+    b = (cy - v) / fy
+    dx = rot[0, 0] + a * rot[0, 1] + b * rot[0, 2]
+    dy = rot[1, 0] + a * rot[1, 1] + b * rot[1, 2]
+    dz = rot[2, 0] + a * rot[2, 1] + b * rot[2, 2]
+    n = math.sqrt(dx * dx + dy * dy + dz * dz)
+    return dx / n, dy / n, dz / n
+
+
+@njit(cache=True)
+def ground_kernel(rot, pos, fx, fy, cx, cy, u, v, z):  # pragma: no cover - compiled
+    """Robot-frame point ``(x, y, hit)`` where the ray through ``(u, v)`` meets the plane at
+    height ``z``: :meth:`CameraView.pixel_to_ground` for one pixel (``x, y`` are NaN on a miss)."""
+    dx, dy, dz = ray_kernel(rot, fx, fy, cx, cy, u, v)
+    if dz == 0.0:
+        return math.nan, math.nan, False
+    t = (z - pos[2]) / dz
+    if not (t > 0.0) or not math.isfinite(t):
+        return math.nan, math.nan, False
+    return pos[0] + dx * t, pos[1] + dy * t, True
+
+
 @dataclass(frozen=True)
 class CameraView:
     """The camera at one head pose, in the robot frame.
@@ -200,6 +227,25 @@ class CameraView:
     tilt: float = 0.0
     roll: float = 0.0
     pitch: float = 0.0
+
+    @property
+    def intrinsics(self) -> tuple[float, float, float, float]:
+        """``(fx, fy, cx, cy)`` as plain floats, for the compiled kernels."""
+        k = self.__dict__.get("_intrinsics")
+        if k is None:
+            c = self.config
+            k = (c.fx, c.fy, c.cx, c.cy)
+            object.__setattr__(self, "_intrinsics", k)
+        return k
+
+    def ray_at(self, u: float, v: float) -> tuple[float, float, float]:
+        """:meth:`pixel_to_ray` of one pixel as three floats (no arrays built)."""
+        return ray_kernel(self.rotation, *self.intrinsics, float(u), float(v))
+
+    def ground_at(self, u: float, v: float, z: float = 0.0) -> tuple[float, float] | None:
+        """:meth:`pixel_to_ground` of one pixel: ``(x, y)``, or ``None`` when the ray misses."""
+        x, y, hit = ground_kernel(self.rotation, self.position, *self.intrinsics, float(u), float(v), float(z))
+        return (x, y) if hit else None
 
     # -- pixels <-> rays ---------------------------------------------------------------------------
     def pixel_to_camera(self, u: np.ndarray | float, v: np.ndarray | float) -> np.ndarray:

@@ -101,8 +101,9 @@ class VisionDetector:
 
     def _grid(self, view: CameraView) -> ScanGrid:
         """The scan grid of a view, cached: it depends on the camera's roll and pitch only (not
-        on the pan), so a standing robot reuses one grid every frame."""
-        key = (round(float(view.rotation[2, 1]), 12), round(float(view.rotation[2, 2]), 12))
+        on the pan), so a standing robot reuses one grid every frame. The key is exact: grid
+        pixels are rounded, so a nearly equal view may sample different pixels."""
+        key = (float(view.rotation[2, 1]), float(view.rotation[2, 2]))
         grid = self._grids.get(key)
         if grid is None:
             if len(self._grids) > 256:  # a walking robot's wobble: keep the cache bounded

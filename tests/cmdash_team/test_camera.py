@@ -95,3 +95,19 @@ def test_scan_grid_rows_follow_the_horizon():
     assert ok.sum() >= 0.98 * (208 // 4) * (160 // 4)
     rows, cols = grid.from_pixels(*grid.to_pixels(3.0, 5.0))
     assert math.isclose(float(rows), 3.0, abs_tol=1e-9) and math.isclose(float(cols), 5.0, abs_tol=1e-9)
+
+
+def test_scalar_ray_and_ground_match_the_vectorized_ones():
+    """ray_at / ground_at (compiled, one pixel) agree with pixel_to_ray / pixel_to_ground."""
+    rng = np.random.default_rng(3)
+    cam = Camera()
+    for _ in range(50):
+        view = cam.view(rng.uniform(-1.5, 1.5), roll=rng.uniform(-0.1, 0.1), pitch=rng.uniform(-0.1, 0.1))
+        u, v = rng.uniform(-5, 213), rng.uniform(-5, 165)
+        np.testing.assert_allclose(view.ray_at(u, v), view.pixel_to_ray(u, v), atol=1e-12)
+        for z in (0.0, 0.04):
+            pts, ok = view.pixel_to_ground(u, v, z)
+            got = view.ground_at(u, v, z)
+            assert (got is not None) == bool(ok)
+            if got is not None:
+                np.testing.assert_allclose(got, pts, atol=1e-12)
