@@ -46,6 +46,10 @@ class StackConfig:
         reentry_hint: When the game controller shows that a removal ended, spread the particles
             over the two spots where the rules put a robot back; False leaves the robot to find out
             from its sensors alone (a harder kidnap).
+        moving_opponent_speed: Section 6 option: opponents seen moving at least this fast (m/s)
+            are reported first in team messages (fastest first), ahead of fresher still robots, so
+            teammates hear about them whatever ``max_reported_robots`` cuts; ``None`` (default)
+            reports the freshest models.
     """
 
     world_model: WorldModelConfig = field(default_factory=lambda: WorldModelConfig(view_range=1.5, view_range_min=0.0))
@@ -56,6 +60,16 @@ class StackConfig:
     start_std_xy: float = 0.05
     start_std_theta: float = math.radians(5.0)
     reentry_hint: bool = True
+    moving_opponent_speed: float | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.send_period, int) or self.send_period < 1:
+            raise ValueError(f"StackConfig.send_period must be an int >= 1 (frames), got {self.send_period!r}")
+        if not isinstance(self.max_reported_robots, int) or self.max_reported_robots < 0:
+            raise ValueError(f"StackConfig.max_reported_robots must be an int >= 0, got {self.max_reported_robots!r}")
+        s = self.moving_opponent_speed
+        if s is not None and not (isinstance(s, (int, float)) and math.isfinite(s) and s >= 0):
+            raise ValueError(f"StackConfig.moving_opponent_speed must be None or a finite speed >= 0 (m/s), got {s!r}")
 
 
 class RobotStack:
@@ -192,7 +206,8 @@ class TeamStacks:
         """Robot ``k``'s team message, encoded, announcing ``role`` and ``intent``."""
         cfg = self.configs[k]
         msg = self.world_models[k].to_message(role, intent, comm=tuple(float(c) for c in comm),
-                                              max_robots=cfg.max_reported_robots)
+                                              max_robots=cfg.max_reported_robots,
+                                              moving_opponent_speed=cfg.moving_opponent_speed)
         return encode(msg, cfg.message)
 
 

@@ -361,7 +361,8 @@ class WorldModel:
         return self.nearest_in_corridor(length, half_width, heading=heading, teams=teams)
 
     # -- messages -----------------------------------------------------------------------------------
-    def to_message(self, role: int = 0, intent: int = 0, comm: Sequence[float] = (), max_robots: int = 4) -> TeamMessage:
+    def to_message(self, role: int = 0, intent: int = 0, comm: Sequence[float] = (), max_robots: int = 4,
+                   moving_opponent_speed: float | None = None) -> TeamMessage:
         """This robot's message for its teammates: pose, own ball estimate and freshest robot models.
 
         Only own estimates are sent, never relayed teammates' reports, so no report echoes around the
@@ -372,16 +373,30 @@ class WorldModel:
             intent: Intent to announce.
             comm: Learned communication vector (values in [-1, 1]).
             max_robots: Most robot models to include (the freshest first).
+            moving_opponent_speed: When set, opponents in view moving at least this fast (m/s) go
+                first, fastest first, so the message cap never drops them (section 6 of the report:
+                telling teammates about moving opponents). ``None`` sends the freshest models.
         """
         b = self._ball
         ball = None
         if b.valid:
             ball = BallReport((b.x, b.y), (b.vx, b.vy), b.age, b.uncertainty)
-        models = sorted(self._tracker.models, key=lambda m: m.age)[:max_robots]
-        robots = []
-        for m in models:
-            # Velocities only for models in view, as the report shows them.
-            robots.append(RobotReport((m.x, m.y), m.velocity_estimate() if m.in_view else None, m.team, m.age))
+        # Velocities only for models in view, as the report shows them.
+        rows = [(m, m.velocity_estimate() if m.in_view else None) for m in self._tracker.models]
+        if moving_opponent_speed is None:
+            rows.sort(key=lambda r: r[0].age)
+        else:
+            opp = self.opponent_team
+
+            def speed(r: tuple) -> float:
+                m, v = r
+                return math.hypot(*v) if v is not None and m.team == opp else 0.0
+
+            moving = [r for r in rows if speed(r) >= moving_opponent_speed]
+            moving.sort(key=lambda r: -speed(r))
+            rest = sorted((r for r in rows if speed(r) < moving_opponent_speed), key=lambda r: r[0].age)
+            rows = moving + rest
+        robots = [RobotReport((m.x, m.y), v, m.team, m.age) for m, v in rows[:max_robots]]
         return TeamMessage(sender=self.robot_id, time=self._time, pose=self._pose, pose_confidence=self._confidence,
                            ball=ball, robots=tuple(robots), role=int(role), intent=int(intent), comm=tuple(comm))
 

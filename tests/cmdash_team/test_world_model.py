@@ -523,3 +523,28 @@ def test_bench_runs_on_a_small_scene():
 
     r = run(n_robots=4, frames=20)
     assert r["update_us"] > 0 and r["total_us"] >= r["update_us"] and r["models_per_robot"] > 0
+
+
+def test_moving_opponents_go_first_in_the_message_when_asked():
+    """Section 6 option: a moving opponent is reported even when fresher still robots fill the cap."""
+    wm = WorldModel(TEAM_RED, robot_id=0)
+    still = [(0.6, 0.5, TEAM_RED), (0.7, -0.5, TEAM_BLUE), (1.3, 0.6, TEAM_RED)]
+    for k in range(15):
+        mover = (1.0, -0.3 + 0.4 * k * DT, TEAM_BLUE)  # an opponent crossing at 0.4 m/s
+        seen = still + [mover] if k < 14 else still  # the mover is missed in the last frame: older
+        wm.update(k * DT, ORIGIN, 1.0, percepts(ORIGIN, seen))
+    fresh = wm.to_message(max_robots=3)
+    assert all(r.velocity is None or math.hypot(*r.velocity) < 0.2 for r in fresh.robots)
+    first = wm.to_message(max_robots=3, moving_opponent_speed=0.2)
+    assert first.robots[0].team == TEAM_BLUE and first.robots[0].velocity is not None
+    np.testing.assert_allclose(first.robots[0].velocity, (0.0, 0.4), atol=0.05)
+    assert len(first.robots) == 3
+
+
+@pytest.mark.parametrize("bad", [{"moving_opponent_speed": -0.1}, {"moving_opponent_speed": float("nan")},
+                                 {"send_period": 0}, {"max_reported_robots": -1}])
+def test_stack_config_rejects_bad_values(bad):
+    from cmdash_team.stack import StackConfig
+
+    with pytest.raises(ValueError):
+        StackConfig(**bad)

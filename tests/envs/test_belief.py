@@ -147,3 +147,26 @@ def test_without_the_reentry_hint_a_returning_robot_must_find_itself():
     assert told[0] < 0.3  # told: on one of the two spots at once
     assert untold[0] > 0.5  # not told: it still believes it is where it was picked up
     assert min(untold) < 0.3  # and sensor resetting finds it again
+
+
+def test_moving_opponent_option_puts_a_walking_opponent_in_the_message():
+    """StackConfig(moving_opponent_speed=...) reaches the env's messages: with room for one robot,
+    red_1 reports the opponent walking across its view, not the still ones beside it."""
+    from cmdash_team.messaging import decode
+    from cmdash_team.stack import StackConfig
+
+    placed = {"red_1": (0.0, 0.0, 0.0), "blue_1": (1.0, -0.4, math.pi / 2), "blue_2": (1.1, 0.35, math.pi)}
+    walk = {"blue_1": [0.6, 0, 0, 0, 0, 0, 0]}
+    reported = {}
+    for option in (None, 0.15):
+        env = _belief_env(positions=placed, ball=(-1.5, 1.0), seed=3,
+                          stack=StackConfig(max_reported_robots=1, moving_opponent_speed=option))
+        run(env, 25, walk)
+        st = env.unwrapped.stack("red_1")
+        msg = decode(st._batch.message(st.index), StackConfig().message)
+        reported[option] = msg.robots
+    moving = reported[0.15]
+    assert len(moving) == 1 and moving[0].team == 1 and moving[0].velocity is not None
+    assert math.hypot(*moving[0].velocity) > 0.15 and moving[0].position[1] > -0.4
+    still = reported[None]
+    assert len(still) == 1 and (still[0].velocity is None or math.hypot(*still[0].velocity) < 0.15)
