@@ -16,6 +16,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from cmdash_team.camera import CameraConfig, CameraView
 
@@ -56,16 +57,30 @@ def horizon_axes(config: CameraConfig, rotations: np.ndarray) -> tuple[np.ndarra
         axes.
     """
     r = np.asarray(rotations, dtype=np.float64)
-    gu = -r[..., 2, 1] / config.fx
-    gv = -r[..., 2, 2] / config.fy
-    norm = np.hypot(gu, gv)
-    ok = norm > 1e-12
-    safe = np.where(ok, norm, 1.0)
-    down = np.stack([np.where(ok, -gu / safe, 0.0), np.where(ok, -gv / safe, 1.0)], axis=-1)
-    # along is down turned back by 90 deg on screen, so it points left to right for an upright
-    # camera; an upside-down camera keeps "down" towards the ground and lets along reverse.
-    along = np.stack([down[..., 1], -down[..., 0]], axis=-1)
-    return along, down
+    lead = r.shape[:-2]
+    flat = np.ascontiguousarray(r.reshape(-1, 3, 3))
+    along = np.empty((len(flat), 2))
+    down = np.empty((len(flat), 2))
+    _axes_kernel(flat, config.fx, config.fy, along, down)
+    return along.reshape(lead + (2,)), down.reshape(lead + (2,))
+
+
+@njit(cache=True)
+def _axes_kernel(rot, fx, fy, along, down):  # pragma: no cover - compiled
+    for i in range(rot.shape[0]):
+        gu = -rot[i, 2, 1] / fx
+        gv = -rot[i, 2, 2] / fy
+        norm = math.hypot(gu, gv)
+        if norm > 1e-12:
+            down[i, 0] = -gu / norm
+            down[i, 1] = -gv / norm
+        else:
+            down[i, 0] = 0.0
+            down[i, 1] = 1.0
+        # along is down turned back by 90 deg on screen, so it points left to right for an upright
+        # camera; an upside-down camera keeps "down" towards the ground and lets along reverse.
+        along[i, 0] = down[i, 1]
+        along[i, 1] = -down[i, 0]
 
 
 def grid_points(config: CameraConfig, grid: ScanGridConfig, along: np.ndarray, down: np.ndarray,
@@ -88,30 +103,57 @@ def grid_points(config: CameraConfig, grid: ScanGridConfig, along: np.ndarray, d
     return u, v
 
 
-def grid_pixels(config: CameraConfig, grid: ScanGridConfig,
-                rotations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Integer pixels of the scan grid for many cameras.
+@njit(cache=True)
+def _grid_pixels_kernel(along, down, cx, cy, step, width, height, us, vs):  # pragma: no cover - compiled
+    """Fill ``us, vs`` (``(n, rows, cols)`` int32) with the rounded grid pixels of ``n`` cameras."""
+    n, gr, gc = us.shape
+    for i in range(n):
+        for a in range(gr):
+            r = (a - (gr - 1) / 2.0) * step
+            for b in range(gc):
+                c = (b - (gc - 1) / 2.0) * step
+                u = np.rint(cx + c * along[i, 0] + r * down[i, 0])
+                v = np.rint(cy + c * along[i, 1] + r * down[i, 1])
+                if u >= 0 and u < width and v >= 0 and v < height:
+                    us[i, a, b] = np.int32(u)
+                    vs[i, a, b] = np.int32(v)
+                else:
+                    us[i, a, b] = -1
+                    vs[i, a, b] = -1
+
+
+def grid_pixels(config: CameraConfig, grid: ScanGridConfig, rotations: np.ndarray,
+                out: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Integer pixels of the scan grid for many cameras (compiled; the renderer's grid fast path
+    and the detector both use it, so they sample the same pixels).
 
     Args:
         config: Camera intrinsics. grid: Grid shape.
         rotations: ``(n, 3, 3)`` camera rotations.
+        out: Optional ``(us, vs)`` int32 ``(n, rows, cols)`` buffers to fill.
 
     Returns:
-        ``(us, vs)``: ``(n, rows, cols)`` int32 pixel columns and rows; ``-1`` outside the image.
+        ``(us, vs)``: ``(n, rows, cols)`` int32 pixel columns and rows (grid coordinates rounded
+        half to even); ``-1`` outside the image.
     """
     rot = np.asarray(rotations, dtype=np.float64).reshape(-1, 3, 3)
     along, down = horizon_axes(config, rot)
-    gr, gc = grid.shape(config)
-    r = ((np.arange(gr) - (gr - 1) / 2.0) * grid.step)[None, :, None]
-    c = ((np.arange(gc) - (gc - 1) / 2.0) * grid.step)[None, None, :]
-    u = config.cx + c * along[:, 0, None, None] + r * down[:, 0, None, None]
-    v = config.cy + c * along[:, 1, None, None] + r * down[:, 1, None, None]
-    ui = np.rint(u).astype(np.int32)
-    vi = np.rint(v).astype(np.int32)
-    ok = (ui >= 0) & (ui < config.image_width) & (vi >= 0) & (vi < config.image_height)
-    ui[~ok] = -1
-    vi[~ok] = -1
-    return ui, vi
+    return _axes_to_pixels(config, grid, along.reshape(-1, 2), down.reshape(-1, 2), out)
+
+
+def _axes_to_pixels(config: CameraConfig, grid: ScanGridConfig, along: np.ndarray, down: np.ndarray,
+                    out: tuple[np.ndarray, np.ndarray] | None) -> tuple[np.ndarray, np.ndarray]:
+    shape = (len(along),) + grid.shape(config)
+    if out is None:
+        us, vs = np.empty(shape, dtype=np.int32), np.empty(shape, dtype=np.int32)
+    else:
+        us, vs = out
+        if us.shape != shape or vs.shape != shape or us.dtype != np.int32 or vs.dtype != np.int32:
+            raise ValueError(f"grid pixel buffers must be int32 of shape {shape}, got {us.shape} {us.dtype}, "
+                             f"{vs.shape} {vs.dtype}")
+    _grid_pixels_kernel(np.ascontiguousarray(along), np.ascontiguousarray(down), config.cx, config.cy,
+                        float(grid.step), config.image_width, config.image_height, us, vs)
+    return us, vs
 
 
 @dataclass(frozen=True)
@@ -136,7 +178,7 @@ class ScanGrid:
         """The grid of a camera view."""
         config = config or ScanGridConfig()
         along, down = horizon_axes(view.config, view.rotation)
-        us, vs = grid_pixels(view.config, config, view.rotation[None])
+        us, vs = _axes_to_pixels(view.config, config, along[None], down[None], None)
         return cls(config, view.config, along, down, us[0], vs[0])
 
     def __post_init__(self) -> None:

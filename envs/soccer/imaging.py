@@ -49,7 +49,7 @@ import numpy as np
 from cmdash_team.camera import CameraConfig, camera_frames
 from cmdash_team.field import FIELD, N_COLOURS, Colour, FieldSpec
 from cmdash_team.robot import ERS7, RobotSpec
-from cmdash_team.vision.grid import ScanGridConfig, horizon_axes
+from cmdash_team.vision.grid import ScanGridConfig, grid_pixels
 from envs.soccer import imaging_kernels as K
 
 assert (K.C_GREEN, K.C_WHITE, K.C_ORANGE, K.C_RED, K.C_BLUE, K.C_BLACK) == (
@@ -652,13 +652,9 @@ class Imager:
                            robot=self.robot, tilts=tilts, rolls=rolls, pitches=pitches, static=self._static)
 
     def grid_pixels(self, scene: Scene) -> tuple[np.ndarray, np.ndarray]:
-        """``(us, vs)``: ``(n, rows, cols)`` pixels of each camera's scan grid (reused buffers;
-        the same pixels as ``cmdash_team.vision.grid.grid_pixels``, compiled)."""
-        cam, grid = self.config.camera, self.config.grid
-        along, down = horizon_axes(cam, scene.rotations)
-        K.grid_pixels_kernel(np.ascontiguousarray(along), np.ascontiguousarray(down), cam.cx, cam.cy,
-                             float(grid.step), cam.image_width, cam.image_height, self._grid_us, self._grid_vs)
-        return self._grid_us, self._grid_vs
+        """``(us, vs)``: ``(n, rows, cols)`` pixels of each camera's scan grid, the detector's
+        ``cmdash_team.vision.grid.grid_pixels`` (reused buffers)."""
+        return grid_pixels(self.config.camera, self.config.grid, scene.rotations, out=(self._grid_us, self._grid_vs))
 
     def render_images(self, scene: Scene, rng: np.random.Generator | None = None,
                       backend: str | None = None) -> np.ndarray:

@@ -361,31 +361,3 @@ def project_bboxes_kernel(origins, rots, corners, params, width, height, skip, b
         for k in range(cnt, o):
             vis_idx[i, k] = -1
         n_vis[i] = cnt
-
-
-@njit(cache=True)
-def grid_pixels_kernel(along, down, cx, cy, step, width, height, us, vs):  # pragma: no cover - compiled
-    """Scan-grid pixels of many cameras: the compiled twin of ``cmdash_team.vision.grid.grid_pixels``.
-
-    The same expressions in the same order (``cx + c * along + r * down``, then round half to
-    even), so both give identical pixels; a test checks it.
-
-    Args:
-        along, down: ``(n, 2)`` horizon axes of each camera. cx, cy: Optical centre (pixels).
-        step: Grid spacing (pixels). width, height: Image size.
-        us, vs: ``(n, rows, cols)`` int32 outputs (-1 outside the image).
-    """
-    n, gr, gc = us.shape
-    for i in range(n):
-        for a in range(gr):
-            r = (a - (gr - 1) / 2.0) * step
-            for b in range(gc):
-                c = (b - (gc - 1) / 2.0) * step
-                u = np.rint(cx + c * along[i, 0] + r * down[i, 0])
-                v = np.rint(cy + c * along[i, 1] + r * down[i, 1])
-                if u >= 0 and u < width and v >= 0 and v < height:
-                    us[i, a, b] = np.int32(u)
-                    vs[i, a, b] = np.int32(v)
-                else:
-                    us[i, a, b] = -1
-                    vs[i, a, b] = -1

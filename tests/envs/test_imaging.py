@@ -199,14 +199,19 @@ def test_fit_geometric_camera_returns_config_fields():
     dataclasses.replace(GeometricCameraConfig(), **f)  # usable as a config as it is
 
 
-def test_compiled_grid_pixels_match_the_detectors_grid():
-    from cmdash_team.vision.grid import grid_pixels
+def test_rendered_grid_samples_the_pixels_each_robots_detector_reads():
+    """The renderer's scan grid (field-frame cameras, all at once) is the grid each robot's
+    detector builds from its own robot-frame view: the samples land where the detector looks."""
+    from cmdash_team.camera import Camera
+    from cmdash_team.vision.grid import ScanGrid
 
     poses, teams, pans, ball, rolls = _frame(8)
     rolls[:3] = 0.0  # level cameras put many samples exactly half-way between pixels
     imager = Imager(len(poses))
     scene = imager.scene(poses, teams, pans, np.ones(len(poses), bool), ball, rolls=rolls, pitches=rolls[::-1])
     us, vs = imager.grid_pixels(scene)
-    ref_us, ref_vs = grid_pixels(imager.config.camera, imager.config.grid, scene.rotations)
-    np.testing.assert_array_equal(us, ref_us)
-    np.testing.assert_array_equal(vs, ref_vs)
+    cam = Camera(imager.config.camera)
+    for i in range(len(poses)):
+        grid = ScanGrid.for_view(cam.view(pans[i], roll=rolls[i], pitch=rolls[::-1][i]), imager.config.grid)
+        np.testing.assert_array_equal(us[i], grid.us)
+        np.testing.assert_array_equal(vs[i], grid.vs)
