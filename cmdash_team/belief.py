@@ -108,11 +108,11 @@ class BeliefEncoder:
         models = wm.robots
         if models:
             own_team = wm.team
-            models = sorted(models, key=lambda m: (m.position[0] - x) ** 2 + (m.position[1] - y) ** 2)
+            models = sorted(models, key=lambda m: (m.x - x) ** 2 + (m.y - y) ** 2)
             k = o["robots"]
             for m in models[:MAX_ROBOT_SLOTS]:
-                mv = m.velocity
-                px, py = m.position
+                mv = m.velocity_estimate() if m.in_view else None  # RobotModel.velocity, as floats
+                px, py = m.x, m.y
                 v[k : k + ROBOT_FIELDS] = (
                     1.0, sg * px, sg * py, 0.0 if mv is None else sg * mv[0], 0.0 if mv is None else sg * mv[1],
                     float(mv is not None), float(m.team == own_team), float(m.team not in (own_team, TEAM_UNKNOWN)),

@@ -55,6 +55,8 @@ class WorldModel:
         self._frame_id = 0
         self._rows_key: tuple[int, bool] | None = None
         self._rows: list[tuple] = []
+        self._mate_balls_frame = -1
+        self._mate_balls: list[Estimate] = []
 
     # -- per frame ----------------------------------------------------------------------------------
     def update(self, time: float, pose_estimate: Sequence[float] | np.ndarray, pose_confidence: float,
@@ -171,7 +173,12 @@ class WorldModel:
         return Estimate(b.position, b.velocity, b.age, b.uncertainty, b.source)
 
     def teammate_ball_estimates(self) -> list[Estimate]:
-        """Teammates' ball reports younger than ``teammate_max_age``, rolled forward to now."""
+        """Teammates' ball reports younger than ``teammate_max_age``, rolled forward to now.
+
+        Computed once per :meth:`update` (the belief encoder and the best-ball query both ask).
+        """
+        if self._mate_balls_frame == self._frame_id:
+            return list(self._mate_balls)
         cfg, now = self.config, self._time
         out = []
         for msg in self._messages.values():
@@ -188,7 +195,8 @@ class WorldModel:
             sigma = rep.std + cfg.report_sigma_growth * dt
             out.append(Estimate(np.array((x, y)), np.array((vx, vy)), age, sigma, Source.TEAMMATE,
                                 sender=msg.sender))
-        return out
+        self._mate_balls_frame, self._mate_balls = self._frame_id, out
+        return list(out)
 
     def ball_estimates(self) -> list[Estimate]:
         """Every ball estimate, own and teammates', unordered."""
