@@ -575,13 +575,13 @@ class SoccerEnv(ParallelEnv, EzPickle):
             if len(idx) == 0:
                 continue
             layout = self.layouts[mode]
-            rows = np.zeros((len(idx), layout.size), dtype=np.float32)
-            self._write_game_blocks(layout, rows, idx)
-            if mode == "belief":
-                rows[:] = self._belief_rows[[self._stack_slot[int(i)] for i in idx]]
+            if mode == "belief":  # the stack rows above are these robots' observations
+                rows = self._belief_rows[[self._stack_slot[int(i)] for i in idx]]
                 for r, i in enumerate(idx):
                     out[self.possible_agents[i]] = rows[r]
                 continue
+            rows = np.zeros((len(idx), layout.size), dtype=np.float32)
+            self._write_game_blocks(layout, rows, idx)
             if mode == "pixels":
                 pass  # the image is added below; the vector holds the game blocks (and comm)
             elif mode == "detections":
