@@ -21,17 +21,24 @@ vertical line of the world. The steps, each with its named threshold in
 
 Where the detector stops follows from the image: a far robot's bottom lies close to the field
 horizon, so its columns become short and are dropped (``min_column_length``).
+
+The numeric work is compiled (numba): steps 1-3 are one kernel each, and steps 4-7 one kernel per
+image (``_find_boxes``) that writes a row of numbers per group of columns, with the reason code of
+a dropped box; so does the blocked-view extension (``_blocked_box``). Ground points are taken with
+the camera's compiled ray kernels. Python only turns the rows into :class:`RobotBox` objects and
+``(col0, col1, reason)`` tuples.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
-from cmdash_team.camera import CameraView
-from cmdash_team.field import BLACK, BLUE, PINK, RED, SKYBLUE, WHITE, YELLOW, Colour
+from cmdash_team.camera import CameraView, ground_kernel
+from cmdash_team.field import Colour
 from cmdash_team.vision.grid import ScanGrid
 from cmdash_team.vision.percepts import TEAM_BLUE, TEAM_RED
 
@@ -154,8 +161,10 @@ class RobotScan:
 
 
 # The compiled scans below compare with literal class codes, because numba cannot read the
-# IntEnum: 1 = Colour.GREEN, 2 = Colour.WHITE, 3 = Colour.ORANGE.
-assert (int(Colour.GREEN), int(Colour.WHITE), int(Colour.ORANGE)) == (1, 2, 3)
+# IntEnum: 1 = GREEN, 2 = WHITE, 3 = ORANGE, 4 = YELLOW, 5 = SKYBLUE, 6 = PINK, 7 = RED, 8 = BLUE,
+# 9 = BLACK.
+assert [int(Colour[k]) for k in ("GREEN", "WHITE", "ORANGE", "YELLOW", "SKYBLUE", "PINK", "RED", "BLUE",
+                                 "BLACK")] == list(range(1, 10))
 
 
 @njit(cache=True)
@@ -238,6 +247,268 @@ def _column_lengths(img, valid, horizon, floor_run, starts, lengths):  # pragma:
         lengths[c] = max(end - s, 0)
 
 
+# Reason codes the box kernel writes for a dropped box (0 = accepted), and their names in
+# ``RobotScan.rejected``.
+_NARROW, _EMPTY, _LANDMARK, _BEACON, _NOT_WHITE, _NO_BODY, _ABOVE_HORIZON, _TOO_THIN = range(1, 9)
+_REASONS = {_NARROW: "narrow", _EMPTY: "empty", _LANDMARK: "landmark colour", _BEACON: "beacon base",
+            _NOT_WHITE: "not white", _NO_BODY: "no body above horizon", _ABOVE_HORIZON: "above horizon",
+            _TOO_THIN: "too thin"}
+# Columns of the box kernels' output rows, one row per group of columns: integers (box columns,
+# reason code, whether the team is red, red samples) and floats (rows, length, robot-frame centre
+# point and its distance, white share). The bearing is taken in Python with numpy's arctan2, whose
+# last bit may differ from the compiled one's (numpy has its own vectorized arctan2).
+_I_COL0, _I_COL1, _I_REASON, _I_RED_TEAM, _I_RED = range(5)
+_F_ROW0, _F_ROW1, _F_LENGTH, _F_X, _F_Y, _F_DISTANCE, _F_WHITE = range(7)
+
+
+@njit(cache=True)
+def _grid_ground(rot, pos, fx, fy, cx, cy, along, down, step, gr, gc, row, col):  # pragma: no cover - compiled
+    """Robot-frame ground point ``(x, y, hit)`` of fractional grid coordinates ``(row, col)``:
+    :meth:`ScanGrid.to_pixels` of a ``(gr, gc)`` grid written out for one point, then the ray
+    through that pixel meets the ground."""
+    r = (row - (gr - 1) / 2.0) * step
+    c = (col - (gc - 1) / 2.0) * step
+    u = cx + c * along[0] + r * down[0]
+    v = cy + c * along[1] + r * down[1]
+    return ground_kernel(rot, pos, fx, fy, cx, cy, u, v, 0.0)
+
+
+@njit(cache=True)
+def _find_boxes(img, valid, horizon, starts, lengths, rot, pos, fx, fy, cx, cy, along, down, step,
+                min_column_length, min_column_body, similar_abs, similar_rel, max_gap, min_box_columns,
+                rows_above, min_white_fraction, max_landmark_fraction, beacon_columns, min_body_above,
+                min_width_m, min_red_samples, min_red_fraction, centre_offset,
+                ints, floats):  # pragma: no cover - compiled
+    """Steps 4-7 for one image: drop columns, group them, test and place each group's box.
+
+    ``lengths`` is updated in place (dropped columns become 0). Writes one row per group, left to
+    right, to ``ints`` (columns ``_I_*``, with a reason code of ``_REASONS`` or 0) and ``floats``
+    (``_F_*``, filled only as far as the tests got) and returns the number of groups. Class codes:
+    2 = WHITE, 4 = YELLOW, 5 = SKYBLUE, 6 = PINK, 7 = RED, 8 = BLUE.
+    """
+    rows, cols = img.shape
+    top = max(horizon - rows_above, 0)
+    # Step 4: short columns and columns without robot colours from ``top`` to their end.
+    for c in range(cols):
+        if lengths[c] < min_column_length:
+            lengths[c] = 0
+            continue
+        body = 0
+        for r in range(top, min(starts[c] + lengths[c], rows)):
+            v = img[r, c]
+            if valid[r, c] and (v == 2 or v == 7 or v == 8):
+                body += 1
+        if body < min_column_body:
+            lengths[c] = 0
+    # Groups of neighbouring kept columns of similar length. Every kept column between a group's
+    # ends belongs to it (a dissimilar one starts a new group), so only the ends are stored.
+    n = 0
+    first = -1
+    last = -1
+    gap = 0
+    for c in range(cols):
+        ln = lengths[c]
+        if ln > 0:
+            if first >= 0:
+                prev = lengths[last]
+                if abs(ln - prev) <= max(similar_abs, similar_rel * max(prev, ln)):
+                    last = c
+                    gap = 0
+                    continue
+                ints[n, _I_COL0] = first
+                ints[n, _I_COL1] = last
+                n += 1
+            first = c
+            last = c
+            gap = 0
+        elif first >= 0:
+            gap += 1
+            if gap > max_gap:
+                ints[n, _I_COL0] = first
+                ints[n, _I_COL1] = last
+                n += 1
+                first = -1
+                gap = 0
+    if first >= 0:
+        ints[n, _I_COL0] = first
+        ints[n, _I_COL1] = last
+        n += 1
+    # Steps 5-7 per group.
+    for g in range(n):
+        c0 = ints[g, _I_COL0]
+        c1 = ints[g, _I_COL1]
+        ncol = c1 - c0 + 1
+        ints[g, _I_REASON] = 0
+        ints[g, _I_RED_TEAM] = 0
+        ints[g, _I_RED] = 0
+        if ncol < min_box_columns:
+            ints[g, _I_REASON] = _NARROW
+            continue
+        members = 0
+        sum_len = 0
+        sum_start = 0
+        for c in range(c0, c1 + 1):
+            if lengths[c] > 0:
+                members += 1
+                sum_len += lengths[c]
+                sum_start += starts[c]
+        length = sum_len / members
+        row0 = sum_start / members
+        row1 = row0 + length
+        floats[g, _F_ROW0] = row0
+        floats[g, _F_ROW1] = row1
+        floats[g, _F_LENGTH] = length
+        bottom = min(math.ceil(row1), rows)
+        count = 0
+        white = 0
+        landmark = 0
+        red = 0
+        for r in range(top, bottom):
+            for c in range(c0, c1 + 1):
+                if valid[r, c]:
+                    v = img[r, c]
+                    count += 1
+                    if v == 2:
+                        white += 1
+                    elif v == 4 or v == 5 or v == 6:
+                        landmark += 1
+                    elif v == 7:
+                        red += 1
+        if count == 0:
+            ints[g, _I_REASON] = _EMPTY
+            continue
+        white_fraction = white / count
+        floats[g, _F_WHITE] = white_fraction
+        if landmark / count > max_landmark_fraction:
+            ints[g, _I_REASON] = _LANDMARK
+            continue
+        marked = 0
+        for c in range(c0, c1 + 1):
+            for r in range(horizon + 1):
+                if img[r, c] == 6:
+                    marked += 1
+                    break
+        if marked / ncol >= beacon_columns:
+            ints[g, _I_REASON] = _BEACON
+            continue
+        if white_fraction < min_white_fraction:
+            ints[g, _I_REASON] = _NOT_WHITE
+            continue
+        band = 0
+        band_body = 0
+        for r in range(top, horizon):
+            for c in range(c0, c1 + 1):
+                if valid[r, c]:
+                    band += 1
+                    v = img[r, c]
+                    if v == 2 or v == 7 or v == 8:
+                        band_body += 1
+        if band >= ncol and band_body < min_body_above * band:  # only when the band is in the image
+            ints[g, _I_REASON] = _NO_BODY
+            continue
+        ints[g, _I_RED_TEAM] = red >= max(min_red_samples, min_red_fraction * (count + band))
+        ints[g, _I_RED] = red
+        # Bottom-centre: the boundary between the box's last row and the floor below it.
+        x, y, hit = _grid_ground(rot, pos, fx, fy, cx, cy, along, down, step, rows, cols, row1 - 0.5,
+                                 (c0 + c1) / 2.0)
+        if not hit:
+            ints[g, _I_REASON] = _ABOVE_HORIZON
+            continue
+        # Physical width of the bottom edge, unless the box is cut by the image's side.
+        cut = c0 == 0 or c1 == cols - 1
+        if not cut:
+            left = False
+            right = False
+            for r in range(rows):
+                left = left or valid[r, c0 - 1]
+                right = right or valid[r, c1 + 1]
+            cut = not (left and right)
+        if not cut:
+            x0, y0, hit0 = _grid_ground(rot, pos, fx, fy, cx, cy, along, down, step, rows, cols, row1 - 0.5,
+                                        c0 - 0.5)
+            x1, y1, hit1 = _grid_ground(rot, pos, fx, fy, cx, cy, along, down, step, rows, cols, row1 - 0.5,
+                                        c1 + 0.5)
+            if hit0 and hit1 and math.hypot(x1 - x0, y1 - y0) < min_width_m:
+                ints[g, _I_REASON] = _TOO_THIN
+                continue
+        rx = x - pos[0]
+        ry = y - pos[1]
+        rng = math.hypot(rx, ry)
+        # Columns that ran out of the image's bottom end at the nearest visible ground, which the
+        # robot hides: its near side is closer, so its centre is taken at that ground point.
+        ran_out = 0
+        for c in range(c0, c1 + 1):
+            if lengths[c] > 0:
+                last_valid = -1
+                for r in range(rows - 1, -1, -1):
+                    if valid[r, c]:
+                        last_valid = r
+                        break
+                if starts[c] + lengths[c] >= last_valid + 1:
+                    ran_out += 1
+        offset = 0.0 if ran_out / members > 0.5 else centre_offset
+        scale = max(rng, 1e-9)
+        px = pos[0] + rx / scale * (rng + offset)
+        py = pos[1] + ry / scale * (rng + offset)
+        floats[g, _F_X] = px
+        floats[g, _F_Y] = py
+        floats[g, _F_DISTANCE] = math.hypot(px, py)
+    return n
+
+
+@njit(cache=True)
+def _blocked_box(img, valid, rot, pos, fx, fy, cx, cy, along, down, step, blocked_min_white,
+                 blocked_min_body, min_red_samples, min_red_fraction, ints, floats):  # pragma: no cover - compiled
+    """The one robot of a view without floor (row 0 of ``ints``/``floats``); returns 1, or 0 when
+    the view is not mostly robot colours or its bottom-centre ray misses the ground. Class codes:
+    2 = WHITE, 7 = RED, 8 = BLUE, 9 = BLACK."""
+    rows, cols = img.shape
+    count = 0
+    white = 0
+    body = 0
+    red = 0
+    row_first = -1
+    row_last = -1
+    col_first = cols
+    col_last = -1
+    for r in range(rows):
+        for c in range(cols):
+            if valid[r, c]:
+                count += 1
+                v = img[r, c]
+                white += v == 2
+                body += v == 2 or v == 7 or v == 8 or v == 9
+                red += v == 7
+                if row_first < 0:
+                    row_first = r
+                row_last = r
+                col_first = min(col_first, c)
+                col_last = max(col_last, c)
+    if count == 0:
+        return 0
+    white_fraction = white / count
+    if white_fraction < blocked_min_white or body / count < blocked_min_body:
+        return 0
+    r1 = row_last + 0.5
+    x, y, hit = _grid_ground(rot, pos, fx, fy, cx, cy, along, down, step, rows, cols, r1,
+                             0.5 * (col_first + col_last))
+    if not hit:
+        return 0
+    ints[0, _I_COL0] = col_first
+    ints[0, _I_COL1] = col_last
+    ints[0, _I_REASON] = 0
+    ints[0, _I_RED_TEAM] = red >= max(min_red_samples, min_red_fraction * count)
+    ints[0, _I_RED] = red
+    floats[0, _F_ROW0] = row_first
+    floats[0, _F_ROW1] = r1 + 0.5
+    floats[0, _F_LENGTH] = r1 + 0.5 - row_first
+    floats[0, _F_X] = x
+    floats[0, _F_Y] = y
+    floats[0, _F_DISTANCE] = math.hypot(x, y)
+    floats[0, _F_WHITE] = white_fraction
+    return 1
+
+
 class RobotDetector:
     """The report's robot detector over the reduced image of one camera.
 
@@ -247,6 +518,26 @@ class RobotDetector:
 
     def __init__(self, config: RobotDetectorConfig | None = None) -> None:
         self.config = config or RobotDetectorConfig()
+        self._limits_of: RobotDetectorConfig | None = None
+        self._limits: tuple = ()
+
+    def _kernel_limits(self) -> tuple[tuple, tuple]:
+        """The config's thresholds in the argument order of ``_find_boxes`` and ``_blocked_box``
+        (rebuilt when ``config`` is replaced): floats, so that one compiled version serves every
+        config, but ``rows_above``, which indexes rows."""
+        cfg = self.config
+        if self._limits_of is not cfg:
+            box = tuple(float(x) for x in (
+                cfg.min_column_length, cfg.min_column_body, cfg.similar_abs, cfg.similar_rel, cfg.max_gap,
+                cfg.min_box_columns))
+            tests = tuple(float(x) for x in (
+                cfg.min_white_fraction, cfg.max_landmark_fraction, cfg.beacon_columns, cfg.min_body_above,
+                cfg.min_width_m, cfg.min_red_samples, cfg.min_red_fraction, cfg.centre_offset))
+            blocked = tuple(float(x) for x in (
+                cfg.blocked_min_white, cfg.blocked_min_body, cfg.min_red_samples, cfg.min_red_fraction))
+            self._limits = ((*box, int(cfg.rows_above), *tests), blocked)
+            self._limits_of = cfg
+        return self._limits
 
     def detect(self, reduced: np.ndarray, grid: ScanGrid, view: CameraView) -> RobotScan:
         """Find robots in a reduced image.
@@ -257,151 +548,45 @@ class RobotDetector:
 
         Returns:
             The :class:`RobotScan` with the accepted boxes.
+
+        Raises:
+            ValueError: ``reduced`` is not of the grid's shape (the kernels index both alike).
         """
         cfg = self.config
+        box_limits, blocked_limits = self._kernel_limits()
         img = np.ascontiguousarray(reduced, dtype=np.uint8)
         valid = np.ascontiguousarray(grid.valid)
-        rows, cols = img.shape
+        if img.ndim != 2 or img.shape != valid.shape:
+            raise ValueError(f"reduced image of shape {img.shape} for a scan grid of shape {valid.shape}")
+        cols = img.shape[1]
         clean = np.empty_like(img)
         _remove_lines(img, cfg.max_line_run, clean)
         horizon = int(_field_horizon(clean, cfg.horizon_green_run))
         starts = np.zeros(cols, dtype=np.int64)
         lengths = np.zeros(cols, dtype=np.int64)
+        camera = (view.rotation, view.position, *view.intrinsics, grid.along, grid.down, float(grid.config.step))
+        # One output row per group of columns (at most cols), and one for a blocked view.
+        ints = np.zeros((cols + 1, 5), dtype=np.int64)
+        floats = np.zeros((cols + 1, 7), dtype=np.float64)
         if horizon < 0:
-            boxes = self._blocked_view(clean, valid, grid, view) if cfg.report_blocked_view else []
-            return RobotScan(clean, -1, starts, lengths, boxes, [])
+            n = _blocked_box(clean, valid, *camera, *blocked_limits, ints, floats) if cfg.report_blocked_view else 0
+            return RobotScan(clean, -1, starts, lengths, _boxes(ints, floats, n), [])
         _column_lengths(clean, valid, horizon, cfg.floor_run, starts, lengths)
-        lengths[lengths < cfg.min_column_length] = 0
-        top = max(horizon - cfg.rows_above, 0)
-        r = np.arange(rows)[:, None]
-        span = (r >= top) & (r < (starts + lengths)[None, :]) & valid
-        body = ((clean == WHITE) | (clean == RED) | (clean == BLUE)) & span
-        lengths[body.sum(axis=0) < cfg.min_column_body] = 0
-        boxes: list[RobotBox] = []
-        rejected: list[tuple[int, int, str]] = []
-        for c0, c1, members in self._groups(lengths):
-            box, why = self._make_box(clean, valid, grid, view, horizon, starts, lengths, c0, c1, members)
-            if box is None:
-                rejected.append((c0, c1, why))
-            else:
-                boxes.append(box)
+        n = _find_boxes(clean, valid, horizon, starts, lengths, *camera, *box_limits, ints, floats)
+        boxes = _boxes(ints, floats, n)
+        rejected = [(c0, c1, _REASONS[why]) for c0, c1, why, _, _ in ints[:n].tolist() if why]
         return RobotScan(clean, horizon, starts, lengths, boxes, rejected)
 
-    def _blocked_view(self, img: np.ndarray, valid: np.ndarray, grid: ScanGrid, view: CameraView) -> list[RobotBox]:
-        """One robot when no floor is visible because a robot fills the view.
 
-        Not in the report (its detector needs a field horizon); without it a robot closer than
-        about 0.4 m straight ahead would go unseen. The distance is that of the nearest ground
-        the camera could see (the image's bottom centre), an upper bound.
-        """
-        cfg = self.config
-        n = int(valid.sum())
-        if n == 0:
-            return []
-        white = float(((img == WHITE) & valid).sum()) / n
-        body = float((np.isin(img, (WHITE, RED, BLUE, BLACK)) & valid).sum()) / n
-        if white < cfg.blocked_min_white or body < cfg.blocked_min_body:
-            return []
-        rows = np.flatnonzero(valid.any(axis=1))
-        cols = np.flatnonzero(valid.any(axis=0))
-        r1 = float(rows[-1]) + 0.5
-        cc = 0.5 * (cols[0] + cols[-1])
-        u, v = grid.to_pixels(r1, cc)
-        pts, ok = view.pixel_to_ground(u, v)
-        if not bool(ok):
-            return []
-        red = int(((img == RED) & valid).sum())
-        team = TEAM_RED if red >= max(cfg.min_red_samples, cfg.min_red_fraction * n) else TEAM_BLUE
-        return [RobotBox(int(cols[0]), int(cols[-1]), float(rows[0]), r1 + 0.5, r1 + 0.5 - rows[0], team,
-                         np.asarray(pts, dtype=np.float64), float(np.hypot(*pts)), float(np.arctan2(pts[1], pts[0])),
-                         red, white)]
-
-    def _groups(self, lengths: np.ndarray) -> list[tuple[int, int, list[int]]]:
-        """Runs of neighbouring kept columns of similar length (gaps up to ``max_gap``)."""
-        cfg = self.config
-        groups: list[tuple[int, int, list[int]]] = []
-        members: list[int] = []
-        gap = 0
-        for c, ln in enumerate(lengths.tolist()):
-            if ln > 0 and members:
-                prev = lengths[members[-1]]
-                tol = max(cfg.similar_abs, cfg.similar_rel * max(prev, ln))
-                if abs(ln - prev) <= tol:
-                    members.append(c)
-                    gap = 0
-                    continue
-                groups.append((members[0], members[-1], members))
-                members = [c]
-                gap = 0
-            elif ln > 0:
-                members = [c]
-                gap = 0
-            elif members:
-                gap += 1
-                if gap > cfg.max_gap:
-                    groups.append((members[0], members[-1], members))
-                    members = []
-                    gap = 0
-        if members:
-            groups.append((members[0], members[-1], members))
-        return groups
-
-    def _make_box(self, img, valid, grid, view, horizon, starts, lengths, c0, c1, members):
-        cfg = self.config
-        if c1 - c0 + 1 < cfg.min_box_columns:
-            return None, "narrow"
-        length = float(np.mean(lengths[members]))
-        row0 = float(np.mean(starts[members]))
-        row1 = row0 + length
-        top = max(int(horizon) - cfg.rows_above, 0)
-        bottom = int(np.ceil(row1))
-        patch = img[top:bottom, c0:c1 + 1]
-        ok = valid[top:bottom, c0:c1 + 1]
-        n = int(ok.sum())
-        if n == 0:
-            return None, "empty"
-        white = float(((patch == WHITE) & ok).sum()) / n
-        landmark = float((((patch == PINK) | (patch == YELLOW) | (patch == SKYBLUE))
-                          & ok).sum()) / n
-        if landmark > cfg.max_landmark_fraction:
-            return None, "landmark colour"
-        above = img[:int(horizon) + 1, c0:c1 + 1]
-        marked = (above == PINK).any(axis=0)
-        if marked.size and marked.mean() >= cfg.beacon_columns:
-            return None, "beacon base"
-        if white < cfg.min_white_fraction:
-            return None, "not white"
-        band = img[top:int(horizon), c0:c1 + 1]
-        band_ok = valid[top:int(horizon), c0:c1 + 1]
-        if band_ok.sum() >= c1 - c0 + 1:  # only when the band is in the image
-            body = ((band == WHITE) | (band == RED) | (band == BLUE)) & band_ok
-            if body.sum() < cfg.min_body_above * band_ok.sum():
-                return None, "no body above horizon"
-        red = int(((patch == RED) & ok).sum())
-        n_team = n + int(band_ok.sum()) if band_ok.size else n
-        team = TEAM_RED if red >= max(cfg.min_red_samples, cfg.min_red_fraction * n_team) else TEAM_BLUE
-        # Bottom-centre: the boundary between the box's last row and the floor below it.
-        u, v = grid.to_pixels(row1 - 0.5, (c0 + c1) / 2.0)
-        pts, hit = view.pixel_to_ground(u, v)
-        if not bool(hit):
-            return None, "above horizon"
-        # Physical width of the bottom edge, unless the box is cut by the image's side.
-        cut = c0 == 0 or c1 == img.shape[1] - 1 or not (valid[:, max(c0 - 1, 0)].any() and
-                                                        valid[:, min(c1 + 1, img.shape[1] - 1)].any())
-        if not cut:
-            uu, vv = grid.to_pixels(np.array([row1 - 0.5, row1 - 0.5]), np.array([c0 - 0.5, c1 + 0.5]))
-            ends, ends_ok = view.pixel_to_ground(uu, vv)
-            if ends_ok.all() and float(np.hypot(*(ends[1] - ends[0]))) < cfg.min_width_m:
-                return None, "too thin"
-        cam = view.position[:2]
-        ray = pts - cam
-        rng = float(np.hypot(*ray))
-        # Columns that ran out of the image's bottom end at the nearest visible ground, which the
-        # robot hides: its near side is closer, so its centre is taken at that ground point.
-        ends = np.asarray(starts)[members] + np.asarray(lengths)[members]
-        last = np.array([np.flatnonzero(valid[:, c])[-1] if valid[:, c].any() else -1 for c in members])
-        offset = 0.0 if np.mean(ends >= last + 1) > 0.5 else cfg.centre_offset
-        centre = cam + ray / max(rng, 1e-9) * (rng + offset)
-        dist = float(np.hypot(*centre))
-        bearing = float(np.arctan2(centre[1], centre[0]))
-        return RobotBox(c0, c1, row0, row1, length, team, centre, dist, bearing, red, white), ""
+def _boxes(ints: np.ndarray, floats: np.ndarray, n: int) -> list[RobotBox]:
+    """:class:`RobotBox` objects of the accepted rows among the first ``n`` kernel output rows."""
+    if n == 0:
+        return []
+    bearings = np.arctan2(floats[:n, _F_Y], floats[:n, _F_X]).tolist()  # 0 on rejected rows
+    out = []
+    for (c0, c1, why, red_team, red), (row0, row1, length, x, y, dist, white), bearing in zip(
+            ints[:n].tolist(), floats[:n].tolist(), bearings, strict=True):
+        if not why:
+            out.append(RobotBox(c0, c1, row0, row1, length, TEAM_RED if red_team else TEAM_BLUE,
+                                np.array((x, y)), dist, bearing, red, white))
+    return out

@@ -5,9 +5,13 @@ import math
 import numpy as np
 import pytest
 
+from cmdash_team.camera import Camera
+from cmdash_team.field import Colour
 from cmdash_team.geometry import point_to_polar, to_robot_frame
 from cmdash_team.vision.detector import VisionDetector
+from cmdash_team.vision.grid import ScanGrid
 from cmdash_team.vision.percepts import TEAM_BLUE, TEAM_RED
+from cmdash_team.vision.robots import RobotDetector, RobotDetectorConfig
 from envs.soccer.imaging import Imager, ImagingConfig
 
 IMAGER = Imager(4)
@@ -219,3 +223,158 @@ def test_bearing_includes_the_head_pan(pan):
     d, b = truth(me, other)
     assert abs(p.robots[0, 1] - b) < 0.08 and abs(p.robots[0, 0] - d) < 0.1 * d
     assert p.head_pan == pytest.approx(pan)
+
+
+# -- the detector alone, on hand-painted reduced images -----------------------------------------------
+
+VIEW = Camera().view(0.0)
+GRID = ScanGrid.for_view(VIEW)
+W, R, B, K, Y, P = Colour.WHITE, Colour.RED, Colour.BLUE, Colour.BLACK, Colour.YELLOW, Colour.PINK
+
+
+def field(grid=GRID, horizon=15):
+    """A reduced image of black background over green floor from row ``horizon`` down."""
+    img = np.full(grid.valid.shape, int(K), np.uint8)
+    img[horizon:] = Colour.GREEN
+    return img
+
+
+def scan(img, grid=GRID, view=VIEW, detector=None):
+    """The robot detector's scan of a painted image (samples outside the grid's image are UNKNOWN)."""
+    return (detector or RobotDetector()).detect(np.where(grid.valid, img, 0).astype(np.uint8), grid, view)
+
+
+def _robot(img):
+    img[11:25, 24:36] = W  # body from 4 rows above the field horizon down to row 24
+
+
+def _narrow(img):
+    img[11:25, 30] = R  # one column (a white one would be removed as a field line)
+
+
+def _landmark(img):
+    img[11:25, 24:36] = Y
+    img[11:13, 24:36] = W
+
+
+def _beacon(img):
+    _robot(img)
+    img[8:11, 24:36] = P
+
+
+def _not_white(img):
+    img[11:25, 24:36] = B
+
+
+def _no_body(img):
+    img[15:25, 24:36] = W  # black above the field horizon
+
+
+def _thin(img):
+    img[11:25, 30:34] = W
+
+
+def _gap(img):
+    _robot(img)
+    img[11:25, 30] = K  # a column without robot colours is dropped
+
+
+@pytest.mark.parametrize("paint,reason", [
+    (_narrow, "narrow"), (_landmark, "landmark colour"), (_beacon, "beacon base"), (_not_white, "not white"),
+    (_no_body, "no body above horizon"), (_thin, "too thin"),
+])
+def test_each_box_test_names_its_reason(paint, reason):
+    img = field()
+    paint(img)
+    s = scan(img)
+    assert s.horizon == 15 and s.boxes == []
+    assert [why for *_, why in s.rejected] == [reason]
+
+
+def test_box_whose_bottom_is_above_the_image_horizon_is_rejected():
+    up = Camera().view(0.0, tilt=0.3)
+    grid = ScanGrid.for_view(up)
+    img = field(grid)
+    _robot(img)
+    s = scan(img, grid, up)
+    assert s.boxes == [] and s.rejected == [(24, 35, "above horizon")]
+
+
+def test_painted_robot_box_team_and_centre():
+    img = field()
+    _robot(img)
+    (box,) = scan(img).boxes
+    assert (box.col0, box.col1, box.row0, box.row1, box.length) == (24, 35, 15.0, 25.0, 10.0)
+    assert box.team == TEAM_BLUE and box.red == 0 and box.white_fraction == 1.0
+    # The centre lies centre_offset beyond the ground point under the box's bottom-centre.
+    u, v = GRID.to_pixels(box.row1 - 0.5, 29.5)
+    ground, ok = VIEW.pixel_to_ground(u, v)
+    cam = VIEW.position[:2]
+    assert ok
+    ray = ground - cam
+    np.testing.assert_allclose(box.point, cam + ray * (1 + 0.15 / np.hypot(*ray)), rtol=0, atol=1e-12)
+    assert box.distance == pytest.approx(np.hypot(*box.point), abs=1e-12)
+    assert box.bearing == pytest.approx(np.arctan2(box.point[1], box.point[0]), abs=1e-12)
+    img[16:20, 26:34] = R
+    (box,) = scan(img).boxes
+    assert box.team == TEAM_RED and box.red == 32
+
+
+def test_robot_running_out_of_the_image_gets_no_centre_offset():
+    img = field()
+    img[11:, 14:46] = W  # no floor below it
+    a = scan(img).boxes
+    b = scan(img, detector=RobotDetector(RobotDetectorConfig(centre_offset=0.0))).boxes
+    assert len(a) == len(b) == 1
+    np.testing.assert_array_equal(a[0].point, b[0].point)
+    img[40:] = Colour.GREEN  # now it stands on visible floor
+    c = scan(img).boxes
+    d = scan(img, detector=RobotDetector(RobotDetectorConfig(centre_offset=0.0))).boxes
+    cam = VIEW.position[:2]
+    assert np.hypot(*(c[0].point - cam)) - np.hypot(*(d[0].point - cam)) == pytest.approx(0.15, abs=1e-12)
+
+
+def test_grouping_splits_different_lengths_and_bridges_gaps():
+    img = field()
+    img[11:25, 12:26] = W
+    img[11:33, 26:40] = W  # reaches 8 rows lower: another, nearer robot
+    s = scan(img)
+    assert [(b.col0, b.col1) for b in s.boxes] == [(12, 25), (26, 39)]  # left to right
+    assert s.boxes[0].distance > s.boxes[1].distance
+    img = field()
+    _gap(img)
+    s = scan(img)
+    assert s.lengths[30] == 0 and [(b.col0, b.col1) for b in s.boxes] == [(24, 35)]
+    s = scan(img, detector=RobotDetector(RobotDetectorConfig(max_gap=0)))
+    assert s.boxes == [] and s.rejected == [(24, 29, "too thin"), (31, 35, "too thin")]
+
+
+def test_replaced_config_takes_effect():
+    img = field()
+    _robot(img)
+    det = RobotDetector()
+    assert len(scan(img, detector=det).boxes) == 1
+    det.config = RobotDetectorConfig(min_box_columns=13)
+    assert scan(img, detector=det).rejected == [(24, 35, "narrow")]
+
+
+def test_blocked_view_box_from_the_whole_image():
+    img = np.full(GRID.valid.shape, int(K), np.uint8)
+    img[10:, 20:40] = W
+    s = scan(img)
+    assert s.horizon == -1 and s.rejected == [] and not s.lengths.any()
+    (box,) = s.boxes
+    assert (box.col0, box.col1, box.row0, box.row1) == (4, 55, 5.0, 45.0) and box.team == TEAM_BLUE
+    u, v = GRID.to_pixels(44.5, 29.5)  # the nearest ground the camera sees
+    ground, _ = VIEW.pixel_to_ground(u, v)
+    np.testing.assert_allclose(box.point, ground, rtol=0, atol=1e-12)
+    img[30:, 20:40] = R
+    assert scan(img).boxes[0].team == TEAM_RED
+    assert scan(img, detector=RobotDetector(RobotDetectorConfig(report_blocked_view=False))).boxes == []
+    img[:] = K  # background alone
+    assert scan(img).boxes == []
+
+
+def test_reduced_image_must_match_the_grid():
+    with pytest.raises(ValueError, match="shape"):
+        RobotDetector().detect(np.zeros((50, 61), np.uint8), GRID, VIEW)
