@@ -105,8 +105,13 @@ def stack_stages(steps: int, policy: str, vision: str = "pixels") -> tuple[float
     timer = StageTimer()
     timer.wrap(u._world, "step", "physics")
     timer.wrap(u._referee, "update", "referee")
-    camera = u._pixels if vision == "pixels" else u._camera
-    timer.wrap(camera, "observe", "cameras and vision")
+    if vision == "pixels":
+        # The detectors' share is what observe() spends outside the renderer.
+        timer.wrap(u._pixels, "observe", "vision")
+        timer.wrap(u._pixels.imager, "scene", "cameras (scene and scan-grid render)")
+        timer.wrap(u._pixels.imager, "render_grids", "cameras (scene and scan-grid render)")
+    else:
+        timer.wrap(u._camera, "observe", "cameras and vision")
     if u._stacks is not None:
         timer.wrap(u._stacks.filter, "update", "localization")
         for wm in u._stacks.world_models:
@@ -120,7 +125,10 @@ def stack_stages(steps: int, policy: str, vision: str = "pixels") -> tuple[float
             obs, _ = env.reset()
         obs, *_ = env.step({a: drivers.act(a, obs[a]) for a in env.agents})
     total = time.perf_counter() - t
-    shares = {k: v / total for k, v in timer.seconds.items()}
+    seconds = dict(timer.seconds)
+    if vision == "pixels":
+        seconds["vision (detectors)"] = seconds.pop("vision") - seconds["cameras (scene and scan-grid render)"]
+    shares = {k: v / total for k, v in seconds.items()}
     shares["other (observations, rewards, motor, env glue)"] = 1.0 - sum(shares.values())
     return steps / total, shares
 
@@ -140,6 +148,8 @@ def run_bench(steps: int = 3000, pistonball: bool = True, out: TextIO | None = N
     policy = "cmdash" if "cmdash" in names() else "chaser"
     stack_rate, shares = stack_stages(stack_steps or slow, policy)
     res[f"whole stack: 8 x {policy}, pixel vision (steps/s)"] = stack_rate
+    res[f"whole stack: 8 x {policy}, geometric camera (steps/s)"] = stack_stages(stack_steps or slow, policy,
+                                                                               vision="geometric")[0]
     if out is not None:
         phys = res["physics only (frames/s)"]
         print("| measurement | per second | ratio |", file=out)

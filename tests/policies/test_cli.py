@@ -47,7 +47,7 @@ def test_bench_reports_ratios():
     res = run_bench(steps=60, pistonball=False, out=out, stack_steps=20)
     assert res["env detections (steps/s)"] > 0 and res["physics only (frames/s)"] > res["env detections (steps/s)"]
     text = out.getvalue()
-    assert "physics" in text and "localization" in text and "cameras and vision" in text
+    assert "physics" in text and "localization" in text and "vision (detectors)" in text and "cameras (scene" in text
     # The stage shares add up to the whole.
     shares = [float(line.split("|")[2].strip(" %")) for line in text.splitlines() if line.endswith("% |")]
     assert abs(sum(shares) - 100.0) < 0.5
