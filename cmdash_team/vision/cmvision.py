@@ -23,8 +23,20 @@ from cmdash_team.field import N_COLOURS, Colour
 def _encode_runs(image, wanted, runs):  # pragma: no cover - compiled
     """Write runs ``row, start, end (exclusive), colour`` of wanted colours; return their count."""
     h, w = image.shape
+    # Most rows hold no wanted colour; a bit mask of the wanted colours finds them in one
+    # vectorizable pass per row. Values of 64 and more wrap around in the mask (a row may be
+    # scanned for nothing, never skipped wrongly), and wanted colours above 63 turn it off.
+    mask = np.uint64(0)
+    for col in range(256):
+        if wanted[col]:
+            mask |= np.uint64(1) << np.uint64(col) if col < 64 else ~np.uint64(0)
     n = 0
     for r in range(h):
+        hit = np.uint64(0)
+        for c in range(w):
+            hit |= mask >> (np.uint64(image[r, c]) & np.uint64(63))
+        if not hit & np.uint64(1):
+            continue
         c = 0
         while c < w:
             col = image[r, c]
@@ -121,12 +133,67 @@ def _stats(runs, n, parent, out):  # pragma: no cover - compiled
     return m
 
 
+@njit(cache=True)
+def _regions(image, wanted):  # pragma: no cover - compiled
+    """Encode, connect, measure and sort in one call.
+
+    Returns ``(ints, floats)``: ``(5 k + 257,)`` colour, xmin, xmax, ymin, ymax of the ``k``
+    regions one after the other, then the index of each colour's first region; ``(3, k)`` rows
+    area, cx, cy. (Two arrays, not eight: handing arrays back to Python is the slow part.)
+    """
+    h, w = image.shape
+    runs = np.empty((h * w, 4), dtype=np.int64)
+    n = _encode_runs(image, wanted, runs)
+    parent = np.empty(n, dtype=np.int64)
+    _connect(runs, n, parent)
+    stats = np.empty((n, 8))
+    m = _stats(runs, n, parent, stats)
+    # Colour ascending, then area descending; the merge sort is stable, so equal areas keep
+    # their label order (the order of their first run).
+    size = h * w + 1
+    key = np.empty(m, dtype=np.int64)
+    for i in range(m):
+        key[i] = np.int64(stats[i, 0]) * size + (size - 1 - np.int64(stats[i, 1]))
+    order = np.argsort(key, kind="mergesort")
+    ints = np.zeros(5 * m + 257, dtype=np.int64)
+    floats = np.empty((3, m))
+    b = 5 * m  # the colour bounds
+    for j in range(m):
+        i = order[j]
+        colour = np.int64(stats[i, 0])
+        ints[j] = colour
+        for f in range(4):
+            ints[(1 + f) * m + j] = np.int64(stats[i, 2 + f])
+        area = stats[i, 1]
+        safe = area if area > 0 else 1.0
+        floats[0, j] = area
+        floats[1, j] = stats[i, 6] / safe
+        floats[2, j] = stats[i, 7] / safe
+        ints[b + colour + 1] += 1
+    for c in range(256):
+        ints[b + c + 1] += ints[b + c]
+    return ints, floats
+
+
+@njit(cache=True)
+def _span(bounds, area, colour, min_area):  # pragma: no cover - compiled
+    if colour < 0 or colour > 255:
+        return 0, 0
+    lo = bounds[colour]
+    hi = bounds[colour + 1]
+    end = lo
+    while end < hi and area[end] >= min_area:
+        end += 1
+    return lo, end
+
+
 @dataclass(frozen=True)
 class Regions:
     """Connected regions of one image, sorted by colour and then by area (largest first).
 
-    All attributes are ``(k,)`` arrays in image coordinates (columns x, rows y; inclusive
-    bounds). ``colour`` holds :class:`~cmdash_team.field.Colour` values.
+    All attributes but ``bounds`` are ``(k,)`` arrays in image coordinates (columns x, rows y;
+    inclusive bounds). ``colour`` holds :class:`~cmdash_team.field.Colour` values; the regions of
+    colour ``c`` are ``bounds[c]`` up to (not including) ``bounds[c + 1]``.
     """
 
     colour: np.ndarray
@@ -137,13 +204,19 @@ class Regions:
     ymax: np.ndarray
     cx: np.ndarray
     cy: np.ndarray
+    bounds: np.ndarray
 
     def __len__(self) -> int:
         return len(self.colour)
 
+    def span(self, colour: int, min_area: float = 1.0) -> tuple[int, int]:
+        """``(lo, hi)``: regions ``lo .. hi - 1`` are those of ``colour`` with at least
+        ``min_area`` pixels (they are consecutive: each colour's regions are sorted by area)."""
+        return _span(self.bounds, self.area, int(colour), float(min_area))
+
     def of(self, colour: int, min_area: float = 1.0) -> np.ndarray:
         """Indices of the regions of ``colour`` with at least ``min_area`` pixels, largest first."""
-        return np.flatnonzero((self.colour == int(colour)) & (self.area >= min_area))
+        return np.arange(*self.span(colour, min_area))
 
 
 #: Colours the high-level detectors look for as regions.
@@ -174,34 +247,42 @@ def find_regions(image: np.ndarray, colours: tuple[int, ...] | None = OBJECT_COL
         image: ``(H, W)`` uint8 class map.
         colours: Colours to find regions of (default: the detectors' object colours).
     """
-    img = _check(image)
-    wanted = _wanted(colours)
-    runs = np.empty((img.size, 4), dtype=np.int64)
-    n = _encode_runs(img, wanted, runs)
-    parent = np.empty(n, dtype=np.int64)
-    _connect(runs, n, parent)
-    stats = np.empty((n, 8))
-    m = _stats(runs, n, parent, stats)
-    st = stats[:m]
-    order = np.lexsort((-st[:, 1], st[:, 0]))
-    st = st[order]
-    area = st[:, 1]
-    safe = np.where(area > 0, area, 1.0)
-    return Regions(st[:, 0].astype(np.int64), area, st[:, 2].astype(np.int64), st[:, 3].astype(np.int64),
-                   st[:, 4].astype(np.int64), st[:, 5].astype(np.int64), st[:, 6] / safe, st[:, 7] / safe)
+    ints, floats = _regions(_check(image), _wanted(colours))
+    m = len(floats[0])
+    return Regions(ints[:m], floats[0], ints[m:2 * m], ints[2 * m:3 * m], ints[3 * m:4 * m], ints[4 * m:5 * m],
+                   floats[1], floats[2], ints[5 * m:])
 
 
-def _wanted(colours: tuple[int, ...] | None) -> np.ndarray:
+def _table(colours: tuple[int, ...] | None) -> np.ndarray:
     wanted = np.zeros(256, dtype=np.bool_)
     if colours is None:
         wanted[:N_COLOURS] = True
     else:
         wanted[np.asarray([int(c) for c in colours], dtype=np.int64)] = True
+    wanted.flags.writeable = False
     return wanted
 
 
+_OBJECT_WANTED = _table(OBJECT_COLOURS)
+_UINT8 = np.dtype(np.uint8)
+_WANTED: dict = {}
+
+
+def _wanted(colours: tuple[int, ...] | None) -> np.ndarray:
+    """Lookup table of the colours to encode (cached: the detectors ask for the same ones every frame)."""
+    if colours is OBJECT_COLOURS:
+        return _OBJECT_WANTED
+    try:
+        return _WANTED[colours]
+    except KeyError:
+        wanted = _WANTED[colours] = _table(colours)
+        return wanted
+    except TypeError:  # an unhashable list of colours
+        return _table(colours)
+
+
 def _check(image: np.ndarray) -> np.ndarray:
-    if not isinstance(image, np.ndarray) or image.ndim != 2 or image.dtype != np.uint8:
+    if not isinstance(image, np.ndarray) or image.ndim != 2 or image.dtype != _UINT8:
         raise ValueError(f"segmented image must be a 2-D uint8 array, got "
                          f"{getattr(image, 'shape', None)} {getattr(image, 'dtype', type(image).__name__)}")
-    return np.ascontiguousarray(image)
+    return image if image.flags.c_contiguous else np.ascontiguousarray(image)

@@ -18,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from cmdash_team.camera import Camera, CameraView
 from cmdash_team.field import COLOUR_RGB, FIELD, N_COLOURS, FieldSpec
@@ -33,6 +34,7 @@ from cmdash_team.vision.objects import (
     detect_beacons,
     detect_goals,
     detect_line_points,
+    grid_axes,
 )
 from cmdash_team.vision.percepts import Percepts
 from cmdash_team.vision.robots import RobotDetector, RobotDetectorConfig, RobotScan
@@ -76,9 +78,11 @@ class VisionDebug:
     regions: Regions
 
 
-def _polar(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-    return np.hypot(p[:, 0], p[:, 1]), np.arctan2(p[:, 1], p[:, 0])
+def _polar(point: np.ndarray) -> tuple[float, float]:
+    """Distance and bearing of a robot-frame point. (numpy's hypot and arctan2 on scalars give the
+    same bits as on arrays; Python's math functions may differ in the last bit.)"""
+    x, y = point
+    return float(np.hypot(x, y)), float(np.arctan2(y, x))
 
 
 class VisionDetector:
@@ -97,20 +101,35 @@ class VisionDetector:
         self.field = field_spec
         self.robot_detector = RobotDetector(self.config.robots)
         self.last: VisionDebug | None = None
-        self._grids: dict[tuple[float, float], ScanGrid] = {}
+        self._grids: dict[tuple[float, float], tuple[ScanGrid, np.ndarray]] = {}
+        self._shape_of: tuple = ()
+        self._shape = (0, 0)
 
-    def _grid(self, view: CameraView) -> ScanGrid:
-        """The scan grid of a view, cached: it depends on the camera's roll and pitch only (not
-        on the pan), so a standing robot reuses one grid every frame. The key is exact: grid
-        pixels are rounded, so a nearly equal view may sample different pixels."""
-        key = (float(view.rotation[2, 1]), float(view.rotation[2, 2]))
-        grid = self._grids.get(key)
-        if grid is None:
-            if len(self._grids) > 256:  # a walking robot's wobble: keep the cache bounded
+    def _grid_shape(self) -> tuple[int, int]:
+        """Shape of the reduced image (recomputed when the config or camera is replaced)."""
+        grid, camera = self.config.grid, self.camera.config
+        of = self._shape_of
+        if not of or of[0] is not grid or of[1] is not camera:
+            self._shape = grid.shape(camera)
+            self._shape_of = (grid, camera)
+        return self._shape
+
+    def _grid(self, view: CameraView) -> tuple[ScanGrid, np.ndarray]:
+        """The scan grid of a view and its :func:`~cmdash_team.vision.objects.grid_axes`, cached:
+        they depend on the camera's roll and pitch only (not on the pan), so a standing robot
+        reuses one grid every frame. The key is exact: grid pixels are rounded, so a nearly equal
+        view may sample different pixels. A walking robot's wobble changes the key every frame, so
+        only the last few grids are kept (a small cache also keeps its memory warm)."""
+        rot = view.rotation
+        key = (float(rot[2, 1]), float(rot[2, 2]))
+        entry = self._grids.get(key)
+        if entry is None:
+            if len(self._grids) > 4:
                 self._grids.clear()
             grid = ScanGrid.for_view(view, self.config.grid)
-            self._grids[key] = grid
-        return grid
+            entry = (grid, grid_axes(grid))
+            self._grids[key] = entry
+        return entry
 
     def view(self, head_pan: float, tilt: float | None = None, roll: float = 0.0, pitch: float = 0.0) -> CameraView:
         """The camera pose for a head pan (and optional tilt and walk wobble)."""
@@ -131,13 +150,13 @@ class VisionDetector:
         c = self.camera.config
         _check_image(image, (c.image_height, c.image_width))
         view = self.view(head_pan, tilt, roll, pitch)
-        grid = self._grid(view)
+        grid, axes = self._grid(view)
         reduced = grid.sample(image)
         if self.config.objects_on_grid:
-            src = Source(reduced, grid.valid, grid.to_pixels, float(grid.config.step))
+            src = Source.of_grid(reduced, grid, axes)
         else:
-            src = Source(image, np.ones(image.shape, dtype=bool), lambda r, q: (q, r), 1.0)
-        return self._run(view, grid, reduced, src, on_grid=self.config.objects_on_grid)
+            src = Source.of_image(image)
+        return self._run(view, grid, axes, reduced, src, on_grid=self.config.objects_on_grid)
 
     def detect_grid(self, reduced: np.ndarray, head_pan: float, tilt: float | None = None, roll: float = 0.0,
                     pitch: float = 0.0) -> Percepts:
@@ -151,63 +170,82 @@ class VisionDetector:
         Raises:
             ValueError: Wrong shape, dtype or class values.
         """
-        _check_image(reduced, self.config.grid.shape(self.camera.config))
+        _check_image(reduced, self._grid_shape(), classes=False)
         view = self.view(head_pan, tilt, roll, pitch)
-        grid = self._grid(view)
-        reduced = np.where(grid.valid, reduced, 0).astype(np.uint8)
-        src = Source(reduced, grid.valid, grid.to_pixels, float(grid.config.step))
-        return self._run(view, grid, reduced, src, on_grid=True)
+        grid, axes = self._grid(view)
+        valid = grid.valid
+        reduced, top = _outside_cleared(reduced, valid)  # a copy: the renderer reuses its buffer
+        _check_classes(top)
+        src = Source(reduced, valid, axes, float(grid.config.step))
+        return self._run(view, grid, axes, reduced, src, on_grid=True)
 
-    def _run(self, view: CameraView, grid: ScanGrid, reduced: np.ndarray, src: Source, on_grid: bool) -> Percepts:
+    def _run(self, view: CameraView, grid: ScanGrid, axes: np.ndarray, reduced: np.ndarray, src: Source,
+             on_grid: bool) -> Percepts:
         cfg = self.config
         scan = self.robot_detector.detect(reduced, grid, view)
         regions = find_regions(src.classes)
         ball = detect_ball(src, regions, view, self.field, cfg.ball)
         beacons, used = detect_beacons(src, regions, view, self.field, cfg.beacons)
         goals = detect_goals(src, regions, view, self.field, cfg.goals, used)
+        # Line points only below the field horizon and outside robot boxes (grid coordinates).
         horizon = scan.horizon if scan.horizon >= 0 else grid.us.shape[0]
-        boxes = [(b.col0, b.col1, b.row1) for b in scan.boxes]
-
-        def keep(rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-            if on_grid:
-                gr, gc = rows, cols
-            else:
-                gr, gc = grid.from_pixels(cols, rows)
-            ok = gr >= horizon
-            for c0, c1, r1 in boxes:
-                ok &= ~((gc >= c0 - 0.5) & (gc <= c1 + 0.5) & (gr <= r1))
-            return ok
-
-        lines = detect_line_points(src, view, cfg.lines, keep)
+        boxes = np.array([(b.col0, b.col1, b.row1) for b in scan.boxes], dtype=np.float64) if scan.boxes else None
+        lines = detect_line_points(src, view, cfg.lines, horizon, boxes, None if on_grid else axes)
         self.last = VisionDebug(view, grid, reduced, scan, regions)
-        robots = np.zeros((len(scan.boxes), 3))
-        for i, b in enumerate(scan.boxes):
-            robots[i] = (b.distance, b.bearing, b.team)
+        if scan.boxes:
+            robots = np.array([(b.distance, b.bearing, b.team) for b in scan.boxes], dtype=np.float64)
+        else:
+            robots = np.zeros((0, 3))
         marks = beacons + goals
-        landmarks = np.zeros((len(marks), 3))
-        if marks:
-            d, br = _polar(np.stack([p for _, p in marks]))
-            landmarks[:, 0] = [i for i, _ in marks]
-            landmarks[:, 1] = d
-            landmarks[:, 2] = br
-        ball_pc = None
-        if ball is not None:
-            d, br = _polar(ball)
-            ball_pc = (float(d[0]), float(br[0]))
-        return Percepts(ball=ball_pc, robots=robots, landmarks=landmarks, line_points=lines,
-                        head_pan=float(view.pan))
+        landmarks = np.array([(i, *_polar(p)) for i, p in marks]) if marks else np.zeros((0, 3))
+        return Percepts(ball=None if ball is None else _polar(ball), robots=robots, landmarks=landmarks,
+                        line_points=lines, head_pan=float(view.pan))
 
 
-def _check_image(image: np.ndarray, shape: tuple[int, int]) -> None:
+@njit(cache=True)
+def _largest(image):  # pragma: no cover - compiled
+    """Largest class value in an image (0 when empty)."""
+    best = 0
+    for v in image.ravel():
+        best = max(best, v)
+    return best
+
+
+@njit(cache=True)
+def _outside_cleared(reduced, valid):  # pragma: no cover - compiled
+    """A copy of scan-grid samples with those outside the camera image set to 0 (UNKNOWN), and
+    the largest class value of the input (inside or outside)."""
+    out = np.empty(reduced.shape, dtype=np.uint8)
+    best = 0
+    for r in range(reduced.shape[0]):
+        for c in range(reduced.shape[1]):
+            v = reduced[r, c]
+            best = max(best, v)
+            out[r, c] = v if valid[r, c] else 0
+    return out, best
+
+
+_UINT8 = np.dtype(np.uint8)
+
+
+def _check_image(image: np.ndarray, shape: tuple[int, int], classes: bool = True) -> None:
+    """Raise ``ValueError`` unless ``image`` is a uint8 array of ``shape`` (and, with ``classes``,
+    holds only class values)."""
     if not isinstance(image, np.ndarray):
         # ValueError, not TypeError: every bad image is a ValueError to callers (the env contract).
         raise ValueError(f"segmented image must be a numpy array, got {type(image).__name__}")
-    if image.dtype != np.uint8:
+    if image.dtype != _UINT8:
         raise ValueError(f"segmented image must have dtype uint8, got {image.dtype}")
     if image.shape != tuple(shape):
         raise ValueError(f"segmented image must have shape {tuple(shape)}, got {image.shape}")
-    if image.size and int(image.max()) >= N_COLOURS:
-        raise ValueError(f"segmented image holds class {int(image.max())}; classes are 0..{N_COLOURS - 1}")
+    if classes:
+        _check_classes(_largest(image))
+
+
+def _check_classes(top: int) -> None:
+    """Raise ``ValueError`` when an image's largest value ``top`` is not a class."""
+    if top >= N_COLOURS:
+        raise ValueError(f"segmented image holds class {int(top)}; classes are 0..{N_COLOURS - 1}")
 
 
 def perceive(image: np.ndarray, head_pan: float, camera: Camera | None = None,

@@ -1,21 +1,27 @@
 """Ball, goal, beacon and field-line detection from colour regions.
 
 The detectors read CMVision regions (:mod:`cmdash_team.vision.cmvision`) of a *source*: either
-the full segmented image or the reduced scan-grid image. A :class:`Source` knows how its
-(row, column) coordinates map to camera pixels, so distances always come from the camera model.
-Results are robot-frame ground points (m); the caller turns them into distance and bearing from
-the body centre.
+the full segmented image or the reduced scan-grid image. A :class:`Source` carries the axes that
+map its (row, column) coordinates to camera pixels, so distances always come from the camera
+model. Results are robot-frame ground points (m); the caller turns them into distance and
+bearing from the body centre.
+
+Each frame runs this for every robot, so the sample-level work (border tests, the post-foot
+search, the field-line scan and its ground projection) is compiled with numba, and the
+per-object arithmetic works on plain floats with compiled one-sample camera helpers
+(:meth:`Source.ray`, :meth:`Source.ground`, built on the camera's ``ray_kernel`` and
+``ground_kernel``).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
-from cmdash_team.camera import CameraView
+from cmdash_team.camera import CameraView, ground_kernel, ray_kernel
 from cmdash_team.field import (
     BLUE,
     GREEN,
@@ -25,44 +31,153 @@ from cmdash_team.field import (
     SKYBLUE,
     WHITE,
     YELLOW,
-    Colour,
     FieldSpec,
     LandmarkKind,
 )
 from cmdash_team.vision.cmvision import Regions
+from cmdash_team.vision.grid import ScanGrid
+
+#: Sides for :meth:`Source.touches_border` (bit flags): the neighbour one row up, one row down,
+#: one column left, one column right, and all four.
+ABOVE, BELOW, LEFT, RIGHT = 1, 2, 4, 8
+AROUND = ABOVE | BELOW | LEFT | RIGHT
+_SIDE_STEPS = ((-1, 0), (1, 0), (0, -1), (0, 1))  # (drow, dcol) of the flags' bits, in order
+
+#: Axes of the full image: a grid of step 1 along the image axes, centred on pixel (0, 0).
+IMAGE_AXES = np.array([0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 1.0])
+IMAGE_AXES.flags.writeable = False
+
+
+def grid_axes(grid: ScanGrid) -> np.ndarray:
+    """The ``(9,)`` axes of a scan grid: ``cx, cy`` (pixel of the grid centre), the centre's row
+    and column, the step (pixels), the horizon direction ``(du, dv)`` and its downward normal
+    ``(du, dv)``; see :class:`Source`."""
+    gr, gc = grid.us.shape
+    cam = grid.camera
+    axes = np.array([cam.cx, cam.cy, (gr - 1) / 2.0, (gc - 1) / 2.0, float(grid.config.step), *grid.along.tolist(),
+                     *grid.down.tolist()])
+    axes.flags.writeable = False  # like IMAGE_AXES: one compiled signature for both
+    return axes
+
+
+@njit(cache=True)
+def _to_pixel(axes, row, col):  # pragma: no cover - compiled
+    """Pixel ``(u, v)`` of source coordinates ``(row, col)`` (``ScanGrid.to_pixels`` for one sample)."""
+    r = (row - axes[2]) * axes[4]
+    c = (col - axes[3]) * axes[4]
+    return axes[0] + c * axes[5] + r * axes[7], axes[1] + c * axes[6] + r * axes[8]
+
+
+@njit(cache=True)
+def _from_pixel(axes, u, v):  # pragma: no cover - compiled
+    """Source ``(row, col)`` of pixel ``(u, v)`` (``ScanGrid.from_pixels``; the axes are
+    orthonormal, so it is a projection)."""
+    du = u - axes[0]
+    dv = v - axes[1]
+    return (du * axes[7] + dv * axes[8]) / axes[4] + axes[2], (du * axes[5] + dv * axes[6]) / axes[4] + axes[3]
+
+
+@njit(cache=True)
+def _hypot(x, y):  # pragma: no cover - compiled
+    # libm's hypot, as numpy's; Python's math.hypot rounds differently in the last bit.
+    return math.hypot(x, y)
+
+
+@njit(cache=True)
+def _ray(axes, rot, fx, fy, cx, cy, row, col):  # pragma: no cover - compiled
+    """:meth:`Source.ray` compiled."""
+    u, v = _to_pixel(axes, row, col)
+    dx, dy, dz = ray_kernel(rot, fx, fy, cx, cy, u, v)
+    return dx, dy, dz, math.hypot(dx, dy)
+
+
+@njit(cache=True)
+def _ground(axes, rot, pos, fx, fy, cx, cy, row, col, z):  # pragma: no cover - compiled
+    """:meth:`Source.ground` compiled."""
+    u, v = _to_pixel(axes, row, col)
+    x, y, hit = ground_kernel(rot, pos, fx, fy, cx, cy, u, v, z)
+    return x, y, math.hypot(x - pos[0], y - pos[1]) if hit else -1.0
+
+
+@njit(cache=True)
+def _touches_border(valid, r0, r1, c0, c1, sides):  # pragma: no cover - compiled
+    h, w = valid.shape
+    for k in range(4):
+        if not (sides >> k) & 1:
+            continue
+        dr, dc = _SIDE_STEPS[k]
+        for r in range(r0 + dr, r1 + dr + 1):
+            for c in range(c0 + dc, c1 + dc + 1):
+                if r < 0 or r >= h or c < 0 or c >= w or not valid[r, c]:
+                    return True
+    return False
+
+
+@njit(cache=True)
+def _share(classes, r0, r1, c0, c1, table):  # pragma: no cover - compiled
+    """Share of the samples in rows ``r0..r1``, columns ``c0..c1`` whose class is in ``table``."""
+    n = 0
+    for r in range(r0, r1 + 1):
+        for c in range(c0, c1 + 1):
+            if table[classes[r, c]]:
+                n += 1
+    return n / ((r1 - r0 + 1) * (c1 - c0 + 1))
 
 
 @dataclass(frozen=True)
 class Source:
     """An image the detectors read, with its mapping to camera pixels.
 
+    Sample ``(row, col)`` lies at pixel ``u = cx + c * along_u + r * down_u``,
+    ``v = cy + c * along_v + r * down_v`` with ``r = (row - row0) * step`` and
+    ``c = (col - col0) * step`` (as ``ScanGrid.to_pixels``); the full image is the grid of step
+    1 along the image axes centred on pixel (0, 0) (:data:`IMAGE_AXES`), so ``u = col, v = row``.
+
     Attributes:
-        classes: ``(rows, cols)`` uint8 class map.
-        valid: ``(rows, cols)`` mask of samples inside the camera image.
-        to_pixels: Maps fractional ``(rows, cols)`` to continuous pixel coordinates ``(u, v)``.
+        classes: ``(rows, cols)`` uint8 class map (C-contiguous).
+        valid: ``(rows, cols)`` mask of samples inside the camera image (C-contiguous).
+        axes: ``(9,)`` float64 ``cx, cy, row0, col0, step, along_u, along_v, down_u, down_v``
+            (:func:`grid_axes`).
         scale: Camera pixels per sample (1 for the full image, the grid step for the grid).
     """
 
     classes: np.ndarray
     valid: np.ndarray
-    to_pixels: Callable[[np.ndarray | float, np.ndarray | float], tuple[np.ndarray, np.ndarray]]
+    axes: np.ndarray
     scale: float
 
-    def touches_border(self, rows: np.ndarray, cols: np.ndarray,
-                       directions: tuple[tuple[int, int], ...] = ((1, 0), (-1, 0), (0, 1), (0, -1))) -> bool:
-        """Whether any sample's neighbour in one of ``directions`` (``(drow, dcol)``) lies outside
-        the camera image: the region may continue there unseen."""
-        h, w = self.valid.shape
-        rows = np.asarray(rows, dtype=np.int64)
-        cols = np.asarray(cols, dtype=np.int64)
-        for dr, dc in directions:
-            r, c = rows + dr, cols + dc
-            outside = (r < 0) | (r >= h) | (c < 0) | (c >= w)
-            if outside.any():
-                return True
-            if not self.valid[r, c].all():
-                return True
-        return False
+    @classmethod
+    def of_image(cls, image: np.ndarray) -> Source:
+        """The full segmented image (every pixel valid)."""
+        image = np.ascontiguousarray(image)
+        return cls(image, np.ones(image.shape, dtype=np.bool_), IMAGE_AXES, 1.0)
+
+    @classmethod
+    def of_grid(cls, reduced: np.ndarray, grid: ScanGrid, axes: np.ndarray | None = None) -> Source:
+        """Scan-grid samples of ``grid`` (``axes``: its :func:`grid_axes`, if already known)."""
+        axes = grid_axes(grid) if axes is None else axes
+        return cls(np.ascontiguousarray(reduced), np.ascontiguousarray(grid.valid), axes, float(axes[4]))
+
+    def to_pixels(self, row: float, col: float) -> tuple[float, float]:
+        """Continuous pixel coordinates ``(u, v)`` of fractional source coordinates."""
+        return _to_pixel(self.axes, float(row), float(col))
+
+    def ray(self, view: CameraView, row: float, col: float) -> tuple[float, float, float, float]:
+        """The unit robot-frame ray ``(dx, dy, dz)`` through fractional source coordinates, and
+        ``hypot(dx, dy)``, the length of its ground projection."""
+        return _ray(self.axes, view.rotation, *view.intrinsics, float(row), float(col))
+
+    def ground(self, view: CameraView, row: float, col: float, z: float = 0.0) -> tuple[float, float, float]:
+        """Where the ray through fractional source coordinates meets the plane at height ``z``:
+        robot-frame ``(x, y)`` and the horizontal distance from the lens; the distance is -1
+        (and ``x, y`` NaN) when the ray misses the plane."""
+        return _ground(self.axes, view.rotation, view.position, *view.intrinsics, float(row), float(col), float(z))
+
+    def touches_border(self, r0: int, r1: int, c0: int, c1: int, sides: int = AROUND) -> bool:
+        """Whether a sample in rows ``r0..r1``, columns ``c0..c1`` has a neighbour on one of
+        ``sides`` (flags :data:`ABOVE`, :data:`BELOW`, :data:`LEFT`, :data:`RIGHT`) outside the
+        camera image: a region there may continue unseen."""
+        return _touches_border(self.valid, r0, r1, c0, c1, sides)
 
 
 #: Colours of things that may stand in front of a goal (robots, their shadows, the ball).
@@ -145,9 +260,42 @@ class LineConfig:
     stride: int = 1
 
 
-def _ground(view: CameraView, src: Source, rows, cols, z: float = 0.0):
-    u, v = src.to_pixels(rows, cols)
-    return view.pixel_to_ground(u, v, z)
+#: Class lookup tables for the compiled scans.
+_IS_OCCLUDER = np.zeros(256, dtype=np.bool_)
+_IS_OCCLUDER[OCCLUDERS] = True
+_IS_WHITE = np.zeros(256, dtype=np.bool_)
+_IS_WHITE[WHITE] = True
+for _table in (_IS_OCCLUDER, _IS_WHITE):
+    _table.flags.writeable = False
+
+_TABLES: dict[int, tuple] = {}
+
+
+def _landmarks(fs: FieldSpec) -> tuple[dict, dict]:
+    """A field map's beacons by ``(top, bottom)`` colour and, per goal colour, its
+    ``(goal, left post, right post)``, where the left post is the one on the image's left seen
+    from the field: its y has the sign of the goal's x. Cached per map (the map stays referenced,
+    so its id is not reused)."""
+    entry = _TABLES.get(id(fs))
+    if entry is None or entry[0] is not fs:
+        beacons = {(int(lm.top_colour), int(lm.bottom_colour)): lm for lm in fs.landmarks
+                   if lm.kind == LandmarkKind.BEACON}
+        goals = {}
+        for colour in (YELLOW, SKYBLUE):
+            goal = next(lm for lm in fs.landmarks if lm.kind == LandmarkKind.GOAL and lm.top_colour == colour)
+            posts = [lm for lm in fs.landmarks if lm.kind == LandmarkKind.POST and lm.top_colour == colour]
+            left_sign = math.copysign(1.0, goal.x)
+            left_post = next(lm for lm in posts if math.copysign(1.0, lm.y) == left_sign)
+            right_post = next(lm for lm in posts if lm is not left_post)
+            goals[colour] = (goal, left_post, right_post)
+        entry = (fs, beacons, goals)
+        _TABLES[id(fs)] = entry
+    return entry[1], entry[2]
+
+
+def _box(regions: Regions, k: int) -> tuple[int, int, int, int]:
+    """``(xmin, xmax, ymin, ymax)`` of region ``k`` as plain ints."""
+    return int(regions.xmin[k]), int(regions.xmax[k]), int(regions.ymin[k]), int(regions.ymax[k])
 
 
 def detect_ball(src: Source, regions: Regions, view: CameraView, fs: FieldSpec,
@@ -156,63 +304,70 @@ def detect_ball(src: Source, regions: Regions, view: CameraView, fs: FieldSpec,
 
     The largest orange region is the ball. Its centre ray meets the plane at ball-radius height
     (the ground projection); when that ray is nearly horizontal, the region's radius gives the
-    distance instead: ``D = r / sin(alpha)`` with ``alpha`` the angular radius.
+    distance instead: ``D = r / sin(alpha)`` with ``alpha`` the angular radius. The projection
+    is also used when the region's left, top or bottom edge touches the image border (the ball
+    is cut, so its size is not its radius).
     """
-    idx = regions.of(ORANGE, cfg.min_area)
-    if len(idx) == 0:
+    k, end = regions.span(ORANGE, cfg.min_area)
+    if k == end:
         return None
-    k = int(idx[0])
-    u, v = src.to_pixels(regions.cy[k], regions.cx[k])
-    ray = view.pixel_to_ray(u, v)
-    if ray[2] >= 0.0:
+    x0, x1, y0, y1 = _box(regions, k)
+    row, col = float(regions.cy[k]), float(regions.cx[k])
+    dx, dy, dz, _ = src.ray(view, row, col)
+    if dz >= 0.0:
         return None  # a ball on the ground is always below the lens
-    depression = -math.asin(float(np.clip(ray[2], -1.0, 1.0)))
-    rows = np.arange(regions.ymin[k], regions.ymax[k] + 1)
-    cols = np.arange(regions.xmin[k], regions.xmax[k] + 1)
-    cut = src.touches_border(np.concatenate([rows, np.full(len(cols), regions.ymin[k]),
-                                             np.full(len(cols), regions.ymax[k])]),
-                             np.concatenate([np.full(len(rows), regions.xmin[k]), cols, cols]))
-    if depression >= cfg.min_depression or cut:
-        pts, ok = view.pixel_to_ground(u, v, fs.ball_radius)
-        if not bool(ok):
+    depression = -math.asin(min(max(dz, -1.0), 1.0))
+    if (depression >= cfg.min_depression or src.touches_border(y0, y1, x0, x0)
+            or src.touches_border(y0, y0, x0, x1) or src.touches_border(y1, y1, x0, x1)):
+        x, y, dist = src.ground(view, row, col, fs.ball_radius)
+        if dist < 0.0:
             return None
-        p = pts
     else:
-        extent = max(regions.xmax[k] - regions.xmin[k] + 1, regions.ymax[k] - regions.ymin[k] + 1)
+        extent = max(x1 - x0 + 1, y1 - y0 + 1)
         radius_px = 0.5 * extent * src.scale
-        alpha = math.atan(radius_px / view.config.fx)
+        alpha = math.atan(radius_px / view.intrinsics[0])
         d = fs.ball_radius / max(math.sin(alpha), 1e-9)
-        p = view.position[:2] + ray[:2] * d
-    if float(np.hypot(*(p - view.position[:2]))) > cfg.max_distance:
+        px, py = float(view.position[0]), float(view.position[1])
+        x, y = px + dx * d, py + dy * d
+        dist = _hypot(x - px, y - py)
+    if dist > cfg.max_distance:
         return None
-    return np.asarray(p, dtype=np.float64)
+    return np.array([x, y])
 
 
 def _beacon_pairs(regions: Regions, cfg: BeaconConfig) -> list[tuple[int, int]]:
     """(upper, lower) region pairs that form a pink-and-goal-colour beacon."""
-    pinks = regions.of(PINK, cfg.min_area)
-    others = np.concatenate([regions.of(YELLOW, 1.0), regions.of(SKYBLUE, 1.0)])
+    p0, p1 = regions.span(PINK, cfg.min_area)
+    if p0 == p1:
+        return []
+    y0, y1 = regions.span(YELLOW, 1.0)
+    s0, s1 = regions.span(SKYBLUE, 1.0)
+    others = [*range(y0, y1), *range(s0, s1)]
+    if not others:
+        return []
+    xmin, xmax, ymin, ymax, cy = (a.tolist() for a in (regions.xmin, regions.xmax, regions.ymin, regions.ymax,
+                                                       regions.cy))
     pairs = []
     used = set()
-    for p in pinks:
+    for p in range(p0, p1):
         for o in others:
-            if int(o) in used:
+            if o in used:
                 continue
-            lo = max(regions.xmin[p], regions.xmin[o])
-            hi = min(regions.xmax[p], regions.xmax[o])
-            narrow = min(regions.xmax[p] - regions.xmin[p], regions.xmax[o] - regions.xmin[o]) + 1
+            lo = max(xmin[p], xmin[o])
+            hi = min(xmax[p], xmax[o])
+            narrow = min(xmax[p] - xmin[p], xmax[o] - xmin[o]) + 1
             if hi - lo + 1 < cfg.min_overlap * narrow:
                 continue
             # The band boundary is an ellipse arc in the image, so the bands' rows may overlap.
-            tall = min(regions.ymax[p] - regions.ymin[p], regions.ymax[o] - regions.ymin[o]) + 1
+            tall = min(ymax[p] - ymin[p], ymax[o] - ymin[o]) + 1
             slack = -max(1.0, cfg.max_overlap * tall)
-            if regions.cy[o] > regions.cy[p] and slack <= regions.ymin[o] - regions.ymax[p] - 1 <= cfg.max_gap:
-                pairs.append((int(p), int(o)))
-            elif regions.cy[p] > regions.cy[o] and slack <= regions.ymin[p] - regions.ymax[o] - 1 <= cfg.max_gap:
-                pairs.append((int(o), int(p)))
+            if cy[o] > cy[p] and slack <= ymin[o] - ymax[p] - 1 <= cfg.max_gap:
+                pairs.append((p, o))
+            elif cy[p] > cy[o] and slack <= ymin[p] - ymax[o] - 1 <= cfg.max_gap:
+                pairs.append((o, p))
             else:
                 continue
-            used.add(int(o))
+            used.add(o)
             break
     return pairs
 
@@ -227,40 +382,39 @@ def detect_beacons(src: Source, regions: Regions, view: CameraView, fs: FieldSpe
     ``e_a, e_b`` of two edges at heights ``z_a, z_b``, the horizontal distance is
     ``(z_a - z_b) / (tan e_a - tan e_b)``. Edges on the image border are not used.
     """
-    table = {(lm.top_colour, lm.bottom_colour): lm for lm in fs.landmarks if lm.kind == LandmarkKind.BEACON}
     found: list[tuple[int, np.ndarray]] = []
     used: set[int] = set()
+    pairs = _beacon_pairs(regions, cfg)
+    if not pairs:
+        return found, used
+    table, _ = _landmarks(fs)
     z0 = fs.beacon_white_height
     zb = z0 + fs.beacon_band_height
     z2 = zb + fs.beacon_band_height
-    for top, bot in _beacon_pairs(regions, cfg):
-        lm = table.get((Colour(int(regions.colour[top])), Colour(int(regions.colour[bot]))))
+    px, py = float(view.position[0]), float(view.position[1])
+    for top, bot in pairs:
+        lm = table.get((int(regions.colour[top]), int(regions.colour[bot])))
         if lm is None:
             continue
         used.update((top, bot))
-        col = 0.5 * (regions.cx[top] + regions.cx[bot])
-        top_row = regions.ymin[top] - 0.5
-        mid_row = 0.5 * (regions.ymax[top] + 0.5 + regions.ymin[bot] - 0.5)
-        bot_row = regions.ymax[bot] + 0.5
+        tx0, tx1, ty0, ty1 = _box(regions, top)
+        bx0, bx1, by0, by1 = _box(regions, bot)
+        col = 0.5 * (float(regions.cx[top]) + float(regions.cx[bot]))
+        mid_row = 0.5 * (ty1 + 0.5 + by0 - 0.5)
         edges = []
-        top_cut = src.touches_border(np.full(regions.xmax[top] - regions.xmin[top] + 1, regions.ymin[top]),
-                                     np.arange(regions.xmin[top], regions.xmax[top] + 1), ((-1, 0),))
-        bot_cut = src.touches_border(np.full(regions.xmax[bot] - regions.xmin[bot] + 1, regions.ymax[bot]),
-                                     np.arange(regions.xmin[bot], regions.xmax[bot] + 1), ((1, 0),))
-        if not top_cut:
-            edges.append((top_row, z2))
+        if not src.touches_border(ty0, ty0, tx0, tx1, ABOVE):
+            edges.append((ty0 - 0.5, z2))
         edges.append((mid_row, zb))
-        if not bot_cut:
-            edges.append((bot_row, z0))
-        d = _beacon_base_distance(src, view, regions, bot, col, cfg)
+        if not src.touches_border(by1, by1, bx0, bx1, BELOW):
+            edges.append((by1 + 0.5, z0))
+        d = _beacon_base_distance(src, view, by1, col, cfg)
         if d is None:
             if len(edges) < 2:
                 continue
             (ra, za), (rb, zb_) = edges[0], edges[-1]
-            u, v = src.to_pixels(np.array([ra, rb]), np.array([col, col]))
-            rays = view.pixel_to_ray(u, v)
-            tan_e = rays[:, 2] / np.hypot(rays[:, 0], rays[:, 1])
-            dt = tan_e[0] - tan_e[1]
+            _, _, az, ah = src.ray(view, ra, col)
+            _, _, bz, bh = src.ray(view, rb, col)
+            dt = az / ah - bz / bh  # difference of the tangents of elevation
             if dt <= 1e-6:
                 continue
             # Heights are relative to the lens; only their difference matters.
@@ -268,63 +422,92 @@ def detect_beacons(src: Source, regions: Regions, view: CameraView, fs: FieldSpe
         d += lm.radius  # both measure the near surface; the centre is behind it
         if not (0.0 < d <= cfg.max_distance):
             continue
-        uc, vc = src.to_pixels(mid_row, col)
-        dirn = view.pixel_to_ray(uc, vc)[:2]
-        dirn = dirn / max(float(np.hypot(*dirn)), 1e-12)
-        found.append((lm.id, view.position[:2] + dirn * d))
+        dx, dy, _, n = src.ray(view, mid_row, col)
+        n = max(n, 1e-12)
+        found.append((lm.id, np.array([px + dx / n * d, py + dy / n * d])))
     return found, used
 
 
-def _beacon_base_distance(src: Source, view: CameraView, regions: Regions, lower: int, col: float,
-                          cfg: BeaconConfig) -> float | None:
+@njit(cache=True)
+def _white_run_end(classes, valid, r, c):  # pragma: no cover - compiled
+    """Row of the green sample that ends the white run starting at ``(r, c)``, or -1 when
+    there is no white there or the run does not end on green inside the image."""
+    h = classes.shape[0]
+    start = r
+    while r < h and valid[r, c] and classes[r, c] == WHITE:
+        r += 1
+    if r == start or r >= h or not valid[r, c] or classes[r, c] != GREEN:
+        return -1
+    return r
+
+
+def _beacon_base_distance(src: Source, view: CameraView, row: int, col: float, cfg: BeaconConfig) -> float | None:
     """Horizontal distance from the lens to a beacon's foot, or ``None``.
 
-    Below the lower band stands the white base; where it meets the green carpet is a ground
-    point, and its projection is more precise than the band heights when the bands are only a
-    few samples tall (far beacons, the reduced image). Used when the white run ends on green
-    well below the horizon.
+    Below the lower band (its last row ``row``) stands the white base; where it meets the green
+    carpet is a ground point, and its projection is more precise than the band heights when the
+    bands are only a few samples tall (far beacons, the reduced image). Used when the white run
+    ends on green well below the horizon.
     """
-    img = src.classes
     c = round(col)
-    if not (0 <= c < img.shape[1]):
+    if not (0 <= c < src.classes.shape[1]):
         return None
-    r = int(regions.ymax[lower]) + 1
-    h = img.shape[0]
-    start = r
-    while r < h and src.valid[r, c] and img[r, c] == WHITE:
-        r += 1
-    if r == start or r >= h or not src.valid[r, c] or img[r, c] != GREEN:
+    r = _white_run_end(src.classes, src.valid, row + 1, c)
+    if r < 0:
         return None  # no base seen, or it runs out of the image or behind something
-    u, v = src.to_pixels(r - 0.5, col)
-    ray = view.pixel_to_ray(u, v)
-    if -float(ray[2]) < math.sin(cfg.min_base_depression):
+    if -src.ray(view, r - 0.5, col)[2] < math.sin(cfg.min_base_depression):
         return None
-    pts, ok = view.pixel_to_ground(u, v)
-    if not bool(ok):
-        return None
-    return float(np.hypot(*(pts - view.position[:2])))
+    dist = src.ground(view, r - 0.5, col)[2]
+    return None if dist < 0.0 else dist
 
 
-def _post_foot(src: Source, colour: int, c0: int, c1: int, r0: int, r1: int,
-               from_left: bool) -> tuple[float, float] | None:
-    """Lowest goal-coloured sample in columns ``c0..c1`` (rows ``r0..r1``): a post's foot.
+@njit(cache=True)
+def _post_foot(classes, valid, colour, edge, step, reach, x0, x1, y0, y1, occluders,
+               max_occluded):  # pragma: no cover - compiled
+    """The foot ``(row, col)`` of the post at column ``edge`` of a goal region (``step`` -1 for
+    its left side, +1 for its right side), or ``(-1, -1)`` when there is none.
 
-    The goal's sides and back reach out past the posts higher up in the image when the goal is
-    seen at an angle, so the foot is the lowest sample near the region's side, not the side's
-    own lowest sample. Ties go to the column nearest the side.
-
-    Returns:
-        ``(row, col)`` or ``None``.
+    The side must lie inside the image, and the outer neighbours of the side must not be mostly
+    robot or ball colours (then it is an occluder's edge). The goal's sides and back reach out
+    past the posts higher up in the image when the goal is seen at an angle, so the foot is the
+    lowest goal-coloured sample within ``reach`` columns of the side, not the side's own lowest
+    sample; ties go to the column nearest the side.
     """
-    patch = src.classes[r0:r1 + 1, c0:c1 + 1] == colour
-    if not patch.any():
-        return None
-    has = patch.any(axis=0)
-    low = np.where(has, patch.shape[0] - 1 - np.argmax(patch[::-1], axis=0), -1)
-    best = int(low.max())
-    cols = np.flatnonzero(low == best)
-    col = cols[0] if from_left else cols[-1]
-    return float(r0 + best), float(c0 + col)
+    if _touches_border(valid, y0, y1, edge, edge, LEFT if step < 0 else RIGHT):
+        return -1, -1
+    if step < 0:
+        lo, hi = edge, min(edge + reach, x1)
+    else:
+        lo, hi = max(edge - reach, x0), edge
+    best = -1
+    col = -1
+    for c in range(lo, hi + 1):
+        r = y1
+        while r >= y0 and classes[r, c] != colour:
+            r -= 1
+        if r >= y0 and (r > best or (r == best and step > 0)):
+            best = r
+            col = c
+    if best < 0:
+        return -1, -1
+    if _share(classes, y0, y1, edge + step, edge + step, occluders) > max_occluded:
+        return -1, -1
+    return best, col
+
+
+@njit(cache=True)
+def _goal_feet(classes, valid, colour, x0, x1, y0, y1, reach, occluders, max_occluded):  # pragma: no cover - compiled
+    """The sample tests of a goal region with bounding box ``x0..x1, y0..y1``.
+
+    Returns ``(seen, left_row, left_col, right_row, right_col)``: ``seen`` is False when the
+    region's bottom touches the image border (its foot is out of view) or mostly stands on white
+    (a beacon's band over its base); the posts' feet are ``-1`` where :func:`_post_foot` finds none.
+    """
+    if _touches_border(valid, y1, y1, x0, x1, BELOW) or _share(classes, y1 + 1, y1 + 1, x0, x1, _IS_WHITE) > 0.5:
+        return False, -1, -1, -1, -1
+    lr, lc = _post_foot(classes, valid, colour, x0, -1, reach, x0, x1, y0, y1, occluders, max_occluded)
+    rr, rc = _post_foot(classes, valid, colour, x1, 1, reach, x0, x1, y0, y1, occluders, max_occluded)
+    return True, lr, lc, rr, rc
 
 
 def detect_goals(src: Source, regions: Regions, view: CameraView, fs: FieldSpec, cfg: GoalConfig,
@@ -340,83 +523,106 @@ def detect_goals(src: Source, regions: Regions, view: CameraView, fs: FieldSpec,
     """
     out: list[tuple[int, np.ndarray]] = []
     for colour in (YELLOW, SKYBLUE):
-        cand = [int(k) for k in regions.of(colour, cfg.min_area)
-                if int(k) not in exclude and regions.xmax[k] - regions.xmin[k] + 1 >= cfg.min_width]
-        if not cand:
+        k, hi = regions.span(colour, cfg.min_area)
+        while k < hi and (k in exclude or regions.xmax[k] - regions.xmin[k] + 1 < cfg.min_width):
+            k += 1
+        if k == hi:
             continue
-        k = cand[0]
-        goal = next(lm for lm in fs.landmarks if lm.kind == LandmarkKind.GOAL and lm.top_colour == colour)
-        posts = [lm for lm in fs.landmarks if lm.kind == LandmarkKind.POST and lm.top_colour == colour]
-        left_sign = math.copysign(1.0, goal.x)  # sign of y of the post on the image's left
-        left_post = next(lm for lm in posts if math.copysign(1.0, lm.y) == left_sign)
-        right_post = next(lm for lm in posts if lm is not left_post)
-        x0, x1, y0, y1 = regions.xmin[k], regions.xmax[k], regions.ymin[k], regions.ymax[k]
-        rows = np.arange(y0, y1 + 1)
-        bottom_cut = src.touches_border(np.full(x1 - x0 + 1, y1), np.arange(x0, x1 + 1), ((1, 0),))
-        if bottom_cut:
-            continue  # the goal's foot is out of view: no distance
-        below = src.classes[y1 + 1, x0:x1 + 1]
-        if np.mean(below == WHITE) > 0.5:
-            continue  # a beacon's band over its white base (its pink band out of view)
-        feet = {}
+        goal, left_post, right_post = _landmarks(fs)[1][colour]
+        x0, x1, y0, y1 = _box(regions, k)
         reach = max(1, round(cfg.post_search * (x1 - x0 + 1)))
-        for lm, edge, side in ((left_post, x0, (0, -1)), (right_post, x1, (0, 1))):
-            if src.touches_border(rows, np.full(len(rows), edge), (side,)):
+        seen, lr, lc, rr, rc = _goal_feet(src.classes, src.valid, colour, x0, x1, y0, y1, reach, _IS_OCCLUDER,
+                                          float(cfg.max_occluded))
+        if not seen:
+            continue  # no distance: the foot is out of view, or it is a beacon band on its base
+        feet = {}
+        for lm, row, col in ((left_post, lr, lc), (right_post, rr, rc)):
+            if row < 0:
                 continue
-            lo, hi = (edge, min(edge + reach, x1)) if side[1] < 0 else (max(edge - reach, x0), edge)
-            foot = _post_foot(src, int(colour), lo, hi, y0, y1, from_left=side[1] < 0)
-            if foot is None:
-                continue
-            # A side next to a robot or the ball is an occluder's edge, not a post.
-            beyond = src.classes[y0:y1 + 1, edge + side[1]]
-            if np.isin(beyond, OCCLUDERS).mean() > cfg.max_occluded:
-                continue
-            pts, ok = _ground(view, src, foot[0] + 0.5, foot[1])
-            if bool(ok) and float(np.hypot(*(pts - view.position[:2]))) <= cfg.max_distance:
-                feet[lm.id] = pts
-        out.extend(feet.items())
+            x, y, dist = src.ground(view, row + 0.5, col)
+            if 0.0 <= dist <= cfg.max_distance:
+                feet[lm.id] = (x, y)
+        out.extend((i, np.array(p)) for i, p in feet.items())
         if len(feet) == 2:  # the centre is only known when both posts are
-            centre = 0.5 * (feet[left_post.id] + feet[right_post.id])
-            if float(np.hypot(*(centre - view.position[:2]))) <= cfg.max_distance:
-                out.append((goal.id, centre))
+            (lx, ly), (rx, ry) = feet[left_post.id], feet[right_post.id]
+            cx, cy = 0.5 * (lx + rx), 0.5 * (ly + ry)
+            if _hypot(cx - float(view.position[0]), cy - float(view.position[1])) <= cfg.max_distance:
+                out.append((goal.id, np.array([cx, cy])))
     return out
 
 
-def detect_line_points(src: Source, view: CameraView, cfg: LineConfig,
-                       keep: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None) -> np.ndarray:
+@njit(cache=True)
+def _line_points(classes, valid, axes, stride, scan_axes, horizon, boxes, rot, pos, fx, fy, cx, cy,
+                 max_distance, max_points):  # pragma: no cover - compiled
+    """The scan of :func:`detect_line_points`: edge test, keep test, ground projection, range
+    limit and even subsampling (as ``np.linspace(0, n - 1, max_points).round()`` picks)."""
+    h, w = classes.shape
+    out = np.empty((h * w, 2))
+    n = 0
+    for r in range(h):
+        # The scan-grid row is affine along a source row, so its largest value is at one end; a
+        # row wholly above the horizon (with a margin for rounding) has no line points.
+        first = _from_pixel(scan_axes, 0.0, float(r))[0]
+        last = _from_pixel(scan_axes, w - 1.0, float(r))[0]
+        if max(first, last) < horizon - 1e-6:
+            continue
+        for c in range(w):
+            if classes[r, c] != WHITE or not valid[r, c]:
+                continue
+            if stride > 1 and r % stride != 0 and c % stride != 0:
+                continue
+            if not ((r > 0 and classes[r - 1, c] == GREEN) or (r + 1 < h and classes[r + 1, c] == GREEN)
+                    or (c > 0 and classes[r, c - 1] == GREEN) or (c + 1 < w and classes[r, c + 1] == GREEN)):
+                continue
+            gr, gc = _from_pixel(scan_axes, float(c), float(r))
+            if not gr >= horizon:
+                continue
+            inside = False
+            for b in range(boxes.shape[0]):
+                if gc >= boxes[b, 0] - 0.5 and gc <= boxes[b, 1] + 0.5 and gr <= boxes[b, 2]:
+                    inside = True
+                    break
+            if inside:
+                continue
+            u, v = _to_pixel(axes, float(r), float(c))
+            x, y, hit = ground_kernel(rot, pos, fx, fy, cx, cy, u, v, 0.0)
+            if hit and math.hypot(x - pos[0], y - pos[1]) <= max_distance:
+                out[n, 0] = x
+                out[n, 1] = y
+                n += 1
+    if n <= max_points:
+        return out[:n].copy()
+    m = max(max_points, 0)
+    picked = np.empty((m, 2))
+    step = (n - 1) / (m - 1) if m > 1 else 0.0
+    for i in range(m):
+        k = n - 1 if (i == m - 1 and m > 1) else int(np.rint(i * step + 0.0))
+        picked[i, 0] = out[k, 0]
+        picked[i, 1] = out[k, 1]
+    return picked
+
+
+_NO_BOXES = np.zeros((0, 3))
+
+
+def detect_line_points(src: Source, view: CameraView, cfg: LineConfig, horizon: float = -math.inf,
+                       boxes: np.ndarray | None = None, scan_axes: np.ndarray | None = None) -> np.ndarray:
     """Robot-frame ground points on white field lines: white samples next to green ones.
 
     Args:
         src: The source image. view: Camera pose. cfg: Limits.
-        keep: Optional filter ``(rows, cols) -> mask`` of source samples that may be line points
-            (the detector passes "below the field horizon and outside robot boxes").
+        horizon: Samples above this scan-grid row are not line points (the detector passes the
+            field horizon).
+        boxes: ``(B, 3)`` robot boxes ``col0, col1, row1`` in scan-grid coordinates; samples
+            with ``col0 - 0.5 <= col <= col1 + 0.5`` and ``row <= row1`` are not line points.
+        scan_axes: The :func:`grid_axes` of the scan grid ``horizon`` and ``boxes`` refer to
+            when the source is the full image; ``None`` when they are in the source's own
+            coordinates (the source is the scan grid).
 
     Returns:
         ``(P, 2)`` points.
     """
-    img = src.classes
-    green = img == GREEN
-    white = img == WHITE
-    edge = np.zeros_like(white)
-    edge[1:, :] |= white[1:, :] & green[:-1, :]
-    edge[:-1, :] |= white[:-1, :] & green[1:, :]
-    edge[:, 1:] |= white[:, 1:] & green[:, :-1]
-    edge[:, :-1] |= white[:, :-1] & green[:, 1:]
-    edge &= src.valid
-    if cfg.stride > 1:
-        sub = np.zeros_like(edge)
-        sub[::cfg.stride, :] = True
-        sub[:, ::cfg.stride] = True
-        edge &= sub
-    rows, cols = np.nonzero(edge)
-    if keep is not None and len(rows):
-        sel = keep(rows.astype(np.float64), cols.astype(np.float64))
-        rows, cols = rows[sel], cols[sel]
-    if len(rows) == 0:
-        return np.zeros((0, 2))
-    pts, ok = _ground(view, src, rows.astype(np.float64), cols.astype(np.float64))
-    near = ok & (np.hypot(pts[:, 0] - view.position[0], pts[:, 1] - view.position[1]) <= cfg.max_distance)
-    pts = pts[near]
-    if len(pts) > cfg.max_points:
-        pts = pts[np.linspace(0, len(pts) - 1, cfg.max_points).round().astype(np.int64)]
-    return np.ascontiguousarray(pts)
+    boxes = _NO_BOXES if boxes is None else np.ascontiguousarray(boxes, dtype=np.float64).reshape(-1, 3)
+    return _line_points(src.classes, src.valid, src.axes, int(cfg.stride),
+                        IMAGE_AXES if scan_axes is None else scan_axes, float(horizon), boxes,
+                        view.rotation, view.position, *view.intrinsics, float(cfg.max_distance), int(cfg.max_points))

@@ -11,7 +11,7 @@ def _flood_regions(img, colour):
     """Areas of 4-connected components of one colour, by breadth-first search (the slow truth)."""
     seen = np.zeros(img.shape, bool)
     areas = []
-    for r0, c0 in zip(*np.nonzero(img == colour)):
+    for r0, c0 in zip(*np.nonzero(img == colour), strict=True):
         if seen[r0, c0]:
             continue
         stack, n = [(r0, c0)], 0
@@ -65,3 +65,41 @@ def test_bad_image_raises():
         find_regions(np.zeros((4, 4), dtype=np.int32))
     with pytest.raises(ValueError):
         encode_runs(np.zeros((4, 4, 3), dtype=np.uint8))
+
+
+def _brute_runs(img, colours):
+    runs = []
+    for r, row in enumerate(img.tolist()):
+        c = 0
+        while c < len(row):
+            s = c
+            while c < len(row) and row[c] == row[s]:
+                c += 1
+            if row[s] in colours:
+                runs.append([r, s, c, row[s]])
+    return runs
+
+
+@pytest.mark.parametrize("colours", [(6,), (6, 200), (70,), (3, 4, 5, 6, 7)])
+def test_runs_of_any_class_values(colours):
+    # Rows are skipped by a 64-bit mask of the wanted colours: values of 64 and more must neither
+    # hide a wanted colour nor be taken for one.
+    rng = np.random.default_rng(3)
+    img = rng.choice(np.array([1, 6, 70, 134, 200], dtype=np.uint8), size=(30, 20), p=[0.8, 0.05, 0.05, 0.05, 0.05])
+    img[5] = 1
+    img[7] = 70
+    assert encode_runs(img, colours).tolist() == _brute_runs(img, set(colours))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_span_and_of_select_by_colour_and_area(seed):
+    rng = np.random.default_rng(seed)
+    img = rng.choice(np.array([Colour.GREEN, Colour.ORANGE, Colour.PINK, Colour.YELLOW], dtype=np.uint8),
+                     size=(40, 50), p=[0.4, 0.3, 0.2, 0.1])
+    reg = find_regions(img)
+    for colour in (Colour.ORANGE, Colour.PINK, Colour.YELLOW, Colour.SKYBLUE, 300):
+        for min_area in (1.0, 2.0, 5.5):
+            truth = np.flatnonzero((reg.colour == int(colour)) & (reg.area >= min_area))
+            lo, hi = reg.span(colour, min_area)
+            assert reg.of(colour, min_area).tolist() == truth.tolist() == list(range(lo, hi))
+    assert reg.bounds[-1] == len(reg)

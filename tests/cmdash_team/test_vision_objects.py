@@ -5,9 +5,12 @@ import math
 import numpy as np
 import pytest
 
-from cmdash_team.field import FIELD, LandmarkKind
+from cmdash_team.camera import Camera
+from cmdash_team.field import FIELD, GREEN, WHITE, LandmarkKind
 from cmdash_team.geometry import point_to_polar, to_field_frame, to_robot_frame
 from cmdash_team.vision.detector import VisionConfig, VisionDetector, perceive
+from cmdash_team.vision.grid import ScanGrid
+from cmdash_team.vision.objects import ABOVE, BELOW, LEFT, RIGHT, LineConfig, Source, detect_line_points, grid_axes
 from envs.soccer.imaging import Imager
 
 IMAGER = Imager(1)
@@ -132,3 +135,77 @@ def test_known_pitch_wobble_keeps_ball_distance():
         # Not telling the detector about the wobble biases the ground projection.
         blind = perceive(img, 0.0)
         assert abs(blind.ball[0] - 1.12) > 2 * abs(told.ball[0] - 1.12)
+
+
+def _tilted_grid():
+    view = Camera().view(0.2, -0.3, roll=0.07, pitch=0.02)
+    return view, ScanGrid.for_view(view)
+
+
+def test_source_pixels_match_the_scan_grid_and_the_image():
+    _, grid = _tilted_grid()
+    src = Source.of_grid(grid.sample(np.ones((160, 208), np.uint8)), grid)
+    for row, col in ((0.0, 0.0), (10.5, 3.25), (-0.5, 60.0), (50.0, 30.5)):
+        u, v = grid.to_pixels(np.array(row), np.array(col))
+        assert src.to_pixels(row, col) == (float(u), float(v))  # the same bits, not just close
+    assert Source.of_image(np.zeros((160, 208), np.uint8)).to_pixels(12.5, -0.5) == (-0.5, 12.5)
+
+
+def test_source_ray_and_ground_match_the_camera():
+    view, grid = _tilted_grid()
+    src = Source.of_grid(grid.sample(np.ones((160, 208), np.uint8)), grid)
+    u, v = src.to_pixels(40.0, 20.0)
+    dx, dy, dz, horizontal = src.ray(view, 40.0, 20.0)
+    assert (dx, dy, dz) == tuple(view.pixel_to_ray(u, v).tolist()) and horizontal == np.hypot(dx, dy)
+    pts, ok = view.pixel_to_ground(u, v, 0.04)
+    x, y, dist = src.ground(view, 40.0, 20.0, 0.04)
+    assert bool(ok) and (x, y) == tuple(pts.tolist()) and dist == np.hypot(x - view.position[0], y - view.position[1])
+    assert src.ground(view, 0.0, 30.0)[2] == -1.0  # above the horizon: the ray misses the ground
+
+
+def test_touches_border_by_side():
+    valid = np.ones((5, 6), bool)
+    valid[0, 4] = False  # a sample outside the camera image
+    src = Source(np.zeros((5, 6), np.uint8), valid, grid_axes(_tilted_grid()[1]), 4.0)
+    assert src.touches_border(1, 1, 4, 4, ABOVE) and not src.touches_border(1, 1, 4, 4, BELOW | LEFT | RIGHT)
+    assert src.touches_border(2, 3, 0, 0, LEFT) and not src.touches_border(2, 3, 0, 0, RIGHT)
+    assert src.touches_border(4, 4, 1, 2, BELOW) and not src.touches_border(1, 3, 1, 3)
+
+
+def _line_image():
+    img = np.full((51, 61), GREEN, np.uint8)
+    img[30:33, 5:55] = WHITE  # a painted line across the view, and one along it
+    img[10:48, 28:30] = WHITE
+    return img
+
+
+def _edges(img):
+    """(row, col) of white samples next to green ones, row by row."""
+    h, w = img.shape
+    return [(r, c) for r in range(h) for c in range(w) if img[r, c] == WHITE and any(
+        0 <= r + dr < h and 0 <= c + dc < w and img[r + dr, c + dc] == GREEN
+        for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)))]
+
+
+def test_line_points_filtered_by_horizon_boxes_and_range_then_subsampled_evenly():
+    view, grid = _tilted_grid()
+    img = _line_image()
+    img[~grid.valid] = 0  # outside the camera image, as VisionDetector.detect_grid clears it
+    src = Source.of_grid(img, grid)
+    cfg = LineConfig(max_points=10_000, max_distance=3.0)
+
+    def expected(keep):
+        out = []
+        for r, c in _edges(img):
+            x, y, dist = src.ground(view, r, c)
+            if keep(r, c) and 0.0 <= dist <= cfg.max_distance:
+                out.append([x, y])
+        return out
+
+    every = detect_line_points(src, view, cfg)
+    assert every.tolist() == expected(lambda r, c: True) and len(every) > 60
+    kept = detect_line_points(src, view, cfg, horizon=20.0, boxes=np.array([[25.0, 40.0, 35.0]]))
+    assert kept.tolist() == expected(lambda r, c: r >= 20.0 and not (24.5 <= c <= 40.5 and r <= 35.0))
+    assert 0 < len(kept) < len(every)
+    few = detect_line_points(src, view, LineConfig(max_points=25, max_distance=3.0))
+    assert few.tolist() == every[np.linspace(0, len(every) - 1, 25).round().astype(int)].tolist()
