@@ -186,11 +186,8 @@ def bench_ours_stack_geometric(steps: int, warmup: int, seed: int) -> dict:
     return _ours_stack(steps, warmup, seed, None)
 
 
-def bench_ours_detections(steps: int, warmup: int, seed: int) -> dict:
-    from envs import soccer_v0
-
-    env = soccer_v0.parallel_env(obs_mode="detections")
-    u = env.unwrapped
+def _random_parallel_loop(env, steps: int, warmup: int, seed: int) -> dict:
+    """Time a PettingZoo parallel env stepped with a seeded pool of random joint actions."""
     env.reset(seed=seed)
     for i, a in enumerate(env.possible_agents):
         env.action_space(a).seed(seed + i)
@@ -201,7 +198,15 @@ def bench_ours_detections(steps: int, warmup: int, seed: int) -> dict:
         env.step({a: acts[a] for a in env.agents})
         return not env.agents
 
-    res = _timed_loop(env.reset, step, steps, warmup)
+    return _timed_loop(env.reset, step, steps, warmup)
+
+
+def bench_ours_detections(steps: int, warmup: int, seed: int) -> dict:
+    from envs import soccer_v0
+
+    env = soccer_v0.parallel_env(obs_mode="detections")
+    u = env.unwrapped
+    res = _random_parallel_loop(env, steps, warmup, seed)
     res.update(agents=len(env.possible_agents), robots=len(env.possible_agents), dt=float(u.robot.frame_dt),
                config="obs_mode='detections', random actions, default game length",
                versions=_versions_ours())
@@ -222,17 +227,7 @@ def bench_mpe_spread_8(steps: int, warmup: int, seed: int) -> dict:
         from mpe2 import simple_spread_v3 as spread
         name = "simple_spread_v3"
     env = spread.parallel_env(N=8)
-    env.reset(seed=seed)
-    for i, a in enumerate(env.possible_agents):
-        env.action_space(a).seed(seed + i)
-    pool = [{a: env.action_space(a).sample() for a in env.possible_agents} for _ in range(POOL)]
-
-    def step(k: int) -> bool:
-        acts = pool[k % POOL]
-        env.step({a: acts[a] for a in env.agents})
-        return not env.agents
-
-    res = _timed_loop(env.reset, step, steps, warmup)
+    res = _random_parallel_loop(env, steps, warmup, seed)
     u = env.unwrapped
     space = env.action_space(env.possible_agents[0])
     res.update(agents=len(env.possible_agents), robots=len(env.possible_agents), dt=float(u.world.dt),
