@@ -50,6 +50,7 @@ class PixelCamera:
         self._robots = np.zeros((n, n, 4))
         self._lms = np.zeros((n, self.n_landmarks, 3))
         self._lines = np.zeros((n, max_line_points, 3))
+        self._ramp = np.arange(max_line_points, dtype=np.float64)
         self.scene = None
 
     def observe(self, poses: np.ndarray, head_pan: np.ndarray, active: np.ndarray, ball: np.ndarray,
@@ -83,22 +84,28 @@ class PixelCamera:
 
     def _pack(self, percepts: list[Percepts]) -> None:
         """Write percepts into the fixed-size arrays the observations read."""
-        self._ball[:] = 0.0
-        self._robots[:] = 0.0
-        self._lms[:] = 0.0
-        self._lines[:] = 0.0
+        self._ball.fill(0.0)
+        self._robots.fill(0.0)
+        self._lms.fill(0.0)
+        self._lines.fill(0.0)
         n, P = self.n, self._lines.shape[1]
         for i, p in enumerate(percepts):
             if p.ball is not None:
                 self._ball[i] = (1.0, p.ball[0], p.ball[1])
             r = p.robots[: n]
-            self._robots[i, : len(r), 0] = 1.0
-            self._robots[i, : len(r), 1:] = r
+            if len(r):
+                self._robots[i, : len(r), 0] = 1.0
+                self._robots[i, : len(r), 1:] = r
             # One row per landmark id; the nearest sighting wins if an id is reported twice.
-            for lid, d, b in p.landmarks[np.argsort(-p.landmarks[:, 1])] if len(p.landmarks) else ():
-                self._lms[i, int(lid)] = (1.0, d, b)
+            if len(p.landmarks):
+                for lid, d, b in p.landmarks[np.argsort(-p.landmarks[:, 1])].tolist():
+                    self._lms[i, int(lid)] = (1.0, d, b)
             lp = p.line_points
             if len(lp):
-                pick = np.linspace(0, len(lp) - 1, min(P, len(lp))).astype(int)
-                self._lines[i, : len(pick), 0] = 1.0
-                self._lines[i, : len(pick), 1:] = lp[pick]
+                m = min(P, len(lp))
+                # m evenly spaced indices from 0 to len - 1: np.linspace(0, len - 1, m).astype(int)
+                # written out (the same floats), without linspace's overhead.
+                pick = (self._ramp[:m] * ((len(lp) - 1) / max(m - 1, 1))).astype(np.intp)
+                pick[-1] = len(lp) - 1
+                self._lines[i, :m, 0] = 1.0
+                self._lines[i, :m, 1:] = lp[pick]
