@@ -81,7 +81,8 @@ class BeliefEncoder:
         """Fill ``row``'s belief blocks from ``wm`` (the game blocks are the env's to write)."""
         o, sg = self._off, self.sign
         v = self._zeros.copy()
-        x, y, th = wm.pose
+        # Plain floats throughout: arithmetic on numpy scalars costs several times more.
+        x, y, th = wm.pose.tolist()
         c, sn = math.cos(th), math.sin(th)
         k = o["pose"]
         v[k : k + 4] = (sg * x, sg * y, sg * c, sg * sn)
@@ -90,8 +91,8 @@ class BeliefEncoder:
 
         best = wm.best_ball()
         if best is not None:
-            bx, by = best.position
-            bv = best.velocity if best.velocity is not None else (0.0, 0.0)
+            bx, by = best.position.tolist()
+            bv = best.velocity.tolist() if best.velocity is not None else (0.0, 0.0)
             k = o["ball_belief"]
             v[k : k + 7] = (1.0, sg * bx, sg * by, sg * bv[0], sg * bv[1], min(best.age, MAX_AGE),
                             min(best.uncertainty, MAX_STD))
@@ -103,31 +104,36 @@ class BeliefEncoder:
         blocker = wm.ball_occluded_by()
         if blocker is not None:
             k = o["ball_occluder"]
-            v[k : k + 3] = (1.0, sg * blocker.position[0], sg * blocker.position[1])
+            v[k : k + 3] = (1.0, sg * blocker.x, sg * blocker.y)
 
         models = wm.robots
         if models:
             own_team = wm.team
-            models = sorted(models, key=lambda m: (m.x - x) ** 2 + (m.y - y) ** 2)
+            if len(models) > 1:
+                # Nearest first; the index breaks distance ties in list order, as a stable sort does.
+                order = sorted([((m.x - x) ** 2 + (m.y - y) ** 2, i) for i, m in enumerate(models)])
+                models = [models[i] for _, i in order[:MAX_ROBOT_SLOTS]]
             k = o["robots"]
-            for m in models[:MAX_ROBOT_SLOTS]:
+            for m in models:
                 mv = m.velocity_estimate() if m.in_view else None  # RobotModel.velocity, as floats
-                px, py = m.x, m.y
-                v[k : k + ROBOT_FIELDS] = (
-                    1.0, sg * px, sg * py, 0.0 if mv is None else sg * mv[0], 0.0 if mv is None else sg * mv[1],
-                    float(mv is not None), float(m.team == own_team), float(m.team not in (own_team, TEAM_UNKNOWN)),
-                    min(m.age, MAX_AGE))
+                if mv is None:
+                    vx = vy = has_v = 0.0
+                else:
+                    vx, vy, has_v = sg * mv[0], sg * mv[1], 1.0
+                team = m.team
+                v[k : k + ROBOT_FIELDS] = (1.0, sg * m.x, sg * m.y, vx, vy, has_v, float(team == own_team),
+                                           float(team != own_team and team != TEAM_UNKNOWN), min(m.age, MAX_AGE))
                 k += ROBOT_FIELDS
 
         mates = wm.teammates()
         if mates and self._n_mates:
-            balls = {e.sender: e.position for e in wm.teammate_ball_estimates()}
+            balls = {e.sender: e.position.tolist() for e in wm.teammate_ball_estimates()}
             base = o["teammates"]
             for sender, info in mates.items():
                 slot = sender if sender < robot_id else sender - 1
                 if not 0 <= slot < self._n_mates:
                     continue
-                px, py, pth = info.pose
+                px, py, pth = info.pose.tolist()
                 ball = balls.get(sender)
                 k = base + slot * TEAMMATE_FIELDS
                 v[k : k + TEAMMATE_FIELDS] = (
