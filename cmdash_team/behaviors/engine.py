@@ -120,14 +120,11 @@ class Command:
             ``out``.
         """
         fwd = self.forward / (robot.max_forward if self.forward >= 0.0 else robot.max_backward)
-        out[:] = 0.0
-        out[0] = _clip1(fwd)
-        out[1] = _clip1(self.sideways / robot.max_sideways)
-        out[2] = _clip1(self.turn / robot.max_turn)
-        out[3] = _clip1(self.head_pan / robot.head_pan_limit)
-        out[4] = 1.0 if self.kick else 0.0
-        out[5] = _KICK_TYPE_VALUE[self.kick_type]
-        out[6] = 1.0 if self.grab else -1.0
+        # Two slice writes instead of one per element (each numpy item write has a fixed cost).
+        out[:7] = (_clip1(fwd), _clip1(self.sideways / robot.max_sideways), _clip1(self.turn / robot.max_turn),
+                   _clip1(self.head_pan / robot.head_pan_limit), 1.0 if self.kick else 0.0,
+                   _KICK_TYPE_VALUE[self.kick_type], 1.0 if self.grab else -1.0)
+        out[7:] = 0.0
         return out
 
 
