@@ -89,14 +89,12 @@ class BeliefEncoder:
         k = o["pose_quality"]
         v[k : k + 3] = (wm.pose_confidence, min(pose_std[0], MAX_STD), min(pose_std[1], MAX_STD))
 
-        best = wm.best_ball()
+        best = wm.best_ball_values()
         if best is not None:
-            bx, by = best.position.tolist()
-            bv = best.velocity.tolist() if best.velocity is not None else (0.0, 0.0)
+            bx, by, bvx, bvy, age, std, source, _ = best
             k = o["ball_belief"]
-            v[k : k + 7] = (1.0, sg * bx, sg * by, sg * bv[0], sg * bv[1], min(best.age, MAX_AGE),
-                            min(best.uncertainty, MAX_STD))
-            v[k + 7 + int(best.source)] = 1.0
+            v[k : k + 7] = (1.0, sg * bx, sg * by, sg * bvx, sg * bvy, min(age, MAX_AGE), min(std, MAX_STD))
+            v[k + 7 + int(source)] = 1.0
             dx, dy = bx - x, by - y
             k = o["ball_relative"]
             v[k] = math.hypot(dx, dy)
@@ -125,20 +123,21 @@ class BeliefEncoder:
                                            float(team != own_team and team != TEAM_UNKNOWN), min(m.age, MAX_AGE))
                 k += ROBOT_FIELDS
 
-        mates = wm.teammates()
+        mates = wm.teammate_messages()  # what teammates() holds, without building its records
         if mates and self._n_mates:
-            balls = {e.sender: e.position.tolist() for e in wm.teammate_ball_estimates()}
+            balls = wm.teammate_ball_positions()
             base = o["teammates"]
-            for sender, info in mates.items():
+            for msg, age in mates:
+                sender = msg.sender
                 slot = sender if sender < robot_id else sender - 1
                 if not 0 <= slot < self._n_mates:
                     continue
-                px, py, pth = info.pose.tolist()
+                px, py, pth = map(float, msg.pose)
                 ball = balls.get(sender)
                 k = base + slot * TEAMMATE_FIELDS
                 v[k : k + TEAMMATE_FIELDS] = (
-                    1.0, sg * px, sg * py, sg * math.cos(pth), sg * math.sin(pth), info.confidence,
-                    min(info.age, MAX_AGE), float(info.role), float(info.intent), float(ball is not None),
+                    1.0, sg * px, sg * py, sg * math.cos(pth), sg * math.sin(pth), msg.pose_confidence,
+                    min(age, MAX_AGE), float(msg.role), float(msg.intent), float(ball is not None),
                     0.0 if ball is None else sg * ball[0], 0.0 if ball is None else sg * ball[1])
         row[self._start : self._stop] = v
 

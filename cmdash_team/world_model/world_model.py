@@ -56,7 +56,7 @@ class WorldModel:
         self._rows_key: tuple[int, bool] | None = None
         self._rows: list[tuple] = []
         self._mate_balls_frame = -1
-        self._mate_balls: list[Estimate] = []
+        self._mate_balls: list[tuple] = []
 
     # -- per frame ----------------------------------------------------------------------------------
     def update(self, time: float, pose_estimate: Sequence[float] | np.ndarray, pose_confidence: float,
@@ -172,13 +172,12 @@ class WorldModel:
             return None
         return Estimate(b.position, b.velocity, b.age, b.uncertainty, b.source)
 
-    def teammate_ball_estimates(self) -> list[Estimate]:
-        """Teammates' ball reports younger than ``teammate_max_age``, rolled forward to now.
-
-        Computed once per :meth:`update` (the belief encoder and the best-ball query both ask).
-        """
+    def _mate_ball_rows(self) -> list[tuple]:
+        # Teammates' ball reports as (x, y, vx, vy, age, sigma, sender) plain-float rows, rolled
+        # forward once per update() and cached: both the best-ball query and the belief encoder
+        # read them every frame, and Estimates are only built for callers that ask for them.
         if self._mate_balls_frame == self._frame_id:
-            return list(self._mate_balls)
+            return self._mate_balls
         cfg, now = self.config, self._time
         out = []
         for msg in self._messages.values():
@@ -192,16 +191,43 @@ class WorldModel:
             x, y, vx, vy = roll(rep.position[0], rep.position[1], rep.velocity[0], rep.velocity[1], dt,
                                 cfg.ball_deceleration)
             # The sender's filter std already holds its pose uncertainty (update() puts it in).
-            sigma = rep.std + cfg.report_sigma_growth * dt
-            out.append(Estimate(np.array((x, y)), np.array((vx, vy)), age, sigma, Source.TEAMMATE,
-                                sender=msg.sender))
+            out.append((x, y, vx, vy, age, rep.std + cfg.report_sigma_growth * dt, msg.sender))
         self._mate_balls_frame, self._mate_balls = self._frame_id, out
-        return list(out)
+        return out
+
+    def teammate_ball_estimates(self) -> list[Estimate]:
+        """Teammates' ball reports younger than ``teammate_max_age``, rolled forward to now."""
+        return [Estimate(np.array((x, y)), np.array((vx, vy)), age, sigma, Source.TEAMMATE, sender=sender)
+                for x, y, vx, vy, age, sigma, sender in self._mate_ball_rows()]
+
+    def teammate_ball_positions(self) -> dict[int, tuple[float, float]]:
+        """Sender id to ``(x, y)`` of :meth:`teammate_ball_estimates`, as plain floats (m)."""
+        return {r[6]: (r[0], r[1]) for r in self._mate_ball_rows()}
 
     def ball_estimates(self) -> list[Estimate]:
         """Every ball estimate, own and teammates', unordered."""
         own = self.own_ball_estimate()
         return ([own] if own is not None else []) + self.teammate_ball_estimates()
+
+    def best_ball_values(self) -> tuple[float, float, float, float, float, float, Source, int] | None:
+        """:meth:`best_ball` as plain values ``(x, y, vx, vy, age, uncertainty, source, sender)``, or ``None``.
+
+        For per-frame readers (the belief encoder) that would only unpack the :class:`Estimate`.
+        """
+        b = self._ball
+        own = None
+        if b.valid:
+            own_age = b.age
+            own = (b.x, b.y, b.vx, b.vy, own_age, b.uncertainty, b.source, -1)
+            if own[6] == Source.VISION:
+                return own
+        best = None
+        for r in self._mate_ball_rows():
+            if best is None or r[5] < best[5]:  # the first of equally uncertain reports, as min() picks
+                best = r
+        if best is not None and (own is None or best[4] < own_age):
+            return (*best[:6], Source.TEAMMATE, best[6])
+        return own
 
     def best_ball(self) -> Estimate | None:
         """The most informative ball estimate, or ``None`` if nobody knows where the ball is.
@@ -209,14 +235,11 @@ class WorldModel:
         Own recent vision wins; otherwise the teammates' report with the lowest uncertainty, if it
         is newer than the own memory; otherwise the own memory.
         """
-        own = self.own_ball_estimate()
-        if own is not None and own.source == Source.VISION:
-            return own
-        reports = self.teammate_ball_estimates()
-        best = min(reports, key=lambda e: e.uncertainty) if reports else None
-        if best is not None and (own is None or best.age < own.age):
-            return best
-        return own
+        best = self.best_ball_values()
+        if best is None:
+            return None
+        x, y, vx, vy, age, sigma, source, sender = best
+        return Estimate(np.array((x, y)), np.array((vx, vy)), age, sigma, source, sender=sender)
 
     def ball_occluded_by(self) -> RobotModel | None:
         """The robot model now standing where the ball was last seen, or ``None``.
@@ -246,13 +269,23 @@ class WorldModel:
         Args:
             max_age: Drop messages older than this (s); ``teammate_max_age`` if omitted.
         """
+        return {msg.sender: TeammateInfo(msg.sender, np.array(msg.pose), msg.pose_confidence, age, msg.role,
+                                         msg.intent, msg.comm)
+                for msg, age in self.teammate_messages(max_age)}
+
+    def teammate_messages(self, max_age: float | None = None) -> list[tuple[TeamMessage, float]]:
+        """Each teammate's latest message and its age (s), for the teammates :meth:`teammates` returns.
+
+        Args:
+            max_age: Drop messages older than this (s); ``teammate_max_age`` if omitted.
+        """
         limit = self.config.teammate_max_age if max_age is None else max_age
-        out = {}
-        for sid, msg in self._messages.items():
-            age = max(0.0, self._time - msg.time)
+        now = self._time
+        out = []
+        for msg in self._messages.values():
+            age = max(0.0, now - msg.time)
             if age <= limit:
-                out[sid] = TeammateInfo(sid, np.array(msg.pose), msg.pose_confidence, age, msg.role, msg.intent,
-                                        msg.comm)
+                out.append((msg, age))
         return out
 
     def robot_estimates(self, include_reports: bool = True) -> list[Estimate]:

@@ -410,6 +410,31 @@ def test_newer_teammate_report_beats_own_old_memory_and_older_one_does_not():
     assert best.source == Source.TEAMMATE and best.age == pytest.approx(0.1)
 
 
+def test_float_queries_agree_with_the_estimate_queries():
+    # best_ball_values, teammate_ball_positions and teammate_messages are what best_ball,
+    # teammate_ball_estimates and teammates return, without building the records.
+    wm = WorldModel(TEAM_RED, robot_id=0)
+    msgs = [ball_message(1, 0.0, (0.5, 0.5), std=0.2), ball_message(2, 0.0, (1.0, -0.5), std=0.1),
+            ball_message(3, 0.0, (-1.0, 0.5), std=0.1)]
+    wm.update(0.1, ORIGIN, 1.0, Percepts(), msgs)
+    for step in range(3):  # teammates' reports; then own vision; then own memory against the reports
+        best, values = wm.best_ball(), wm.best_ball_values()
+        assert values[6] == best.source and values[7] == best.sender
+        assert values[:6] == (*best.position.tolist(), *best.velocity.tolist(), best.age, best.uncertainty)
+        assert wm.teammate_ball_positions() == {e.sender: tuple(e.position.tolist())
+                                                for e in wm.teammate_ball_estimates()}
+        mates = wm.teammates()
+        assert [(m.sender, a) for m, a in wm.teammate_messages()] == [(s, i.age) for s, i in mates.items()]
+        if step == 0:
+            assert best.source == Source.TEAMMATE and best.sender == 2  # the first of the two least uncertain
+            wm.update(0.2, ORIGIN, 1.0, percepts(ORIGIN, ball=(1.0, 0.2)))
+        elif step == 1:
+            assert best.source == Source.VISION
+            wm.update(0.8, ORIGIN, 1.0, Percepts(head_pan=math.radians(88)))
+        else:
+            assert best.source == Source.MEMORY
+
+
 def test_teammate_ball_report_is_rolled_forward_to_now():
     wm = WorldModel(TEAM_RED, config=WorldModelConfig(ball_deceleration=0.5))
     wm.update(0.5, ORIGIN, 1.0, Percepts(), [ball_message(2, 0.0, (0.0, 0.0), velocity=(1.0, 0.0), age=0.0)])
