@@ -72,36 +72,38 @@ class BeliefEncoder:
         # of floats and write the row once (many small numpy writes cost more than the numbers).
         self._start = sl["pose"].start
         self._stop = sl["teammates"].stop
-        self._off = {name: sl[name].start - self._start for name in
-                     ("pose", "pose_quality", "ball_belief", "ball_relative", "ball_occluder", "robots", "teammates")}
+        (self._k_pose, self._k_quality, self._k_ball, self._k_relative, self._k_occluder, self._k_robots,
+         self._k_mates) = (sl[name].start - self._start for name in
+                           ("pose", "pose_quality", "ball_belief", "ball_relative", "ball_occluder", "robots",
+                            "teammates"))
         self._n_mates = (sl["teammates"].stop - sl["teammates"].start) // TEAMMATE_FIELDS
         self._zeros = [0.0] * (self._stop - self._start)
 
     def write(self, row: np.ndarray, wm: WorldModel, robot_id: int, pose_std: tuple[float, float]) -> None:
         """Fill ``row``'s belief blocks from ``wm`` (the game blocks are the env's to write)."""
-        o, sg = self._off, self.sign
+        sg = self.sign
         v = self._zeros.copy()
         # Plain floats throughout: arithmetic on numpy scalars costs several times more.
         x, y, th = wm.pose.tolist()
         c, sn = math.cos(th), math.sin(th)
-        k = o["pose"]
+        k = self._k_pose
         v[k : k + 4] = (sg * x, sg * y, sg * c, sg * sn)
-        k = o["pose_quality"]
+        k = self._k_quality
         v[k : k + 3] = (wm.pose_confidence, min(pose_std[0], MAX_STD), min(pose_std[1], MAX_STD))
 
         best = wm.best_ball_values()
         if best is not None:
             bx, by, bvx, bvy, age, std, source, _ = best
-            k = o["ball_belief"]
+            k = self._k_ball
             v[k : k + 7] = (1.0, sg * bx, sg * by, sg * bvx, sg * bvy, min(age, MAX_AGE), min(std, MAX_STD))
             v[k + 7 + int(source)] = 1.0
             dx, dy = bx - x, by - y
-            k = o["ball_relative"]
+            k = self._k_relative
             v[k] = math.hypot(dx, dy)
             v[k + 1] = math.remainder(math.atan2(dy, dx) - th, 2 * math.pi)
         blocker = wm.ball_occluded_by()
         if blocker is not None:
-            k = o["ball_occluder"]
+            k = self._k_occluder
             v[k : k + 3] = (1.0, sg * blocker.x, sg * blocker.y)
 
         models = wm.robots
@@ -111,7 +113,7 @@ class BeliefEncoder:
                 # Nearest first; the index breaks distance ties in list order, as a stable sort does.
                 order = sorted([((m.x - x) ** 2 + (m.y - y) ** 2, i) for i, m in enumerate(models)])
                 models = [models[i] for _, i in order[:MAX_ROBOT_SLOTS]]
-            k = o["robots"]
+            k = self._k_robots
             for m in models:
                 mv = m.velocity_estimate() if m.in_view else None  # RobotModel.velocity, as floats
                 if mv is None:
@@ -126,7 +128,7 @@ class BeliefEncoder:
         mates = wm.teammate_messages()  # what teammates() holds, without building its records
         if mates and self._n_mates:
             balls = wm.teammate_ball_positions()
-            base = o["teammates"]
+            base = self._k_mates
             for msg, age in mates:
                 sender = msg.sender
                 slot = sender if sender < robot_id else sender - 1

@@ -196,11 +196,12 @@ class TeamStacks:
 
     def write_beliefs(self, rows: np.ndarray) -> None:
         """Write each robot's belief blocks into ``rows`` (``(len, layout.size)``)."""
-        cov = self.estimates.covariance
-        for k, (enc, wm) in enumerate(zip(self.encoders, self.world_models)):
-            sxy = math.sqrt(max(cov[k, 0, 0] + cov[k, 1, 1], 0.0) / 2)
-            sth = math.sqrt(max(cov[k, 2, 2], 0.0))
-            enc.write(rows[k], wm, int(self.robots[k] % self.team_size), (sxy, sth))
+        # The covariances' diagonals as floats in one call (numpy scalar indexing costs per item).
+        variances = np.diagonal(self.estimates.covariance, axis1=1, axis2=2).tolist()
+        for k, (enc, wm, (vx, vy, vth)) in enumerate(zip(self.encoders, self.world_models, variances)):
+            sxy = math.sqrt(max(vx + vy, 0.0) / 2)
+            sth = math.sqrt(max(vth, 0.0))
+            enc.write(rows[k], wm, wm.robot_id, (sxy, sth))
 
     def message(self, k: int, comm: Sequence[float] = (), role: int = 0, intent: int = 0) -> bytes:
         """Robot ``k``'s team message, encoded, announcing ``role`` and ``intent``."""
