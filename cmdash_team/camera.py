@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from numba import njit
@@ -89,6 +90,12 @@ class CameraConfig:
         """v of the optical axis (pixels)."""
         return (self.image_height - 1) / 2.0
 
+    @cached_property
+    def intrinsics(self) -> tuple[float, float, float, float]:
+        """``(fx, fy, cx, cy)`` as plain floats, worked out once per config (for the compiled
+        kernels, which every view of this camera calls)."""
+        return (self.fx, self.fy, self.cx, self.cy)
+
 
 def walk_wobble(config: CameraConfig, time: np.ndarray | float, walking: np.ndarray | float = 1.0,
                 phase: np.ndarray | float = 0.0) -> tuple[np.ndarray, np.ndarray]:
@@ -139,14 +146,20 @@ def rotation_matrices(yaw: np.ndarray | float, pitch: np.ndarray | float,
 
 
 def _rotation(yaw: float, pitch: float, roll: float) -> np.ndarray:
-    """One :func:`rotation_matrices` matrix from plain floats (the per-frame path of a robot)."""
+    """One :func:`rotation_matrices` matrix from plain floats (the per-frame path of a robot).
+
+    The same products and sums as :func:`rotation_matrices`, written out entry by entry (its
+    columns are forward ``(cp, 0, sp)``, left ``(-sp*sr, cr, cp*sr)`` and up ``(-sp*cr, -sr, cp*cr)``
+    turned by the yaw), so that one flat array is built instead of nested lists.
+    """
     cz, sz = math.cos(yaw), math.sin(yaw)
     cp, sp = math.cos(pitch), math.sin(pitch)
     cr, sr = math.cos(roll), math.sin(roll)
-    cols = ((cp, 0.0, sp), (-sp * sr, cr, cp * sr), (-sp * cr, -sr, cp * cr))
-    return np.array([[cz * col[0] - sz * col[1] for col in cols],
-                     [sz * col[0] + cz * col[1] for col in cols],
-                     [col[2] for col in cols]])
+    l0, l2 = -sp * sr, cp * sr
+    u0, u1, u2 = -sp * cr, -sr, cp * cr
+    return np.array((cz * cp - sz * 0.0, cz * l0 - sz * cr, cz * u0 - sz * u1,
+                     sz * cp + cz * 0.0, sz * l0 + cz * cr, sz * u0 + cz * u1,
+                     sp, l2, u2)).reshape(3, 3)
 
 
 @dataclass(frozen=True)
@@ -230,13 +243,8 @@ class CameraView:
 
     @property
     def intrinsics(self) -> tuple[float, float, float, float]:
-        """``(fx, fy, cx, cy)`` as plain floats, for the compiled kernels."""
-        k = self.__dict__.get("_intrinsics")
-        if k is None:
-            c = self.config
-            k = (c.fx, c.fy, c.cx, c.cy)
-            object.__setattr__(self, "_intrinsics", k)
-        return k
+        """``(fx, fy, cx, cy)`` as plain floats, for the compiled kernels (the config's)."""
+        return self.config.intrinsics
 
     def ray_at(self, u: float, v: float) -> tuple[float, float, float]:
         """:meth:`pixel_to_ray` of one pixel as three floats (no arrays built)."""
@@ -355,10 +363,16 @@ class Camera:
              pitch: float = 0.0) -> CameraView:
         """The camera at head pan ``pan`` and tilt ``tilt`` (default: ``config.tilt``), in the robot
         frame, with walk wobble ``roll`` and ``pitch`` (rad)."""
-        tilt = self.config.tilt if tilt is None else float(tilt)
-        rot = _rotation(float(pan), tilt + float(pitch), float(roll))
-        pos = np.array([self.config.forward, 0.0, self.config.height])
-        return CameraView(self.config, rot, pos, float(pan), float(tilt), float(roll), float(pitch))
+        c = self.config
+        pan, roll, pitch = float(pan), float(roll), float(pitch)
+        tilt = c.tilt if tilt is None else float(tilt)
+        rot = _rotation(pan, tilt + pitch, roll)
+        # The fields set as CameraView(...) would, without its frozen per-field setattr calls
+        # (every robot builds a view every frame).
+        view = object.__new__(CameraView)
+        view.__dict__.update(config=c, rotation=rot, position=np.array((c.forward, 0.0, c.height)), pan=pan,
+                             tilt=float(tilt), roll=roll, pitch=pitch)
+        return view
 
 
 def camera_frames(config: CameraConfig, poses: np.ndarray, pans: np.ndarray,

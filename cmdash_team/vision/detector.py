@@ -114,19 +114,26 @@ class VisionDetector:
             self._shape_of = (grid, camera)
         return self._shape
 
-    def _grid(self, view: CameraView) -> tuple[ScanGrid, np.ndarray]:
+    def _grid(self, view: CameraView, offered: ScanGrid | None = None) -> tuple[ScanGrid, np.ndarray]:
         """The scan grid of a view and its :func:`~cmdash_team.vision.objects.grid_axes`, cached:
         they depend on the camera's roll and pitch only (not on the pan), so a standing robot
         reuses one grid every frame. The key is exact: grid pixels are rounded, so a nearly equal
         view may sample different pixels. A walking robot's wobble changes the key every frame, so
-        only the last few grids are kept (a small cache also keeps its memory warm)."""
+        only the last few grids are kept (a small cache also keeps its memory warm).
+
+        On a miss, ``offered`` (a grid the caller already has) is taken instead of building one
+        when it was made for the same camera, grid shape and key: it then is this view's grid."""
         rot = view.rotation
         key = (float(rot[2, 1]), float(rot[2, 2]))
         entry = self._grids.get(key)
         if entry is None:
             if len(self._grids) > 4:
                 self._grids.clear()
-            grid = ScanGrid.for_view(view, self.config.grid)
+            if (offered is not None and offered.vertical == key
+                    and (offered.config, offered.camera) == (self.config.grid, view.config)):
+                grid = offered
+            else:
+                grid = ScanGrid.for_view(view, self.config.grid)
             entry = (grid, grid_axes(grid))
             self._grids[key] = entry
         return entry
@@ -159,20 +166,25 @@ class VisionDetector:
         return self._run(view, grid, axes, reduced, src, on_grid=self.config.objects_on_grid)
 
     def detect_grid(self, reduced: np.ndarray, head_pan: float, tilt: float | None = None, roll: float = 0.0,
-                    pitch: float = 0.0) -> Percepts:
+                    pitch: float = 0.0, *, grid: ScanGrid | None = None) -> Percepts:
         """Percepts from scan-grid samples alone (the renderer's fast path).
 
         Args:
             reduced: ``(rows, cols)`` uint8 samples of this camera's scan grid, as
                 ``ScanGrid.sample`` or the renderer's ``render_grids`` give them.
             head_pan, tilt, roll, pitch: As in :meth:`detect`.
+            grid: The grid the samples were taken on, when the caller has it already (the
+                renderer's pixels, :meth:`ScanGrid.for_cameras`), to save building it. It is
+                used only if its :attr:`~ScanGrid.vertical` key, camera and shape are exactly
+                this view's (otherwise the detector builds its own grid, so the result never
+                depends on it), and it is kept in the grid cache: do not change its arrays.
 
         Raises:
             ValueError: Wrong shape, dtype or class values.
         """
         _check_image(reduced, self._grid_shape(), classes=False)
         view = self.view(head_pan, tilt, roll, pitch)
-        grid, axes = self._grid(view)
+        grid, axes = self._grid(view, grid)
         valid = grid.valid
         reduced, top = _outside_cleared(reduced, valid)  # a copy: the renderer reuses its buffer
         _check_classes(top)
@@ -216,12 +228,12 @@ def _outside_cleared(reduced, valid):  # pragma: no cover - compiled
     """A copy of scan-grid samples with those outside the camera image set to 0 (UNKNOWN), and
     the largest class value of the input (inside or outside)."""
     out = np.empty(reduced.shape, dtype=np.uint8)
-    best = 0
+    best = np.uint8(0)
     for r in range(reduced.shape[0]):
         for c in range(reduced.shape[1]):
             v = reduced[r, c]
             best = max(best, v)
-            out[r, c] = v if valid[r, c] else 0
+            out[r, c] = v * np.uint8(valid[r, c])  # branch-free, so the row loop vectorizes
     return out, best
 
 

@@ -141,6 +141,11 @@ def grid_pixels(config: CameraConfig, grid: ScanGridConfig, rotations: np.ndarra
     return _axes_to_pixels(config, grid, along.reshape(-1, 2), down.reshape(-1, 2), out)
 
 
+def _vertical(rotation: np.ndarray) -> tuple[float, float]:
+    """The rotation entries ``(r21, r22)`` that fix a view's scan grid (:attr:`ScanGrid.vertical`)."""
+    return float(rotation[2, 1]), float(rotation[2, 2])
+
+
 def _axes_to_pixels(config: CameraConfig, grid: ScanGridConfig, along: np.ndarray, down: np.ndarray,
                     out: tuple[np.ndarray, np.ndarray] | None) -> tuple[np.ndarray, np.ndarray]:
     shape = (len(along),) + grid.shape(config)
@@ -164,6 +169,10 @@ class ScanGrid:
         config: Grid shape. camera: Camera intrinsics.
         along: Horizon direction in the image. down: Downward normal in the image.
         us: ``(rows, cols)`` pixel columns (-1 = outside the image). vs: Pixel rows.
+        vertical: The entries ``(r21, r22)`` of the camera rotation the grid was made for, or
+            ``None`` when not known. With the intrinsics they alone fix ``along``, ``down`` and so
+            the pixels (:func:`horizon_axes` reads nothing else), so a view whose rotation has
+            exactly these entries has exactly this grid.
     """
 
     config: ScanGridConfig
@@ -172,6 +181,7 @@ class ScanGrid:
     down: np.ndarray
     us: np.ndarray
     vs: np.ndarray
+    vertical: tuple[float, float] | None = None
 
     @classmethod
     def for_view(cls, view: CameraView, config: ScanGridConfig | None = None) -> ScanGrid:
@@ -179,15 +189,52 @@ class ScanGrid:
         config = config or ScanGridConfig()
         along, down = horizon_axes(view.config, view.rotation)
         us, vs = _axes_to_pixels(view.config, config, along[None], down[None], None)
-        return cls(config, view.config, along, down, us[0], vs[0])
+        return cls(config, view.config, along, down, us[0], vs[0], _vertical(view.rotation))
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "_valid", np.ascontiguousarray(self.us >= 0))
+    @classmethod
+    def for_cameras(cls, camera: CameraConfig, config: ScanGridConfig, rotations: np.ndarray,
+                    pixels: tuple[np.ndarray, np.ndarray] | None = None) -> list[ScanGrid]:
+        """The grids of many cameras at once (one call of each kernel for all of them).
+
+        Args:
+            camera: Camera intrinsics. config: Grid shape.
+            rotations: ``(n, 3, 3)`` camera rotations (robot or field frame: only the vertical
+                row matters).
+            pixels: ``(us, vs)`` that :func:`grid_pixels` already gave for these intrinsics,
+                grid and rotations (the renderer's), to reuse instead of computing them again.
+                They are copied, so the grids stay valid when the caller's buffers are refilled.
+
+        Returns:
+            ``n`` grids, equal to :meth:`for_view` of views with these rotations.
+        """
+        rot = np.asarray(rotations, dtype=np.float64).reshape(-1, 3, 3)
+        along, down = horizon_axes(camera, rot)
+        if pixels is None:
+            us, vs = _axes_to_pixels(camera, config, along, down, None)
+        else:
+            shape = (len(rot), *config.shape(camera))
+            us, vs = (np.array(a, dtype=np.int32, order="C") for a in pixels)
+            if us.shape != shape or vs.shape != shape:
+                raise ValueError(f"grid pixels must have shape {shape}, got {us.shape} and {vs.shape}")
+        valid = us >= 0
+        grids = []
+        for i, (r21, r22) in enumerate(rot[:, 2, 1:].tolist()):
+            # The fields (and the valid mask, known already) set as __init__ would, without its
+            # frozen per-field setattr calls: this runs for every camera every frame.
+            grid = object.__new__(cls)
+            grid.__dict__.update(config=config, camera=camera, along=along[i], down=down[i], us=us[i], vs=vs[i],
+                                 vertical=(r21, r22), _valid=valid[i])
+            grids.append(grid)
+        return grids
 
     @property
     def valid(self) -> np.ndarray:
-        """``(rows, cols)`` mask of samples inside the image."""
-        return self._valid
+        """``(rows, cols)`` mask of samples inside the image (C-contiguous)."""
+        v = self.__dict__.get("_valid")
+        if v is None:
+            v = np.ascontiguousarray(self.us >= 0)
+            object.__setattr__(self, "_valid", v)
+        return v
 
     def sample(self, image: np.ndarray, fill: int = 0) -> np.ndarray:
         """Read the grid's pixels out of a full image; samples outside the image get ``fill``."""

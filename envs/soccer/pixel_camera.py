@@ -4,7 +4,9 @@ Each frame builds the 3D scene once (:mod:`envs.soccer.imaging`), renders each c
 (the only pixels the detectors read), and runs each robot's
 :class:`~cmdash_team.vision.detector.VisionDetector` on its own grid. The camera rocks with the
 walk (roll and pitch wobble, by walking speed); the robot's detector is given the same posture,
-as the real robot knows it from its joints. The result is packed into the same
+as the real robot knows it from its joints. The detectors reuse the renderer's scan-grid pixels
+rather than computing them again; each detector takes them only when its own view's rotation
+gives exactly the same grid (:meth:`VisionDetector.detect_grid`). The result is packed into the same
 :class:`~envs.soccer.geometric_camera.FrameDetections` as the geometric camera's, so observations,
 rendering and the stacks do not care which camera made them; the stacks get the detector's full
 percepts (``FrameDetections.source``).
@@ -13,11 +15,13 @@ percepts (``FrameDetections.source``).
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
-from cmdash_team.camera import walk_wobble
+from cmdash_team.camera import Camera, walk_wobble
 from cmdash_team.field import FieldSpec
 from cmdash_team.robot import RobotSpec
 from cmdash_team.vision.detector import VisionConfig, VisionDetector
+from cmdash_team.vision.grid import ScanGrid
 from cmdash_team.vision.percepts import Percepts
 from envs.soccer.geometric_camera import FrameDetections
 from envs.soccer.imaging import Imager, ImagingConfig
@@ -41,7 +45,12 @@ class PixelCamera:
         self.n = n
         self.team = np.asarray(team)
         self.imager = Imager(n, imaging, field, robot)
-        self.detectors = [VisionDetector(config=vision, field_spec=field) for _ in range(n)]
+        camera = Camera()  # the detectors' camera model (one shared, immutable)
+        self.detectors = [VisionDetector(camera=camera, config=vision, field_spec=field) for _ in range(n)]
+        # The renderer's grids are the detectors' when both use the same camera and grid shape;
+        # they are then built with the detectors' config objects (equal values, same pixels).
+        self._offer_grids = imaging.camera == camera.config and imaging.grid == vision.grid
+        self._grid_args = (camera.config, vision.grid)
         self.camera = imaging.camera
         self.robot = robot
         self.n_landmarks = len(field.landmarks)
@@ -50,7 +59,6 @@ class PixelCamera:
         self._robots = np.zeros((n, n, 4))
         self._lms = np.zeros((n, self.n_landmarks, 3))
         self._lines = np.zeros((n, max_line_points, 3))
-        self._ramp = np.arange(max_line_points, dtype=np.float64)
         self.scene = None
 
     def observe(self, poses: np.ndarray, head_pan: np.ndarray, active: np.ndarray, ball: np.ndarray,
@@ -58,17 +66,25 @@ class PixelCamera:
         """Render every active robot's scan grid and detect in it."""
         roll, pitch = walk_wobble(self.camera, time, walk_fraction, self._phase)
         self.scene = self.imager.scene(poses, self.team, head_pan, active, ball, rolls=roll, pitches=pitch)
-        grids = self.imager.render_grids(self.scene, rng)
+        images = self.imager.render_grids(self.scene, rng)
+        if self._offer_grids:
+            # The pixels render_grids just sampled (the Imager's grid_pixels buffers, copied).
+            grids = ScanGrid.for_cameras(*self._grid_args, self.scene.rotations,
+                                         (self.imager._grid_us, self.imager._grid_vs))
+        else:
+            grids = [None] * self.n
+        pans = np.asarray(head_pan, dtype=np.float64)
         percepts: list[Percepts] = []
-        for i in range(self.n):
-            if active[i]:
-                percepts.append(self.detectors[i].detect_grid(grids[i], float(head_pan[i]), roll=float(roll[i]),
-                                                              pitch=float(pitch[i])))
+        for i, (on, pan, r, p) in enumerate(zip(np.asarray(active).tolist(), pans.tolist(),
+                                                 np.broadcast_to(roll, (self.n,)).tolist(),
+                                                 np.broadcast_to(pitch, (self.n,)).tolist(), strict=True)):
+            if on:
+                percepts.append(self.detectors[i].detect_grid(images[i], pan, roll=r, pitch=p, grid=grids[i]))
             else:
-                percepts.append(Percepts(head_pan=float(head_pan[i])))
+                percepts.append(Percepts(head_pan=pan))
         self._pack(percepts)
         return FrameDetections(ball=self._ball, robots=self._robots, landmarks=self._lms, lines=self._lines,
-                               head_pan=np.array(head_pan, dtype=np.float64), source=percepts)
+                               head_pan=pans.copy(), source=percepts)
 
     def render_scene(self, poses: np.ndarray, head_pan: np.ndarray, active: np.ndarray, ball: np.ndarray) -> None:
         """Build this frame's scene without detecting (for image observations and display)."""
@@ -83,29 +99,53 @@ class PixelCamera:
         return self.imager.render_image(self.scene, i)
 
     def _pack(self, percepts: list[Percepts]) -> None:
-        """Write percepts into the fixed-size arrays the observations read."""
-        self._ball.fill(0.0)
-        self._robots.fill(0.0)
-        self._lms.fill(0.0)
-        self._lines.fill(0.0)
-        n, P = self.n, self._lines.shape[1]
+        """Write percepts into the fixed-size arrays the observations read (one compiled call
+        per robot: :func:`_pack_row`)."""
         for i, p in enumerate(percepts):
-            if p.ball is not None:
-                self._ball[i] = (1.0, p.ball[0], p.ball[1])
-            r = p.robots[: n]
-            if len(r):
-                self._robots[i, : len(r), 0] = 1.0
-                self._robots[i, : len(r), 1:] = r
-            # One row per landmark id; the nearest sighting wins if an id is reported twice.
-            if len(p.landmarks):
-                for lid, d, b in p.landmarks[np.argsort(-p.landmarks[:, 1])].tolist():
-                    self._lms[i, int(lid)] = (1.0, d, b)
-            lp = p.line_points
-            if len(lp):
-                m = min(P, len(lp))
-                # m evenly spaced indices from 0 to len - 1: np.linspace(0, len - 1, m).astype(int)
-                # written out (the same floats), without linspace's overhead.
-                pick = (self._ramp[:m] * ((len(lp) - 1) / max(m - 1, 1))).astype(np.intp)
-                pick[-1] = len(lp) - 1
-                self._lines[i, :m, 0] = 1.0
-                self._lines[i, :m, 1:] = lp[pick]
+            b = p.ball
+            _pack_row(i, b is not None, 0.0 if b is None else b[0], 0.0 if b is None else b[1], p.robots,
+                      p.landmarks, p.line_points, self._ball, self._robots, self._lms, self._lines)
+
+
+@njit(cache=True)
+def _pack_row(i, seen, distance, bearing, robots, landmarks, lines, out_ball, out_robots, out_lms,
+              out_lines):  # pragma: no cover - compiled
+    """Overwrite row ``i`` of the packed arrays with one robot's percepts.
+
+    Ball: ``(1, distance, bearing)`` when ``seen``. Robots: the first ``out_robots.shape[1]``
+    detections in order, each ``(1, distance, bearing, team)``. Landmarks: one row per id,
+    ``(1, distance, bearing)`` of its nearest sighting (the first of equally near ones). Lines:
+    ``m = min(P, len)`` points at ``int(k * (len - 1) / max(m - 1, 1))`` for ``k < m - 1`` and the
+    last point, i.e. ``np.linspace(0, len - 1, m).astype(int)``, each ``(1, x, y)``.
+    Rows and slots not written are zero.
+    """
+    out_ball[i, :] = 0.0
+    if seen:
+        out_ball[i, 0] = 1.0
+        out_ball[i, 1] = distance
+        out_ball[i, 2] = bearing
+    out_robots[i] = 0.0
+    for j in range(min(robots.shape[0], out_robots.shape[1])):
+        out_robots[i, j, 0] = 1.0
+        for k in range(3):
+            out_robots[i, j, k + 1] = robots[j, k]
+    out_lms[i] = 0.0
+    for j in range(landmarks.shape[0]):
+        lid = int(landmarks[j, 0])
+        if lid < 0 or lid >= out_lms.shape[1]:
+            raise IndexError("landmark id out of range")
+        d = landmarks[j, 1]
+        if out_lms[i, lid, 0] == 0.0 or d < out_lms[i, lid, 1]:
+            out_lms[i, lid, 0] = 1.0
+            out_lms[i, lid, 1] = d
+            out_lms[i, lid, 2] = landmarks[j, 2]
+    out_lines[i] = 0.0
+    n = lines.shape[0]
+    if n:
+        m = min(out_lines.shape[1], n)
+        scale = (n - 1) / max(m - 1, 1)
+        for k in range(m):
+            j = n - 1 if k == m - 1 else int(float(k) * scale)
+            out_lines[i, k, 0] = 1.0
+            out_lines[i, k, 1] = lines[j, 0]
+            out_lines[i, k, 2] = lines[j, 1]

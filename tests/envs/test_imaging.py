@@ -215,3 +215,36 @@ def test_rendered_grid_samples_the_pixels_each_robots_detector_reads():
         grid = ScanGrid.for_view(cam.view(pans[i], roll=rolls[i], pitch=rolls[::-1][i]), imager.config.grid)
         np.testing.assert_array_equal(us[i], grid.us)
         np.testing.assert_array_equal(vs[i], grid.vs)
+
+
+def test_detectors_reuse_the_rendered_grids_only_when_they_are_their_own():
+    """``ScanGrid.for_cameras`` on the renderer's pixels gives each robot's own grid (same axes,
+    pixels and key), and a detector given it detects exactly as when it builds the grid itself;
+    a grid made for another camera pose is ignored."""
+    from cmdash_team.camera import Camera
+    from cmdash_team.vision.detector import VisionConfig, VisionDetector
+    from cmdash_team.vision.grid import ScanGrid
+
+    poses, teams, pans, ball, rolls = _frame(8)
+    imager = Imager(len(poses))
+    scene = imager.scene(poses, teams, pans, np.ones(len(poses), bool), ball, rolls=rolls, pitches=rolls[::-1])
+    images = imager.render_grids(scene).copy()
+    cam = Camera(imager.config.camera)
+    offered = ScanGrid.for_cameras(cam.config, imager.config.grid, scene.rotations, imager.grid_pixels(scene))
+    config = VisionConfig(grid=imager.config.grid)
+    for i in range(len(poses)):
+        view = cam.view(pans[i], roll=rolls[i], pitch=rolls[::-1][i])
+        own = ScanGrid.for_view(view, imager.config.grid)
+        assert offered[i].vertical == own.vertical
+        for name in ("along", "down", "us", "vs", "valid"):
+            np.testing.assert_array_equal(getattr(offered[i], name), getattr(own, name))
+        args = (images[i], pans[i])
+        kw = {"roll": rolls[i], "pitch": rolls[::-1][i]}
+        plain = VisionDetector(cam, config).detect_grid(*args, **kw)
+        for grid, used in ((offered[i], True), (offered[(i + 1) % len(poses)], False)):
+            det = VisionDetector(cam, config)
+            got = det.detect_grid(*args, **kw, grid=grid)
+            assert (det.last.grid is grid) == used
+            assert got.ball == plain.ball
+            for name in ("robots", "landmarks", "line_points"):
+                np.testing.assert_array_equal(getattr(got, name), getattr(plain, name))

@@ -83,3 +83,27 @@ def test_render_shows_the_chosen_robots_particles_and_estimate():
                              extra_panels={"red_1 camera": u._pixels.image(1)})
     assert drawn.shape == plain.shape and not np.array_equal(drawn, plain)  # the overlay adds the particles
     env.close()
+
+
+def test_packing_keeps_the_nearest_landmark_and_spreads_the_line_points():
+    from envs.soccer.pixel_camera import _pack_row
+
+    n, n_lms, n_lines = 3, 4, 5
+    ball, robots, lms, lines = np.ones((n, 3)), np.ones((n, n, 4)), np.ones((n, n_lms, 3)), np.ones((n, n_lines, 3))
+    seen = np.array([(2.0, 0.1, 1.0), (3.0, -0.2, 0.0), (4.0, 0.3, -1.0), (5.0, 0.0, 1.0)])
+    marks = np.array([(1.0, 3.0, 0.5), (1.0, 2.0, 0.4), (3.0, 1.0, -0.1), (1.0, 2.5, 0.3)])
+    points = np.column_stack([np.arange(23.0), -np.arange(23.0)])
+    _pack_row(1, True, 1.5, -0.25, seen, marks, points, ball, robots, lms, lines)
+    np.testing.assert_array_equal(ball[1], (1.0, 1.5, -0.25))
+    np.testing.assert_array_equal(robots[1, :, 1:], seen[:n])  # the first n detections
+    assert (robots[1, :, 0] == 1.0).all()
+    np.testing.assert_array_equal(lms[1], [(0, 0, 0), (1.0, 2.0, 0.4), (0, 0, 0), (1.0, 1.0, -0.1)])
+    pick = np.linspace(0, len(points) - 1, n_lines).astype(int)
+    np.testing.assert_array_equal(lines[1, :, 1:], points[pick])
+    # Nothing seen: the row is cleared; fewer points than slots fill the first ones.
+    _pack_row(2, False, 0.0, 0.0, np.zeros((0, 3)), np.zeros((0, 3)), points[:2], ball, robots, lms, lines)
+    assert not ball[2].any() and not robots[2].any() and not lms[2].any()
+    np.testing.assert_array_equal(lines[2], [(1.0, 0.0, 0.0), (1.0, 1.0, -1.0), (0, 0, 0), (0, 0, 0), (0, 0, 0)])
+    assert (ball[0] == 1.0).all()  # other rows untouched
+    with pytest.raises(IndexError):
+        _pack_row(0, False, 0.0, 0.0, seen, np.array([(7.0, 1.0, 0.0)]), points, ball, robots, lms, lines)
