@@ -233,7 +233,7 @@ def _outside_cleared(reduced, valid):  # pragma: no cover - compiled
         for c in range(reduced.shape[1]):
             v = reduced[r, c]
             best = max(best, v)
-            out[r, c] = v * np.uint8(valid[r, c])  # branch-free, so the row loop vectorizes
+            out[r, c] = v * np.uint8(valid[r, c])  # branch-free (measured faster)
     return out, best
 
 

@@ -170,9 +170,10 @@ class ScanGrid:
         along: Horizon direction in the image. down: Downward normal in the image.
         us: ``(rows, cols)`` pixel columns (-1 = outside the image). vs: Pixel rows.
         vertical: The entries ``(r21, r22)`` of the camera rotation the grid was made for, or
-            ``None`` when not known. With the intrinsics they alone fix ``along``, ``down`` and so
-            the pixels (:func:`horizon_axes` reads nothing else), so a view whose rotation has
-            exactly these entries has exactly this grid.
+            ``None`` when not known. With the intrinsics they alone fix ``along`` and ``down``
+            (:func:`horizon_axes` reads nothing else of the rotation), and with the grid shape
+            the pixels, so a view of the same camera whose rotation has exactly these entries
+            has exactly this grid.
     """
 
     config: ScanGridConfig
