@@ -656,6 +656,12 @@ class Imager:
         ``cmdash_team.vision.grid.grid_pixels`` (reused buffers)."""
         return grid_pixels(self.config.camera, self.config.grid, scene.rotations, out=(self._grid_us, self._grid_vs))
 
+    @property
+    def grid_pixel_buffers(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(us, vs)`` the scan-grid pixels the last :meth:`render_grids` (or :meth:`grid_pixels`)
+        sampled: the reused buffers themselves, valid until the next call."""
+        return self._grid_us, self._grid_vs
+
     def render_images(self, scene: Scene, rng: np.random.Generator | None = None,
                       backend: str | None = None) -> np.ndarray:
         """Full ``(n, H, W)`` uint8 images of all cameras (a view into a reused buffer: copy it

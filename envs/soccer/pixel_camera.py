@@ -70,7 +70,7 @@ class PixelCamera:
         if self._offer_grids:
             # The pixels render_grids just sampled (the Imager's grid_pixels buffers, copied).
             grids = ScanGrid.for_cameras(*self._grid_args, self.scene.rotations,
-                                         (self.imager._grid_us, self.imager._grid_vs))
+                                         self.imager.grid_pixel_buffers)
         else:
             grids = [None] * self.n
         pans = np.asarray(head_pan, dtype=np.float64)
