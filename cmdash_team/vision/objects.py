@@ -259,6 +259,14 @@ class LineConfig:
     max_points: int = 40
     stride: int = 1
 
+    def __post_init__(self) -> None:
+        if not self.max_distance > 0:
+            raise ValueError(f"LineConfig.max_distance must be > 0 (m), got {self.max_distance!r}")
+        if not isinstance(self.max_points, int) or self.max_points < 0:
+            raise ValueError(f"LineConfig.max_points must be an int >= 0, got {self.max_points!r}")
+        if not isinstance(self.stride, int) or self.stride < 1:
+            raise ValueError(f"LineConfig.stride must be an int >= 1, got {self.stride!r}")
+
 
 #: Class lookup tables for the compiled scans.
 _IS_OCCLUDER = np.zeros(256, dtype=np.bool_)

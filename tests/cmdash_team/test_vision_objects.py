@@ -209,3 +209,10 @@ def test_line_points_filtered_by_horizon_boxes_and_range_then_subsampled_evenly(
     assert 0 < len(kept) < len(every)
     few = detect_line_points(src, view, LineConfig(max_points=25, max_distance=3.0))
     assert few.tolist() == every[np.linspace(0, len(every) - 1, 25).round().astype(int)].tolist()
+
+
+@pytest.mark.parametrize("bad", [{"max_points": -1}, {"max_distance": 0.0}, {"max_distance": float("nan")},
+                                 {"stride": 0}, {"max_points": 2.5}])
+def test_line_config_rejects_bad_values(bad):
+    with pytest.raises(ValueError):
+        LineConfig(**bad)
