@@ -136,6 +136,8 @@ class Scene:
         boxes, box_col: Goal parts (posts, crossbar, sides, back) and their colours.
         cyls, cyl_cols: Beacons and their band colours.
         segs: Line segments.
+        cell_segs, cell_circle: Which segments, and whether the centre circle, may be near each
+            cell of a grid over the carpet (see :func:`_carpet_cells`).
         bboxes: ``(n, o, 4)`` per-camera image boxes of the objects, numbered ball (0), goal
             boxes, beacons, robots.
         vis_idx: ``(n, o)`` per camera, ascending numbers of the objects whose box meets the
@@ -155,6 +157,8 @@ class Scene:
     cyls: np.ndarray
     cyl_cols: np.ndarray
     segs: np.ndarray
+    cell_segs: np.ndarray
+    cell_circle: np.ndarray
     bboxes: np.ndarray
     vis_idx: np.ndarray
     n_vis: np.ndarray
@@ -168,8 +172,8 @@ class Scene:
     def kernel_args(self) -> tuple:
         """The scene arrays in the kernels' argument order (after the pixel arrays)."""
         return (self.origins, self.rotations, self.params, self.robots, self.teams, self.cam_self,
-                self.ball, self.boxes, self.box_col, self.cyls, self.cyl_cols, self.segs, self.bboxes,
-                self.vis_idx, self.n_vis)
+                self.ball, self.boxes, self.box_col, self.cyls, self.cyl_cols, self.segs, self.cell_segs,
+                self.cell_circle, self.bboxes, self.vis_idx, self.n_vis)
 
 
 def _static_geometry(fs: FieldSpec, cfg: ImagingConfig) -> tuple[np.ndarray, ...]:
@@ -255,6 +259,7 @@ class StaticScene:
     Attributes:
         boxes: Goal boxes. box_col: Their colours. cyls: Beacons. cyl_cols: Beacon colours.
         segs: ``(s, 8)`` line segments with their bounding boxes grown by half a line width.
+        cell_segs, cell_circle: The carpet-cell lookup of the lines (see :func:`_carpet_cells`).
         corners: ``(1 + k + b, 8, 3)`` bounding-box corners of ball slot (zeros), goals, beacons.
         params: The packed parameters (camera, field, robot appearance).
     """
@@ -264,8 +269,51 @@ class StaticScene:
     cyls: np.ndarray
     cyl_cols: np.ndarray
     segs: np.ndarray
+    cell_segs: np.ndarray
+    cell_circle: np.ndarray
     corners: np.ndarray
     params: np.ndarray
+
+
+#: Side (m) of the carpet cells that list the field lines near them.
+_CARPET_CELL = 0.1
+
+
+def _carpet_cells(segs: np.ndarray, half_line: float, circle_r: float, half_length: float,
+                  half_width: float, cell: float = _CARPET_CELL, slack: float = 1e-3):
+    """For a grid of cells over the carpet, the lines that can colour a point of each cell.
+
+    The cells split ``[-half_length, half_length] x [-half_width, half_width]`` evenly. A segment
+    is listed in a cell when its grown bounding box (``segs[:, 4:8]``) meets the cell grown by
+    ``slack``; the circle flag is set when the ring ``circle_r +- half_line`` meets it. The slack
+    (far above rounding in the kernel's cell index) makes the lists supersets of what the
+    kernel's exact tests can accept, so consulting only them changes no pixel.
+
+    Returns:
+        ``cell_segs``: ``(ny, nx, c)`` int64 ascending segment numbers, -1 padded (``c >= 1``);
+        ``cell_circle``: ``(ny, nx)`` bool.
+    """
+    nx = max(1, int(np.ceil(2 * half_length / cell)))
+    ny = max(1, int(np.ceil(2 * half_width / cell)))
+    ex = -half_length + 2 * half_length * np.arange(nx + 1) / nx
+    ey = -half_width + 2 * half_width * np.arange(ny + 1) / ny
+    x0, x1 = ex[:-1] - slack, ex[1:] + slack
+    y0, y1 = ey[:-1] - slack, ey[1:] + slack
+    near = ((segs[None, None, :, 4] <= x1[None, :, None]) & (segs[None, None, :, 5] >= x0[None, :, None])
+            & (segs[None, None, :, 6] <= y1[:, None, None]) & (segs[None, None, :, 7] >= y0[:, None, None]))
+    width = max(1, int(near.sum(-1).max())) if len(segs) else 1
+    cell_segs = np.full((ny, nx, width), -1, dtype=np.int64)
+    for iy, ix in zip(*np.nonzero(near.any(-1)), strict=True):
+        ks = np.flatnonzero(near[iy, ix])
+        cell_segs[iy, ix, :len(ks)] = ks
+    # Nearest and farthest distances from the circle's centre (the origin) to each cell.
+    nx_d = np.maximum(np.maximum(x0, -x1), 0.0)[None, :]
+    ny_d = np.maximum(np.maximum(y0, -y1), 0.0)[:, None]
+    fx_d = np.maximum(np.abs(x0), np.abs(x1))[None, :]
+    fy_d = np.maximum(np.abs(y0), np.abs(y1))[:, None]
+    cell_circle = ((np.hypot(nx_d, ny_d) <= circle_r + half_line + slack)
+                   & (np.hypot(fx_d, fy_d) >= circle_r - half_line - slack))
+    return cell_segs, cell_circle
 
 
 def static_scene(config: ImagingConfig | None = None, field_spec: FieldSpec = FIELD,
@@ -278,6 +326,8 @@ def static_scene(config: ImagingConfig | None = None, field_spec: FieldSpec = FI
     hlw = field_spec.line_width / 2
     segs = np.column_stack([lines, np.minimum(lines[:, 0], lines[:, 2]) - hlw, np.maximum(lines[:, 0], lines[:, 2]) + hlw,
                             np.minimum(lines[:, 1], lines[:, 3]) - hlw, np.maximum(lines[:, 1], lines[:, 3]) + hlw])
+    cell_segs, cell_circle = _carpet_cells(segs, hlw, field_spec.centre_circle_radius,
+                                           field_spec.carpet_half_length, field_spec.carpet_half_width)
     gc = _box_corners(boxes[:, 0], boxes[:, 1], boxes[:, 2], boxes[:, 3], boxes[:, 4], boxes[:, 5])
     top = field_spec.beacon_white_height + 2 * field_spec.beacon_band_height
     cc = _box_corners(cyls[:, 0] - cyls[:, 2], cyls[:, 0] + cyls[:, 2], cyls[:, 1] - cyls[:, 2],
@@ -301,7 +351,8 @@ def static_scene(config: ImagingConfig | None = None, field_spec: FieldSpec = FI
     params[K.P_BEACON_Z1] = field_spec.beacon_white_height + field_spec.beacon_band_height
     params[K.P_BEACON_Z2] = top
     params[K.P_BACKGROUND], params[K.P_OFF_CARPET] = cfg.background, cfg.off_carpet
-    return StaticScene(boxes, box_col, cyls, cyl_cols, np.ascontiguousarray(segs), corners, params)
+    return StaticScene(boxes, box_col, cyls, cyl_cols, np.ascontiguousarray(segs), cell_segs, cell_circle,
+                       corners, params)
 
 
 def build_scene(poses: np.ndarray, teams: np.ndarray, head_pans: np.ndarray, active: np.ndarray,
@@ -372,7 +423,8 @@ def build_scene(poses: np.ndarray, teams: np.ndarray, head_pans: np.ndarray, act
     K.project_bboxes_kernel(origins, rots, corners, st.params, float(cam.image_width), float(cam.image_height),
                             skip, bboxes, vis_idx, n_vis)
     return Scene(origins, rots, st.params, np.ascontiguousarray(robots), teams[idx].copy(), cam_self, ball_arr,
-                 boxes, st.box_col, cyls, st.cyl_cols, st.segs, bboxes, vis_idx, n_vis, cfg)
+                 boxes, st.box_col, cyls, st.cyl_cols, st.segs, st.cell_segs, st.cell_circle, bboxes, vis_idx,
+                 n_vis, cfg)
 
 
 # -- the numpy reference -------------------------------------------------------------------------------
@@ -406,8 +458,8 @@ def render_reference(us: np.ndarray, vs: np.ndarray, scene: Scene) -> np.ndarray
     The same arithmetic as the numba kernel, vectorized over all rays: the slow, readable
     definition of the image that the kernel is tested against.
     """
-    (origins, rots, prm, robots, teams, cam_self, ball, boxes, box_col, cyls, cyl_cols, segs, bboxes,
-     _, _) = scene.kernel_args()
+    (origins, rots, prm, robots, teams, cam_self, ball, boxes, box_col, cyls, cyl_cols, segs, _, _,
+     bboxes, _, _) = scene.kernel_args()
     o_box, o_cyl, o_rob = 1, 1 + len(boxes), 1 + len(boxes) + len(cyls)
     n, npx = us.shape
     m = len(robots)

@@ -27,6 +27,9 @@ N_PARAMS = 21
 # because numba cannot read an IntEnum; imaging.py asserts they match).
 C_GREEN, C_WHITE, C_ORANGE, C_RED, C_BLUE, C_BLACK = 1, 2, 3, 7, 8, 9
 
+#: Side (pixels) of the square image tiles that list the objects a pixel may see.
+TILE = 16
+
 
 @njit(cache=True)
 def blue_is_black(lx: float, ly: float, z: float, cell: float, frac: float) -> bool:
@@ -53,11 +56,18 @@ def inbox(bboxes, i: int, k: int, u: float, v: float) -> bool:
 
 @njit(cache=True, error_model="numpy")
 def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, boxes, box_col,
-                  cyls, cyl_cols, segs, bboxes, vis_idx, n_vis, out):  # pragma: no cover - compiled
+                  cyls, cyl_cols, segs, cell_segs, cell_circle, bboxes, vis_idx, n_vis,
+                  out):  # pragma: no cover - compiled
     """Fill ``out[i, p]`` with the symbolic colour seen by camera ``i`` through pixel ``p``.
 
     Objects are numbered ball (0), goal boxes (1..k), beacons (k+1..k+b), robots (k+b+1..);
     on equal distances the lower number wins, as in the numpy reference.
+
+    Two lookups only skip work whose outcome is known, so the image is the reference's: per
+    camera, the pixel range is cut into ``TILE``-pixel tiles, each listing (in ascending order)
+    the visible objects whose image box reaches it, and a pixel tests only its tile's objects;
+    a ground point on the carpet tests only the segments its carpet cell lists (``cell_segs``),
+    and the centre circle only if the cell is flagged (``cell_circle``).
 
     Args:
         us, vs: ``(n, P)`` int32 pixel columns/rows; ``us < 0`` marks a sample outside the image.
@@ -70,6 +80,9 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
         cyls: ``(b, 3)`` beacons ``x, y, r``; cyl_cols: ``(b, 3)`` white, bottom, top colours.
         segs: ``(s, 8)`` line segments ``x0, y0, x1, y1`` and their bounding boxes grown by half
             a line width ``xlo, xhi, ylo, yhi``.
+        cell_segs: ``(ny, nx, c)`` for each cell of a regular grid over the carpet, the numbers of
+            the segments that may pass within half a line width of it (-1 padded).
+        cell_circle: ``(ny, nx)`` whether the centre circle's line may reach the cell.
         bboxes: ``(n, 1 + k + b + m, 4)`` per-camera image boxes ``umin, umax, vmin, vmax``.
         vis_idx: ``(n, 1 + k + b + m)`` per camera, the ascending numbers of the objects whose
             box meets the image (padding after ``n_vis[i]``). n_vis: ``(n,)`` their count.
@@ -78,7 +91,7 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
     n, npx = us.shape
     nk = boxes.shape[0]
     nb = cyls.shape[0]
-    ns = segs.shape[0]
+    n_obj = bboxes.shape[1]
     o_cyl = 1 + nk
     o_rob = 1 + nk + nb
     fx = params[P_FX]
@@ -89,9 +102,38 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
     hlw2 = hlw * hlw
     rh = params[P_ROBOT_H]
     margin = params[P_SHADOW]
+    chl = params[P_CARPET_HL]
+    chw = params[P_CARPET_HW]
+    ncy, ncx, nc = cell_segs.shape
+    # Cell (ix, iy) covers x in chl * (2 ix / ncx - 1) + [0, 2 chl / ncx] (y alike).
+    cell_sx = ncx / (2.0 * chl)
+    cell_sy = ncy / (2.0 * chw)
     br = ball[3]
     br2 = br * br
     inf = np.inf
+    # The pixel range of all valid samples, cut into tiles.
+    u_lo = np.int64(1 << 30)
+    u_hi = np.int64(-1)
+    v_lo = np.int64(1 << 30)
+    v_hi = np.int64(-(1 << 30))
+    for i in range(n):
+        for p in range(npx):
+            if us[i, p] >= 0:
+                u_lo = min(u_lo, np.int64(us[i, p]))
+                u_hi = max(u_hi, np.int64(us[i, p]))
+                v_lo = min(v_lo, np.int64(vs[i, p]))
+                v_hi = max(v_hi, np.int64(vs[i, p]))
+    if u_hi < 0:
+        out[:, :] = 0
+        return
+    ntx = (u_hi - u_lo) // TILE + 1
+    nty = (v_hi - v_lo) // TILE + 1
+    tile_n = np.empty(ntx * nty, dtype=np.int64)
+    tile_obj = np.empty((ntx * nty, n_obj), dtype=np.int64)
+    f_ulo = float(u_lo)
+    f_uhi = float(u_hi)
+    f_vlo = float(v_lo)
+    f_vhi = float(v_hi)
     for i in range(n):
         ox = origins[i, 0]
         oy = origins[i, 1]
@@ -106,14 +148,42 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
         r21 = rots[i, 2, 1]
         r22 = rots[i, 2, 2]
         me = cam_self[i]
-        nv = n_vis[i]
+        # List each object in the tiles its box reaches. A valid pixel u satisfies
+        # floor(umin) <= u <= floor(umax) whenever umin <= u <= umax (u is an integer), so the
+        # tile range from the floors of the clipped box misses none of the box's pixels.
+        tile_n[:] = 0
+        for q in range(n_vis[i]):
+            obj = vis_idx[i, q]
+            if obj == 0 and br <= 0.0:
+                continue  # no ball
+            if obj >= o_rob and obj - o_rob == me:
+                continue  # the camera's own robot
+            umin = bboxes[i, obj, 0]
+            umax = bboxes[i, obj, 1]
+            vmin = bboxes[i, obj, 2]
+            vmax = bboxes[i, obj, 3]
+            # Also rejects NaN boxes, which no pixel is in.
+            if not (umin <= f_uhi and umax >= f_ulo and vmin <= f_vhi and vmax >= f_vlo):
+                continue
+            tx0 = (np.int64(math.floor(max(umin, f_ulo))) - u_lo) // TILE
+            tx1 = (np.int64(math.floor(min(umax, f_uhi))) - u_lo) // TILE
+            ty0 = (np.int64(math.floor(max(vmin, f_vlo))) - v_lo) // TILE
+            ty1 = (np.int64(math.floor(min(vmax, f_vhi))) - v_lo) // TILE
+            for ty in range(ty0, ty1 + 1):
+                for tx in range(tx0, tx1 + 1):
+                    t = ty * ntx + tx
+                    tile_obj[t, tile_n[t]] = obj
+                    tile_n[t] += 1
         for p in range(npx):
             ui = us[i, p]
             if ui < 0:
                 out[i, p] = 0
                 continue
+            vi = vs[i, p]
+            tile = ((vi - v_lo) // TILE) * ntx + (ui - u_lo) // TILE
+            nt = tile_n[tile]
             u = float(ui)
-            v = float(vs[i, p])
+            v = float(vi)
             a = (cx - u) / fx
             b = (cy - v) / fy
             dx = r00 + r01 * a + r02 * b
@@ -125,13 +195,11 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
             if dz < 0.0:
                 best = -oz / dz
                 ground = True
-            for q in range(nv):
-                obj = vis_idx[i, q]
+            for q in range(nt):
+                obj = tile_obj[tile, q]
                 if not inbox(bboxes, i, obj, u, v):
                     continue
                 if obj == 0:
-                    if br <= 0.0:
-                        continue
                     qx = ox - ball[0]
                     qy = oy - ball[1]
                     qz = oz - ball[2]
@@ -192,8 +260,6 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
                                     colour = cyl_cols[k, 2]
                 else:
                     j = obj - o_rob
-                    if j == me:
-                        continue
                     c = robots[j, 2]
                     s = robots[j, 3]
                     hl = robots[j, 4]
@@ -247,15 +313,15 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
             if ground:
                 gx = ox + best * dx
                 gy = oy + best * dy
-                if abs(gx) > params[P_CARPET_HL] or abs(gy) > params[P_CARPET_HW]:
+                if abs(gx) > chl or abs(gy) > chw:
                     colour = np.int64(params[P_OFF_CARPET])
                 else:
                     colour = C_GREEN
                     shadow = False
-                    for q in range(nv):
-                        obj = vis_idx[i, q]
+                    for q in range(nt):
+                        obj = tile_obj[tile, q]
                         j = obj - o_rob
-                        if j < 0 or j == me or not inbox(bboxes, i, obj, u, v):
+                        if j < 0 or not inbox(bboxes, i, obj, u, v):
                             continue
                         c = robots[j, 2]
                         s = robots[j, 3]
@@ -268,7 +334,16 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
                     if shadow:
                         colour = C_BLACK
                     else:
-                        for k in range(ns):
+                        # The carpet cell of (gx, gy); a NaN point gets cell 0 and, as every
+                        # test below fails for it, stays green as in the reference.
+                        fcx = (gx + chl) * cell_sx
+                        fcy = (gy + chw) * cell_sy
+                        ix = np.int64(fcx) if 0.0 <= fcx < ncx else (ncx - 1 if fcx >= ncx else 0)
+                        iy = np.int64(fcy) if 0.0 <= fcy < ncy else (ncy - 1 if fcy >= ncy else 0)
+                        for q in range(nc):
+                            k = cell_segs[iy, ix, q]
+                            if k < 0:
+                                break
                             x0 = segs[k, 0]
                             y0 = segs[k, 1]
                             x1 = segs[k, 2]
@@ -286,7 +361,7 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
                             if qx * qx + qy * qy <= hlw2:
                                 colour = C_WHITE
                                 break
-                        if colour == C_GREEN:
+                        if colour == C_GREEN and cell_circle[iy, ix]:
                             r = math.sqrt(gx * gx + gy * gy)
                             if abs(r - params[P_CIRCLE_R]) <= hlw:
                                 colour = C_WHITE

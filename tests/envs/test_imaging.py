@@ -248,3 +248,39 @@ def test_detectors_reuse_the_rendered_grids_only_when_they_are_their_own():
             assert got.ball == plain.ball
             for name in ("robots", "landmarks", "line_points"):
                 np.testing.assert_array_equal(getattr(got, name), getattr(plain, name))
+
+
+def test_carpet_cells_list_every_line_that_can_whiten_a_point():
+    """The kernel tests only the lines its carpet cell lists: check on points at and near the lines
+    (many on cell edges) that every segment, and the circle, a point is white for is listed."""
+    from envs.soccer.imaging import static_scene
+
+    st = static_scene()
+    hl, hw = FIELD.carpet_half_length, FIELD.carpet_half_width
+    hlw, rc = FIELD.line_width / 2, FIELD.centre_circle_radius
+    ny, nx, _ = st.cell_segs.shape
+    rng = np.random.default_rng(0)
+    pts = [rng.uniform((-hl, -hw), (hl, hw), (20000, 2))]
+    for x0, y0, x1, y1 in st.segs[:, :4]:  # along each line, across its width
+        t = rng.uniform(0, 1, 4000)[:, None]
+        pts.append(np.column_stack([x0, y0]) + t * np.array([[x1 - x0, y1 - y0]])
+                   + rng.uniform(-1.2 * hlw, 1.2 * hlw, (4000, 2)))
+    ang = rng.uniform(-math.pi, math.pi, 4000)
+    rad = rc + rng.uniform(-1.2 * hlw, 1.2 * hlw, 4000)
+    pts.append(np.column_stack([rad * np.cos(ang), rad * np.sin(ang)]))
+    grid_x = -hl + 2 * hl * np.arange(nx + 1) / nx  # points exactly on cell edges
+    pts.append(np.column_stack([np.repeat(grid_x, 40), np.tile(np.linspace(-hw, hw, 40), nx + 1)]))
+    p = np.concatenate(pts)
+    p = p[(np.abs(p[:, 0]) <= hl) & (np.abs(p[:, 1]) <= hw)]
+    ix = np.clip(((p[:, 0] + hl) * (nx / (2 * hl))).astype(int), 0, nx - 1)
+    iy = np.clip(((p[:, 1] + hw) * (ny / (2 * hw))).astype(int), 0, ny - 1)
+    n_white = 0
+    for k, (x0, y0, x1, y1) in enumerate(st.segs[:, :4]):
+        ex, ey = x1 - x0, y1 - y0
+        tt = np.clip(((p[:, 0] - x0) * ex + (p[:, 1] - y0) * ey) / (ex * ex + ey * ey), 0.0, 1.0)
+        white = (p[:, 0] - (x0 + tt * ex)) ** 2 + (p[:, 1] - (y0 + tt * ey)) ** 2 <= hlw * hlw
+        n_white += white.sum()
+        assert (st.cell_segs[iy[white], ix[white]] == k).any(axis=-1).all()
+    ring = np.abs(np.hypot(p[:, 0], p[:, 1]) - rc) <= hlw
+    assert n_white > 10000 and ring.sum() > 1000 and st.cell_circle[iy[ring], ix[ring]].all()
+    assert (st.cell_segs[..., 0] < 0).mean() > 0.5  # and most cells list nothing
