@@ -167,7 +167,11 @@ class BatchParticleFilter:
         self._p = np.zeros(b)
         self._ess = np.zeros(b)
         self._inject = np.zeros((b, n, 3))
-        self._scratch = np.zeros((n, 3))
+        self._scratch = np.zeros((n, 5))
+        # Cosine and sine of each particle's heading, kept by the numba kernels (see kernels.py);
+        # _trig_ok[b] is cleared whenever robot b's particles are set outside them.
+        self._trig = np.zeros((b, n, 2))
+        self._trig_ok = np.zeros(b, dtype=np.bool_)
         self._offsets = np.zeros(b)
         self._n_inject = np.zeros(b, dtype=np.int64)
         self._resample = np.zeros(b, dtype=np.bool_)
@@ -308,6 +312,7 @@ class BatchParticleFilter:
             # Told where it is, the robot starts confident; observations will correct that.
             self._quality[b] = 1.0
         self._weights[b] = 1.0 / n
+        self._trig_ok[b] = False
         self._w_slow[b] = self._w_fast[b] = 0.0
         self._avg_started[b] = False
 
@@ -350,6 +355,8 @@ class BatchParticleFilter:
                 self._grid.loglik,
                 self._grid_par,
                 self._carpet,
+                self._trig,
+                self._trig_ok,
                 self._ll,
                 self._p,
                 self._ess,
@@ -361,6 +368,7 @@ class BatchParticleFilter:
             self._kernels.phase_b(
                 self._particles,
                 self._weights,
+                self._trig,
                 self._scratch,
                 self._resample,
                 self._offsets,
@@ -482,20 +490,20 @@ class BatchParticleFilter:
 
     def _estimate(self, n_injected: np.ndarray) -> PoseEstimates:
         if self._kernels is not None:
-            self._kernels.estimate(self._particles, self._weights, self._mean, self._cov, self._resultant)
+            self._kernels.estimate(
+                self._particles, self._weights, self._trig, self._trig_ok, self._mean, self._cov, self._resultant
+            )
         else:
             self._estimate_numpy()
         cfg = self.config
         spread = np.sqrt(np.maximum(self._cov[:, 0, 0] + self._cov[:, 1, 1], 0.0))
-        conf = (
-            np.exp(-spread / cfg.confidence_pos_scale)
-            * self._resultant
-            * np.minimum(1.0, self._quality / cfg.reset_threshold)
-        )
+        conf = np.exp(-spread / cfg.confidence_pos_scale)
+        conf *= self._resultant
+        conf *= np.minimum(1.0, self._quality / cfg.reset_threshold)
         return PoseEstimates(
             pose=self._mean.copy(),
             covariance=self._cov.copy(),
-            confidence=np.clip(conf, 0.0, 1.0),
+            confidence=conf.clip(0.0, 1.0, out=conf),
             likelihood=self._quality.copy(),
             n_injected=n_injected,
         )

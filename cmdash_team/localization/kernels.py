@@ -5,6 +5,13 @@ Generator) and perform the same arithmetic in the same order, so both paths give
 particles up to the last bits of summation order; a test compares them. numba pays off here
 because a frame for 8 robots x 100 particles is thousands of tiny array operations in numpy,
 each with microseconds of dispatch overhead, while the loop itself is a few microseconds.
+
+The kernels keep ``trig[b, i] = (cos, sin)`` of each particle's heading next to the particles,
+with ``trig_ok[b]`` saying whether robot ``b``'s entries match its current particles. A heading's
+cosine and sine are then computed once per frame (after the motion step, and for injected
+poses) instead of three times (motion, line points, estimate); they are the same
+``math.cos``/``math.sin`` of the same heading, so nothing changes but the time. Code that moves
+particles outside these kernels must clear ``trig_ok`` for that robot.
 """
 
 from __future__ import annotations
@@ -50,6 +57,8 @@ def phase_a(
     grid,
     grid_par,
     carpet,
+    trig,
+    trig_ok,
     ll_out,
     p_out,
     ess_out,
@@ -58,7 +67,8 @@ def phase_a(
 
     ``motion`` = (trans, rot_to_trans, rot, trans_to_rot, trans_floor, rot_floor);
     ``lm_par`` = (rel_std, floor, bearing_std, log_eps, log1m_eps); ``grid_par`` = (x0, y0, inv_res);
-    ``carpet`` = (half_length, half_width).
+    ``carpet`` = (half_length, half_width); ``trig``, ``trig_ok`` as in the module docstring
+    (read before the motion step, valid for every robot after it).
     """
     n_b, n = weights.shape
     nx, ny = grid.shape
@@ -68,17 +78,25 @@ def phase_a(
         rot = abs(dth0)
         sxy = motion[0] * trans + motion[1] * rot + motion[4]
         sth = motion[2] * rot + motion[3] * trans + motion[5]
+        known = trig_ok[b]
         for i in range(n):
             dx = dx0 + sxy * noise[b, i, 0]
             dy = dy0 + sxy * noise[b, i, 1]
             dth = dth0 + sth * noise[b, i, 2]
             th = particles[b, i, 2]
-            c, s = math.cos(th), math.sin(th)
+            if known:
+                c, s = trig[b, i, 0], trig[b, i, 1]
+            else:
+                c, s = math.cos(th), math.sin(th)
             x = particles[b, i, 0] + (c * dx - s * dy)
             y = particles[b, i, 1] + (s * dx + c * dy)
             particles[b, i, 0] = min(max(x, -carpet[0]), carpet[0])
             particles[b, i, 1] = min(max(y, -carpet[1]), carpet[1])
-            particles[b, i, 2] = _wrap(th + dth)
+            th = _wrap(th + dth)
+            particles[b, i, 2] = th
+            trig[b, i, 0] = math.cos(th)
+            trig[b, i, 1] = math.sin(th)
+        trig_ok[b] = True
         m0, m1 = lm_off[b], lm_off[b + 1]
         q0, q1 = pt_off[b], pt_off[b + 1]
         n_lm = m1 - m0
@@ -102,7 +120,7 @@ def phase_a(
                 ll_lm += _logaddexp(lm_par[3], lm_par[4] - 0.5 * (ed * ed + eb * eb))
             ll_ln = 0.0
             if q1 > q0:
-                c, s = math.cos(th), math.sin(th)
+                c, s = trig[b, i, 0], trig[b, i, 1]
                 for r in range(q0, q1):
                     px, py = pts[r, 0], pts[r, 1]
                     fx = x + c * px - s * py
@@ -134,8 +152,12 @@ def phase_a(
 
 
 @numba.njit(cache=True)
-def phase_b(particles, weights, scratch, resample, offsets, n_inject, inject):  # pragma: no cover
-    """Low-variance resampling of ``N - n_inject[b]`` particles, then the injected poses."""
+def phase_b(particles, weights, trig, scratch, resample, offsets, n_inject, inject):  # pragma: no cover
+    """Low-variance resampling of ``N - n_inject[b]`` particles, then the injected poses.
+
+    ``scratch`` is ``(N, 5)``: a pose and its heading's cosine and sine; ``trig`` (see the module
+    docstring) is carried along with the drawn particles and computed for the injected ones.
+    """
     n_b, n = weights.shape
     for b in range(n_b):
         if not resample[b]:
@@ -154,29 +176,45 @@ def phase_b(particles, weights, scratch, resample, offsets, n_inject, inject):  
             scratch[k, 0] = particles[b, j, 0]
             scratch[k, 1] = particles[b, j, 1]
             scratch[k, 2] = particles[b, j, 2]
+            scratch[k, 3] = trig[b, j, 0]
+            scratch[k, 4] = trig[b, j, 1]
         for r in range(n - k_draw):
+            th = inject[b, r, 2]
             scratch[k_draw + r, 0] = inject[b, r, 0]
             scratch[k_draw + r, 1] = inject[b, r, 1]
-            scratch[k_draw + r, 2] = inject[b, r, 2]
+            scratch[k_draw + r, 2] = th
+            scratch[k_draw + r, 3] = math.cos(th)
+            scratch[k_draw + r, 4] = math.sin(th)
         for i in range(n):
             particles[b, i, 0] = scratch[i, 0]
             particles[b, i, 1] = scratch[i, 1]
             particles[b, i, 2] = scratch[i, 2]
+            trig[b, i, 0] = scratch[i, 3]
+            trig[b, i, 1] = scratch[i, 4]
             weights[b, i] = 1.0 / n
 
 
 @numba.njit(cache=True)
-def estimate(particles, weights, mean_out, cov_out, resultant_out):  # pragma: no cover - compiled
-    """Weighted mean (circular in theta), covariance and heading resultant length per robot."""
+def estimate(particles, weights, trig, trig_ok, mean_out, cov_out, resultant_out):  # pragma: no cover
+    """Weighted mean (circular in theta), covariance and heading resultant length per robot.
+
+    Headings' cosines and sines come from ``trig`` where ``trig_ok`` says they are current, and
+    are computed (and stored there) where not.
+    """
     n_b, n = weights.shape
     for b in range(n_b):
+        if not trig_ok[b]:
+            for i in range(n):
+                trig[b, i, 0] = math.cos(particles[b, i, 2])
+                trig[b, i, 1] = math.sin(particles[b, i, 2])
+            trig_ok[b] = True
         sx = sy = sc = ss = 0.0
         for i in range(n):
             w = weights[b, i]
             sx += w * particles[b, i, 0]
             sy += w * particles[b, i, 1]
-            sc += w * math.cos(particles[b, i, 2])
-            ss += w * math.sin(particles[b, i, 2])
+            sc += w * trig[b, i, 0]
+            ss += w * trig[b, i, 1]
         mth = math.atan2(ss, sc)
         mean_out[b, 0], mean_out[b, 1], mean_out[b, 2] = sx, sy, mth
         resultant_out[b] = min(math.hypot(sc, ss), 1.0)

@@ -120,12 +120,12 @@ class Observations:
     @property
     def n_landmarks(self) -> np.ndarray:
         """``(B,)`` landmark rows per robot."""
-        return np.diff(self.lm_offsets)
+        return self.lm_offsets[1:] - self.lm_offsets[:-1]
 
     @property
     def n_line_points(self) -> np.ndarray:
         """``(B,)`` line points per robot."""
-        return np.diff(self.line_offsets)
+        return self.line_offsets[1:] - self.line_offsets[:-1]
 
     def robot_landmarks(self, b: int) -> np.ndarray:
         """Landmark rows of robot ``b``."""
@@ -150,6 +150,14 @@ def _pad(rows: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]
         out[owner, slot] = rows
         mask[owner, slot] = True
     return out, mask
+
+
+_FLOAT64 = np.dtype(np.float64)
+
+
+def _is_rows(value: object, width: int) -> bool:
+    """Whether ``value`` is already a native float64 ``(N, width)`` array, usable as it is."""
+    return type(value) is np.ndarray and value.dtype is _FLOAT64 and value.ndim == 2 and value.shape[1] == width
 
 
 def _as_rows(value: object, width: int, what: str, b: int) -> np.ndarray:
@@ -196,48 +204,55 @@ def pack_observations(
         raise ValueError(f"expected percepts for {n_robots} robots, got {len(percepts)}")
     lms: list[np.ndarray] = []
     pts: list[np.ndarray] = []
-    lm_off = np.zeros(n_robots + 1, dtype=np.int64)
-    pt_off = np.zeros(n_robots + 1, dtype=np.int64)
+    # Offsets are counted in Python ints and converted to an array once, which is cheaper than
+    # reading and writing numpy items robot by robot.
+    lm_off, pt_off = [0], [0]
+    n_lm = n_pt = 0
     for b, p in enumerate(percepts):
-        if p is None:
-            lm_off[b + 1], pt_off[b + 1] = lm_off[b], pt_off[b]
-            continue
-        if not (hasattr(p, "landmarks") and hasattr(p, "line_points")):
-            raise ValueError(f"robot {b}: expected Percepts or None, got {type(p).__name__}")
-        lm = _as_rows(p.landmarks, 3, "landmark", b)
-        pt = _as_rows(p.line_points, 2, "line_points", b)
-        if max_line_points == 0:
-            pt = pt[:0]
-        elif len(pt) > max_line_points:
-            # Even subsampling keeps the points' spread along the lines (which is what
-            # constrains the pose) at a fixed cost; a stride needs no random draws.
-            pt = pt[:: -(-len(pt) // max_line_points)]
-        lms.append(lm)
-        pts.append(pt)
-        lm_off[b + 1] = lm_off[b] + len(lm)
-        pt_off[b + 1] = pt_off[b] + len(pt)
+        if p is not None:
+            try:
+                lm, pt = p.landmarks, p.line_points
+            except AttributeError:
+                raise ValueError(f"robot {b}: expected Percepts or None, got {type(p).__name__}") from None
+            if not _is_rows(lm, 3):
+                lm = _as_rows(lm, 3, "landmark", b)
+            if not _is_rows(pt, 2):
+                pt = _as_rows(pt, 2, "line_points", b)
+            if max_line_points == 0:
+                pt = pt[:0]
+            elif len(pt) > max_line_points:
+                # Even subsampling keeps the points' spread along the lines (which is what
+                # constrains the pose) at a fixed cost; a stride needs no random draws.
+                pt = pt[:: -(-len(pt) // max_line_points)]
+            lms.append(lm)
+            pts.append(pt)
+            n_lm += len(lm)
+            n_pt += len(pt)
+        lm_off.append(n_lm)
+        pt_off.append(n_pt)
     lm_all = np.concatenate(lms) if lms else np.zeros((0, 3))
     pt_all = np.concatenate(pts) if pts else np.zeros((0, 2))
+    lm_offsets = np.array(lm_off, dtype=np.int64)
+    pt_offsets = np.array(pt_off, dtype=np.int64)
     # One check over the whole frame is cheap; only on failure look for the robot to blame.
-    ok_lm = True
-    if len(lm_all):
+    if n_lm:
         ids = lm_all[:, 0]
         ok_lm = bool(
-            np.all(np.isfinite(lm_all))
-            and np.all(ids == np.round(ids))
+            np.isfinite(lm_all).all()
+            and (ids == np.rint(ids)).all()
             and ids.min() >= 0
             and ids.max() < n_ids
             and lm_all[:, 1].min() >= 0
         )
-    if not ok_lm:
-        for b in range(n_robots):
-            _check_landmark_rows(lm_all[lm_off[b] : lm_off[b + 1]], n_ids, b)
-    if len(pt_all) and not np.all(np.isfinite(pt_all)):
+        if not ok_lm:
+            for b in range(n_robots):
+                _check_landmark_rows(lm_all[lm_off[b] : lm_off[b + 1]], n_ids, b)
+    if n_pt and not np.isfinite(pt_all).all():
         bad = int(
-            np.searchsorted(pt_off, np.flatnonzero(~np.isfinite(pt_all).all(axis=1))[0], side="right") - 1
+            np.searchsorted(pt_offsets, np.flatnonzero(~np.isfinite(pt_all).all(axis=1))[0], side="right") - 1
         )
         raise ValueError(f"robot {bad}: line_points percepts contain NaN or infinity")
-    return Observations(np.ascontiguousarray(lm_all), lm_off, np.ascontiguousarray(pt_all), pt_off)
+    return Observations(np.ascontiguousarray(lm_all), lm_offsets, np.ascontiguousarray(pt_all), pt_offsets)
 
 
 # -- likelihoods (numpy reference path) ------------------------------------------------------------

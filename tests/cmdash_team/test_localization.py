@@ -129,13 +129,39 @@ def test_resampling_kernel_matches_numpy():
     n_inj = np.array([0, 3, 0, n, 49, 10])
     inject = rng.random((b, n, 3)) + 10.0
     p_nb, w_nb = parts.copy(), w.copy()
-    kernels.phase_b(p_nb, w_nb, np.zeros((n, 3)), np.ones(b, dtype=bool), off, n_inj, inject)
+    trig = np.stack([np.cos(parts[:, :, 2]), np.sin(parts[:, :, 2])], axis=2)
+    t_nb = trig.copy()
+    kernels.phase_b(p_nb, w_nb, t_nb, np.zeros((n, 5)), np.ones(b, dtype=bool), off, n_inj, inject)
     idx = low_variance_indices(w, off, n - n_inj)
     for r in range(b):
         k = n - n_inj[r]
         np.testing.assert_array_equal(p_nb[r, :k], parts[r, idx[r, :k]])
         np.testing.assert_array_equal(p_nb[r, k:], inject[r, : n - k])
+        # Drawn particles carry their heading's cosine and sine; injected ones get theirs computed.
+        np.testing.assert_array_equal(t_nb[r, :k], trig[r, idx[r, :k]])
+        np.testing.assert_allclose(t_nb[r, k:, 0], np.cos(inject[r, : n - k, 2]), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(t_nb[r, k:, 1], np.sin(inject[r, : n - k, 2]), rtol=0, atol=1e-15)
     assert np.allclose(w_nb, 1.0 / n)
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_kernels_heading_trig_cache_changes_nothing(walk, method):
+    """Particles are bit for bit the same whether the kernels reuse stored cosines and sines or not."""
+    pytest.importorskip("numba")
+    _, odom, perc = walk
+    cfg = LocalizationConfig(method=method, backend="numba")
+    kept, fresh = BatchParticleFilter(4, cfg, rng=4), BatchParticleFilter(4, cfg, rng=4)
+    for t in range(120):
+        if t == 60:
+            for pf in (kept, fresh):
+                pf.reset_robot(1, [0.5, -0.3, 2.0])
+        fresh._trig_ok[:] = False  # forces every cosine and sine to be recomputed from the heading
+        ek, ef = kept.update(odom[t], perc[t]), fresh.update(odom[t], perc[t])
+        np.testing.assert_array_equal(kept.particles, fresh.particles)
+        np.testing.assert_array_equal(kept.weights, fresh.weights)
+        np.testing.assert_array_equal(ek.pose, ef.pose)
+        np.testing.assert_array_equal(ek.covariance, ef.covariance)
+        np.testing.assert_array_equal(kept._trig, fresh._trig)
 
 
 # -- sensor resetting samples ----------------------------------------------------------------------
