@@ -138,6 +138,7 @@ class Scene:
         segs: Line segments.
         cell_segs, cell_circle: Which segments, and whether the centre circle, may be near each
             cell of a grid over the carpet (see :func:`_carpet_cells`).
+        corners: ``(o, 8, 3)`` corners of the objects' 3D bounding boxes (field frame).
         bboxes: ``(n, o, 4)`` per-camera image boxes of the objects, numbered ball (0), goal
             boxes, beacons, robots.
         vis_idx: ``(n, o)`` per camera, ascending numbers of the objects whose box meets the
@@ -159,6 +160,7 @@ class Scene:
     segs: np.ndarray
     cell_segs: np.ndarray
     cell_circle: np.ndarray
+    corners: np.ndarray
     bboxes: np.ndarray
     vis_idx: np.ndarray
     n_vis: np.ndarray
@@ -173,7 +175,7 @@ class Scene:
         """The scene arrays in the kernels' argument order (after the pixel arrays)."""
         return (self.origins, self.rotations, self.params, self.robots, self.teams, self.cam_self,
                 self.ball, self.boxes, self.box_col, self.cyls, self.cyl_cols, self.segs, self.cell_segs,
-                self.cell_circle, self.bboxes, self.vis_idx, self.n_vis)
+                self.cell_circle, self.corners, self.bboxes, self.vis_idx, self.n_vis)
 
 
 def _static_geometry(fs: FieldSpec, cfg: ImagingConfig) -> tuple[np.ndarray, ...]:
@@ -423,8 +425,8 @@ def build_scene(poses: np.ndarray, teams: np.ndarray, head_pans: np.ndarray, act
     K.project_bboxes_kernel(origins, rots, corners, st.params, float(cam.image_width), float(cam.image_height),
                             skip, bboxes, vis_idx, n_vis)
     return Scene(origins, rots, st.params, np.ascontiguousarray(robots), teams[idx].copy(), cam_self, ball_arr,
-                 boxes, st.box_col, cyls, st.cyl_cols, st.segs, st.cell_segs, st.cell_circle, bboxes, vis_idx,
-                 n_vis, cfg)
+                 boxes, st.box_col, cyls, st.cyl_cols, st.segs, st.cell_segs, st.cell_circle, corners,
+                 bboxes, vis_idx, n_vis, cfg)
 
 
 # -- the numpy reference -------------------------------------------------------------------------------
@@ -459,7 +461,7 @@ def render_reference(us: np.ndarray, vs: np.ndarray, scene: Scene) -> np.ndarray
     definition of the image that the kernel is tested against.
     """
     (origins, rots, prm, robots, teams, cam_self, ball, boxes, box_col, cyls, cyl_cols, segs, _, _,
-     bboxes, _, _) = scene.kernel_args()
+     _, bboxes, _, _) = scene.kernel_args()
     o_box, o_cyl, o_rob = 1, 1 + len(boxes), 1 + len(boxes) + len(cyls)
     n, npx = us.shape
     m = len(robots)

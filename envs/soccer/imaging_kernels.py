@@ -54,9 +54,78 @@ def inbox(bboxes, i: int, k: int, u: float, v: float) -> bool:
     return bboxes[i, k, 2] <= v <= bboxes[i, k, 3]
 
 
+@njit(cache=True)
+def front_box(corners, k: int, origins, rots, i: int, fx: float, fy: float, cx: float, cy: float,
+              reach: float, pts):
+    """An image box ``umin, umax, vmin, vmax`` holding every pixel through which camera ``i`` can
+    see a point of object ``k``'s bounding box (corners ``corners[k]``), for pixels whose rays
+    are no longer than ``reach / 2`` per unit of forward distance.
+
+    Such a ray reaches a point at distance ``r`` from the lens only at forward distance
+    ``f >= 2 r / reach``; with ``r`` the lens's distance to the box, only the part of the box at
+    ``f >= 2 r / reach`` can be seen, and the box is cut at half that, ``f = r / reach``, for
+    slack. What is left is convex and in front of the lens, so its image lies in the hull of the
+    images of its vertices (the corners beyond the cut and the cut's crossings of the 12 edges),
+    grown by 2 pixels as in ``project_bboxes_kernel``. Unlike the whole image given to a box
+    straddling the lens plane, this is small for objects beside the camera. A lens inside the box
+    gives an unbounded box, a box wholly short of the cut an empty one. ``pts``: ``(8, 3)`` scratch.
+    """
+    ox = origins[i, 0]
+    oy = origins[i, 1]
+    oz = origins[i, 2]
+    d2 = 0.0
+    for ax in range(3):
+        o = origins[i, ax]
+        lo = corners[k, 0, ax]
+        hi = corners[k, 0, ax]
+        for c in range(1, 8):
+            lo = min(lo, corners[k, c, ax])
+            hi = max(hi, corners[k, c, ax])
+        e = max(lo - o, o - hi, 0.0)
+        d2 += e * e
+    if not d2 > 0.0:
+        return -np.inf, np.inf, -np.inf, np.inf
+    cut = math.sqrt(d2) / reach
+    umin = np.inf
+    umax = -np.inf
+    vmin = np.inf
+    vmax = -np.inf
+    for c in range(8):
+        rx = corners[k, c, 0] - ox
+        ry = corners[k, c, 1] - oy
+        rz = corners[k, c, 2] - oz
+        f = rx * rots[i, 0, 0] + ry * rots[i, 1, 0] + rz * rots[i, 2, 0]
+        left = rx * rots[i, 0, 1] + ry * rots[i, 1, 1] + rz * rots[i, 2, 1]
+        up = rx * rots[i, 0, 2] + ry * rots[i, 1, 2] + rz * rots[i, 2, 2]
+        pts[c, 0] = f
+        pts[c, 1] = left
+        pts[c, 2] = up
+        if f >= cut:
+            u = cx - fx * left / f
+            v = cy - fy * up / f
+            umin = min(umin, u)
+            umax = max(umax, u)
+            vmin = min(vmin, v)
+            vmax = max(vmax, v)
+    for c in range(8):
+        for bit in (1, 2, 4):
+            e = c | bit
+            if e == c or (pts[c, 0] >= cut) == (pts[e, 0] >= cut):
+                continue
+            s = (cut - pts[c, 0]) / (pts[e, 0] - pts[c, 0])
+            u = cx - fx * (pts[c, 1] + s * (pts[e, 1] - pts[c, 1])) / cut
+            v = cy - fy * (pts[c, 2] + s * (pts[e, 2] - pts[c, 2])) / cut
+            umin = min(umin, u)
+            umax = max(umax, u)
+            vmin = min(vmin, v)
+            vmax = max(vmax, v)
+    pad = 2.0
+    return umin - pad, umax + pad, vmin - pad, vmax + pad
+
+
 @njit(cache=True, error_model="numpy")
 def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, boxes, box_col,
-                  cyls, cyl_cols, segs, cell_segs, cell_circle, bboxes, vis_idx, n_vis,
+                  cyls, cyl_cols, segs, cell_segs, cell_circle, corners, bboxes, vis_idx, n_vis,
                   out):  # pragma: no cover - compiled
     """Fill ``out[i, p]`` with the symbolic colour seen by camera ``i`` through pixel ``p``.
 
@@ -65,9 +134,10 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
 
     Two lookups only skip work whose outcome is known, so the image is the reference's: per
     camera, the pixel range is cut into ``TILE``-pixel tiles, each listing (in ascending order)
-    the visible objects whose image box reaches it, and a pixel tests only its tile's objects;
-    a ground point on the carpet tests only the segments its carpet cell lists (``cell_segs``),
-    and the centre circle only if the cell is flagged (``cell_circle``).
+    the visible objects whose image box (narrowed by :func:`front_box`) reaches it, and a pixel
+    tests only its tile's objects; a ground point on the carpet tests only the segments its
+    carpet cell lists (``cell_segs``), and the centre circle only if the cell is flagged
+    (``cell_circle``).
 
     Args:
         us, vs: ``(n, P)`` int32 pixel columns/rows; ``us < 0`` marks a sample outside the image.
@@ -83,6 +153,8 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
         cell_segs: ``(ny, nx, c)`` for each cell of a regular grid over the carpet, the numbers of
             the segments that may pass within half a line width of it (-1 padded).
         cell_circle: ``(ny, nx)`` whether the centre circle's line may reach the cell.
+        corners: ``(1 + k + b + m, 8, 3)`` corners of each object's bounding box (the ones
+            ``bboxes`` were projected from), in ``imaging._box_corners`` order.
         bboxes: ``(n, 1 + k + b + m, 4)`` per-camera image boxes ``umin, umax, vmin, vmax``.
         vis_idx: ``(n, 1 + k + b + m)`` per camera, the ascending numbers of the objects whose
             box meets the image (padding after ``n_vis[i]``). n_vis: ``(n,)`` their count.
@@ -134,6 +206,18 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
     f_uhi = float(u_hi)
     f_vlo = float(v_lo)
     f_vhi = float(v_hi)
+    # Twice the longest ray per unit of forward distance over the pixel range (see front_box).
+    amax = max(abs(cx - f_ulo), abs(cx - f_uhi)) / fx
+    bmax = max(abs(cy - f_vlo), abs(cy - f_vhi)) / fy
+    reach = 2.0 * math.sqrt(1.0 + amax * amax + bmax * bmax)
+    pts = np.empty((8, 3))
+    # Each column's and row's ray coordinates, computed once (the same expressions).
+    a_of = np.empty(u_hi - u_lo + 1)
+    for ui in range(u_lo, u_hi + 1):
+        a_of[ui - u_lo] = (cx - float(ui)) / fx
+    b_of = np.empty(v_hi - v_lo + 1)
+    for vi in range(v_lo, v_hi + 1):
+        b_of[vi - v_lo] = (cy - float(vi)) / fy
     for i in range(n):
         ox = origins[i, 0]
         oy = origins[i, 1]
@@ -165,6 +249,14 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
             # Also rejects NaN boxes, which no pixel is in.
             if not (umin <= f_uhi and umax >= f_ulo and vmin <= f_vhi and vmax >= f_vlo):
                 continue
+            cu0, cu1, cv0, cv1 = front_box(corners, obj, origins, rots, i, fx, fy, cx, cy, reach, pts)
+            umin = max(umin, cu0)
+            umax = min(umax, cu1)
+            vmin = max(vmin, cv0)
+            vmax = min(vmax, cv1)
+            # The part of the object in front of the camera may lie outside the pixel range.
+            if not (umin <= f_uhi and umax >= f_ulo and vmin <= f_vhi and vmax >= f_vlo):
+                continue
             tx0 = (np.int64(math.floor(max(umin, f_ulo))) - u_lo) // TILE
             tx1 = (np.int64(math.floor(min(umax, f_uhi))) - u_lo) // TILE
             ty0 = (np.int64(math.floor(max(vmin, f_vlo))) - v_lo) // TILE
@@ -184,8 +276,8 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
             nt = tile_n[tile]
             u = float(ui)
             v = float(vi)
-            a = (cx - u) / fx
-            b = (cy - v) / fy
+            a = a_of[ui - u_lo]
+            b = b_of[vi - v_lo]
             dx = r00 + r01 * a + r02 * b
             dy = r10 + r11 * a + r12 * b
             dz = r20 + r21 * a + r22 * b

@@ -284,3 +284,23 @@ def test_carpet_cells_list_every_line_that_can_whiten_a_point():
     ring = np.abs(np.hypot(p[:, 0], p[:, 1]) - rc) <= hlw
     assert n_white > 10000 and ring.sum() > 1000 and st.cell_circle[iy[ring], ix[ring]].all()
     assert (st.cell_segs[..., 0] < 0).mean() > 0.5  # and most cells list nothing
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_numba_equals_numpy_on_close_ups(seed):
+    """Objects right beside and behind the lens (whose image boxes the kernel cuts down to the
+    part in front of the camera), a ball at the feet, a goal or beacon at arm's length."""
+    rng = np.random.default_rng(seed)
+    spots = [(lm.x, lm.y) for lm in FIELD.landmarks] + [(2.7, 0.0), (-2.7, 0.3), (0.0, 0.0)]
+    c = np.array(spots[rng.integers(len(spots))]) + rng.uniform(-0.3, 0.3, 2)
+    n = 5
+    ang = rng.uniform(-math.pi, math.pi, n)
+    rad = np.r_[0.0, rng.uniform(0.2, 0.45, n - 1)]
+    poses = np.column_stack([c[0] + rad * np.cos(ang), c[1] + rad * np.sin(ang), rng.uniform(-math.pi, math.pi, n)])
+    imager = Imager(n)
+    scene = imager.scene(poses, np.arange(n) % 2, rng.uniform(-1.5, 1.5, n), np.ones(n, bool),
+                         c + rng.uniform(-0.2, 0.2, 2), tilts=rng.uniform(-1.0, 0.4, n),
+                         rolls=rng.uniform(-0.2, 0.2, n))
+    fast = imager.render_images(scene, backend="numba").copy()
+    np.testing.assert_array_equal(fast, imager.render_images(scene, backend="numpy"))
+    assert len(np.unique(fast)) >= 4
