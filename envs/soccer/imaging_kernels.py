@@ -28,7 +28,7 @@ N_PARAMS = 21
 C_GREEN, C_WHITE, C_ORANGE, C_RED, C_BLUE, C_BLACK = 1, 2, 3, 7, 8, 9
 
 #: Side (pixels) of the square image tiles that list the objects a pixel may see.
-TILE = 16
+TILE = 8
 
 
 @njit(cache=True)
