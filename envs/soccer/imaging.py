@@ -245,13 +245,20 @@ def _project_bboxes(cam: CameraConfig, origins: np.ndarray, rotations: np.ndarra
     return out
 
 
+#: For each of a box's 8 corners (x slowest, z fastest), the positions of its x, y and z in the
+#: box's bounds ``xmin, xmax, ymin, ymax, zmin, zmax``.
+_CORNER_BOUNDS = np.array([(a, 2 + b, 4 + c) for a in (0, 1) for b in (0, 1) for c in (0, 1)])
+
+
+def _bounds_corners(bounds: np.ndarray) -> np.ndarray:
+    """``(..., 8, 3)`` corners of axis-aligned boxes from ``(..., 6)`` bounds
+    ``xmin, xmax, ymin, ymax, zmin, zmax`` (the bounds' own values, copied)."""
+    return bounds[..., _CORNER_BOUNDS]
+
+
 def _box_corners(xmin, xmax, ymin, ymax, zmin, zmax) -> np.ndarray:
-    """``(..., 8, 3)`` corners of axis-aligned boxes given broadcastable bounds."""
-    xs = np.stack([xmin, xmax], -1)
-    ys = np.stack([ymin, ymax], -1)
-    zs = np.stack([zmin, zmax], -1)
-    idx = np.array([(a, b, c) for a in (0, 1) for b in (0, 1) for c in (0, 1)])
-    return np.stack([xs[..., idx[:, 0]], ys[..., idx[:, 1]], zs[..., idx[:, 2]]], axis=-1)
+    """``(..., 8, 3)`` corners of axis-aligned boxes given bounds of one shape."""
+    return _bounds_corners(np.stack([xmin, xmax, ymin, ymax, zmin, zmax], -1))
 
 
 @dataclass(frozen=True)
@@ -388,43 +395,55 @@ def build_scene(poses: np.ndarray, teams: np.ndarray, head_pans: np.ndarray, act
     active = np.asarray(active, dtype=bool).reshape(n)
     origins, rots = camera_frames(cam, poses, head_pans, tilts, rolls, pitches)
     idx = np.flatnonzero(active)
+    m = len(idx)
     hl, hw = robot.body_length / 2, robot.body_width / 2
     act = poses[idx]
-    robots = np.stack([act[:, 0], act[:, 1], np.cos(act[:, 2]), np.sin(act[:, 2]),
-                       np.full(len(idx), hl), np.full(len(idx), hw)], axis=-1).reshape(-1, 6)
+    robots = np.empty((m, 6))
+    robots[:, :2] = act[:, :2]
+    robots[:, 2] = np.cos(act[:, 2])
+    robots[:, 3] = np.sin(act[:, 2])
+    robots[:, 4:] = (hl, hw)
     cam_self = np.full(n, -1, dtype=np.int64)
-    cam_self[idx] = np.arange(len(idx))
+    cam_self[idx] = np.arange(m)
     if ball is None:
-        ball_arr = np.array([0.0, 0.0, 0.0, 0.0])
+        ball_arr = np.zeros(4)
     else:
         bx, by = np.asarray(ball, dtype=np.float64).reshape(2)
         ball_arr = np.array([bx, by, field_spec.ball_radius, field_spec.ball_radius])
     st = static or static_scene(cfg, field_spec, robot)
     boxes, cyls = st.boxes, st.cyls
     # Object bounding boxes: ball, goal boxes, beacons (static corners), robots (footprint +
-    # shadow margin, as a rotation-proof square).
-    m = len(idx)
+    # shadow margin, as a rotation-proof square). The moving objects' bounds are gathered in one
+    # array (the ball's first), turned into corners and written around the static ones.
     ext = np.hypot(hl + cfg.shadow_margin, hw + cfg.shadow_margin)
-    rc = _box_corners(robots[:, 0] - ext, robots[:, 0] + ext, robots[:, 1] - ext, robots[:, 1] + ext,
-                      np.zeros(m), np.full(m, robot.body_height))
+    bounds = np.empty((1 + m, 6))
     r = ball_arr[3]
-    bc = _box_corners(*(np.array([v]) for v in (ball_arr[0] - r, ball_arr[0] + r, ball_arr[1] - r,
-                                                   ball_arr[1] + r, 0.0, 2 * r)))
-    corners = np.concatenate([bc.reshape(-1, 8, 3), st.corners[1:], rc.reshape(-1, 8, 3)])
-    o = len(corners)
+    bounds[0] = (ball_arr[0] - r, ball_arr[0] + r, ball_arr[1] - r, ball_arr[1] + r, 0.0, 2 * r)
+    bounds[1:, 0] = robots[:, 0] - ext
+    bounds[1:, 1] = robots[:, 0] + ext
+    bounds[1:, 2] = robots[:, 1] - ext
+    bounds[1:, 3] = robots[:, 1] + ext
+    bounds[1:, 4] = 0.0
+    bounds[1:, 5] = robot.body_height
+    moving = _bounds_corners(bounds)
+    n_static = len(st.corners) - 1
+    o = 1 + n_static + m
+    corners = np.empty((o, 8, 3))
+    corners[0] = moving[0]
+    corners[1:1 + n_static] = st.corners[1:]
+    corners[1 + n_static:] = moving[1:]
     # Objects a camera must not list: a missing ball, and its own robot (the lens is inside it).
     skip = np.zeros((n, o), dtype=np.bool_)
     if ball is None:
         skip[:, 0] = True
-    own = np.flatnonzero(cam_self >= 0)
-    skip[own, 1 + len(boxes) + len(cyls) + cam_self[own]] = True
+    skip[idx, 1 + n_static + np.arange(m)] = True
     bboxes = np.empty((n, o, 4))
     vis_idx = np.empty((n, o), dtype=np.int64)
     n_vis = np.empty(n, dtype=np.int64)
     # Ascending object numbers in each list: the kernel's tie rule.
     K.project_bboxes_kernel(origins, rots, corners, st.params, float(cam.image_width), float(cam.image_height),
                             skip, bboxes, vis_idx, n_vis)
-    return Scene(origins, rots, st.params, np.ascontiguousarray(robots), teams[idx].copy(), cam_self, ball_arr,
+    return Scene(origins, rots, st.params, robots, teams[idx], cam_self, ball_arr,
                  boxes, st.box_col, cyls, st.cyl_cols, st.segs, st.cell_segs, st.cell_circle, corners,
                  bboxes, vis_idx, n_vis, cfg)
 

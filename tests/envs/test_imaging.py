@@ -149,6 +149,30 @@ def test_unknown_classify_mode_raises():
         Imager(1, ImagingConfig(classify="hsv"))
 
 
+@pytest.mark.parametrize("with_ball", [True, False])
+def test_scene_corners_are_the_objects_boxes_in_object_order(with_ball):
+    from envs.soccer.imaging import _box_corners
+
+    poses, teams, pans, ball, rolls = _frame(4)
+    active = np.ones(len(poses), bool)
+    active[[2, 5]] = False  # penalized robots are left out of the objects
+    imager = Imager(len(poses))
+    scene = imager.scene(poses, teams, pans, active, ball if with_ball else None, rolls=rolls)
+    st = imager._static
+    ext = math.hypot(0.15 + 0.03, 0.09 + 0.03)
+    m = len(scene.robots)
+    assert m == 6
+    rc = _box_corners(scene.robots[:, 0] - ext, scene.robots[:, 0] + ext, scene.robots[:, 1] - ext,
+                      scene.robots[:, 1] + ext, np.zeros(m), np.full(m, 0.28))
+    r = scene.ball[3]
+    bc = _box_corners(*(np.array([v]) for v in (scene.ball[0] - r, scene.ball[0] + r, scene.ball[1] - r,
+                                                   scene.ball[1] + r, 0.0, 2 * r)))
+    np.testing.assert_array_equal(scene.corners, np.concatenate([bc, st.corners[1:], rc]))
+    np.testing.assert_array_equal(scene.robots[:, :2], poses[active, :2])
+    if not with_ball:
+        assert 0 not in scene.vis_idx  # a missing ball is listed by no camera
+
+
 def test_compiled_culling_boxes_match_the_numpy_definition():
     from envs.soccer.imaging import _project_bboxes
 
