@@ -37,7 +37,7 @@ Arguments (keyword-only; an unknown one raises ``TypeError``)
   (``cmdash-team calibrate-camera``; the committed file ``envs/soccer/data/geometric_camera.json``).
   ``"pixels"`` renders every robot's colour-segmented camera image and runs the CMDash'07 detectors
   on it (``imaging=ImagingConfig(...)``, ``detector=VisionConfig(...)``); measured 2.3x slower than
-  ``"geometric"`` in belief mode (``cmdash-team bench``: 394 against 908 steps/s).
+  ``"geometric"`` in belief mode (``cmdash-team bench``: 412 against 940 steps/s).
 - ``action_mode`` (default ``"motion"``): the motion action below, or ``"skills"``: ``Discrete(7)``, the
   index of a CMDash skill (go_to_ball, dodge_and_shoot, kick_to_goal, pass, go_to_role_position,
   search_ball, block_goal; :mod:`cmdash_team.behaviors.skills`) that the env runs for the frame on

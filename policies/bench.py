@@ -146,9 +146,12 @@ def run_bench(steps: int = 3000, pistonball: bool = True, out: TextIO | None = N
     if pb is not None:
         res["pistonball_v6 (agent-steps/s)"] = pb
     policy = "cmdash" if "cmdash" in names() else "chaser"
-    stack_rate, shares = stack_stages(stack_steps or slow, policy)
+    # The whole stack runs longer than the other rows: its behaviour varies over a game, and a
+    # few hundred steps gave rates 20 % apart from run to run.
+    stack_steps = stack_steps or max(slow, 2 * steps // 3)
+    stack_rate, shares = stack_stages(stack_steps, policy)
     res[f"whole stack: 8 x {policy}, pixel vision (steps/s)"] = stack_rate
-    res[f"whole stack: 8 x {policy}, geometric camera (steps/s)"] = stack_stages(stack_steps or slow, policy,
+    res[f"whole stack: 8 x {policy}, geometric camera (steps/s)"] = stack_stages(stack_steps, policy,
                                                                                vision="geometric")[0]
     if out is not None:
         phys = res["physics only (frames/s)"]

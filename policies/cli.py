@@ -234,7 +234,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--steps", type=int, default=3000, help="env steps per measurement (default 3000)")
     b.add_argument("--no-pistonball", action="store_true", help="skip the PettingZoo pistonball reference")
     b.add_argument("--stack-steps", type=int, default=None,
-                   help="steps of the whole-stack measurement (default: a tenth of --steps, at least 50)")
+                   help="steps of each whole-stack measurement (default: two thirds of --steps, at least 50)")
     b.set_defaults(func=_cmd_bench)
 
     for cmd, what, func in (
