@@ -34,6 +34,7 @@ from cmdash_team.field import (
     FieldSpec,
     LandmarkKind,
 )
+from cmdash_team.vision.checks import check_thresholds
 from cmdash_team.vision.cmvision import Regions
 from cmdash_team.vision.grid import ScanGrid
 
@@ -199,6 +200,9 @@ class BallConfig:
     min_depression: float = math.radians(1.5)
     max_distance: float = 7.0
 
+    def __post_init__(self) -> None:
+        check_thresholds(self, positive=("max_distance",))
+
 
 @dataclass(frozen=True)
 class GoalConfig:
@@ -219,6 +223,9 @@ class GoalConfig:
     post_search: float = 0.2
     max_occluded: float = 0.3
     max_distance: float = 7.0
+
+    def __post_init__(self) -> None:
+        check_thresholds(self, fractions=("post_search", "max_occluded"), positive=("max_distance",))
 
 
 @dataclass(frozen=True)
@@ -243,6 +250,9 @@ class BeaconConfig:
     min_overlap: float = 0.5
     max_distance: float = 7.0
 
+    def __post_init__(self) -> None:
+        check_thresholds(self, fractions=("max_overlap", "min_overlap"), positive=("max_distance",))
+
 
 @dataclass(frozen=True)
 class LineConfig:
@@ -260,12 +270,7 @@ class LineConfig:
     stride: int = 1
 
     def __post_init__(self) -> None:
-        if not self.max_distance > 0:
-            raise ValueError(f"LineConfig.max_distance must be > 0 (m), got {self.max_distance!r}")
-        if not isinstance(self.max_points, int) or self.max_points < 0:
-            raise ValueError(f"LineConfig.max_points must be an int >= 0, got {self.max_points!r}")
-        if not isinstance(self.stride, int) or self.stride < 1:
-            raise ValueError(f"LineConfig.stride must be an int >= 1, got {self.stride!r}")
+        check_thresholds(self, positive=("max_distance", "stride"))
 
 
 #: Class lookup tables for the compiled scans.

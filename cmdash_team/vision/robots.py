@@ -39,6 +39,7 @@ from numba import njit
 
 from cmdash_team.camera import CameraView, ground_kernel
 from cmdash_team.field import Colour
+from cmdash_team.vision.checks import check_thresholds
 from cmdash_team.vision.grid import ScanGrid
 from cmdash_team.vision.percepts import TEAM_BLUE, TEAM_RED
 
@@ -114,6 +115,12 @@ class RobotDetectorConfig:
     blocked_min_white: float = 0.15
     blocked_min_body: float = 0.8
     centre_offset: float = 0.15
+
+    def __post_init__(self) -> None:
+        check_thresholds(self, fractions=("similar_rel", "min_white_fraction", "max_landmark_fraction",
+                                          "beacon_columns", "min_body_above", "min_red_fraction",
+                                          "blocked_min_white", "blocked_min_body"),
+                         positive=("horizon_green_run", "floor_run"))
 
 
 @dataclass(frozen=True)

@@ -216,3 +216,24 @@ def test_line_points_filtered_by_horizon_boxes_and_range_then_subsampled_evenly(
 def test_line_config_rejects_bad_values(bad):
     with pytest.raises(ValueError):
         LineConfig(**bad)
+
+
+@pytest.mark.parametrize("make, bad", [
+    ("RobotDetectorConfig", {"min_column_length": -1}),
+    ("RobotDetectorConfig", {"floor_run": 0}),
+    ("RobotDetectorConfig", {"min_white_fraction": 1.5}),
+    ("RobotDetectorConfig", {"min_box_columns": 2.0}),
+    ("RobotDetectorConfig", {"report_blocked_view": 1}),
+    ("BallConfig", {"max_distance": 0.0}),
+    ("BallConfig", {"min_area": float("inf")}),
+    ("GoalConfig", {"max_occluded": 2.0}),
+    ("BeaconConfig", {"max_gap": -2}),
+    ("BeaconConfig", {"min_overlap": -0.1}),
+])
+def test_detector_configs_reject_bad_thresholds(make, bad):
+    from cmdash_team.vision import objects, robots
+
+    cls = getattr(robots, make, None) or getattr(objects, make)
+    with pytest.raises(ValueError, match=next(iter(bad))):
+        cls(**bad)
+    cls()  # the defaults are valid

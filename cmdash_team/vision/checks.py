@@ -1,0 +1,43 @@
+"""Validation of the detectors' threshold dataclasses.
+
+Every threshold of the vision configs is a count (``int``), a non-negative amount (``float``:
+samples, metres, radians, shares) or a switch (``bool``). :func:`check_thresholds` enforces that
+from the dataclass's own field types, so a config built with a typo'd value fails at once with
+the field's name instead of silently changing what the detectors find.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Iterable
+
+
+def check_thresholds(config: object, *, fractions: Iterable[str] = (), positive: Iterable[str] = ()) -> None:
+    """Raise ``ValueError`` unless every field of the dataclass ``config`` is valid.
+
+    ``int`` fields must be ints >= 0, ``float`` fields finite numbers >= 0, ``bool`` fields bools;
+    fields named in ``fractions`` must also be <= 1 and those in ``positive`` > 0.
+    """
+    name = type(config).__name__
+    frac, pos = set(fractions), set(positive)
+    for f in dataclasses.fields(config):
+        v = getattr(config, f.name)
+        kind = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", "")
+        where = f"{name}.{f.name}"
+        if kind == "bool":
+            if not isinstance(v, bool):
+                raise ValueError(f"{where} must be a bool, got {v!r}")
+            continue
+        if kind == "int":
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise ValueError(f"{where} must be an int >= 0, got {v!r}")
+        elif kind == "float":
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+                raise ValueError(f"{where} must be a finite number >= 0, got {v!r}")
+        else:
+            continue
+        if f.name in frac and v > 1:
+            raise ValueError(f"{where} is a share and must be <= 1, got {v!r}")
+        if f.name in pos and not v > 0:
+            raise ValueError(f"{where} must be > 0, got {v!r}")
