@@ -10,14 +10,18 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from collections.abc import Iterable
+
+import numpy as np
 
 
 def check_thresholds(config: object, *, fractions: Iterable[str] = (), positive: Iterable[str] = ()) -> None:
     """Raise ``ValueError`` unless every field of the dataclass ``config`` is valid.
 
-    ``int`` fields must be ints >= 0, ``float`` fields finite numbers >= 0, ``bool`` fields bools;
-    fields named in ``fractions`` must also be <= 1 and those in ``positive`` > 0.
+    ``int`` fields must be integers >= 0 (numpy's too), ``float`` fields finite real numbers >= 0
+    and ``bool`` fields bools; fields named in ``fractions`` must also be <= 1, and those in
+    ``positive`` > 0. Fields of other types (nested configs, names) are left to their owners.
     """
     name = type(config).__name__
     frac, pos = set(fractions), set(positive)
@@ -26,14 +30,14 @@ def check_thresholds(config: object, *, fractions: Iterable[str] = (), positive:
         kind = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", "")
         where = f"{name}.{f.name}"
         if kind == "bool":
-            if not isinstance(v, bool):
+            if not isinstance(v, (bool, np.bool_)):
                 raise ValueError(f"{where} must be a bool, got {v!r}")
             continue
         if kind == "int":
-            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+            if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Integral) or v < 0:
                 raise ValueError(f"{where} must be an int >= 0, got {v!r}")
         elif kind == "float":
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+            if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real) or not math.isfinite(v) or v < 0:
                 raise ValueError(f"{where} must be a finite number >= 0, got {v!r}")
         else:
             continue

@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass, fields
 
 from cmdash_team.game import GAME_STATES, TEAMS  # noqa: F401 - the env and its configs use both
+from cmdash_team.vision.checks import check_thresholds
 
 
 @dataclass(frozen=True)
@@ -139,6 +140,12 @@ class GeometricCameraConfig:
     false_robot_rate: float = 0.01
     false_ball_rate: float = 0.005
     occluder_radius: float = 0.12
+
+    def __post_init__(self) -> None:
+        check_thresholds(self, fractions=("full_recognition_fraction", "recognition_near", "recognition_far",
+                                          "red_team_recall", "false_robot_rate", "false_ball_rate"),
+                         positive=("ball_range", "robot_range", "landmark_range", "line_range",
+                                   "line_sample_spacing"))
 
 
 @dataclass(frozen=True)

@@ -49,6 +49,7 @@ import numpy as np
 from cmdash_team.camera import CameraConfig, camera_frames
 from cmdash_team.field import FIELD, N_COLOURS, Colour, FieldSpec
 from cmdash_team.robot import ERS7, RobotSpec
+from cmdash_team.vision.checks import check_thresholds
 from cmdash_team.vision.grid import ScanGridConfig, grid_pixels
 from envs.soccer import imaging_kernels as K
 
@@ -121,6 +122,10 @@ class ImagingConfig:
     backend: str = "numba"
     classify: str = "direct"
     lighting: LightingConfig = field(default_factory=LightingConfig)
+
+    def __post_init__(self) -> None:
+        check_thresholds(self, fractions=("uniform_fraction", "blue_black_fraction", "noise_rate"),
+                         positive=("blue_cell",))
 
 
 @dataclass

@@ -201,3 +201,19 @@ def test_env_pickles():
     env = _env()
     clone = pickle.loads(pickle.dumps(env))
     assert clone.possible_agents == env.possible_agents
+
+
+@pytest.mark.parametrize("make, bad", [
+    ("GeometricCameraConfig", {"recognition_near": 1.2}),
+    ("GeometricCameraConfig", {"robot_range": 0.0}),
+    ("GeometricCameraConfig", {"bearing_noise": float("nan")}),
+    ("GeometricCameraConfig", {"max_line_points": -1}),
+    ("ImagingConfig", {"noise_rate": -0.1}),
+    ("ImagingConfig", {"background": 1.5}),
+])
+def test_camera_configs_reject_bad_numbers(make, bad):
+    from envs.soccer import config, imaging
+
+    cls = getattr(config, make, None) or getattr(imaging, make)
+    with pytest.raises(ValueError, match=next(iter(bad))):
+        cls(**bad)
