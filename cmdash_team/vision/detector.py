@@ -34,7 +34,6 @@ from cmdash_team.vision.objects import (
     detect_beacons,
     detect_goals,
     detect_line_points,
-    grid_axes,
 )
 from cmdash_team.vision.percepts import Percepts
 from cmdash_team.vision.robots import RobotDetector, RobotDetectorConfig, RobotScan
@@ -101,7 +100,7 @@ class VisionDetector:
         self.field = field_spec
         self.robot_detector = RobotDetector(self.config.robots)
         self.last: VisionDebug | None = None
-        self._grids: dict[tuple[float, float], tuple[ScanGrid, np.ndarray]] = {}
+        self._grids: dict[tuple[float, float], ScanGrid] = {}
         self._shape_of: tuple = ()
         self._shape = (0, 0)
 
@@ -114,19 +113,19 @@ class VisionDetector:
             self._shape_of = (grid, camera)
         return self._shape
 
-    def _grid(self, view: CameraView, offered: ScanGrid | None = None) -> tuple[ScanGrid, np.ndarray]:
-        """The scan grid of a view and its :func:`~cmdash_team.vision.objects.grid_axes`, cached:
-        they depend on the camera's roll and pitch only (not on the pan), so a standing robot
-        reuses one grid every frame. The key is exact: grid pixels are rounded, so a nearly equal
-        view may sample different pixels. A walking robot's wobble changes the key every frame, so
-        only the last few grids are kept (a small cache also keeps its memory warm).
+    def _grid(self, view: CameraView, offered: ScanGrid | None = None) -> ScanGrid:
+        """The scan grid of a view, cached: it depends on the camera's roll and pitch only (not
+        on the pan), so a standing robot reuses one grid every frame. The key is exact: grid
+        pixels are rounded, so a nearly equal view may sample different pixels. A walking robot's
+        wobble changes the key every frame, so only the last few grids are kept (a small cache
+        also keeps its memory warm).
 
         On a miss, ``offered`` (a grid the caller already has) is taken instead of building one
         when it was made for the same camera, grid shape and key: it then is this view's grid."""
         rot = view.rotation
         key = (float(rot[2, 1]), float(rot[2, 2]))
-        entry = self._grids.get(key)
-        if entry is None:
+        grid = self._grids.get(key)
+        if grid is None:
             if len(self._grids) > 4:
                 self._grids.clear()
             if (offered is not None and offered.vertical == key
@@ -134,9 +133,8 @@ class VisionDetector:
                 grid = offered
             else:
                 grid = ScanGrid.for_view(view, self.config.grid)
-            entry = (grid, grid_axes(grid))
-            self._grids[key] = entry
-        return entry
+            self._grids[key] = grid
+        return grid
 
     def view(self, head_pan: float, tilt: float | None = None, roll: float = 0.0, pitch: float = 0.0) -> CameraView:
         """The camera pose for a head pan (and optional tilt and walk wobble)."""
@@ -157,13 +155,13 @@ class VisionDetector:
         c = self.camera.config
         _check_image(image, (c.image_height, c.image_width))
         view = self.view(head_pan, tilt, roll, pitch)
-        grid, axes = self._grid(view)
+        grid = self._grid(view)
         reduced = grid.sample(image)
         if self.config.objects_on_grid:
-            src = Source.of_grid(reduced, grid, axes)
+            src = Source.of_grid(reduced, grid)
         else:
             src = Source.of_image(image)
-        return self._run(view, grid, axes, reduced, src, on_grid=self.config.objects_on_grid)
+        return self._run(view, grid, reduced, src, on_grid=self.config.objects_on_grid)
 
     def detect_grid(self, reduced: np.ndarray, head_pan: float, tilt: float | None = None, roll: float = 0.0,
                     pitch: float = 0.0, *, grid: ScanGrid | None = None) -> Percepts:
@@ -184,15 +182,14 @@ class VisionDetector:
         """
         _check_image(reduced, self._grid_shape(), classes=False)
         view = self.view(head_pan, tilt, roll, pitch)
-        grid, axes = self._grid(view, grid)
+        grid = self._grid(view, grid)
         valid = grid.valid
         reduced, top = _outside_cleared(reduced, valid)  # a copy: the renderer reuses its buffer
         _check_classes(top)
-        src = Source(reduced, valid, axes, float(grid.config.step))
-        return self._run(view, grid, axes, reduced, src, on_grid=True)
+        src = Source(reduced, valid, grid.axes, float(grid.config.step))
+        return self._run(view, grid, reduced, src, on_grid=True)
 
-    def _run(self, view: CameraView, grid: ScanGrid, axes: np.ndarray, reduced: np.ndarray, src: Source,
-             on_grid: bool) -> Percepts:
+    def _run(self, view: CameraView, grid: ScanGrid, reduced: np.ndarray, src: Source, on_grid: bool) -> Percepts:
         cfg = self.config
         scan = self.robot_detector.detect(reduced, grid, view)
         regions = find_regions(src.classes)
@@ -202,7 +199,7 @@ class VisionDetector:
         # Line points only below the field horizon and outside robot boxes (grid coordinates).
         horizon = scan.horizon if scan.horizon >= 0 else grid.us.shape[0]
         boxes = np.array([(b.col0, b.col1, b.row1) for b in scan.boxes], dtype=np.float64) if scan.boxes else None
-        lines = detect_line_points(src, view, cfg.lines, horizon, boxes, None if on_grid else axes)
+        lines = detect_line_points(src, view, cfg.lines, horizon, boxes, None if on_grid else grid.axes)
         self.last = VisionDebug(view, grid, reduced, scan, regions)
         if scan.boxes:
             robots = np.array([(b.distance, b.bearing, b.team) for b in scan.boxes], dtype=np.float64)

@@ -161,6 +161,24 @@ def _axes_to_pixels(config: CameraConfig, grid: ScanGridConfig, along: np.ndarra
     return us, vs
 
 
+@njit(cache=True)
+def axes_to_pixel(axes, row, col):  # pragma: no cover - compiled
+    """Pixel ``(u, v)`` of fractional grid coordinates ``(row, col)``, given a grid's
+    :attr:`ScanGrid.axes`: :meth:`ScanGrid.to_pixels` of one sample, for compiled callers."""
+    r = (row - axes[2]) * axes[4]
+    c = (col - axes[3]) * axes[4]
+    return axes[0] + c * axes[5] + r * axes[7], axes[1] + c * axes[6] + r * axes[8]
+
+
+@njit(cache=True)
+def axes_from_pixel(axes, u, v):  # pragma: no cover - compiled
+    """Fractional grid ``(row, col)`` of pixel ``(u, v)`` (:meth:`ScanGrid.from_pixels` of one
+    point; the axes are orthonormal, so it is a projection)."""
+    du = u - axes[0]
+    dv = v - axes[1]
+    return (du * axes[7] + dv * axes[8]) / axes[4] + axes[2], (du * axes[5] + dv * axes[6]) / axes[4] + axes[3]
+
+
 @dataclass(frozen=True)
 class ScanGrid:
     """The scan grid of one camera view.
@@ -236,6 +254,22 @@ class ScanGrid:
             v = np.ascontiguousarray(self.us >= 0)
             object.__setattr__(self, "_valid", v)
         return v
+
+    @property
+    def axes(self) -> np.ndarray:
+        """The grid's pixel mapping as one read-only ``(9,)`` float64 vector for compiled code:
+        ``cx, cy`` (the pixel of the grid centre), the centre's row and column, the step
+        (pixels), the horizon direction ``(du, dv)`` and its downward normal ``(du, dv)``
+        (see :func:`axes_to_pixel`)."""
+        a = self.__dict__.get("_axes")
+        if a is None:
+            gr, gc = self.us.shape
+            cam = self.camera
+            a = np.array([cam.cx, cam.cy, (gr - 1) / 2.0, (gc - 1) / 2.0, float(self.config.step),
+                          *self.along.tolist(), *self.down.tolist()])
+            a.flags.writeable = False  # one compiled signature with the detectors' other read-only axes
+            object.__setattr__(self, "_axes", a)
+        return a
 
     def sample(self, image: np.ndarray, fill: int = 0) -> np.ndarray:
         """Read the grid's pixels out of a full image; samples outside the image get ``fill``."""

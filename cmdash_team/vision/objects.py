@@ -36,7 +36,7 @@ from cmdash_team.field import (
 )
 from cmdash_team.vision.checks import check_thresholds
 from cmdash_team.vision.cmvision import Regions
-from cmdash_team.vision.grid import ScanGrid
+from cmdash_team.vision.grid import ScanGrid, axes_from_pixel, axes_to_pixel
 
 #: Sides for :meth:`Source.touches_border` (bit flags): the neighbour one row up, one row down,
 #: one column left, one column right, and all four.
@@ -49,35 +49,6 @@ IMAGE_AXES = np.array([0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 1.0])
 IMAGE_AXES.flags.writeable = False
 
 
-def grid_axes(grid: ScanGrid) -> np.ndarray:
-    """The ``(9,)`` axes of a scan grid: ``cx, cy`` (pixel of the grid centre), the centre's row
-    and column, the step (pixels), the horizon direction ``(du, dv)`` and its downward normal
-    ``(du, dv)``; see :class:`Source`."""
-    gr, gc = grid.us.shape
-    cam = grid.camera
-    axes = np.array([cam.cx, cam.cy, (gr - 1) / 2.0, (gc - 1) / 2.0, float(grid.config.step), *grid.along.tolist(),
-                     *grid.down.tolist()])
-    axes.flags.writeable = False  # like IMAGE_AXES: one compiled signature for both
-    return axes
-
-
-@njit(cache=True)
-def _to_pixel(axes, row, col):  # pragma: no cover - compiled
-    """Pixel ``(u, v)`` of source coordinates ``(row, col)`` (``ScanGrid.to_pixels`` for one sample)."""
-    r = (row - axes[2]) * axes[4]
-    c = (col - axes[3]) * axes[4]
-    return axes[0] + c * axes[5] + r * axes[7], axes[1] + c * axes[6] + r * axes[8]
-
-
-@njit(cache=True)
-def _from_pixel(axes, u, v):  # pragma: no cover - compiled
-    """Source ``(row, col)`` of pixel ``(u, v)`` (``ScanGrid.from_pixels``; the axes are
-    orthonormal, so it is a projection)."""
-    du = u - axes[0]
-    dv = v - axes[1]
-    return (du * axes[7] + dv * axes[8]) / axes[4] + axes[2], (du * axes[5] + dv * axes[6]) / axes[4] + axes[3]
-
-
 @njit(cache=True)
 def _hypot(x, y):  # pragma: no cover - compiled
     # libm's hypot, as numpy's; Python's math.hypot rounds differently in the last bit.
@@ -87,7 +58,7 @@ def _hypot(x, y):  # pragma: no cover - compiled
 @njit(cache=True)
 def _ray(axes, rot, fx, fy, cx, cy, row, col):  # pragma: no cover - compiled
     """:meth:`Source.ray` compiled."""
-    u, v = _to_pixel(axes, row, col)
+    u, v = axes_to_pixel(axes, row, col)
     dx, dy, dz = ray_kernel(rot, fx, fy, cx, cy, u, v)
     return dx, dy, dz, math.hypot(dx, dy)
 
@@ -95,7 +66,7 @@ def _ray(axes, rot, fx, fy, cx, cy, row, col):  # pragma: no cover - compiled
 @njit(cache=True)
 def _ground(axes, rot, pos, fx, fy, cx, cy, row, col, z):  # pragma: no cover - compiled
     """:meth:`Source.ground` compiled."""
-    u, v = _to_pixel(axes, row, col)
+    u, v = axes_to_pixel(axes, row, col)
     x, y, hit = ground_kernel(rot, pos, fx, fy, cx, cy, u, v, z)
     return x, y, math.hypot(x - pos[0], y - pos[1]) if hit else -1.0
 
@@ -138,7 +109,7 @@ class Source:
         classes: ``(rows, cols)`` uint8 class map (C-contiguous).
         valid: ``(rows, cols)`` mask of samples inside the camera image (C-contiguous).
         axes: ``(9,)`` float64 ``cx, cy, row0, col0, step, along_u, along_v, down_u, down_v``
-            (:func:`grid_axes`).
+            (:attr:`ScanGrid.axes <cmdash_team.vision.grid.ScanGrid.axes>`).
         scale: Camera pixels per sample (1 for the full image, the grid step for the grid).
     """
 
@@ -154,14 +125,14 @@ class Source:
         return cls(image, np.ones(image.shape, dtype=np.bool_), IMAGE_AXES, 1.0)
 
     @classmethod
-    def of_grid(cls, reduced: np.ndarray, grid: ScanGrid, axes: np.ndarray | None = None) -> Source:
-        """Scan-grid samples of ``grid`` (``axes``: its :func:`grid_axes`, if already known)."""
-        axes = grid_axes(grid) if axes is None else axes
+    def of_grid(cls, reduced: np.ndarray, grid: ScanGrid) -> Source:
+        """Scan-grid samples of ``grid``."""
+        axes = grid.axes
         return cls(np.ascontiguousarray(reduced), np.ascontiguousarray(grid.valid), axes, float(axes[4]))
 
     def to_pixels(self, row: float, col: float) -> tuple[float, float]:
         """Continuous pixel coordinates ``(u, v)`` of fractional source coordinates."""
-        return _to_pixel(self.axes, float(row), float(col))
+        return axes_to_pixel(self.axes, float(row), float(col))
 
     def ray(self, view: CameraView, row: float, col: float) -> tuple[float, float, float, float]:
         """The unit robot-frame ray ``(dx, dy, dz)`` through fractional source coordinates, and
@@ -575,8 +546,8 @@ def _line_points(classes, valid, axes, stride, scan_axes, horizon, boxes, rot, p
     for r in range(h):
         # The scan-grid row is affine along a source row, so its largest value is at one end; a
         # row wholly above the horizon (with a margin for rounding) has no line points.
-        first = _from_pixel(scan_axes, 0.0, float(r))[0]
-        last = _from_pixel(scan_axes, w - 1.0, float(r))[0]
+        first = axes_from_pixel(scan_axes, 0.0, float(r))[0]
+        last = axes_from_pixel(scan_axes, w - 1.0, float(r))[0]
         if max(first, last) < horizon - 1e-6:
             continue
         for c in range(w):
@@ -587,7 +558,7 @@ def _line_points(classes, valid, axes, stride, scan_axes, horizon, boxes, rot, p
             if not ((r > 0 and classes[r - 1, c] == GREEN) or (r + 1 < h and classes[r + 1, c] == GREEN)
                     or (c > 0 and classes[r, c - 1] == GREEN) or (c + 1 < w and classes[r, c + 1] == GREEN)):
                 continue
-            gr, gc = _from_pixel(scan_axes, float(c), float(r))
+            gr, gc = axes_from_pixel(scan_axes, float(c), float(r))
             if not gr >= horizon:
                 continue
             inside = False
@@ -597,7 +568,7 @@ def _line_points(classes, valid, axes, stride, scan_axes, horizon, boxes, rot, p
                     break
             if inside:
                 continue
-            u, v = _to_pixel(axes, float(r), float(c))
+            u, v = axes_to_pixel(axes, float(r), float(c))
             x, y, hit = ground_kernel(rot, pos, fx, fy, cx, cy, u, v, 0.0)
             if hit and math.hypot(x - pos[0], y - pos[1]) <= max_distance:
                 out[n, 0] = x
@@ -628,7 +599,7 @@ def detect_line_points(src: Source, view: CameraView, cfg: LineConfig, horizon: 
             field horizon).
         boxes: ``(B, 3)`` robot boxes ``col0, col1, row1`` in scan-grid coordinates; samples
             with ``col0 - 0.5 <= col <= col1 + 0.5`` and ``row <= row1`` are not line points.
-        scan_axes: The :func:`grid_axes` of the scan grid ``horizon`` and ``boxes`` refer to
+        scan_axes: The :attr:`ScanGrid.axes <cmdash_team.vision.grid.ScanGrid.axes>` of the scan grid ``horizon`` and ``boxes`` refer to
             when the source is the full image; ``None`` when they are in the source's own
             coordinates (the source is the scan grid).
 

@@ -40,7 +40,7 @@ from numba import njit
 from cmdash_team.camera import CameraView, ground_kernel
 from cmdash_team.field import Colour
 from cmdash_team.vision.checks import check_thresholds
-from cmdash_team.vision.grid import ScanGrid
+from cmdash_team.vision.grid import ScanGrid, axes_to_pixel
 from cmdash_team.vision.percepts import TEAM_BLUE, TEAM_RED
 
 
@@ -269,19 +269,15 @@ _F_ROW0, _F_ROW1, _F_LENGTH, _F_X, _F_Y, _F_DISTANCE, _F_WHITE = range(7)
 
 
 @njit(cache=True)
-def _grid_ground(rot, pos, fx, fy, cx, cy, along, down, step, gr, gc, row, col):  # pragma: no cover - compiled
-    """Robot-frame ground point ``(x, y, hit)`` of fractional grid coordinates ``(row, col)``:
-    :meth:`ScanGrid.to_pixels` of a ``(gr, gc)`` grid written out for one point, then the ray
-    through that pixel meets the ground."""
-    r = (row - (gr - 1) / 2.0) * step
-    c = (col - (gc - 1) / 2.0) * step
-    u = cx + c * along[0] + r * down[0]
-    v = cy + c * along[1] + r * down[1]
+def _grid_ground(rot, pos, fx, fy, cx, cy, axes, row, col):  # pragma: no cover - compiled
+    """Robot-frame ground point ``(x, y, hit)`` of fractional grid coordinates ``(row, col)``
+    (``axes``: the grid's :attr:`ScanGrid.axes`): the ray through that pixel meets the ground."""
+    u, v = axes_to_pixel(axes, row, col)
     return ground_kernel(rot, pos, fx, fy, cx, cy, u, v, 0.0)
 
 
 @njit(cache=True)
-def _find_boxes(img, valid, horizon, starts, lengths, rot, pos, fx, fy, cx, cy, along, down, step,
+def _find_boxes(img, valid, horizon, starts, lengths, rot, pos, fx, fy, cx, cy, axes,
                 min_column_length, min_column_body, similar_abs, similar_rel, max_gap, min_box_columns,
                 rows_above, min_white_fraction, max_landmark_fraction, beacon_columns, min_body_above,
                 min_width_m, min_red_samples, min_red_fraction, centre_offset,
@@ -416,7 +412,7 @@ def _find_boxes(img, valid, horizon, starts, lengths, rot, pos, fx, fy, cx, cy, 
         ints[g, _I_RED_TEAM] = red >= max(min_red_samples, min_red_fraction * (count + band))
         ints[g, _I_RED] = red
         # Bottom-centre: the boundary between the box's last row and the floor below it.
-        x, y, hit = _grid_ground(rot, pos, fx, fy, cx, cy, along, down, step, rows, cols, row1 - 0.5,
+        x, y, hit = _grid_ground(rot, pos, fx, fy, cx, cy, axes, row1 - 0.5,
                                  (c0 + c1) / 2.0)
         if not hit:
             ints[g, _I_REASON] = _ABOVE_HORIZON
@@ -431,9 +427,9 @@ def _find_boxes(img, valid, horizon, starts, lengths, rot, pos, fx, fy, cx, cy, 
                 right = right or valid[r, c1 + 1]
             cut = not (left and right)
         if not cut:
-            x0, y0, hit0 = _grid_ground(rot, pos, fx, fy, cx, cy, along, down, step, rows, cols, row1 - 0.5,
+            x0, y0, hit0 = _grid_ground(rot, pos, fx, fy, cx, cy, axes, row1 - 0.5,
                                         c0 - 0.5)
-            x1, y1, hit1 = _grid_ground(rot, pos, fx, fy, cx, cy, along, down, step, rows, cols, row1 - 0.5,
+            x1, y1, hit1 = _grid_ground(rot, pos, fx, fy, cx, cy, axes, row1 - 0.5,
                                         c1 + 0.5)
             if hit0 and hit1 and math.hypot(x1 - x0, y1 - y0) < min_width_m:
                 ints[g, _I_REASON] = _TOO_THIN
@@ -464,7 +460,7 @@ def _find_boxes(img, valid, horizon, starts, lengths, rot, pos, fx, fy, cx, cy, 
 
 
 @njit(cache=True)
-def _blocked_box(img, valid, rot, pos, fx, fy, cx, cy, along, down, step, blocked_min_white,
+def _blocked_box(img, valid, rot, pos, fx, fy, cx, cy, axes, blocked_min_white,
                  blocked_min_body, min_red_samples, min_red_fraction, ints, floats):  # pragma: no cover - compiled
     """The one robot of a view without floor (row 0 of ``ints``/``floats``); returns 1, or 0 when
     the view is not mostly robot colours or its bottom-centre ray misses the ground. Class codes:
@@ -497,7 +493,7 @@ def _blocked_box(img, valid, rot, pos, fx, fy, cx, cy, along, down, step, blocke
     if white_fraction < blocked_min_white or body / count < blocked_min_body:
         return 0
     r1 = row_last + 0.5
-    x, y, hit = _grid_ground(rot, pos, fx, fy, cx, cy, along, down, step, rows, cols, r1,
+    x, y, hit = _grid_ground(rot, pos, fx, fy, cx, cy, axes, r1,
                              0.5 * (col_first + col_last))
     if not hit:
         return 0
@@ -571,7 +567,7 @@ class RobotDetector:
         horizon = int(_field_horizon(clean, cfg.horizon_green_run))
         starts = np.zeros(cols, dtype=np.int64)
         lengths = np.zeros(cols, dtype=np.int64)
-        camera = (view.rotation, view.position, *view.intrinsics, grid.along, grid.down, float(grid.config.step))
+        camera = (view.rotation, view.position, *view.intrinsics, grid.axes)
         # One output row per group of columns (at most cols), and one for a blocked view.
         ints = np.zeros((cols + 1, 5), dtype=np.int64)
         floats = np.zeros((cols + 1, 7), dtype=np.float64)

@@ -10,7 +10,7 @@ from cmdash_team.field import FIELD, GREEN, WHITE, LandmarkKind
 from cmdash_team.geometry import point_to_polar, to_field_frame, to_robot_frame
 from cmdash_team.vision.detector import VisionConfig, VisionDetector, perceive
 from cmdash_team.vision.grid import ScanGrid
-from cmdash_team.vision.objects import ABOVE, BELOW, LEFT, RIGHT, LineConfig, Source, detect_line_points, grid_axes
+from cmdash_team.vision.objects import ABOVE, BELOW, LEFT, RIGHT, LineConfig, Source, detect_line_points
 from envs.soccer.imaging import Imager
 
 IMAGER = Imager(1)
@@ -166,7 +166,7 @@ def test_source_ray_and_ground_match_the_camera():
 def test_touches_border_by_side():
     valid = np.ones((5, 6), bool)
     valid[0, 4] = False  # a sample outside the camera image
-    src = Source(np.zeros((5, 6), np.uint8), valid, grid_axes(_tilted_grid()[1]), 4.0)
+    src = Source(np.zeros((5, 6), np.uint8), valid, _tilted_grid()[1].axes, 4.0)
     assert src.touches_border(1, 1, 4, 4, ABOVE) and not src.touches_border(1, 1, 4, 4, BELOW | LEFT | RIGHT)
     assert src.touches_border(2, 3, 0, 0, LEFT) and not src.touches_border(2, 3, 0, 0, RIGHT)
     assert src.touches_border(4, 4, 1, 2, BELOW) and not src.touches_border(1, 3, 1, 3)
