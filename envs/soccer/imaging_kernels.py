@@ -55,6 +55,18 @@ def inbox(bboxes, i: int, k: int, u: float, v: float) -> bool:
 
 
 @njit(cache=True)
+def corner_in_camera(corners, k, c, rots, i, ox, oy, oz):  # pragma: no cover - compiled
+    """Corner ``c`` of object ``k``'s box in camera ``i``'s frame: its ``(forward, left, up)``
+    offsets from the lens at ``(ox, oy, oz)``."""
+    rx = corners[k, c, 0] - ox
+    ry = corners[k, c, 1] - oy
+    rz = corners[k, c, 2] - oz
+    return (rx * rots[i, 0, 0] + ry * rots[i, 1, 0] + rz * rots[i, 2, 0],
+            rx * rots[i, 0, 1] + ry * rots[i, 1, 1] + rz * rots[i, 2, 1],
+            rx * rots[i, 0, 2] + ry * rots[i, 1, 2] + rz * rots[i, 2, 2])
+
+
+@njit(cache=True)
 def front_box(corners, k: int, origins, rots, i: int, fx: float, fy: float, cx: float, cy: float,
               reach: float, pts):
     """An image box ``umin, umax, vmin, vmax`` holding every pixel through which camera ``i`` can
@@ -91,12 +103,7 @@ def front_box(corners, k: int, origins, rots, i: int, fx: float, fy: float, cx: 
     vmin = np.inf
     vmax = -np.inf
     for c in range(8):
-        rx = corners[k, c, 0] - ox
-        ry = corners[k, c, 1] - oy
-        rz = corners[k, c, 2] - oz
-        f = rx * rots[i, 0, 0] + ry * rots[i, 1, 0] + rz * rots[i, 2, 0]
-        left = rx * rots[i, 0, 1] + ry * rots[i, 1, 1] + rz * rots[i, 2, 1]
-        up = rx * rots[i, 0, 2] + ry * rots[i, 1, 2] + rz * rots[i, 2, 2]
+        f, left, up = corner_in_camera(corners, k, c, rots, i, ox, oy, oz)
         pts[c, 0] = f
         pts[c, 1] = left
         pts[c, 2] = up
@@ -491,14 +498,9 @@ def project_bboxes_kernel(origins, rots, corners, params, width, height, skip, b
             vmax = -np.inf
             n_front = 0
             for c in range(8):
-                rx = corners[k, c, 0] - origins[i, 0]
-                ry = corners[k, c, 1] - origins[i, 1]
-                rz = corners[k, c, 2] - origins[i, 2]
-                f = rx * rots[i, 0, 0] + ry * rots[i, 1, 0] + rz * rots[i, 2, 0]
+                f, left, up = corner_in_camera(corners, k, c, rots, i, origins[i, 0], origins[i, 1], origins[i, 2])
                 if f > 1e-6:
                     n_front += 1
-                    left = rx * rots[i, 0, 1] + ry * rots[i, 1, 1] + rz * rots[i, 2, 1]
-                    up = rx * rots[i, 0, 2] + ry * rots[i, 1, 2] + rz * rots[i, 2, 2]
                     u = cx - fx * left / f
                     v = cy - fy * up / f
                     umin = min(umin, u)
