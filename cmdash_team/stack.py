@@ -22,6 +22,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from cmdash_team.belief import BeliefEncoder
+from cmdash_team.checks import check_thresholds
 from cmdash_team.field import FIELD, FieldSpec
 from cmdash_team.layout import Layout
 from cmdash_team.localization import BatchParticleFilter, LocalizationConfig, PoseEstimates
@@ -63,13 +64,7 @@ class StackConfig:
     moving_opponent_speed: float | None = None
 
     def __post_init__(self) -> None:
-        if not isinstance(self.send_period, int) or self.send_period < 1:
-            raise ValueError(f"StackConfig.send_period must be an int >= 1 (frames), got {self.send_period!r}")
-        if not isinstance(self.max_reported_robots, int) or self.max_reported_robots < 0:
-            raise ValueError(f"StackConfig.max_reported_robots must be an int >= 0, got {self.max_reported_robots!r}")
-        s = self.moving_opponent_speed
-        if s is not None and not (isinstance(s, (int, float)) and math.isfinite(s) and s >= 0):
-            raise ValueError(f"StackConfig.moving_opponent_speed must be None or a finite speed >= 0 (m/s), got {s!r}")
+        check_thresholds(self, positive=("send_period",))
 
 
 class RobotStack:

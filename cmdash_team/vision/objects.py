@@ -34,7 +34,7 @@ from cmdash_team.field import (
     FieldSpec,
     LandmarkKind,
 )
-from cmdash_team.vision.checks import check_thresholds
+from cmdash_team.checks import check_thresholds
 from cmdash_team.vision.cmvision import Regions
 from cmdash_team.vision.grid import ScanGrid, axes_from_pixel, axes_to_pixel
 

@@ -39,7 +39,7 @@ from numba import njit
 
 from cmdash_team.camera import CameraView, ground_kernel
 from cmdash_team.field import Colour
-from cmdash_team.vision.checks import check_thresholds
+from cmdash_team.checks import check_thresholds
 from cmdash_team.vision.grid import ScanGrid, axes_to_pixel
 from cmdash_team.vision.percepts import TEAM_BLUE, TEAM_RED
 

@@ -10,7 +10,7 @@ import math
 from dataclasses import dataclass, fields
 
 from cmdash_team.game import GAME_STATES, TEAMS  # noqa: F401 - the env and its configs use both
-from cmdash_team.vision.checks import check_thresholds
+from cmdash_team.checks import check_thresholds
 
 
 @dataclass(frozen=True)

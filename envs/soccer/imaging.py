@@ -49,7 +49,7 @@ import numpy as np
 from cmdash_team.camera import CameraConfig, camera_frames
 from cmdash_team.field import FIELD, N_COLOURS, Colour, FieldSpec
 from cmdash_team.robot import ERS7, RobotSpec
-from cmdash_team.vision.checks import check_thresholds
+from cmdash_team.checks import check_thresholds
 from cmdash_team.vision.grid import ScanGridConfig, grid_pixels
 from envs.soccer import imaging_kernels as K
 

@@ -1,9 +1,9 @@
-"""Validation of the detectors' threshold dataclasses.
+"""Validation of the numeric config dataclasses (vision thresholds, cameras, robot stacks).
 
-Every threshold of the vision configs is a count (``int``), a non-negative amount (``float``:
-samples, metres, radians, shares) or a switch (``bool``). :func:`check_thresholds` enforces that
-from the dataclass's own field types, so a config built with a typo'd value fails at once with
-the field's name instead of silently changing what the detectors find.
+Their numbers are counts (``int``), non-negative amounts (``float``: samples, metres, radians,
+seconds, shares) or switches (``bool``), some optional (``float | None``). :func:`check_thresholds`
+enforces that from the dataclass's own field types, so a config built with a typo'd value fails at
+once with the field's name instead of silently changing what the stack does.
 """
 
 from __future__ import annotations
@@ -21,7 +21,8 @@ def check_thresholds(config: object, *, fractions: Iterable[str] = (), positive:
 
     ``int`` fields must be integers >= 0 (numpy's too), ``float`` fields finite real numbers >= 0
     and ``bool`` fields bools; fields named in ``fractions`` must also be <= 1, and those in
-    ``positive`` > 0. Fields of other types (nested configs, names) are left to their owners.
+    ``positive`` > 0; an optional field (``float | None``) may also be ``None``. Fields of other
+    types (nested configs, names) are left to their owners.
     """
     name = type(config).__name__
     frac, pos = set(fractions), set(positive)
@@ -29,6 +30,10 @@ def check_thresholds(config: object, *, fractions: Iterable[str] = (), positive:
         v = getattr(config, f.name)
         kind = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", "")
         where = f"{name}.{f.name}"
+        if kind.endswith(" | None"):
+            if v is None:
+                continue
+            kind = kind[: -len(" | None")]
         if kind == "bool":
             if not isinstance(v, (bool, np.bool_)):
                 raise ValueError(f"{where} must be a bool, got {v!r}")
