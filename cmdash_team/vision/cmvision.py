@@ -139,7 +139,7 @@ def _regions(image, wanted):  # pragma: no cover - compiled
 
     Returns ``(ints, floats)``: ``(5 k + 257,)`` colour, xmin, xmax, ymin, ymax of the ``k``
     regions one after the other, then the index of each colour's first region; ``(3, k)`` rows
-    area, cx, cy. (Two arrays, not eight: handing arrays back to Python is the slow part.)
+    area, cx, cy (unpacked by :func:`region_arrays`).
     """
     h, w = image.shape
     runs = np.empty((h * w, 4), dtype=np.int64)
@@ -176,7 +176,18 @@ def _regions(image, wanted):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _span(bounds, area, colour, min_area):  # pragma: no cover - compiled
+def region_arrays(image, wanted):  # pragma: no cover - compiled
+    """The regions of the colours ``wanted`` (a 256-entry table) for compiled callers: the fields
+    of :class:`Regions` in its order, ``colour, area, xmin, xmax, ymin, ymax, cx, cy, bounds``."""
+    ints, floats = _regions(image, wanted)
+    m = floats.shape[1]
+    return (ints[:m], floats[0], ints[m:2 * m], ints[2 * m:3 * m], ints[3 * m:4 * m], ints[4 * m:5 * m],
+            floats[1], floats[2], ints[5 * m:])
+
+
+@njit(cache=True)
+def span_kernel(bounds, area, colour, min_area):  # pragma: no cover - compiled
+    """:meth:`Regions.span` for compiled callers."""
     if colour < 0 or colour > 255:
         return 0, 0
     lo = bounds[colour]
@@ -212,7 +223,7 @@ class Regions:
     def span(self, colour: int, min_area: float = 1.0) -> tuple[int, int]:
         """``(lo, hi)``: regions ``lo .. hi - 1`` are those of ``colour`` with at least
         ``min_area`` pixels (they are consecutive: each colour's regions are sorted by area)."""
-        return _span(self.bounds, self.area, int(colour), float(min_area))
+        return span_kernel(self.bounds, self.area, int(colour), float(min_area))
 
     def of(self, colour: int, min_area: float = 1.0) -> np.ndarray:
         """Indices of the regions of ``colour`` with at least ``min_area`` pixels, largest first."""
@@ -247,10 +258,7 @@ def find_regions(image: np.ndarray, colours: tuple[int, ...] | None = OBJECT_COL
         image: ``(H, W)`` uint8 class map.
         colours: Colours to find regions of (default: the detectors' object colours).
     """
-    ints, floats = _regions(_check(image), _wanted(colours))
-    m = len(floats[0])
-    return Regions(ints[:m], floats[0], ints[m:2 * m], ints[2 * m:3 * m], ints[3 * m:4 * m], ints[4 * m:5 * m],
-                   floats[1], floats[2], ints[5 * m:])
+    return Regions(*region_arrays(_check(image), _wanted(colours)))
 
 
 def _table(colours: tuple[int, ...] | None) -> np.ndarray:
@@ -263,7 +271,8 @@ def _table(colours: tuple[int, ...] | None) -> np.ndarray:
     return wanted
 
 
-_OBJECT_WANTED = _table(OBJECT_COLOURS)
+#: The :func:`region_arrays` table of :data:`OBJECT_COLOURS`.
+OBJECT_WANTED = _table(OBJECT_COLOURS)
 _UINT8 = np.dtype(np.uint8)
 _WANTED: dict = {}
 
@@ -271,7 +280,7 @@ _WANTED: dict = {}
 def _wanted(colours: tuple[int, ...] | None) -> np.ndarray:
     """Lookup table of the colours to encode (cached: the detectors ask for the same ones every frame)."""
     if colours is OBJECT_COLOURS:
-        return _OBJECT_WANTED
+        return OBJECT_WANTED
     try:
         return _WANTED[colours]
     except KeyError:

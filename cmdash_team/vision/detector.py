@@ -11,10 +11,16 @@
 
 Distances are measured on the ground from the robot's body centre and bearings in the robot
 frame, as :class:`~cmdash_team.vision.percepts.Percepts` defines them.
+
+All of a frame's detection is one compiled call (``_detect_in``); :func:`detect_grids` runs it
+for every robot of a match frame in one call, with each camera's scan grid worked out in it as
+well. Python builds the camera poses and the :class:`Percepts`; the debug data
+(:attr:`VisionDetector.last`) is built only when asked for.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -23,20 +29,27 @@ from numba import njit
 from cmdash_team.camera import Camera, CameraView
 from cmdash_team.field import COLOUR_RGB, FIELD, N_COLOURS, FieldSpec
 from cmdash_team.vision.cmvision import Regions, find_regions
-from cmdash_team.vision.grid import ScanGrid, ScanGridConfig
+from cmdash_team.vision.grid import OfferedGrids, ScanGrid, ScanGridConfig, view_grid
 from cmdash_team.vision.objects import (
+    IMAGE_AXES,
     BallConfig,
     BeaconConfig,
     GoalConfig,
     LineConfig,
-    Source,
-    detect_ball,
-    detect_beacons,
-    detect_goals,
-    detect_line_points,
+    _line_points,
+    find_objects,
+    object_tables,
 )
 from cmdash_team.vision.percepts import Percepts
-from cmdash_team.vision.robots import RobotDetector, RobotDetectorConfig, RobotScan
+from cmdash_team.vision.robots import (
+    RobotDetector,
+    RobotDetectorConfig,
+    RobotScan,
+    accepted_boxes,
+    robot_limits,
+    scan_buffers,
+    scan_kernel,
+)
 
 
 @dataclass(frozen=True)
@@ -77,13 +90,6 @@ class VisionDebug:
     regions: Regions
 
 
-def _polar(point: np.ndarray) -> tuple[float, float]:
-    """Distance and bearing of a robot-frame point. (numpy's hypot and arctan2 on scalars give the
-    same bits as on arrays; Python's math functions may differ in the last bit.)"""
-    x, y = point
-    return float(np.hypot(x, y)), float(np.arctan2(y, x))
-
-
 class VisionDetector:
     """One robot's vision: keeps its camera model, config and the last frame's debug data.
 
@@ -99,10 +105,23 @@ class VisionDetector:
         self.config = config or VisionConfig()
         self.field = field_spec
         self.robot_detector = RobotDetector(self.config.robots)
-        self.last: VisionDebug | None = None
+        self._last: VisionDebug | tuple | None = None
         self._grids: dict[tuple[float, float], ScanGrid] = {}
         self._shape_of: tuple = ()
         self._shape = (0, 0)
+
+    @property
+    def last(self) -> VisionDebug | None:
+        """What the last frame's pipeline saw (``None`` before the first frame). Built when first
+        asked for, from the frame's kept inputs: the detectors are deterministic, so it is what
+        the frame's detection saw."""
+        last = self._last
+        if isinstance(last, tuple):
+            view, grid, grid_config, reduced, classes, robots = last
+            grid = grid or ScanGrid.for_view(view, grid_config)
+            last = self._last = VisionDebug(view, grid, reduced, RobotDetector(robots).detect(reduced, grid, view),
+                                            find_regions(classes))
+        return last
 
     def _grid_shape(self) -> tuple[int, int]:
         """Shape of the reduced image (recomputed when the config or camera is replaced)."""
@@ -136,6 +155,14 @@ class VisionDetector:
             self._grids[key] = grid
         return grid
 
+    def _kernel_config(self) -> tuple:
+        """The config as the compiled pipeline reads it: robot limits, object tables, line limits."""
+        cfg = self.config
+        objects = object_tables(cfg.ball, cfg.beacons, cfg.goals, self.field)
+        lines = cfg.lines
+        return (robot_limits(self.robot_detector.config), objects.limits, objects.beacons, objects.goals,
+                int(lines.stride), float(lines.max_distance), int(lines.max_points))
+
     def view(self, head_pan: float, tilt: float | None = None, roll: float = 0.0, pitch: float = 0.0) -> CameraView:
         """The camera pose for a head pan (and optional tilt and walk wobble)."""
         return self.camera.view(float(head_pan), tilt, roll, pitch)
@@ -156,12 +183,9 @@ class VisionDetector:
         _check_image(image, (c.image_height, c.image_width))
         view = self.view(head_pan, tilt, roll, pitch)
         grid = self._grid(view)
-        reduced = grid.sample(image)
-        if self.config.objects_on_grid:
-            src = Source.of_grid(reduced, grid)
-        else:
-            src = Source.of_image(image)
-        return self._run(view, grid, reduced, src, on_grid=self.config.objects_on_grid)
+        on_grid = self.config.objects_on_grid
+        image = np.ascontiguousarray(image)
+        return self._detect_one(view, grid, grid.sample(image), image, on_grid)
 
     def detect_grid(self, reduced: np.ndarray, head_pan: float, tilt: float | None = None, roll: float = 0.0,
                     pitch: float = 0.0, *, grid: ScanGrid | None = None) -> Percepts:
@@ -182,62 +206,248 @@ class VisionDetector:
         """
         _check_image(reduced, self._grid_shape(), classes=False)
         view = self.view(head_pan, tilt, roll, pitch)
-        grid = self._grid(view, grid)
-        valid = grid.valid
-        reduced, top = _outside_cleared(reduced, valid)  # a copy: the renderer reuses its buffer
+        return self._detect_one(view, self._grid(view, grid), reduced, reduced, True)
+
+    def _detect_one(self, view: CameraView, grid: ScanGrid, reduced: np.ndarray, image: np.ndarray,
+                    on_grid: bool) -> Percepts:
+        """The compiled pipeline (:func:`_detect_frame`) on one frame's samples of ``grid``, with
+        the objects found in the samples (``on_grid``) or in the full ``image``."""
+        cleared = np.empty(reduced.shape, dtype=np.uint8)  # a copy: the renderer reuses its buffer
+        top, counts, marks, lines = _detect_frame(
+            np.ascontiguousarray(reduced), grid.valid, grid.axes, image, on_grid,
+            (view.rotation, view.position, *view.intrinsics), *self._kernel_config(), cleared)
         _check_classes(top)
-        src = Source(reduced, valid, grid.axes, float(grid.config.step))
-        return self._run(view, grid, reduced, src, on_grid=True)
+        self._last = (view, grid, None, cleared, cleared if on_grid else image.copy(), self.robot_detector.config)
+        return _percepts(counts, marks, lines, (view.pan,))[0]
 
-    def _run(self, view: CameraView, grid: ScanGrid, reduced: np.ndarray, src: Source, on_grid: bool) -> Percepts:
-        cfg = self.config
-        scan = self.robot_detector.detect(reduced, grid, view)
-        regions = find_regions(src.classes)
-        ball = detect_ball(src, regions, view, self.field, cfg.ball)
-        beacons, used = detect_beacons(src, regions, view, self.field, cfg.beacons)
-        goals = detect_goals(src, regions, view, self.field, cfg.goals, used)
-        # Line points only below the field horizon and outside robot boxes (grid coordinates).
-        horizon = scan.horizon if scan.horizon >= 0 else grid.us.shape[0]
-        boxes = np.array([(b.col0, b.col1, b.row1) for b in scan.boxes], dtype=np.float64) if scan.boxes else None
-        lines = detect_line_points(src, view, cfg.lines, horizon, boxes, None if on_grid else grid.axes)
-        self.last = VisionDebug(view, grid, reduced, scan, regions)
-        if scan.boxes:
-            robots = np.array([(b.distance, b.bearing, b.team) for b in scan.boxes], dtype=np.float64)
-        else:
-            robots = np.zeros((0, 3))
-        marks = beacons + goals
-        landmarks = np.array([(i, *_polar(p)) for i, p in marks]) if marks else np.zeros((0, 3))
-        return Percepts(ball=None if ball is None else _polar(ball), robots=robots, landmarks=landmarks,
-                        line_points=lines, head_pan=float(view.pan))
+
+def detect_grids(detectors: Sequence[VisionDetector], reduced: np.ndarray, head_pans: np.ndarray, *,
+                 tilts: np.ndarray | None = None, rolls: np.ndarray | float = 0.0,
+                 pitches: np.ndarray | float = 0.0, active: np.ndarray | None = None,
+                 offered: OfferedGrids | None = None) -> list[Percepts]:
+    """:meth:`VisionDetector.detect_grid` of many frames at once, one compiled call for all:
+    detector ``i`` on frame ``i`` (each robot's own camera of a match frame), for every active
+    ``i``. Each detector's :attr:`~VisionDetector.last` then describes its frame.
+
+    Args:
+        detectors: ``n`` detectors of one camera model, config and field map (each its robot's).
+        reduced: ``(n, rows, cols)`` uint8 scan-grid samples, as the renderer's ``render_grids``
+            gives them.
+        head_pans: ``(n,)`` head pans (rad). tilts: ``(n,)`` head tilts (rad), default the
+            camera's. rolls, pitches: ``(n,)`` walk wobble (rad).
+        active: ``(n,)`` which frames to detect in (default all); the others get empty percepts.
+        offered: The renderer's grid pixels of these cameras, reused for each camera whose grid
+            they are (:func:`~cmdash_team.vision.grid.view_grid`), when made with the
+            detectors' camera and grid shape; ignored otherwise.
+
+    Returns:
+        ``n`` percepts, as each detector's ``detect_grid`` gives them.
+
+    Raises:
+        ValueError: Detectors that differ, or samples of the wrong shape, dtype or class values.
+    """
+    n = len(detectors)
+    first = detectors[0]
+    for det in detectors:
+        if not (_same(det.camera.config, first.camera.config) and _same(det.config, first.config)
+                and det.field is first.field and _same(det.robot_detector.config, first.robot_detector.config)):
+            raise ValueError("detect_grids needs detectors of one camera model, config and field map")
+    camera, grid_config = first.camera.config, first.config.grid
+    _check_image(reduced, (n, *first._grid_shape()), classes=False)
+    pans = np.broadcast_to(np.asarray(head_pans, dtype=np.float64), (n,)).tolist()
+    tilt_list = [None] * n if tilts is None else np.broadcast_to(np.asarray(tilts, dtype=np.float64), (n,)).tolist()
+    roll_list = np.broadcast_to(np.asarray(rolls, dtype=np.float64), (n,)).tolist()
+    pitch_list = np.broadcast_to(np.asarray(pitches, dtype=np.float64), (n,)).tolist()
+    on = [True] * n if active is None else np.broadcast_to(np.asarray(active, dtype=bool), (n,)).tolist()
+    rots = np.zeros((n, 3, 3))
+    lenses = np.zeros((n, 3))
+    views: list[CameraView | None] = [None] * n
+    for i in range(n):
+        if on[i]:
+            view = views[i] = first.camera.view(pans[i], tilt_list[i], roll_list[i], pitch_list[i])
+            rots[i] = view.rotation
+            lenses[i] = view.position
+    if offered is not None and _same(offered.camera, camera) and _same(offered.config, grid_config):
+        offered_rots, offered_us = offered.rotations, offered.us
+    else:
+        offered_rots, offered_us = np.full((n, 3, 3), np.nan), np.full(reduced.shape, -1, dtype=np.int32)
+    cleared = np.empty(reduced.shape, dtype=np.uint8)  # a copy: the renderer reuses its buffer
+    fx, fy, cx, cy = camera.intrinsics
+    top, counts, marks, lines = _detect_frames(
+        reduced, np.asarray(on), rots, lenses, fx, fy, cx, cy,
+        camera.image_width, camera.image_height, float(grid_config.step), np.ascontiguousarray(offered_rots),
+        np.ascontiguousarray(offered_us, dtype=np.int32), *first._kernel_config(), cleared)
+    _check_classes(top)
+    robots = first.robot_detector.config
+    for i, view in enumerate(views):
+        if view is not None:
+            detectors[i]._last = (view, None, grid_config, cleared[i], cleared[i], robots)
+    return _percepts(counts, marks, lines, pans)
+
+
+def _same(a: object, b: object) -> bool:
+    """Whether two configs are one (or equal: the identity test first, as it is the usual case)."""
+    return a is b or a == b
+
+
+def _percepts(counts: np.ndarray, marks: np.ndarray, lines: np.ndarray, pans: Sequence[float]) -> list[Percepts]:
+    """Percepts of the compiled pipeline's output (:func:`_collect`): per frame, its ``counts`` of
+    ball, robot, landmark and line rows, and the rows themselves, one frame after another.
+    Distances and bearings are taken here with numpy's hypot and arctan2, as the project's
+    polar coordinates are (the compiled arctan2 may differ in the last bit)."""
+    x, y = marks[:, 1], marks[:, 2]
+    dist, bearing = np.hypot(x, y), np.arctan2(y, x)
+    robots = np.column_stack((dist, bearing, marks[:, 0]))
+    landmarks = np.column_stack((marks[:, 0], dist, bearing))
+    d, b = dist.tolist(), bearing.tolist()
+    out = []
+    m = k = 0
+    for (seen, n_robots, n_marks, n_lines), pan in zip(counts.tolist(), pans, strict=True):
+        ball = None
+        if seen:
+            ball = (d[m], b[m])
+            m += 1
+        r = robots[m:m + n_robots]
+        m += n_robots
+        out.append(Percepts(ball=ball, robots=r, landmarks=landmarks[m:m + n_marks], line_points=lines[k:k + n_lines],
+                            head_pan=float(pan)))
+        m += n_marks
+        k += n_lines
+    return out
 
 
 @njit(cache=True)
-def _largest(image):  # pragma: no cover - compiled
-    """Largest class value in an image (0 when empty)."""
-    best = 0
-    for v in image.ravel():
-        best = max(best, v)
-    return best
-
-
-@njit(cache=True)
-def _outside_cleared(reduced, valid):  # pragma: no cover - compiled
-    """A copy of scan-grid samples with those outside the camera image set to 0 (UNKNOWN), and
-    the largest class value of the input (inside or outside)."""
-    out = np.empty(reduced.shape, dtype=np.uint8)
+def _cleared(reduced, valid, out):  # pragma: no cover - compiled
+    """Copy scan-grid samples to ``out`` with those outside the camera image set to 0 (UNKNOWN);
+    return the largest class value of the input (inside or outside)."""
     best = np.uint8(0)
     for r in range(reduced.shape[0]):
         for c in range(reduced.shape[1]):
             v = reduced[r, c]
             best = max(best, v)
             out[r, c] = v * np.uint8(valid[r, c])  # branch-free (measured faster)
-    return out, best
+    return best
+
+
+@njit(cache=True)
+def _detect_in(reduced, valid, axes, image, on_grid, cam, robot_lim, object_lim, beacon_table, goal_table,
+               line_stride, line_max_distance, line_max_points):  # pragma: no cover - compiled
+    """The pipeline on one frame's cleared scan-grid samples (``valid`` mask, grid ``axes``):
+    robots on the samples, then ball, beacons, goals and line points on the samples
+    (``on_grid``) or on the full ``image``; line points only below the field horizon and outside
+    robot boxes. ``cam`` is ``(rotation, position, fx, fy, cx, cy)``.
+
+    Returns ``(ball seen, ball x, ball y, robots, landmarks, lines)``: robot-frame points, robots
+    as ``(R, 3)`` rows ``team, x, y``, landmarks ``(M, 3)`` rows ``id, x, y``, lines ``(P, 2)``.
+    """
+    rot, pos, fx, fy, cx, cy = cam
+    clean, starts, lengths, ints, floats = scan_buffers(reduced.shape)
+    horizon, n = scan_kernel(reduced, valid, rot, pos, fx, fy, cx, cy, axes, robot_lim, clean, starts, lengths,
+                             ints, floats)
+    robots, boxes = accepted_boxes(ints, floats, n)
+    below = float(horizon if horizon >= 0 else reduced.shape[0])
+    if on_grid:
+        seen, bx, by, marks = find_objects(reduced, valid, axes, axes[4], cam, object_lim, beacon_table, goal_table)
+        lines = _line_points(reduced, valid, axes, line_stride, IMAGE_AXES, below, boxes, rot, pos, fx, fy, cx, cy,
+                             line_max_distance, line_max_points)
+    else:
+        inside = np.ones(image.shape, dtype=np.bool_)
+        seen, bx, by, marks = find_objects(image, inside, IMAGE_AXES, 1.0, cam, object_lim, beacon_table, goal_table)
+        lines = _line_points(image, inside, IMAGE_AXES, line_stride, axes, below, boxes, rot, pos, fx, fy, cx, cy,
+                             line_max_distance, line_max_points)
+    return seen, bx, by, robots, marks, lines
+
+
+@njit(cache=True)
+def _append(buf, n, rows):  # pragma: no cover - compiled
+    """``rows`` written after the first ``n`` rows of ``buf`` (a bigger copy when it is full):
+    returns the buffer and its new row count."""
+    k = rows.shape[0]
+    if n + k > buf.shape[0]:
+        bigger = np.empty((max(2 * buf.shape[0], n + k), buf.shape[1]))
+        bigger[:n] = buf[:n]
+        buf = bigger
+    buf[n:n + k] = rows
+    return buf, n + k
+
+
+@njit(cache=True)
+def _collect(i, found, counts, marks, n_marks, lines, n_lines):  # pragma: no cover - compiled
+    """Append frame ``i``'s :func:`_detect_in` result to the output: ``counts[i]`` = ball seen,
+    robots, landmarks, line points; ``marks`` rows ``0, x, y`` (the ball), ``team, x, y`` (the
+    robots), ``id, x, y`` (the landmarks); ``lines`` rows ``x, y``. Returns the grown outputs."""
+    seen, bx, by, robots, landmarks, points = found
+    if seen:
+        ball = np.empty((1, 3))
+        ball[0, 0] = 0.0
+        ball[0, 1] = bx
+        ball[0, 2] = by
+        marks, n_marks = _append(marks, n_marks, ball)
+    marks, n_marks = _append(marks, n_marks, robots)
+    marks, n_marks = _append(marks, n_marks, landmarks)
+    lines, n_lines = _append(lines, n_lines, points)
+    counts[i, 0] = 1 if seen else 0
+    counts[i, 1] = robots.shape[0]
+    counts[i, 2] = landmarks.shape[0]
+    counts[i, 3] = points.shape[0]
+    return marks, n_marks, lines, n_lines
+
+
+@njit(cache=True)
+def _detect_frame(reduced, valid, axes, image, on_grid, cam, robot_lim, object_lim, beacon_table, goal_table,
+                  line_stride, line_max_distance, line_max_points, cleared):  # pragma: no cover - compiled
+    """One frame: the samples cleared outside the image into ``cleared``, then :func:`_detect_in`.
+    Returns ``(top, counts, marks, lines)`` as :func:`_detect_frames` does for one frame."""
+    counts = np.zeros((1, 4), dtype=np.int64)
+    top = _cleared(reduced, valid, cleared)
+    if top >= N_COLOURS:
+        return top, counts, np.empty((0, 3)), np.empty((0, 2))
+    found = _detect_in(cleared, valid, axes, image, on_grid, cam, robot_lim, object_lim, beacon_table, goal_table,
+                       line_stride, line_max_distance, line_max_points)
+    marks, n_marks, lines, n_lines = _collect(0, found, counts, np.empty((16, 3)), 0, np.empty((64, 2)), 0)
+    return top, counts, marks[:n_marks], lines[:n_lines]
+
+
+@njit(cache=True)
+def _detect_frames(images, active, rots, lenses, fx, fy, cx, cy, width, height, step, offered_rots, offered_us,
+                   robot_lim, object_lim, beacon_table, goal_table, line_stride, line_max_distance,
+                   line_max_points, cleared):  # pragma: no cover - compiled
+    """Many frames (``images``: ``(n, rows, cols)`` scan-grid samples): the grid of each active
+    frame's camera rotation (:func:`view_grid`, reusing ``offered_us`` where they are its pixels),
+    its samples cleared outside the image into ``cleared``, then :func:`_detect_in` on the grid.
+
+    Returns ``(top, counts, marks, lines)``: the largest value of the samples (when it is no
+    class, of the first frame holding one, and nothing is detected); ``counts`` ``(n, 4)`` and the
+    rows of :func:`_collect`, one frame after another.
+    """
+    n, rows, cols = images.shape
+    valid = np.zeros((n, rows, cols), dtype=np.bool_)
+    axes = np.zeros((n, 9))
+    counts = np.zeros((n, 4), dtype=np.int64)
+    top = np.uint8(0)
+    for i in range(n):
+        if active[i]:
+            view_grid(rots[i], fx, fy, cx, cy, width, height, step, offered_rots[i], offered_us[i], axes[i], valid[i])
+            top = max(top, _cleared(images[i], valid[i], cleared[i]))
+            if top >= N_COLOURS:
+                return top, counts, np.empty((0, 3)), np.empty((0, 2))
+    marks = np.empty((16 * n, 3))
+    lines = np.empty((64 * n, 2))
+    n_marks = 0
+    n_lines = 0
+    for i in range(n):
+        if active[i]:
+            found = _detect_in(cleared[i], valid[i], axes[i], cleared[i], True, (rots[i], lenses[i], fx, fy, cx, cy),
+                               robot_lim, object_lim, beacon_table, goal_table, line_stride, line_max_distance,
+                               line_max_points)
+            marks, n_marks, lines, n_lines = _collect(i, found, counts, marks, n_marks, lines, n_lines)
+    return top, counts, marks[:n_marks], lines[:n_lines]
 
 
 _UINT8 = np.dtype(np.uint8)
 
 
-def _check_image(image: np.ndarray, shape: tuple[int, int], classes: bool = True) -> None:
+def _check_image(image: np.ndarray, shape: tuple[int, ...], classes: bool = True) -> None:
     """Raise ``ValueError`` unless ``image`` is a uint8 array of ``shape`` (and, with ``classes``,
     holds only class values)."""
     if not isinstance(image, np.ndarray):
@@ -249,6 +459,15 @@ def _check_image(image: np.ndarray, shape: tuple[int, int], classes: bool = True
         raise ValueError(f"segmented image must have shape {tuple(shape)}, got {image.shape}")
     if classes:
         _check_classes(_largest(image))
+
+
+@njit(cache=True)
+def _largest(image):  # pragma: no cover - compiled
+    """Largest class value in an image (0 when empty)."""
+    best = 0
+    for v in image.ravel():
+        best = max(best, v)
+    return best
 
 
 def _check_classes(top: int) -> None:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -179,6 +180,62 @@ def axes_from_pixel(axes, u, v):  # pragma: no cover - compiled
     return (du * axes[7] + dv * axes[8]) / axes[4] + axes[2], (du * axes[5] + dv * axes[6]) / axes[4] + axes[3]
 
 
+class OfferedGrids(NamedTuple):
+    """Scan-grid pixels a caller already has for many cameras (the renderer's), for
+    :func:`view_grid` to reuse.
+
+    Attributes:
+        camera: Camera intrinsics. config: Grid shape. (Those the pixels were made with.)
+        rotations: ``(n, 3, 3)`` camera rotations they were made for (any frame: only the
+            vertical row matters).
+        us: ``(n, rows, cols)`` int32 pixel columns, as :func:`grid_pixels` gives them.
+    """
+
+    camera: CameraConfig
+    config: ScanGridConfig
+    rotations: np.ndarray
+    us: np.ndarray
+
+
+@njit(cache=True)
+def _axes_vector(cx, cy, rows, cols, step, along, down, out):  # pragma: no cover - compiled
+    """Write the :attr:`ScanGrid.axes` of a ``rows x cols`` grid with these directions to ``out``."""
+    out[0] = cx
+    out[1] = cy
+    out[2] = (rows - 1) / 2.0
+    out[3] = (cols - 1) / 2.0
+    out[4] = step
+    out[5] = along[0]
+    out[6] = along[1]
+    out[7] = down[0]
+    out[8] = down[1]
+
+
+@njit(cache=True)
+def view_grid(rot, fx, fy, cx, cy, width, height, step, offered_rot, offered_us, axes,
+              valid):  # pragma: no cover - compiled
+    """The scan grid of one camera rotation for compiled callers: its :attr:`ScanGrid.axes` into
+    ``axes`` and its :attr:`ScanGrid.valid` mask into ``valid`` (``(rows, cols)``), as
+    :meth:`ScanGrid.for_view` makes them. The pixels ``offered_us`` (``grid_pixels``' columns,
+    ``(rows, cols)``) of a camera whose rotation ``offered_rot`` has exactly this rotation's
+    vertical entries (:attr:`ScanGrid.vertical`) are this grid's, and are read instead of computed."""
+    rows, cols = valid.shape
+    along = np.empty((1, 2))
+    down = np.empty((1, 2))
+    _axes_kernel(rot.reshape(1, 3, 3), fx, fy, along, down)
+    _axes_vector(cx, cy, rows, cols, step, along[0], down[0], axes)
+    if offered_rot[2, 1] == rot[2, 1] and offered_rot[2, 2] == rot[2, 2]:
+        us = offered_us
+    else:
+        us3 = np.empty((1, rows, cols), dtype=np.int32)
+        vs3 = np.empty((1, rows, cols), dtype=np.int32)
+        _grid_pixels_kernel(along, down, cx, cy, step, width, height, us3, vs3)
+        us = us3[0]
+    for r in range(rows):
+        for c in range(cols):
+            valid[r, c] = us[r, c] >= 0
+
+
 @dataclass(frozen=True)
 class ScanGrid:
     """The scan grid of one camera view.
@@ -264,9 +321,8 @@ class ScanGrid:
         a = self.__dict__.get("_axes")
         if a is None:
             gr, gc = self.us.shape
-            cam = self.camera
-            a = np.array([cam.cx, cam.cy, (gr - 1) / 2.0, (gc - 1) / 2.0, float(self.config.step),
-                          *self.along.tolist(), *self.down.tolist()])
+            a = np.empty(9)
+            _axes_vector(self.camera.cx, self.camera.cy, gr, gc, float(self.config.step), self.along, self.down, a)
             a.flags.writeable = False  # one compiled signature with the detectors' other read-only axes
             object.__setattr__(self, "_axes", a)
         return a

@@ -6,17 +6,18 @@ map its (row, column) coordinates to camera pixels, so distances always come fro
 model. Results are robot-frame ground points (m); the caller turns them into distance and
 bearing from the body centre.
 
-Each frame runs this for every robot, so the sample-level work (border tests, the post-foot
-search, the field-line scan and its ground projection) is compiled with numba, and the
-per-object arithmetic works on plain floats with compiled one-sample camera helpers
-(:meth:`Source.ray`, :meth:`Source.ground`, built on the camera's ``ray_kernel`` and
-``ground_kernel``).
+Each frame runs this for every robot, so all of it is compiled with numba: :func:`find_objects`
+finds the regions and the ball, beacons and goals of one source in one call (the configs and the
+field map as an :class:`ObjectTables`), and :func:`detect_line_points` scans for line points. The
+one-sample camera helpers they share (``_ray``, ``_ground``, built on the camera's ``ray_kernel``
+and ``ground_kernel``) are also :class:`Source`'s methods.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -35,7 +36,7 @@ from cmdash_team.field import (
     LandmarkKind,
 )
 from cmdash_team.checks import check_thresholds
-from cmdash_team.vision.cmvision import Regions
+from cmdash_team.vision.cmvision import OBJECT_WANTED, region_arrays, span_kernel
 from cmdash_team.vision.grid import ScanGrid, axes_from_pixel, axes_to_pixel
 
 #: Sides for :meth:`Source.touches_border` (bit flags): the neighbour one row up, one row down,
@@ -47,12 +48,6 @@ _SIDE_STEPS = ((-1, 0), (1, 0), (0, -1), (0, 1))  # (drow, dcol) of the flags' b
 #: Axes of the full image: a grid of step 1 along the image axes, centred on pixel (0, 0).
 IMAGE_AXES = np.array([0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 1.0])
 IMAGE_AXES.flags.writeable = False
-
-
-@njit(cache=True)
-def _hypot(x, y):  # pragma: no cover - compiled
-    # libm's hypot, as numpy's; Python's math.hypot rounds differently in the last bit.
-    return math.hypot(x, y)
 
 
 @njit(cache=True)
@@ -252,39 +247,109 @@ _IS_WHITE[WHITE] = True
 for _table in (_IS_OCCLUDER, _IS_WHITE):
     _table.flags.writeable = False
 
-_TABLES: dict[int, tuple] = {}
+class ObjectLimits(NamedTuple):
+    """The ball, beacon and goal configs and the field's sizes as the compiled detectors read them
+    (:func:`find_objects`): floats, so that one compiled version serves every config.
+
+    Attributes are the configs' fields prefixed ``ball_``, ``beacon_`` or ``goal_``, with
+    ``beacon_sin_base_depression`` the sine of ``BeaconConfig.min_base_depression``, and the field's
+    ``ball_radius`` and the heights of the beacon's white base top, band boundary and top (m).
+    """
+
+    ball_min_area: float
+    ball_min_depression: float
+    ball_max_distance: float
+    beacon_min_area: float
+    beacon_sin_base_depression: float
+    beacon_max_gap: float
+    beacon_max_overlap: float
+    beacon_min_overlap: float
+    beacon_max_distance: float
+    goal_min_area: float
+    goal_min_width: float
+    goal_post_search: float
+    goal_max_occluded: float
+    goal_max_distance: float
+    ball_radius: float
+    beacon_base_top: float
+    beacon_band_middle: float
+    beacon_band_top: float
 
 
-def _landmarks(fs: FieldSpec) -> tuple[dict, dict]:
-    """A field map's beacons by ``(top, bottom)`` colour and, per goal colour, its
-    ``(goal, left post, right post)``, where the left post is the one on the image's left seen
-    from the field: its y has the sign of the goal's x. Cached per map (the map stays referenced,
-    so its id is not reused)."""
-    entry = _TABLES.get(id(fs))
-    if entry is None or entry[0] is not fs:
-        beacons = {(int(lm.top_colour), int(lm.bottom_colour)): lm for lm in fs.landmarks
-                   if lm.kind == LandmarkKind.BEACON}
-        goals = {}
-        for colour in (YELLOW, SKYBLUE):
-            goal = next(lm for lm in fs.landmarks if lm.kind == LandmarkKind.GOAL and lm.top_colour == colour)
+@dataclass(frozen=True)
+class ObjectTables:
+    """What :func:`find_objects` needs of the configs and the field map.
+
+    Attributes:
+        limits: The thresholds and sizes.
+        beacons: ``(B, 4)`` rows ``top colour, bottom colour, landmark id, radius`` (m), one per
+            band order.
+        goals: ``(2, 3)`` landmark ids ``goal, left post, right post`` of the yellow and the
+            sky-blue goal; the left post is the one on the image's left seen from the field: its
+            y has the sign of the goal's x.
+    """
+
+    limits: ObjectLimits
+    beacons: np.ndarray
+    goals: np.ndarray
+
+    @classmethod
+    def of(cls, ball: BallConfig, beacon: BeaconConfig, goal: GoalConfig, fs: FieldSpec) -> ObjectTables:
+        """The tables of three configs and a field map."""
+        z0 = fs.beacon_white_height
+        zb = z0 + fs.beacon_band_height
+        z2 = zb + fs.beacon_band_height
+        limits = ObjectLimits(*(float(x) for x in (
+            ball.min_area, ball.min_depression, ball.max_distance,
+            beacon.min_area, math.sin(beacon.min_base_depression), beacon.max_gap, beacon.max_overlap,
+            beacon.min_overlap, beacon.max_distance,
+            goal.min_area, goal.min_width, goal.post_search, goal.max_occluded, goal.max_distance,
+            fs.ball_radius, z0, zb, z2)))
+        by_bands = {(int(lm.top_colour), int(lm.bottom_colour)): lm for lm in fs.landmarks
+                    if lm.kind == LandmarkKind.BEACON}
+        beacons = np.array([(top, bottom, lm.id, lm.radius) for (top, bottom), lm in by_bands.items()],
+                           dtype=np.float64).reshape(-1, 4)
+        goals = np.empty((2, 3), dtype=np.int64)
+        for k, colour in enumerate(_GOAL_COLOURS):
+            goal_lm = next(lm for lm in fs.landmarks if lm.kind == LandmarkKind.GOAL and lm.top_colour == colour)
             posts = [lm for lm in fs.landmarks if lm.kind == LandmarkKind.POST and lm.top_colour == colour]
-            left_sign = math.copysign(1.0, goal.x)
+            left_sign = math.copysign(1.0, goal_lm.x)
             left_post = next(lm for lm in posts if math.copysign(1.0, lm.y) == left_sign)
             right_post = next(lm for lm in posts if lm is not left_post)
-            goals[colour] = (goal, left_post, right_post)
-        entry = (fs, beacons, goals)
-        _TABLES[id(fs)] = entry
-    return entry[1], entry[2]
+            goals[k] = (goal_lm.id, left_post.id, right_post.id)
+        return cls(limits, beacons, goals)
 
 
-def _box(regions: Regions, k: int) -> tuple[int, int, int, int]:
-    """``(xmin, xmax, ymin, ymax)`` of region ``k`` as plain ints."""
-    return int(regions.xmin[k]), int(regions.xmax[k]), int(regions.ymin[k]), int(regions.ymax[k])
+#: The goal colours in the order of :attr:`ObjectTables.goals` (and of the goals' detection).
+_GOAL_COLOURS = (YELLOW, SKYBLUE)
+# Class codes as plain ints for the compiled detectors (they index region tables).
+_ORANGE, _PINK, _YELLOW, _SKYBLUE = int(ORANGE), int(PINK), int(YELLOW), int(SKYBLUE)
+_GOAL_CODES = tuple(int(c) for c in _GOAL_COLOURS)
+_TABLES: dict[tuple[int, ...], tuple[tuple, ObjectTables]] = {}
 
 
-def detect_ball(src: Source, regions: Regions, view: CameraView, fs: FieldSpec,
-                cfg: BallConfig) -> np.ndarray | None:
-    """Robot-frame ground position of the ball's centre, or ``None``.
+def object_tables(ball: BallConfig, beacon: BeaconConfig, goal: GoalConfig, fs: FieldSpec) -> ObjectTables:
+    """:meth:`ObjectTables.of`, cached per config and map objects (every frame asks for the same
+    ones; they stay referenced, so their ids are not reused)."""
+    key = (id(ball), id(beacon), id(goal), id(fs))
+    entry = _TABLES.get(key)
+    if entry is None or any(a is not b for a, b in zip(entry[0], (ball, beacon, goal, fs), strict=True)):
+        entry = _TABLES[key] = ((ball, beacon, goal, fs), ObjectTables.of(ball, beacon, goal, fs))
+    return entry[1]
+
+
+@njit(cache=True)
+def _put(out, n, landmark, x, y):  # pragma: no cover - compiled
+    """Write row ``n`` of a landmark table: ``landmark id, x, y``; return the next row."""
+    out[n, 0] = landmark
+    out[n, 1] = x
+    out[n, 2] = y
+    return n + 1
+
+
+@njit(cache=True)
+def _ball(valid, axes, scale, cam, reg, lim):  # pragma: no cover - compiled
+    """Robot-frame ground position ``(seen, x, y)`` of the ball's centre.
 
     The largest orange region is the ball. Its centre ray meets the plane at ball-radius height
     (the ground projection); when that ray is nearly horizontal, the region's radius gives the
@@ -292,124 +357,75 @@ def detect_ball(src: Source, regions: Regions, view: CameraView, fs: FieldSpec,
     is also used when the region's left, top or bottom edge touches the image border (the ball
     is cut, so its size is not its radius).
     """
-    k, end = regions.span(ORANGE, cfg.min_area)
+    rot, pos, fx, fy, cx, cy = cam
+    _, area, xmin, xmax, ymin, ymax, rcx, rcy, bounds = reg
+    k, end = span_kernel(bounds, area, _ORANGE, lim.ball_min_area)
     if k == end:
-        return None
-    x0, x1, y0, y1 = _box(regions, k)
-    row, col = float(regions.cy[k]), float(regions.cx[k])
-    dx, dy, dz, _ = src.ray(view, row, col)
+        return False, 0.0, 0.0
+    x0, x1, y0, y1 = xmin[k], xmax[k], ymin[k], ymax[k]
+    row, col = rcy[k], rcx[k]
+    dx, dy, dz, _ = _ray(axes, rot, fx, fy, cx, cy, row, col)
     if dz >= 0.0:
-        return None  # a ball on the ground is always below the lens
+        return False, 0.0, 0.0  # a ball on the ground is always below the lens
     depression = -math.asin(min(max(dz, -1.0), 1.0))
-    if (depression >= cfg.min_depression or src.touches_border(y0, y1, x0, x0)
-            or src.touches_border(y0, y0, x0, x1) or src.touches_border(y1, y1, x0, x1)):
-        x, y, dist = src.ground(view, row, col, fs.ball_radius)
+    if (depression >= lim.ball_min_depression or _touches_border(valid, y0, y1, x0, x0, AROUND)
+            or _touches_border(valid, y0, y0, x0, x1, AROUND) or _touches_border(valid, y1, y1, x0, x1, AROUND)):
+        x, y, dist = _ground(axes, rot, pos, fx, fy, cx, cy, row, col, lim.ball_radius)
         if dist < 0.0:
-            return None
+            return False, 0.0, 0.0
     else:
         extent = max(x1 - x0 + 1, y1 - y0 + 1)
-        radius_px = 0.5 * extent * src.scale
-        alpha = math.atan(radius_px / view.intrinsics[0])
-        d = fs.ball_radius / max(math.sin(alpha), 1e-9)
-        px, py = float(view.position[0]), float(view.position[1])
+        radius_px = 0.5 * extent * scale
+        alpha = math.atan(radius_px / fx)
+        d = lim.ball_radius / max(math.sin(alpha), 1e-9)
+        px, py = pos[0], pos[1]
         x, y = px + dx * d, py + dy * d
-        dist = _hypot(x - px, y - py)
-    if dist > cfg.max_distance:
-        return None
-    return np.array([x, y])
+        dist = math.hypot(x - px, y - py)
+    if dist > lim.ball_max_distance:
+        return False, 0.0, 0.0
+    return True, x, y
 
 
-def _beacon_pairs(regions: Regions, cfg: BeaconConfig) -> list[tuple[int, int]]:
-    """(upper, lower) region pairs that form a pink-and-goal-colour beacon."""
-    p0, p1 = regions.span(PINK, cfg.min_area)
-    if p0 == p1:
-        return []
-    y0, y1 = regions.span(YELLOW, 1.0)
-    s0, s1 = regions.span(SKYBLUE, 1.0)
-    others = [*range(y0, y1), *range(s0, s1)]
-    if not others:
-        return []
-    xmin, xmax, ymin, ymax, cy = (a.tolist() for a in (regions.xmin, regions.xmax, regions.ymin, regions.ymax,
-                                                       regions.cy))
-    pairs = []
-    used = set()
+@njit(cache=True)
+def _beacon_pairs(reg, lim):  # pragma: no cover - compiled
+    """``(P, 2)`` (upper, lower) region pairs that form a pink-and-goal-colour beacon: each pink
+    region (largest first) takes the first yellow or sky-blue region not taken yet that overlaps
+    it enough horizontally and lies just above or below it."""
+    _, area, xmin, xmax, ymin, ymax, _, rcy, bounds = reg
+    p0, p1 = span_kernel(bounds, area, _PINK, lim.beacon_min_area)
+    y0, y1 = span_kernel(bounds, area, _YELLOW, 1.0)
+    s0, s1 = span_kernel(bounds, area, _SKYBLUE, 1.0)
+    n_yellow = y1 - y0
+    pairs = np.empty((p1 - p0, 2), dtype=np.int64)
+    taken = np.zeros(area.shape[0], dtype=np.bool_)
+    n = 0
     for p in range(p0, p1):
-        for o in others:
-            if o in used:
+        for j in range(n_yellow + s1 - s0):
+            o = y0 + j if j < n_yellow else s0 + j - n_yellow
+            if taken[o]:
                 continue
             lo = max(xmin[p], xmin[o])
             hi = min(xmax[p], xmax[o])
             narrow = min(xmax[p] - xmin[p], xmax[o] - xmin[o]) + 1
-            if hi - lo + 1 < cfg.min_overlap * narrow:
+            if hi - lo + 1 < lim.beacon_min_overlap * narrow:
                 continue
             # The band boundary is an ellipse arc in the image, so the bands' rows may overlap.
             tall = min(ymax[p] - ymin[p], ymax[o] - ymin[o]) + 1
-            slack = -max(1.0, cfg.max_overlap * tall)
-            if cy[o] > cy[p] and slack <= ymin[o] - ymax[p] - 1 <= cfg.max_gap:
-                pairs.append((p, o))
-            elif cy[p] > cy[o] and slack <= ymin[p] - ymax[o] - 1 <= cfg.max_gap:
-                pairs.append((o, p))
+            slack = -max(1.0, lim.beacon_max_overlap * tall)
+            below = ymin[o] - ymax[p] - 1
+            above = ymin[p] - ymax[o] - 1
+            if rcy[o] > rcy[p] and slack <= below <= lim.beacon_max_gap:
+                pairs[n, 0] = p
+                pairs[n, 1] = o
+            elif rcy[p] > rcy[o] and slack <= above <= lim.beacon_max_gap:
+                pairs[n, 0] = o
+                pairs[n, 1] = p
             else:
                 continue
-            used.add(o)
+            n += 1
+            taken[o] = True
             break
-    return pairs
-
-
-def detect_beacons(src: Source, regions: Regions, view: CameraView, fs: FieldSpec,
-                   cfg: BeaconConfig) -> tuple[list[tuple[int, np.ndarray]], set[int]]:
-    """Beacons seen: ``[(landmark_id, robot-frame centre)]`` and the regions they used.
-
-    Identity comes from the band order (``Landmark.top_colour`` over ``bottom_colour``). The
-    distance comes from the foot of the white base projected onto the ground when it is seen
-    well below the horizon, else from the known heights of the band edges: with elevations
-    ``e_a, e_b`` of two edges at heights ``z_a, z_b``, the horizontal distance is
-    ``(z_a - z_b) / (tan e_a - tan e_b)``. Edges on the image border are not used.
-    """
-    found: list[tuple[int, np.ndarray]] = []
-    used: set[int] = set()
-    pairs = _beacon_pairs(regions, cfg)
-    if not pairs:
-        return found, used
-    table, _ = _landmarks(fs)
-    z0 = fs.beacon_white_height
-    zb = z0 + fs.beacon_band_height
-    z2 = zb + fs.beacon_band_height
-    px, py = float(view.position[0]), float(view.position[1])
-    for top, bot in pairs:
-        lm = table.get((int(regions.colour[top]), int(regions.colour[bot])))
-        if lm is None:
-            continue
-        used.update((top, bot))
-        tx0, tx1, ty0, ty1 = _box(regions, top)
-        bx0, bx1, by0, by1 = _box(regions, bot)
-        col = 0.5 * (float(regions.cx[top]) + float(regions.cx[bot]))
-        mid_row = 0.5 * (ty1 + 0.5 + by0 - 0.5)
-        edges = []
-        if not src.touches_border(ty0, ty0, tx0, tx1, ABOVE):
-            edges.append((ty0 - 0.5, z2))
-        edges.append((mid_row, zb))
-        if not src.touches_border(by1, by1, bx0, bx1, BELOW):
-            edges.append((by1 + 0.5, z0))
-        d = _beacon_base_distance(src, view, by1, col, cfg)
-        if d is None:
-            if len(edges) < 2:
-                continue
-            (ra, za), (rb, zb_) = edges[0], edges[-1]
-            _, _, az, ah = src.ray(view, ra, col)
-            _, _, bz, bh = src.ray(view, rb, col)
-            dt = az / ah - bz / bh  # difference of the tangents of elevation
-            if dt <= 1e-6:
-                continue
-            # Heights are relative to the lens; only their difference matters.
-            d = (za - zb_) / dt
-        d += lm.radius  # both measure the near surface; the centre is behind it
-        if not (0.0 < d <= cfg.max_distance):
-            continue
-        dx, dy, _, n = src.ray(view, mid_row, col)
-        n = max(n, 1e-12)
-        found.append((lm.id, np.array([px + dx / n * d, py + dy / n * d])))
-    return found, used
+    return pairs[:n]
 
 
 @njit(cache=True)
@@ -425,24 +441,88 @@ def _white_run_end(classes, valid, r, c):  # pragma: no cover - compiled
     return r
 
 
-def _beacon_base_distance(src: Source, view: CameraView, row: int, col: float, cfg: BeaconConfig) -> float | None:
-    """Horizontal distance from the lens to a beacon's foot, or ``None``.
+@njit(cache=True)
+def _beacon_base_distance(classes, valid, axes, cam, row, col, lim):  # pragma: no cover - compiled
+    """Horizontal distance from the lens to a beacon's foot, or -1.
 
     Below the lower band (its last row ``row``) stands the white base; where it meets the green
     carpet is a ground point, and its projection is more precise than the band heights when the
     bands are only a few samples tall (far beacons, the reduced image). Used when the white run
     ends on green well below the horizon.
     """
-    c = round(col)
-    if not (0 <= c < src.classes.shape[1]):
-        return None
-    r = _white_run_end(src.classes, src.valid, row + 1, c)
+    rot, pos, fx, fy, cx, cy = cam
+    c = int(np.rint(col))  # half to even, as Python's round
+    if not (0 <= c < classes.shape[1]):
+        return -1.0
+    r = _white_run_end(classes, valid, row + 1, c)
     if r < 0:
-        return None  # no base seen, or it runs out of the image or behind something
-    if -src.ray(view, r - 0.5, col)[2] < math.sin(cfg.min_base_depression):
-        return None
-    dist = src.ground(view, r - 0.5, col)[2]
-    return None if dist < 0.0 else dist
+        return -1.0  # no base seen, or it runs out of the image or behind something
+    if -_ray(axes, rot, fx, fy, cx, cy, r - 0.5, col)[2] < lim.beacon_sin_base_depression:
+        return -1.0
+    dist = _ground(axes, rot, pos, fx, fy, cx, cy, r - 0.5, col, 0.0)[2]
+    return -1.0 if dist < 0.0 else dist
+
+
+@njit(cache=True)
+def _beacons(classes, valid, axes, cam, reg, lim, table):  # pragma: no cover - compiled
+    """Beacons seen: ``(M, 3)`` rows ``landmark id, x, y`` (robot-frame centres) and the mask of
+    the regions they used.
+
+    Identity comes from the band order (``table``: :attr:`ObjectTables.beacons`). The distance
+    comes from the foot of the white base projected onto the ground when it is seen well below
+    the horizon, else from the known heights of the band edges: with elevations ``e_a, e_b`` of
+    two edges at heights ``z_a, z_b``, the horizontal distance is
+    ``(z_a - z_b) / (tan e_a - tan e_b)``. Edges on the image border are not used.
+    """
+    rot, pos, fx, fy, cx, cy = cam
+    colour, _, xmin, xmax, ymin, ymax, rcx, _, _ = reg
+    used = np.zeros(colour.shape[0], dtype=np.bool_)
+    pairs = _beacon_pairs(reg, lim)
+    found = np.empty((pairs.shape[0], 3))
+    n = 0
+    px, py = pos[0], pos[1]
+    for k in range(pairs.shape[0]):
+        top, bot = pairs[k, 0], pairs[k, 1]
+        lm = -1
+        for j in range(table.shape[0]):
+            if table[j, 0] == colour[top] and table[j, 1] == colour[bot]:
+                lm = j
+        if lm < 0:
+            continue
+        used[top] = True
+        used[bot] = True
+        tx0, tx1, ty0, ty1 = xmin[top], xmax[top], ymin[top], ymax[top]
+        bx0, bx1, by0, by1 = xmin[bot], xmax[bot], ymin[bot], ymax[bot]
+        col = 0.5 * (rcx[top] + rcx[bot])
+        mid_row = 0.5 * (ty1 + 0.5 + by0 - 0.5)
+        # The first and last usable edge (row, height): the top, the band boundary, the bottom.
+        n_edges = 1
+        ra, za = mid_row, lim.beacon_band_middle
+        rb, zb = mid_row, lim.beacon_band_middle
+        if not _touches_border(valid, ty0, ty0, tx0, tx1, ABOVE):
+            ra, za = ty0 - 0.5, lim.beacon_band_top
+            n_edges += 1
+        if not _touches_border(valid, by1, by1, bx0, bx1, BELOW):
+            rb, zb = by1 + 0.5, lim.beacon_base_top
+            n_edges += 1
+        d = _beacon_base_distance(classes, valid, axes, cam, by1, col, lim)
+        if d < 0.0:
+            if n_edges < 2:
+                continue
+            _, _, az, ah = _ray(axes, rot, fx, fy, cx, cy, ra, col)
+            _, _, bz, bh = _ray(axes, rot, fx, fy, cx, cy, rb, col)
+            dt = az / ah - bz / bh  # difference of the tangents of elevation
+            if dt <= 1e-6:
+                continue
+            # Heights are relative to the lens; only their difference matters.
+            d = (za - zb) / dt
+        d += table[lm, 3]  # both measure the near surface; the centre is behind it
+        if not (0.0 < d <= lim.beacon_max_distance):
+            continue
+        dx, dy, _, h = _ray(axes, rot, fx, fy, cx, cy, mid_row, col)
+        h = max(h, 1e-12)
+        n = _put(found, n, table[lm, 2], px + dx / h * d, py + dy / h * d)
+    return found[:n], used
 
 
 @njit(cache=True)
@@ -494,45 +574,67 @@ def _goal_feet(classes, valid, colour, x0, x1, y0, y1, reach, occluders, max_occ
     return True, lr, lc, rr, rc
 
 
-def detect_goals(src: Source, regions: Regions, view: CameraView, fs: FieldSpec, cfg: GoalConfig,
-                 exclude: set[int]) -> list[tuple[int, np.ndarray]]:
-    """Goals and posts seen: ``[(landmark_id, robot-frame point)]``.
+@njit(cache=True)
+def _goals(classes, valid, axes, cam, reg, lim, table, exclude):  # pragma: no cover - compiled
+    """Goals and posts seen: ``(M, 3)`` rows ``landmark id, x, y`` (robot-frame points).
 
-    The largest region of each goal colour (not part of a beacon) is the goal. A post is
-    reported where the region's side is inside the image: its lowest goal-coloured sample there
+    The largest region of each goal colour (not part of a beacon: ``exclude``) is the goal. A post
+    is reported where the region's side is inside the image: its lowest goal-coloured sample there
     is the post's foot. Seen from the field, the +y post of the yellow goal (at -x) is on the
-    image's right and that of the sky-blue goal (at +x) on its left. A side next to a robot or
-    the ball is an occluder's edge and gives no post. The goal centre is the middle of the two
-    posts, reported only when both are seen.
+    image's right and that of the sky-blue goal (at +x) on its left (``table``:
+    :attr:`ObjectTables.goals`). A side next to a robot or the ball is an occluder's edge and gives
+    no post. The goal centre is the middle of the two posts, reported only when both are seen.
     """
-    out: list[tuple[int, np.ndarray]] = []
-    for colour in (YELLOW, SKYBLUE):
-        k, hi = regions.span(colour, cfg.min_area)
-        while k < hi and (k in exclude or regions.xmax[k] - regions.xmin[k] + 1 < cfg.min_width):
+    rot, pos, fx, fy, cx, cy = cam
+    _, area, xmin, xmax, ymin, ymax, _, _, bounds = reg
+    out = np.empty((3 * len(_GOAL_CODES), 3))
+    n = 0
+    for g in range(len(_GOAL_CODES)):
+        colour = _GOAL_CODES[g]
+        k, hi = span_kernel(bounds, area, colour, lim.goal_min_area)
+        while k < hi and (exclude[k] or xmax[k] - xmin[k] + 1 < lim.goal_min_width):
             k += 1
         if k == hi:
             continue
-        goal, left_post, right_post = _landmarks(fs)[1][colour]
-        x0, x1, y0, y1 = _box(regions, k)
-        reach = max(1, round(cfg.post_search * (x1 - x0 + 1)))
-        seen, lr, lc, rr, rc = _goal_feet(src.classes, src.valid, colour, x0, x1, y0, y1, reach, _IS_OCCLUDER,
-                                          float(cfg.max_occluded))
+        x0, x1, y0, y1 = xmin[k], xmax[k], ymin[k], ymax[k]
+        reach = max(1, int(np.rint(lim.goal_post_search * (x1 - x0 + 1))))  # half to even, as round
+        seen, lr, lc, rr, rc = _goal_feet(classes, valid, colour, x0, x1, y0, y1, reach, _IS_OCCLUDER,
+                                          lim.goal_max_occluded)
         if not seen:
             continue  # no distance: the foot is out of view, or it is a beacon band on its base
-        feet = {}
-        for lm, row, col in ((left_post, lr, lc), (right_post, rr, rc)):
-            if row < 0:
-                continue
-            x, y, dist = src.ground(view, row + 0.5, col)
-            if 0.0 <= dist <= cfg.max_distance:
-                feet[lm.id] = (x, y)
-        out.extend((i, np.array(p)) for i, p in feet.items())
-        if len(feet) == 2:  # the centre is only known when both posts are
-            (lx, ly), (rx, ry) = feet[left_post.id], feet[right_post.id]
-            cx, cy = 0.5 * (lx + rx), 0.5 * (ly + ry)
-            if _hypot(cx - float(view.position[0]), cy - float(view.position[1])) <= cfg.max_distance:
-                out.append((goal.id, np.array([cx, cy])))
-    return out
+        posts = n
+        feet = ((lr, lc), (rr, rc))  # the left and right posts' (row, col)
+        for side in range(2):
+            row, col = feet[side]
+            if row >= 0:
+                x, y, dist = _ground(axes, rot, pos, fx, fy, cx, cy, row + 0.5, float(col), 0.0)
+                if 0.0 <= dist <= lim.goal_max_distance:
+                    n = _put(out, n, table[g, 1 + side], x, y)
+        if n == posts + 2:  # the centre is only known when both posts are
+            gx, gy = 0.5 * (out[posts, 1] + out[posts + 1, 1]), 0.5 * (out[posts, 2] + out[posts + 1, 2])
+            if math.hypot(gx - pos[0], gy - pos[1]) <= lim.goal_max_distance:
+                n = _put(out, n, table[g, 0], gx, gy)
+    return out[:n]
+
+
+@njit(cache=True)
+def find_objects(classes, valid, axes, scale, cam, lim, beacon_table, goal_table):  # pragma: no cover - compiled
+    """The ball, beacons and goals of one source image (``classes``, its ``valid`` mask, its
+    :attr:`Source.axes` and pixels per sample ``scale``), seen by the camera ``cam``
+    (``rotation, position, fx, fy, cx, cy``), from its CMVision regions; ``lim``,
+    ``beacon_table`` and ``goal_table`` are an :class:`ObjectTables`' fields.
+
+    Returns ``(ball seen, ball x, ball y, landmarks)``: the ball's robot-frame centre, and
+    ``(M, 3)`` rows ``landmark id, x, y`` of the beacons, then the goals and posts.
+    """
+    reg = region_arrays(classes, OBJECT_WANTED)
+    seen, bx, by = _ball(valid, axes, scale, cam, reg, lim)
+    beacons, used = _beacons(classes, valid, axes, cam, reg, lim, beacon_table)
+    goals = _goals(classes, valid, axes, cam, reg, lim, goal_table, used)
+    marks = np.empty((beacons.shape[0] + goals.shape[0], 3))
+    marks[:beacons.shape[0]] = beacons
+    marks[beacons.shape[0]:] = goals
+    return seen, bx, by, marks
 
 
 @njit(cache=True)

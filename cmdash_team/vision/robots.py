@@ -25,14 +25,16 @@ horizon, so its columns become short and are dropped (``min_column_length``).
 The numeric work is compiled (numba): steps 1-3 are one kernel each, and steps 4-7 one kernel per
 image (``_find_boxes``) that writes a row of numbers per group of columns, with the reason code of
 a dropped box; so does the blocked-view extension (``_blocked_box``). Ground points are taken with
-the camera's compiled ray kernels. Python only turns the rows into :class:`RobotBox` objects and
-``(col0, col1, reason)`` tuples.
+the camera's compiled ray kernels. :func:`scan_kernel` runs all the steps in one compiled call
+(the pipeline's kernels call it too, with :func:`accepted_boxes`); :class:`RobotDetector` only
+turns its rows into :class:`RobotBox` objects and ``(col0, col1, reason)`` tuples.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -512,6 +514,111 @@ def _blocked_box(img, valid, rot, pos, fx, fy, cx, cy, axes, blocked_min_white,
     return 1
 
 
+class RobotLimits(NamedTuple):
+    """A :class:`RobotDetectorConfig` as the compiled scan (:func:`scan_kernel`) reads it: the run
+    lengths and ``rows_above`` (they index samples) as ints, the switch as a bool, and the other
+    thresholds as floats, so that one compiled version serves every config."""
+
+    max_line_run: int
+    horizon_green_run: int
+    floor_run: int
+    report_blocked_view: bool
+    min_column_length: float
+    min_column_body: float
+    similar_abs: float
+    similar_rel: float
+    max_gap: float
+    min_box_columns: float
+    rows_above: int
+    min_white_fraction: float
+    max_landmark_fraction: float
+    beacon_columns: float
+    min_body_above: float
+    min_width_m: float
+    min_red_samples: float
+    min_red_fraction: float
+    centre_offset: float
+    blocked_min_white: float
+    blocked_min_body: float
+
+    @classmethod
+    def of(cls, cfg: RobotDetectorConfig) -> RobotLimits:
+        """The limits of a config."""
+        ints = {"max_line_run", "horizon_green_run", "floor_run", "rows_above"}
+        return cls(**{name: int(getattr(cfg, name)) if name in ints
+                      else bool(cfg.report_blocked_view) if name == "report_blocked_view"
+                      else float(getattr(cfg, name)) for name in cls._fields})
+
+
+_LIMITS: dict[int, tuple[RobotDetectorConfig, RobotLimits]] = {}
+
+
+def robot_limits(cfg: RobotDetectorConfig) -> RobotLimits:
+    """:meth:`RobotLimits.of` a config, cached per config object (every frame asks for the same one;
+    the config stays referenced, so its id is not reused)."""
+    entry = _LIMITS.get(id(cfg))
+    if entry is None or entry[0] is not cfg:
+        entry = _LIMITS[id(cfg)] = (cfg, RobotLimits.of(cfg))
+    return entry[1]
+
+
+@njit(cache=True)
+def scan_kernel(img, valid, rot, pos, fx, fy, cx, cy, axes, lim, clean, starts, lengths, ints,
+                floats):  # pragma: no cover - compiled
+    """Steps 1-7 on one reduced image: line removal into ``clean``, the field horizon, the column
+    scan into ``starts`` and ``lengths``, and the box rows into ``ints`` and ``floats`` (see
+    :func:`_find_boxes`; a view without floor gives :func:`_blocked_box`'s row when
+    ``lim.report_blocked_view``). ``lim`` is a :class:`RobotLimits`, ``axes`` the grid's
+    :attr:`ScanGrid.axes`. Returns ``(horizon, rows written)``, the horizon -1 without floor."""
+    _remove_lines(img, lim.max_line_run, clean)
+    horizon = _field_horizon(clean, lim.horizon_green_run)
+    if horizon < 0:
+        if not lim.report_blocked_view:
+            return -1, 0
+        return -1, _blocked_box(clean, valid, rot, pos, fx, fy, cx, cy, axes, lim.blocked_min_white,
+                                lim.blocked_min_body, lim.min_red_samples, lim.min_red_fraction, ints, floats)
+    _column_lengths(clean, valid, horizon, lim.floor_run, starts, lengths)
+    n = _find_boxes(clean, valid, horizon, starts, lengths, rot, pos, fx, fy, cx, cy, axes,
+                    lim.min_column_length, lim.min_column_body, lim.similar_abs, lim.similar_rel, lim.max_gap,
+                    lim.min_box_columns, lim.rows_above, lim.min_white_fraction, lim.max_landmark_fraction,
+                    lim.beacon_columns, lim.min_body_above, lim.min_width_m, lim.min_red_samples,
+                    lim.min_red_fraction, lim.centre_offset, ints, floats)
+    return horizon, n
+
+
+@njit(cache=True)
+def accepted_boxes(ints, floats, n):  # pragma: no cover - compiled
+    """The robots among the first ``n`` rows of :func:`scan_kernel`: ``(R, 3)`` rows ``team, x, y``
+    (the robot-frame centre; ``TEAM_RED`` or ``TEAM_BLUE``) and ``(R, 3)`` rows ``col0, col1,
+    row1`` (the box in grid coordinates), left to right."""
+    k = 0
+    for g in range(n):
+        k += ints[g, _I_REASON] == 0
+    robots = np.empty((k, 3))
+    boxes = np.empty((k, 3))
+    k = 0
+    for g in range(n):
+        if ints[g, _I_REASON] == 0:
+            robots[k, 0] = TEAM_RED if ints[g, _I_RED_TEAM] else TEAM_BLUE
+            robots[k, 1] = floats[g, _F_X]
+            robots[k, 2] = floats[g, _F_Y]
+            boxes[k, 0] = ints[g, _I_COL0]
+            boxes[k, 1] = ints[g, _I_COL1]
+            boxes[k, 2] = floats[g, _F_ROW1]
+            k += 1
+    return robots, boxes
+
+
+@njit(cache=True)
+def scan_buffers(shape):  # pragma: no cover - compiled
+    """Fresh ``clean, starts, lengths, ints, floats`` buffers of :func:`scan_kernel` for a reduced
+    image of ``shape``: one output row per group of columns (at most one per column) and one for a
+    blocked view."""
+    cols = shape[1]
+    return (np.empty(shape, dtype=np.uint8), np.zeros(cols, dtype=np.int64), np.zeros(cols, dtype=np.int64),
+            np.zeros((cols + 1, 5), dtype=np.int64), np.zeros((cols + 1, 7), dtype=np.float64))
+
+
 class RobotDetector:
     """The report's robot detector over the reduced image of one camera.
 
@@ -521,26 +628,6 @@ class RobotDetector:
 
     def __init__(self, config: RobotDetectorConfig | None = None) -> None:
         self.config = config or RobotDetectorConfig()
-        self._limits_of: RobotDetectorConfig | None = None
-        self._limits: tuple = ()
-
-    def _kernel_limits(self) -> tuple[tuple, tuple]:
-        """The config's thresholds in the argument order of ``_find_boxes`` and ``_blocked_box``
-        (rebuilt when ``config`` is replaced): floats, so that one compiled version serves every
-        config, but ``rows_above``, which indexes rows."""
-        cfg = self.config
-        if self._limits_of is not cfg:
-            box = tuple(float(x) for x in (
-                cfg.min_column_length, cfg.min_column_body, cfg.similar_abs, cfg.similar_rel, cfg.max_gap,
-                cfg.min_box_columns))
-            tests = tuple(float(x) for x in (
-                cfg.min_white_fraction, cfg.max_landmark_fraction, cfg.beacon_columns, cfg.min_body_above,
-                cfg.min_width_m, cfg.min_red_samples, cfg.min_red_fraction, cfg.centre_offset))
-            blocked = tuple(float(x) for x in (
-                cfg.blocked_min_white, cfg.blocked_min_body, cfg.min_red_samples, cfg.min_red_fraction))
-            self._limits = ((*box, int(cfg.rows_above), *tests), blocked)
-            self._limits_of = cfg
-        return self._limits
 
     def detect(self, reduced: np.ndarray, grid: ScanGrid, view: CameraView) -> RobotScan:
         """Find robots in a reduced image.
@@ -555,30 +642,15 @@ class RobotDetector:
         Raises:
             ValueError: ``reduced`` is not of the grid's shape (the kernels index both alike).
         """
-        cfg = self.config
-        box_limits, blocked_limits = self._kernel_limits()
         img = np.ascontiguousarray(reduced, dtype=np.uint8)
         valid = np.ascontiguousarray(grid.valid)
         if img.ndim != 2 or img.shape != valid.shape:
             raise ValueError(f"reduced image of shape {img.shape} for a scan grid of shape {valid.shape}")
-        cols = img.shape[1]
-        clean = np.empty_like(img)
-        _remove_lines(img, cfg.max_line_run, clean)
-        horizon = int(_field_horizon(clean, cfg.horizon_green_run))
-        starts = np.zeros(cols, dtype=np.int64)
-        lengths = np.zeros(cols, dtype=np.int64)
-        camera = (view.rotation, view.position, *view.intrinsics, grid.axes)
-        # One output row per group of columns (at most cols), and one for a blocked view.
-        ints = np.zeros((cols + 1, 5), dtype=np.int64)
-        floats = np.zeros((cols + 1, 7), dtype=np.float64)
-        if horizon < 0:
-            n = _blocked_box(clean, valid, *camera, *blocked_limits, ints, floats) if cfg.report_blocked_view else 0
-            return RobotScan(clean, -1, starts, lengths, _boxes(ints, floats, n), [])
-        _column_lengths(clean, valid, horizon, cfg.floor_run, starts, lengths)
-        n = _find_boxes(clean, valid, horizon, starts, lengths, *camera, *box_limits, ints, floats)
-        boxes = _boxes(ints, floats, n)
+        clean, starts, lengths, ints, floats = scan_buffers(img.shape)
+        horizon, n = scan_kernel(img, valid, view.rotation, view.position, *view.intrinsics, grid.axes,
+                                 robot_limits(self.config), clean, starts, lengths, ints, floats)
         rejected = [(c0, c1, _REASONS[why]) for c0, c1, why, _, _ in ints[:n].tolist() if why]
-        return RobotScan(clean, horizon, starts, lengths, boxes, rejected)
+        return RobotScan(clean, int(horizon), starts, lengths, _boxes(ints, floats, n), rejected)
 
 
 def _boxes(ints: np.ndarray, floats: np.ndarray, n: int) -> list[RobotBox]:

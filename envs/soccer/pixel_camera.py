@@ -2,11 +2,12 @@
 
 Each frame builds the 3D scene once (:mod:`envs.soccer.imaging`), renders each camera's scan grid
 (the only pixels the detectors read), and runs each robot's
-:class:`~cmdash_team.vision.detector.VisionDetector` on its own grid. The camera rocks with the
+:class:`~cmdash_team.vision.detector.VisionDetector` on its own grid, all in one compiled call
+(:func:`~cmdash_team.vision.detector.detect_grids`). The camera rocks with the
 walk (roll and pitch wobble, by walking speed); the robot's detector is given the same posture,
 as the real robot knows it from its joints. The detectors reuse the renderer's scan-grid pixels
 rather than computing them again; each detector takes them only when its own view's rotation
-gives exactly the same grid (:meth:`VisionDetector.detect_grid`). The result is packed into the same
+gives exactly the same grid (:func:`~cmdash_team.vision.grid.view_grid`). The result is packed into the same
 :class:`~envs.soccer.geometric_camera.FrameDetections` as the geometric camera's, so observations,
 rendering and the stacks do not care which camera made them; the stacks get the detector's full
 percepts (``FrameDetections.source``).
@@ -20,8 +21,8 @@ from numba import njit
 from cmdash_team.camera import Camera, walk_wobble
 from cmdash_team.field import FieldSpec
 from cmdash_team.robot import RobotSpec
-from cmdash_team.vision.detector import VisionConfig, VisionDetector
-from cmdash_team.vision.grid import ScanGrid
+from cmdash_team.vision.detector import VisionConfig, VisionDetector, detect_grids
+from cmdash_team.vision.grid import OfferedGrids
 from cmdash_team.vision.percepts import Percepts
 from envs.soccer.geometric_camera import FrameDetections
 from envs.soccer.imaging import Imager, ImagingConfig
@@ -67,21 +68,13 @@ class PixelCamera:
         roll, pitch = walk_wobble(self.camera, time, walk_fraction, self._phase)
         self.scene = self.imager.scene(poses, self.team, head_pan, active, ball, rolls=roll, pitches=pitch)
         images = self.imager.render_grids(self.scene, rng)
+        offered = None
         if self._offer_grids:
-            # The pixels render_grids just sampled (the Imager's grid_pixels buffers, copied).
-            grids = ScanGrid.for_cameras(*self._grid_args, self.scene.rotations,
-                                         self.imager.grid_pixel_buffers)
-        else:
-            grids = [None] * self.n
+            # The pixels render_grids just sampled (the Imager's grid_pixels buffers).
+            offered = OfferedGrids(*self._grid_args, self.scene.rotations, self.imager.grid_pixel_buffers[0])
         pans = np.asarray(head_pan, dtype=np.float64)
-        percepts: list[Percepts] = []
-        for i, (on, pan, r, p) in enumerate(zip(np.asarray(active).tolist(), pans.tolist(),
-                                                 np.broadcast_to(roll, (self.n,)).tolist(),
-                                                 np.broadcast_to(pitch, (self.n,)).tolist(), strict=True)):
-            if on:
-                percepts.append(self.detectors[i].detect_grid(images[i], pan, roll=r, pitch=p, grid=grids[i]))
-            else:
-                percepts.append(Percepts(head_pan=pan))
+        percepts = detect_grids(self.detectors, images, pans, rolls=roll, pitches=pitch, active=active,
+                                offered=offered)
         self._pack(percepts)
         return FrameDetections(ball=self._ball, robots=self._robots, landmarks=self._lms, lines=self._lines,
                                head_pan=pans.copy(), source=percepts)

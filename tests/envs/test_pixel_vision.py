@@ -107,3 +107,82 @@ def test_packing_keeps_the_nearest_landmark_and_spreads_the_line_points():
     assert (ball[0] == 1.0).all()  # other rows untouched
     with pytest.raises(IndexError):
         _pack_row(0, False, 0.0, 0.0, seen, np.array([(7.0, 1.0, 0.0)]), points, ball, robots, lms, lines)
+
+
+def _rendered_frame(seed: int, n: int = 8):
+    """A random frame of ``n`` robots: the renderer's scan-grid samples and what made them."""
+    from envs.soccer.imaging import Imager
+
+    rng = np.random.default_rng(seed)
+    poses = np.column_stack([rng.uniform(-2.7, 2.7, n), rng.uniform(-1.8, 1.8, n), rng.uniform(-math.pi, math.pi, n)])
+    poses[1, :2] = poses[0, :2] + 0.7 * np.array([math.cos(poses[0, 2]), math.sin(poses[0, 2])])  # one robot ahead
+    ball = poses[-1, :2] + 0.8 * np.array([math.cos(poses[-1, 2]), math.sin(poses[-1, 2])])
+    pans, rolls, pitches = rng.uniform(-1.0, 1.0, n), rng.uniform(-0.05, 0.05, n), rng.uniform(-0.03, 0.03, n)
+    imager = Imager(n)
+    scene = imager.scene(poses, np.arange(n) % 2, pans, np.ones(n, bool), ball, rolls=rolls, pitches=pitches)
+    images = imager.render_grids(scene).copy()
+    return imager, scene, images, pans, rolls, pitches
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_batched_detection_is_each_detectors_own(seed):
+    """``detect_grids`` gives every active robot what its own ``detect_grid`` gives, with or without
+    the renderer's grid pixels (and when they were made for other cameras), sets each detector's
+    ``last`` to its frame, and leaves inactive robots with empty percepts."""
+    from cmdash_team.camera import Camera
+    from cmdash_team.vision.detector import VisionConfig, VisionDetector, detect_grids
+    from cmdash_team.vision.grid import OfferedGrids, ScanGrid
+
+    imager, scene, images, pans, rolls, pitches = _rendered_frame(seed)
+    n = len(pans)
+    cam, config = Camera(imager.config.camera), VisionConfig(grid=imager.config.grid)
+    active = np.ones(n, bool)
+    active[5] = False
+    us = imager.grid_pixel_buffers[0]
+    for offered in (None, OfferedGrids(cam.config, config.grid, scene.rotations, us),
+                    OfferedGrids(cam.config, config.grid, np.roll(scene.rotations, 1, axis=0), np.roll(us, 1, axis=0))):
+        dets = [VisionDetector(cam, config) for _ in range(n)]
+        got = detect_grids(dets, images, pans, rolls=rolls, pitches=pitches, active=active, offered=offered)
+        assert len(got) == n
+        for i in range(n):
+            if not active[i]:
+                assert got[i].ball is None and got[i].head_pan == pans[i] and dets[i].last is None
+                assert got[i].robots.shape == got[i].landmarks.shape == (0, 3) and got[i].line_points.shape == (0, 2)
+                continue
+            own = VisionDetector(cam, config)
+            want = own.detect_grid(images[i], pans[i], roll=rolls[i], pitch=pitches[i])
+            assert got[i].ball == want.ball and got[i].head_pan == want.head_pan
+            for name in ("robots", "landmarks", "line_points"):
+                np.testing.assert_array_equal(getattr(got[i], name), getattr(want, name))
+            last, ref = dets[i].last, own.last
+            assert last.view.pan == pans[i]
+            np.testing.assert_array_equal(last.view.rotation, ref.view.rotation)
+            np.testing.assert_array_equal(last.reduced, ref.reduced)
+            boxes = [(b.col0, b.col1, b.team, b.distance, b.bearing) for b in last.scan.boxes]
+            assert boxes == [(b.col0, b.col1, b.team, b.distance, b.bearing) for b in ref.scan.boxes]
+            assert [[d, b, t] for *_, t, d, b in boxes] == got[i].robots.tolist()
+            assert len(last.regions) == len(ref.regions)
+            own_grid = ScanGrid.for_view(last.view, config.grid)
+            np.testing.assert_array_equal(last.grid.valid, own_grid.valid)
+
+
+def test_batched_detection_rejects_bad_input():
+    from cmdash_team.camera import Camera
+    from cmdash_team.vision.detector import VisionConfig, VisionDetector, detect_grids
+    from cmdash_team.vision.objects import BallConfig
+
+    imager, _, images, pans, rolls, pitches = _rendered_frame(0, n=3)
+    cam, config = Camera(imager.config.camera), VisionConfig(grid=imager.config.grid)
+    dets = [VisionDetector(cam, config) for _ in range(3)]
+    bad = images.copy()
+    bad[1, 20, 20] = 42
+    with pytest.raises(ValueError, match="class 42"):
+        detect_grids(dets, bad, pans)
+    detect_grids(dets, bad, pans, active=np.array([True, False, True]))  # an inactive frame is not read
+    with pytest.raises(ValueError, match="shape"):
+        detect_grids(dets, images[:2], pans)
+    with pytest.raises(ValueError, match="dtype"):
+        detect_grids(dets, images.astype(np.int32), pans)
+    other = VisionDetector(cam, VisionConfig(grid=imager.config.grid, ball=BallConfig(min_area=5.0)))
+    with pytest.raises(ValueError, match="one camera model"):
+        detect_grids([*dets[:2], other], images, pans)
