@@ -71,6 +71,8 @@ class CMDashPolicy(BasePolicy):
         self.memory: dict[str, RobotMemory] = {}
         self._team_size: dict[str, int] = {}
         self._readers: dict[str, BeliefReader] = {}
+        # Per agent, what act() needs: its reader, its memory and its comm floats (built on first use).
+        self._robots: dict[str, tuple[BeliefReader, RobotMemory, int]] = {}
 
     @classmethod
     def default_config(cls) -> BehaviorConfig:
@@ -104,6 +106,7 @@ class CMDashPolicy(BasePolicy):
         super().bind(layouts, action_spaces)
         for agent in layouts:
             self.memory.pop(agent, None)
+            self._robots.pop(agent, None)
 
     def reset(self, seed: int | None = None) -> None:
         super().reset(seed)
@@ -118,15 +121,20 @@ class CMDashPolicy(BasePolicy):
             mem = self.memory[agent] = self.player.new_memory(_agent_index(agent), self._team_size[agent])
         return mem
 
+    def _robot(self, agent: str) -> tuple[BeliefReader, RobotMemory, int]:
+        robot = self._robots.get(agent)
+        if robot is None:
+            comm_dim = self._space(agent).shape[0] - 7
+            robot = self._robots[agent] = (self._readers[agent], self._memory(agent), comm_dim)
+        return robot
+
     def act(self, agent: str, observation: np.ndarray) -> np.ndarray:
-        sp = self._space(agent)
-        mem = self._memory(agent)
-        out = np.zeros(sp.shape, dtype=np.float32)
+        reader, mem, comm_dim = self._robot(agent)
         if self.fast_decode:
-            frame = self.player.read(self._readers[agent], np.asarray(observation))
+            frame = self.player.read(reader, np.asarray(observation))
         else:
             frame = self.player.frame(decode_belief(self.layouts[agent], observation))
-        return self.player.act(frame, mem, out)
+        return self.player.act(frame, mem, comm_dim=comm_dim)
 
     def announcement(self, agent: str) -> tuple[Role, Intent]:
         """The role and intent ``agent`` would put in its team message (``NONE`` before it acted)."""

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from operator import itemgetter
 from typing import NamedTuple
 
 import numpy as np
@@ -109,6 +110,13 @@ class Command:
         """Zero the walk, keep head, kick and grab."""
         self.forward = self.sideways = self.turn = 0.0
 
+    def fractions(self, robot: RobotSpec) -> tuple[float, float, float, float, float, float, float]:
+        """The seven motion components (fractions of the walk and head limits, kick, kick type, grab)."""
+        fwd = self.forward / (robot.max_forward if self.forward >= 0.0 else robot.max_backward)
+        return (_clip1(fwd), _clip1(self.sideways / robot.max_sideways), _clip1(self.turn / robot.max_turn),
+                _clip1(self.head_pan / robot.head_pan_limit), 1.0 if self.kick else 0.0,
+                _KICK_TYPE_VALUE[self.kick_type], 1.0 if self.grab else -1.0)
+
     def write(self, out: np.ndarray, robot: RobotSpec) -> np.ndarray:
         """Write the motion action (fractions of the walk limits, in [-1, 1]) into ``out``.
 
@@ -119,13 +127,15 @@ class Command:
         Returns:
             ``out``.
         """
-        fwd = self.forward / (robot.max_forward if self.forward >= 0.0 else robot.max_backward)
         # Two slice writes instead of one per element (each numpy item write has a fixed cost).
-        out[:7] = (_clip1(fwd), _clip1(self.sideways / robot.max_sideways), _clip1(self.turn / robot.max_turn),
-                   _clip1(self.head_pan / robot.head_pan_limit), 1.0 if self.kick else 0.0,
-                   _KICK_TYPE_VALUE[self.kick_type], 1.0 if self.grab else -1.0)
+        out[:7] = self.fractions(robot)
         out[7:] = 0.0
         return out
+
+    def action(self, robot: RobotSpec, comm_dim: int = 0) -> np.ndarray:
+        """A new float32 motion action (as :meth:`write` fills it) with ``comm_dim`` zero comm floats."""
+        # One array built from the tuple costs half of zeros() plus a slice write.
+        return np.array(self.fractions(robot) + (0.0,) * comm_dim, dtype=np.float32)
 
 
 def _clip1(v: float) -> float:
@@ -244,18 +254,20 @@ class Frame:
         bvx, bvy = b.velocity.tolist()
         mates = [Mate(t.index, *t.pose.tolist(), t.confidence, t.age, t.role,
                       None if t.ball is None else tuple(t.ball.tolist())) for t in belief.teammates]
+        robots = [tuple(r.position.tolist()) for r in belief.robots]
+        seen = [p for p, r in zip(robots, belief.robots, strict=True) if r.teammate]
+        others = [p for p, r in zip(robots, belief.robots, strict=True) if not r.teammate]
         self._set(belief.game_state, belief.penalized, belief.own_kickoff, x, y, th, belief.confidence,
                   b.valid, b.source, bx, by, bvx, bvy, b.age, b.distance, b.bearing,
-                  None if occ is None else tuple(occ.tolist()),
-                  [(*r.position.tolist(), r.teammate) for r in belief.robots], mates,
-                  belief.holding, belief.kicking, belief.hold_time, belief.head_pan, use_comm, bounds)
+                  None if occ is None else tuple(occ.tolist()), robots, others, seen,
+                  mates, belief.holding, belief.kicking, belief.hold_time, belief.head_pan, use_comm, bounds)
 
     def _set(self, game_state: str, penalized: bool, own_kickoff: bool, x: float, y: float, theta: float,
              confidence: float, ball_valid: bool, source: Source | None, bx: float, by: float, bvx: float, bvy: float,
              ball_age: float, ball_distance: float, ball_bearing: float, occluder: tuple[float, float] | None,
-             robots: list[tuple[float, float, bool]], mates: list[Mate] | Callable[[], list[Mate]], holding: bool,
-             kicking: bool,
-             hold_time: float, head_pan: float, use_comm: bool, bounds: tuple[float, float]) -> None:
+             robots: list[tuple[float, float]], opponents: list[tuple[float, float]],
+             mates_seen: list[tuple[float, float]], mates: list[Mate] | Callable[[], list[Mate]], holding: bool,
+             kicking: bool, hold_time: float, head_pan: float, use_comm: bool, bounds: tuple[float, float]) -> None:
         self.game_state, self.penalized, self.own_kickoff = game_state, penalized, own_kickoff
         self.x, self.y, self.theta = x, y, theta
         self.cos, self.sin = math.cos(theta), math.sin(theta)
@@ -275,16 +287,10 @@ class Frame:
             self.ball_age = self.ball_distance = math.inf
             self.ball_bearing = 0.0
         self.occluder = occluder
-        self.robots = pts = [(r[0], r[1]) for r in robots]
-        if any(r[2] for r in robots):
-            self.opponents = [p for p, r in zip(pts, robots, strict=True) if not r[2]]
-            self.mates_seen = [p for p, r in zip(pts, robots, strict=True) if r[2]]
-        else:
-            self.opponents, self.mates_seen = pts, []
+        self.robots, self.opponents, self.mates_seen = robots, opponents, mates_seen
         # Teammates are built on first use: only role assignment and passing read them.
         self._mates, self._mates_src, self._use_comm, self._bounds = None, mates, use_comm, bounds
         self.holding, self.kicking, self.hold_time, self.head_pan = holding, kicking, hold_time, head_pan
-
 
     @property
     def teammates(self) -> list[Mate]:
@@ -317,8 +323,9 @@ class BeliefReader:
     """Builds :class:`Frame` objects straight from belief observation vectors.
 
     Equivalent to ``Frame(decode_belief(layout, vector))`` but several times cheaper: it reads the
-    vector once as a Python list and picks the values by their offsets in ``layout``, instead of
-    building a dict of arrays and the typed records.
+    vector once as a Python list, picks all scalars by their offsets in ``layout`` with one
+    ``itemgetter`` call, and walks the robot slots in one plain loop, instead of building a dict of
+    arrays and the typed records.
 
     Args:
         layout: The belief layout (:func:`cmdash_team.belief.belief_layout`).
@@ -331,13 +338,13 @@ class BeliefReader:
             raise ValueError(f"not a belief layout: no blocks {missing}")
         self.game_state = sl["game_state"].start
         self.n_states = sl["game_state"].stop - self.game_state
-        self.scalars = tuple(sl[n].start for n in ("penalized", "own_kickoff", "holding", "kicking", "hold_time",
-                                                   "head_pan"))
-        self.pose = sl["pose"].start
-        self.quality = sl["pose_quality"].start
-        self.ball = sl["ball_belief"].start
-        self.relative = sl["ball_relative"].start
-        self.occluder = sl["ball_occluder"].start
+        p, b, r, o = (sl[n].start for n in ("pose", "ball_belief", "ball_relative", "ball_occluder"))
+        # The order of the unpacking in frame(): flags and times, pose, ball (valid, x, y, vx, vy,
+        # age, source one-hot), ball distance and bearing, occluder (flag, x, y).
+        self.scalars = itemgetter(*(sl[n].start for n in ("penalized", "own_kickoff", "holding", "kicking",
+                                                          "hold_time", "head_pan")),
+                                  p, p + 1, p + 2, p + 3, sl["pose_quality"].start,
+                                  b, b + 1, b + 2, b + 3, b + 4, b + 5, b + 7, b + 8, b + 9, r, r + 1, o, o + 1, o + 2)
         self.robots = range(sl["robots"].start, sl["robots"].stop, ROBOT_FIELDS)
         self.mates = range(sl["teammates"].start, sl["teammates"].stop, TEAMMATE_FIELDS)
 
@@ -347,18 +354,18 @@ class BeliefReader:
         v = vector.tolist()
         g = self.game_state
         states = v[g:g + self.n_states]
-        game_state = GAME_STATES[states.index(max(states))]
-        i_pen, i_kick_off, i_hold, i_kicking, i_hold_time, i_pan = self.scalars
-        p = self.pose
-        x, y, c, s = v[p:p + 4]
-        b = self.ball
-        valid, bx, by, bvx, bvy, age, _, s0, s1, s2 = v[b:b + 10]
+        (pen, kick_off, hold, kicking, hold_time, pan, x, y, c, s, conf, valid, bx, by, bvx, bvy, age, s0, s1, s2,
+         distance, bearing, occ, ox, oy) = self.scalars(v)
         source = None
         if s0 > 0.0 or s1 > 0.0 or s2 > 0.0:
             source = _SOURCES[0 if s0 >= s1 and s0 >= s2 else (1 if s1 >= s2 else 2)]
-        o = self.occluder
-        occ = (v[o + 1], v[o + 2]) if v[o] > 0.5 else None
-        robots = [(v[i + 1], v[i + 2], v[i + 6] > 0.5) for i in self.robots if v[i] > 0.5]
+        # One plain loop over the slots (a comprehension per list costs several times more).
+        robots, opponents, seen = [], [], []
+        for i in self.robots:
+            if v[i] > 0.5:
+                pt = (v[i + 1], v[i + 2])
+                robots.append(pt)
+                (seen if v[i + 6] > 0.5 else opponents).append(pt)
         slots = self.mates
 
         def mates() -> list[Mate]:
@@ -366,8 +373,7 @@ class BeliefReader:
                          (v[i + 10], v[i + 11]) if v[i + 9] > 0.5 else None)
                     for k, i in enumerate(slots) if v[i] > 0.5]
         f = Frame.__new__(Frame)
-        r = self.relative
-        f._set(game_state, v[i_pen] > 0.5, v[i_kick_off] > 0.5, x, y, math.atan2(s, c), v[self.quality], valid > 0.5,
-               source, bx, by, bvx, bvy, age, v[r], v[r + 1], occ, robots, mates, v[i_hold] > 0.5, v[i_kicking] > 0.5,
-               v[i_hold_time], v[i_pan], use_comm, bounds)
+        f._set(GAME_STATES[states.index(max(states))], pen > 0.5, kick_off > 0.5, x, y, math.atan2(s, c), conf,
+               valid > 0.5, source, bx, by, bvx, bvy, age, distance, bearing, (ox, oy) if occ > 0.5 else None,
+               robots, opponents, seen, mates, hold > 0.5, kicking > 0.5, hold_time, pan, use_comm, bounds)
         return f

@@ -138,17 +138,18 @@ class Player:
         """The per-frame view of a belief observation vector, without decoding it into records."""
         return reader.frame(vector, self.config.use_comm, self._bounds)
 
-    def act(self, belief: Belief | Frame, mem: RobotMemory, out: np.ndarray,
-            play: Callable[[Frame, RobotMemory, Command], None] | None = None) -> np.ndarray:
-        """One frame: write the motion action for ``belief`` into ``out`` (comm floats zeroed).
+    def act(self, belief: Belief | Frame, mem: RobotMemory, out: np.ndarray | None = None,
+            play: Callable[[Frame, RobotMemory, Command], None] | None = None, comm_dim: int = 0) -> np.ndarray:
+        """One frame: the motion action for ``belief``, written into ``out`` (comm floats zeroed).
 
         Args:
             belief: This frame's decoded belief, or its :class:`Frame` (from :meth:`frame` or
                 :meth:`read`).
             mem: The robot's memory.
-            out: The action vector to fill (length 7 + comm_dim).
+            out: The action vector to fill (length 7 + comm_dim); a new float32 one if omitted.
             play: What to do in the "playing" state; :meth:`play` (the role machine) if omitted.
                 The skills interface passes a single skill here.
+            comm_dim: Message floats in a new action vector (written as zeros; ignored with ``out``).
         """
         f = belief if isinstance(belief, Frame) else self.frame(belief)
         cmd = mem.cmd
@@ -171,6 +172,8 @@ class Player:
             mem.head.follow_ball(f, cmd, self.dt)
         else:
             mem.intent = Intent.NONE
+        if out is None:
+            return cmd.action(self.config.robot, comm_dim)
         return cmd.write(out, self.config.robot)
 
     # -- game states --------------------------------------------------------------------------------

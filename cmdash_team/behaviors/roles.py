@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from itertools import permutations
+from operator import itemgetter
 
 from cmdash_team.behaviors.areas import OwnArea
 from cmdash_team.behaviors.config import RoleConfig
@@ -33,6 +34,9 @@ from cmdash_team.robot import RobotSpec
 
 #: Tie-break index of a teammate seen by the camera but not identified: it loses ties.
 UNIDENTIFIED = 1_000
+# Orders of the (eta, index, x, y) contender tuples: the attacker is the least (eta, index).
+_ETA_THEN_INDEX = itemgetter(0, 1)
+_INDEX = itemgetter(1)
 
 
 def teammate_id(slot: int, own_index: int) -> int:
@@ -189,66 +193,76 @@ class RoleAssigner:
         if self.index == 0:
             self.role = Role.GOALIE
             return self.role
+        players = self._contenders(f)
+        self.etas = {p[1]: p[0] for p in players}
+        attacker = min(players, key=_ETA_THEN_INDEX)[1]
+        self.last_attacker = attacker
+        if attacker == self.index:
+            self.role = Role.ATTACKER
+        else:
+            self.role = self._other_role(players, attacker, spots, (f.bx, f.by) if f.ball_valid else None)
+        return self.role
+
+    def _contenders(self, f: Frame) -> list[tuple[float, int, float, float]]:
+        """``(eta, index, x, y)`` of every field player that may take a role, the attacker bonus applied."""
         c = self.config
-        ball = (f.bx, f.by) if f.ball_valid else None
-        # (eta, index, x, y) of every field player that may take a role.
-        players: list[tuple[float, int, float, float]] = []
-        mine = self.eta(f.x, f.y, f.theta, f.confidence, f.bx, f.by) if ball else c.unknown_time
-        players.append((mine, self.index, f.x, f.y))
+        valid, bx, by = f.ball_valid, f.bx, f.by
+        me = self.index
+        players = [(self.eta(f.x, f.y, f.theta, f.confidence, bx, by) if valid else c.unknown_time, me, f.x, f.y)]
         heard: dict[int, tuple[float, float]] = {}
         for t in f.teammates:
-            tid = teammate_id(t.slot, self.index)
+            tid = teammate_id(t.slot, me)
             if tid == 0 or t.age > c.teammate_max_age:
                 continue
-            tx, ty, tth = t.x, t.y, t.theta
+            tx, ty = t.x, t.y
             heard[tid] = (tx, ty)
             if t.ball is not None:
-                tbx, tby = t.ball
-                e = self.eta(tx, ty, tth, t.confidence, tbx, tby)
-            elif ball is not None:
-                e = self.eta(tx, ty, tth, t.confidence, f.bx, f.by) + c.no_ball_penalty
+                e = self.eta(tx, ty, t.theta, t.confidence, t.ball[0], t.ball[1])
+            elif valid:
+                e = self.eta(tx, ty, t.theta, t.confidence, bx, by) + c.no_ball_penalty
             else:
                 e = c.unknown_time
-            e += t.age
-            players.append((e, tid, tx, ty))
+            players.append((e + t.age, tid, tx, ty))
         for tid in range(1, self.team_size):
-            if tid == self.index or tid in heard:
+            if tid == me or tid in heard:
                 continue
             hx, hy = self._home.get(tid, (0.0, 0.0))
-            e = self.eta(hx, hy, None, 1.0, f.bx, f.by) + c.unheard_penalty if ball else c.unknown_time
+            e = self.eta(hx, hy, None, 1.0, bx, by) + c.unheard_penalty if valid else c.unknown_time
             players.append((e, tid, hx, hy))
-        # Teammates the camera sees that no report explains: silent teammates, wherever they are.
-        r2 = c.seen_teammate_radius ** 2
-        for k, (mx, my) in enumerate(f.mates_seen):
-            if any((mx - hx) ** 2 + (my - hy) ** 2 < r2 for hx, hy in heard.values()):
-                continue
-            if ball is not None:
-                players.append((self.eta(mx, my, None, 1.0, f.bx, f.by), UNIDENTIFIED + k, mx, my))
+        if valid:
+            # Teammates the camera sees that no report explains: silent teammates, wherever they are.
+            r2 = c.seen_teammate_radius ** 2
+            for k, (mx, my) in enumerate(f.mates_seen):
+                for hx, hy in heard.values():
+                    if (mx - hx) ** 2 + (my - hy) ** 2 < r2:
+                        break
+                else:
+                    players.append((self.eta(mx, my, None, 1.0, bx, by), UNIDENTIFIED + k, mx, my))
         # Hysteresis: the bonus goes to whoever this robot found to be the attacker last frame, not to
         # itself, so robots with the same information give it to the same robot and still agree.
         last = self.last_attacker
         if last is not None:
-            players = [(p[0] - c.attacker_bonus, *p[1:]) if p[1] == last else p for p in players]
-        self.etas = {p[1]: p[0] for p in players}
-        attacker = min(players, key=lambda p: (p[0], p[1]))
-        self.last_attacker = attacker[1]
-        if attacker[1] == self.index:
-            self.role = Role.ATTACKER
-            return self.role
-        # The others split the remaining roles by least total walking distance to their spots.
-        rest = [p for p in players if p[1] != attacker[1] and p[1] < UNIDENTIFIED]
-        rest.sort(key=lambda p: p[1])
+            for k, p in enumerate(players):
+                if p[1] == last:
+                    players[k] = (p[0] - c.attacker_bonus, last, p[2], p[3])
+        return players
+
+    def _other_role(self, players: list[tuple[float, int, float, float]], attacker: int, spots: RoleSpots,
+                    ball: tuple[float, float] | None) -> Role:
+        """This robot's role when another one attacks: the others split the remaining roles by least
+        total walking distance to their spots."""
+        rest = sorted((p for p in players if p[1] != attacker and p[1] < UNIDENTIFIED), key=_INDEX)
         rest = rest[: self.team_size - 2]
         roles = other_roles(len(rest))
         targets = [spots.spot(role, ball, roles[:k].count(role)) for k, role in enumerate(roles)]
         best, best_cost = None, math.inf
         for perm in permutations(range(len(rest))):
-            cost = sum(math.hypot(rest[i][2] - targets[j][0], rest[i][3] - targets[j][1]) for j, i in enumerate(perm))
+            cost = 0.0
+            for j, i in enumerate(perm):
+                cost += math.hypot(rest[i][2] - targets[j][0], rest[i][3] - targets[j][1])
             if cost < best_cost - 1e-9:
                 best, best_cost = perm, cost
         for j, i in enumerate(best or ()):
             if rest[i][1] == self.index:
-                self.role = roles[j]
-                return self.role
-        self.role = roles[-1] if roles else Role.DEFENDER
-        return self.role
+                return roles[j]
+        return roles[-1] if roles else Role.DEFENDER

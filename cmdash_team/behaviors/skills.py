@@ -76,14 +76,12 @@ class Skills:
         k = int(skill)
         if k != skill or not 0 <= k < N_SKILLS:
             raise ValueError(f"skill must be an integer index 0..{N_SKILLS - 1} of {SKILLS}, got {skill!r}")
-        if out is None:
-            out = np.zeros(7 + comm_dim, dtype=np.float32)
         if memory.skill != k:
             memory.skill = k
             if memory.shooter.machine.state not in HELD_STATES:
                 memory.shooter.reset()
             memory.search.stop()
-        return self.player.act(belief, memory, out, self._runners[k])
+        return self.player.act(belief, memory, out, self._runners[k], comm_dim)
 
     # -- one runner per skill -----------------------------------------------------------------------
     def _go_to_ball(self, f: Frame, mem: RobotMemory, cmd: Command) -> None:
