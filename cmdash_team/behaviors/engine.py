@@ -322,10 +322,10 @@ class Frame:
 class BeliefReader:
     """Builds :class:`Frame` objects straight from belief observation vectors.
 
-    Equivalent to ``Frame(decode_belief(layout, vector))`` but several times cheaper: it reads the
-    vector once as a Python list, picks all scalars by their offsets in ``layout`` with one
-    ``itemgetter`` call, and walks the robot slots in one plain loop, instead of building a dict of
-    arrays and the typed records.
+    Equivalent to ``Frame(decode_belief(layout, vector))`` but several times cheaper: it snapshots
+    the vector's bytes once and reads only the floats it needs from them, all scalars by their
+    offsets in ``layout`` with one ``itemgetter`` call and the robot slots in one plain loop, instead
+    of building a dict of arrays and the typed records.
 
     Args:
         layout: The belief layout (:func:`cmdash_team.belief.belief_layout`).
@@ -336,8 +336,7 @@ class BeliefReader:
         missing = [n for n in ("game_state", "pose", "ball_belief", "robots", "teammates") if n not in sl]
         if missing:
             raise ValueError(f"not a belief layout: no blocks {missing}")
-        self.game_state = sl["game_state"].start
-        self.n_states = sl["game_state"].stop - self.game_state
+        self.states = itemgetter(*range(sl["game_state"].start, sl["game_state"].stop))
         p, b, r, o = (sl[n].start for n in ("pose", "ball_belief", "ball_relative", "ball_occluder"))
         # The order of the unpacking in frame(): flags and times, pose, ball (valid, x, y, vx, vy,
         # age, source one-hot), ball distance and bearing, occluder (flag, x, y).
@@ -351,9 +350,8 @@ class BeliefReader:
     def frame(self, vector: np.ndarray, use_comm: bool = True,
               bounds: tuple[float, float] = (math.inf, math.inf)) -> Frame:
         """The :class:`Frame` of one belief observation."""
-        v = vector.tolist()
-        g = self.game_state
-        states = v[g:g + self.n_states]
+        v = _snapshot(vector)
+        states = self.states(v)
         (pen, kick_off, hold, kicking, hold_time, pan, x, y, c, s, conf, valid, bx, by, bvx, bvy, age, s0, s1, s2,
          distance, bearing, occ, ox, oy) = self.scalars(v)
         source = None
@@ -377,3 +375,19 @@ class BeliefReader:
                valid > 0.5, source, bx, by, bvx, bvy, age, distance, bearing, (ox, oy) if occ > 0.5 else None,
                robots, opponents, seen, mates, hold > 0.5, kicking > 0.5, hold_time, pan, use_comm, bounds)
         return f
+
+
+_F32 = np.dtype(np.float32)
+
+
+def _snapshot(vector: np.ndarray) -> memoryview:
+    """A read-only copy of a 1-D observation whose items are Python floats with the vector's values.
+
+    Copying the bytes and indexing them costs a fraction of ``tolist()``, which makes a float of
+    every entry; the copy keeps a frame's lazily read teammates independent of later writes to the
+    vector. Anything but native float32 is read as float64 (exact for every float32 and float64).
+    """
+    dtype = vector.dtype
+    if dtype is not _F32 and dtype != _F32:
+        vector = np.asarray(vector, dtype=np.float64)
+    return memoryview(vector.tobytes()).cast(vector.dtype.char)

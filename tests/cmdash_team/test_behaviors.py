@@ -73,6 +73,27 @@ def test_command_writes_fractions_of_the_walk_limits():
     assert c.write(np.zeros(7, np.float32), ERS7)[0] == pytest.approx(-1.0)
 
 
+def _frame_values(f: Frame) -> dict:
+    return {n: getattr(f, n) for n in [n for n in Frame.__slots__ if not n.startswith("_")] + ["teammates"]}
+
+
+def test_belief_reader_reads_any_float_dtype_alike_and_keeps_its_own_copy():
+    from cmdash_team.behaviors.bench import synthetic_beliefs
+    from cmdash_team.behaviors.engine import BeliefReader
+    from cmdash_team.belief import belief_layout
+
+    reader = BeliefReader(belief_layout(4))
+    row = synthetic_beliefs(4, 3)[-1][1]
+    f = reader.frame(row)
+    assert f.teammates and f.robots and f.ball_valid
+    for other in (row.astype(np.float64), row.astype(">f4"), row[::-1].copy()[::-1]):
+        assert _frame_values(reader.frame(other)) == _frame_values(f)
+    g = reader.frame(row)
+    want = _frame_values(f)
+    row[:] = 0.0  # the teammates are read on first use, from the frame's copy of the vector
+    assert _frame_values(g) == want
+
+
 # -- navigation (report 5.1) -----------------------------------------------------------------------
 def _frames_until(nav, cmd, f, state, target=(2.0, 0.0), limit=200, **kw):
     for k in range(1, limit + 1):
