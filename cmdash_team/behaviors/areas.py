@@ -87,10 +87,12 @@ def _segment_hits_box(x0: float, y0: float, x1: float, y1: float, xmax: float, y
                 return False
             continue
         t = q / p
-        if p < 0.0:  # each constraint reads p * t < q: a negative p bounds t from below
-            t0 = max(t0, t)
+        # Each constraint reads p * t < q: a negative p bounds t from below. (Conditionals, not
+        # max/min: the same choice, ties and NaN included, at a fraction of the call.)
+        if p < 0.0:
+            t0 = t if t > t0 else t0
         else:
-            t1 = min(t1, t)
+            t1 = t if t < t1 else t1
         if t0 > t1:
             return False
     return t0 < t1

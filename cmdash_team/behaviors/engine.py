@@ -31,7 +31,10 @@ from cmdash_team.world_model import Source
 _TIME_EPS = 1e-9
 
 FORWARD_KICK, LEFT_HEAD_KICK, RIGHT_HEAD_KICK = 0, 1, 2
-_SOURCES = (Source.VISION, Source.TEAMMATE, Source.MEMORY)
+# Sources as module constants: reading an enum member off its class costs ~60 ns on Python 3.11.
+_VISION, _TEAMMATE = Source.VISION, Source.TEAMMATE
+_SOURCES = (_VISION, _TEAMMATE, Source.MEMORY)
+_TWO_PI = 2.0 * math.pi  # rad
 # The env's kick_type component: < -1/3 right head kick, > 1/3 left head kick, else forward.
 _KICK_TYPE_VALUE = {FORWARD_KICK: 0.0, LEFT_HEAD_KICK: 1.0, RIGHT_HEAD_KICK: -1.0}
 
@@ -149,7 +152,7 @@ def clip(v: float, lo: float, hi: float) -> float:
 
 def wrap(a: float) -> float:
     """An angle wrapped to [-pi, pi] (rad)."""
-    return math.remainder(a, 2.0 * math.pi)
+    return math.remainder(a, _TWO_PI)
 
 
 class Mate(NamedTuple):
@@ -273,10 +276,10 @@ class Frame:
         self.cos, self.sin = math.cos(theta), math.sin(theta)
         self.confidence = confidence
         lim_x, lim_y = bounds
-        valid = (ball_valid and (use_comm or source != Source.TEAMMATE)
+        valid = (ball_valid and (use_comm or source != _TEAMMATE)
                  and abs(bx) <= lim_x and abs(by) <= lim_y)
         self.ball_valid = valid
-        self.ball_seen = valid and source == Source.VISION
+        self.ball_seen = valid and source == _VISION
         if valid:
             self.ball_source = source
             self.bx, self.by, self.bvx, self.bvy = bx, by, bvx, bvy
@@ -367,9 +370,12 @@ class BeliefReader:
         slots = self.mates
 
         def mates() -> list[Mate]:
-            return [Mate(k, v[i + 1], v[i + 2], math.atan2(v[i + 4], v[i + 3]), v[i + 5], v[i + 6], round(v[i + 7]),
-                         (v[i + 10], v[i + 11]) if v[i + 9] > 0.5 else None)
-                    for k, i in enumerate(slots) if v[i] > 0.5]
+            heard = []
+            for k, i in enumerate(slots):
+                if v[i] > 0.5:
+                    heard.append(Mate(k, v[i + 1], v[i + 2], math.atan2(v[i + 4], v[i + 3]), v[i + 5], v[i + 6],
+                                      round(v[i + 7]), (v[i + 10], v[i + 11]) if v[i + 9] > 0.5 else None))
+            return heard
         f = Frame.__new__(Frame)
         f._set(GAME_STATES[states.index(max(states))], pen > 0.5, kick_off > 0.5, x, y, math.atan2(s, c), conf,
                valid > 0.5, source, bx, by, bvx, bvy, age, distance, bearing, (ox, oy) if occ > 0.5 else None,

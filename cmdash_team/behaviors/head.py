@@ -78,8 +78,7 @@ class HeadControl:
                 return
         m.goto(TRACK)
         interval = c.glance_interval if f.confidence >= c.low_confidence else c.glance_interval_lost
-        speed = math.hypot(f.bvx, f.bvy)
-        if (f.ball_seen and self.since_glance >= interval and speed < c.stable_speed
+        if (f.ball_seen and self.since_glance >= interval and math.hypot(f.bvx, f.bvy) < c.stable_speed
                 and f.ball_distance > c.glance_min_ball_distance):
             pan = self._landmark_pan(f)
             if pan is not None:

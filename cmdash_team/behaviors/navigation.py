@@ -61,7 +61,8 @@ class Navigator:
     def blocking(self, f: Frame, tx: float, ty: float) -> tuple[float, float] | None:
         """The nearest robot model that blocks the straight path to ``(tx, ty)``, or ``None``."""
         c = self.config
-        dx, dy = tx - f.x, ty - f.y
+        x, y = f.x, f.y
+        dx, dy = tx - x, ty - y
         d = math.hypot(dx, dy)
         if d < 1e-6:
             return None
@@ -70,7 +71,7 @@ class Navigator:
         best, best_t = None, math.inf
         hw = c.corridor_half_width
         for ox, oy in f.robots:
-            rx, ry = ox - f.x, oy - f.y
+            rx, ry = ox - x, oy - y
             t = rx * ux + ry * uy
             if t <= 0.0 or t > limit or t >= best_t:
                 continue
@@ -162,7 +163,6 @@ class Navigator:
         c, r = self.config, self.robot
         lx, ly = f.local(tx, ty)
         d = math.hypot(lx, ly)
-        bearing = math.atan2(ly, lx) if d > 1e-9 else 0.0
         if d < c.heading_blend_distance:
             # Close: walk omnidirectionally and turn to the final heading (or keep facing).
             angle = wrap(heading - f.theta) if heading is not None else 0.0
@@ -172,9 +172,12 @@ class Navigator:
             else:
                 cmd.forward = cmd.sideways = 0.0
         else:
-            angle = bearing
-            scale = max(0.0, 1.0 - abs(bearing) / c.walk_cone)
-            cmd.forward = min(r.max_forward, c.distance_gain * d) * scale
+            angle = bearing = math.atan2(ly, lx) if d > 1e-9 else 0.0
+            # Conditionals, not max/min: the same choice (ties and NaN included), cheaper.
+            scale = 1.0 - abs(bearing) / c.walk_cone
+            scale = scale if scale > 0.0 else 0.0
+            speed = c.distance_gain * d
+            cmd.forward = (speed if speed < r.max_forward else r.max_forward) * scale
             cmd.sideways = clip(c.distance_gain * ly, -r.max_sideways, r.max_sideways) * c.far_sideways_factor * scale
         cmd.turn = clip(c.turn_gain * angle, -r.max_turn, r.max_turn)
 

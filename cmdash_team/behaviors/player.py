@@ -32,6 +32,11 @@ from cmdash_team.formation import kickoff_formation
 from cmdash_team.messaging import Intent, Role
 from cmdash_team.world_model import Source
 
+# Roles as module constants: reading an enum member off its class costs ~60 ns on Python 3.11, and
+# the behaviour compares roles several times per frame.
+GOALIE, ATTACKER, SUPPORTER, DEFENDER = Role.GOALIE, Role.ATTACKER, Role.SUPPORTER, Role.DEFENDER
+_MEMORY = Source.MEMORY
+
 
 class RobotMemory:
     """Everything one robot remembers between frames: its machines, role and announced intent.
@@ -44,6 +49,7 @@ class RobotMemory:
     Attributes:
         index: Team index.
         team_size: Robots per team.
+        goalie: Whether this robot is the goalie (index 0; a lone robot is too, by the naming rule).
         area: The own penalty area.
         nav: Go To Point / Avoid.
         head: Head control.
@@ -65,6 +71,7 @@ class RobotMemory:
         c = config
         self.index = index
         self.team_size = team_size
+        self.goalie = index == 0
         self.area = OwnArea(c.field, c.roles.field_player_margin, c.roles.goalie_area_inset,
                             c.roles.goalie_clear_margin,
                             c.roles.corner_clearance)
@@ -95,11 +102,6 @@ class RobotMemory:
         self.aim_locked = False
         self.open_spot = None
         self.skill = None
-
-    @property
-    def goalie(self) -> bool:
-        """Whether this robot is the goalie (index 0; a lone robot is too, by the naming rule)."""
-        return self.index == 0
 
     def formation_spot(self, kicking: bool) -> tuple[float, float]:
         """The own kick-off spot (team frame)."""
@@ -193,9 +195,9 @@ class Player:
         if f.holding:
             # Whoever holds the ball shoots it, whatever its role: the holding rule is personal.
             self.shoot(f, mem, cmd, dodge=self.config.dodge and not mem.goalie)
-        elif role == Role.GOALIE:
+        elif role == GOALIE:
             self.block_goal(f, mem, cmd)
-        elif role == Role.ATTACKER:
+        elif role == ATTACKER:
             self.attack(f, mem, cmd)
         else:
             self.go_to_role_position(f, mem, cmd)
@@ -209,7 +211,7 @@ class Player:
             return False
         if f.ball_seen:
             return True
-        return (f.ball_source == Source.MEMORY and f.ball_age < self.config.search.memory_trust_age
+        return (f.ball_source == _MEMORY and f.ball_age < self.config.search.memory_trust_age
                 and f.occluder is None)
 
     def attack(self, f: Frame, mem: RobotMemory, cmd: Command, *, dodge: bool | None = None,
@@ -269,12 +271,12 @@ class Player:
         """Walk to the role's spot facing the ball; the head follows the ball (or scans)."""
         c = self.config
         ball = (f.bx, f.by) if f.ball_valid else None
-        role = mem.role if mem.role in (Role.SUPPORTER, Role.DEFENDER) else Role.DEFENDER
+        role = mem.role if mem.role in (SUPPORTER, DEFENDER) else DEFENDER
         k = 0
-        if role == Role.DEFENDER and mem.team_size >= 5:
+        if role == DEFENDER and mem.team_size >= 5:
             k = 1 if mem.index == max(range(2, mem.team_size)) else 0
         x, y = mem.spots.spot(role, ball, k)
-        if role == Role.SUPPORTER and c.open_positioning:
+        if role == SUPPORTER and c.open_positioning:
             x, y = self.open_spot(f, mem, x, y)
         heading = math.atan2(f.by - y, f.bx - x) if ball is not None else 0.0
         mem.intent = Intent.POSITION
@@ -284,7 +286,7 @@ class Player:
     def search_ball(self, f: Frame, mem: RobotMemory, cmd: Command) -> None:
         """Look for the ball: around an occluder, head scan, turn, teammates' reports, wander."""
         mem.intent = Intent.SEARCH_BALL
-        fallback = mem.spots.spot(mem.role if mem.role != Role.ATTACKER else Role.SUPPORTER, None)
+        fallback = mem.spots.spot(mem.role if mem.role != ATTACKER else SUPPORTER, None)
         if mem.goalie:
             fallback = mem.spots.goalie(None)
         mem.search.step(f, cmd, self.dt, fallback, avoid=self.config.avoid, field_player=not mem.goalie)

@@ -32,6 +32,9 @@ from cmdash_team.formation import DEFENDING
 from cmdash_team.messaging import Role
 from cmdash_team.robot import RobotSpec
 
+# Roles as module constants: reading an enum member off its class costs ~60 ns on Python 3.11.
+GOALIE, ATTACKER, SUPPORTER, DEFENDER = Role.GOALIE, Role.ATTACKER, Role.SUPPORTER, Role.DEFENDER
+
 #: Tie-break index of a teammate seen by the camera but not identified: it loses ties.
 UNIDENTIFIED = 1_000
 # Orders of the (eta, index, x, y) contender tuples: the attacker is the least (eta, index).
@@ -44,12 +47,12 @@ def teammate_id(slot: int, own_index: int) -> int:
     return slot if slot < own_index else slot + 1
 
 
-_OTHERS = (Role.SUPPORTER, Role.DEFENDER, Role.DEFENDER)
+_OTHERS = (SUPPORTER, DEFENDER, DEFENDER)
 
 
 def other_roles(count: int) -> tuple[Role, ...]:
     """The roles of the ``count`` field players that are not the attacker (a lone one defends)."""
-    return (Role.DEFENDER,) if count == 1 else _OTHERS[:count]
+    return (DEFENDER,) if count == 1 else _OTHERS[:count]
 
 
 class RoleSpots:
@@ -107,11 +110,11 @@ class RoleSpots:
 
     def spot(self, role: Role, ball: tuple[float, float] | None, k: int = 0) -> tuple[float, float]:
         """The spot of ``role`` (the attacker's is the ball)."""
-        if role == Role.GOALIE:
+        if role == GOALIE:
             return self.goalie(ball)
-        if role == Role.DEFENDER:
+        if role == DEFENDER:
             return self.defender(ball, k)
-        if role == Role.SUPPORTER:
+        if role == SUPPORTER:
             return self.supporter(ball, k)
         return ball if ball is not None else (0.0, 0.0)
 
@@ -154,11 +157,11 @@ class RoleAssigner:
 
     def _static_role(self) -> Role:
         if self.team_size == 1:
-            return Role.ATTACKER
+            return ATTACKER
         if self.index == 0:
-            return Role.GOALIE
+            return GOALIE
         if self.index == 1:
-            return Role.ATTACKER
+            return ATTACKER
         return other_roles(self.team_size - 2)[self.index - 2]
 
     def eta(self, x: float, y: float, theta: float | None, confidence: float, bx: float, by: float) -> float:
@@ -188,17 +191,17 @@ class RoleAssigner:
                 return self.role
         self._since = 0.0
         if self.team_size == 1:
-            self.role = Role.ATTACKER
+            self.role = ATTACKER
             return self.role
         if self.index == 0:
-            self.role = Role.GOALIE
+            self.role = GOALIE
             return self.role
         players = self._contenders(f)
         self.etas = {p[1]: p[0] for p in players}
         attacker = min(players, key=_ETA_THEN_INDEX)[1]
         self.last_attacker = attacker
         if attacker == self.index:
-            self.role = Role.ATTACKER
+            self.role = ATTACKER
         else:
             self.role = self._other_role(players, attacker, spots, (f.bx, f.by) if f.ball_valid else None)
         return self.role
@@ -210,19 +213,18 @@ class RoleAssigner:
         me = self.index
         players = [(self.eta(f.x, f.y, f.theta, f.confidence, bx, by) if valid else c.unknown_time, me, f.x, f.y)]
         heard: dict[int, tuple[float, float]] = {}
-        for t in f.teammates:
-            tid = teammate_id(t.slot, me)
-            if tid == 0 or t.age > c.teammate_max_age:
+        for slot, tx, ty, tth, confidence, age, _, mate_ball in f.teammates:
+            tid = teammate_id(slot, me)
+            if tid == 0 or age > c.teammate_max_age:
                 continue
-            tx, ty = t.x, t.y
             heard[tid] = (tx, ty)
-            if t.ball is not None:
-                e = self.eta(tx, ty, t.theta, t.confidence, t.ball[0], t.ball[1])
+            if mate_ball is not None:
+                e = self.eta(tx, ty, tth, confidence, mate_ball[0], mate_ball[1])
             elif valid:
-                e = self.eta(tx, ty, t.theta, t.confidence, bx, by) + c.no_ball_penalty
+                e = self.eta(tx, ty, tth, confidence, bx, by) + c.no_ball_penalty
             else:
                 e = c.unknown_time
-            players.append((e + t.age, tid, tx, ty))
+            players.append((e + age, tid, tx, ty))
         for tid in range(1, self.team_size):
             if tid == me or tid in heard:
                 continue
@@ -265,4 +267,4 @@ class RoleAssigner:
         for j, i in enumerate(best or ()):
             if rest[i][1] == self.index:
                 return roles[j]
-        return roles[-1] if roles else Role.DEFENDER
+        return roles[-1] if roles else DEFENDER

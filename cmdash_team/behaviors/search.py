@@ -23,6 +23,7 @@ SCAN = "scan"
 TURN = "turn"
 TEAMMATE = "teammate"
 WANDER = "wander"
+_FROM_TEAMMATE = Source.TEAMMATE  # a module constant: an enum member lookup costs ~60 ns on Python 3.11
 
 
 class BallSearch:
@@ -66,7 +67,7 @@ class BallSearch:
         if f.occluder is not None:
             self.waypoint = self._around_point(f, *f.occluder)
             self.machine.reset(AROUND)
-        elif (f.ball_valid and f.ball_source == Source.TEAMMATE
+        elif (f.ball_valid and f.ball_source == _FROM_TEAMMATE
               and f.ball_distance > self.config.teammate_first_distance):
             self.machine.reset(TEAMMATE)
         else:
@@ -121,21 +122,21 @@ class BallSearch:
                 return
         if m.state == TURN:
             if m.elapsed(c.turn_time):
-                m.goto(TEAMMATE if f.ball_valid and f.ball_source == Source.TEAMMATE else WANDER)
+                m.goto(TEAMMATE if f.ball_valid and f.ball_source == _FROM_TEAMMATE else WANDER)
             else:
                 cmd.stop_walk()
                 cmd.turn = self.turn_sign * c.turn_speed
                 self.head.scan(f, cmd, dt)
                 return
         if m.state == TEAMMATE:
-            if not (f.ball_valid and f.ball_source == Source.TEAMMATE):
+            if not (f.ball_valid and f.ball_source == _FROM_TEAMMATE):
                 m.goto(WANDER)
             else:
                 self.nav.step(f, cmd, dt, f.bx, f.by, None, avoid=avoid, field_player=field_player)
                 self.head.look_at(f, cmd, dt, f.bx, f.by)
                 return
         if m.state == WANDER:
-            if f.ball_valid and f.ball_source == Source.TEAMMATE:
+            if f.ball_valid and f.ball_source == _FROM_TEAMMATE:
                 m.goto(TEAMMATE)
                 self.nav.step(f, cmd, dt, f.bx, f.by, None, avoid=avoid, field_player=field_player)
                 self.head.look_at(f, cmd, dt, f.bx, f.by)
