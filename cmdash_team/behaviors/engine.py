@@ -35,6 +35,7 @@ FORWARD_KICK, LEFT_HEAD_KICK, RIGHT_HEAD_KICK = 0, 1, 2
 _VISION, _TEAMMATE = Source.VISION, Source.TEAMMATE
 _SOURCES = (_VISION, _TEAMMATE, Source.MEMORY)
 _TWO_PI = 2.0 * math.pi  # rad
+_new_tuple = tuple.__new__
 # The env's kick_type component: < -1/3 right head kick, > 1/3 left head kick, else forward.
 _KICK_TYPE_VALUE = {FORWARD_KICK: 0.0, LEFT_HEAD_KICK: 1.0, RIGHT_HEAD_KICK: -1.0}
 
@@ -304,7 +305,7 @@ class Frame:
                 mates = []
             else:
                 src = self._mates_src
-                mates = list(src() if callable(src) else src)
+                mates = src() if callable(src) else list(src)  # a reader's list is new, a Belief's is copied
                 lim_x, lim_y = self._bounds
                 for k, m in enumerate(mates):
                     if m.ball is not None and (abs(m.ball[0]) > lim_x or abs(m.ball[1]) > lim_y):
@@ -373,8 +374,10 @@ class BeliefReader:
             heard = []
             for k, i in enumerate(slots):
                 if v[i] > 0.5:
-                    heard.append(Mate(k, v[i + 1], v[i + 2], math.atan2(v[i + 4], v[i + 3]), v[i + 5], v[i + 6],
-                                      round(v[i + 7]), (v[i + 10], v[i + 11]) if v[i + 9] > 0.5 else None))
+                    # tuple.__new__ makes the record without the NamedTuple's Python-level __new__.
+                    heard.append(_new_tuple(Mate, (k, v[i + 1], v[i + 2], math.atan2(v[i + 4], v[i + 3]), v[i + 5],
+                                                   v[i + 6], round(v[i + 7]),
+                                                   (v[i + 10], v[i + 11]) if v[i + 9] > 0.5 else None)))
             return heard
         f = Frame.__new__(Frame)
         f._set(GAME_STATES[states.index(max(states))], pen > 0.5, kick_off > 0.5, x, y, math.atan2(s, c), conf,
@@ -395,5 +398,5 @@ def _snapshot(vector: np.ndarray) -> memoryview:
     """
     dtype = vector.dtype
     if dtype is not _F32 and dtype != _F32:
-        vector = np.asarray(vector, dtype=np.float64)
-    return memoryview(vector.tobytes()).cast(vector.dtype.char)
+        return memoryview(np.asarray(vector, dtype=np.float64).tobytes()).cast("d")
+    return memoryview(vector.tobytes()).cast("f")
