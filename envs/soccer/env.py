@@ -459,10 +459,8 @@ class SoccerEnv(ParallelEnv, EzPickle):
     def _observe_cameras(self, active: np.ndarray) -> FrameDetections:
         w, m = self._world, self._motor
         if self.vision == "pixels":
-            r = self.robot
-            walking = np.max(np.abs(m.walk) / (r.max_forward, r.max_sideways, r.max_turn), axis=1)
             return self._pixels.observe(w.poses, m.head_pan, active, w.ball, self._rng_camera,
-                                        self._referee.time, walking)
+                                        self._referee.time, m.walk_fractions())
         dets = self._camera.observe(w.poses, m.head_pan, active, w.ball, self._rng_camera)
         if self._pixels is not None and len(self._groups["pixels"]):
             self._pixels.render_scene(w.poses, m.head_pan, active, w.ball)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from cmdash_team.robot import RobotSpec
 from envs.soccer.actions import (
@@ -49,6 +50,7 @@ class MotorSystem:
         self._accel = np.array([robot.max_linear_accel, robot.max_linear_accel, robot.max_angular_accel]) * self.dt
         self._limits = np.array([robot.max_forward, robot.max_sideways, robot.max_turn])
         self._pan_step = robot.head_pan_speed * self.dt
+        self._walk_share = np.zeros(n)
 
     def reset(self) -> None:
         """Stand still, head straight."""
@@ -73,30 +75,14 @@ class MotorSystem:
             poses: ``(n, 3)`` true poses, to turn robot-frame commands into field-frame ones.
         """
         r = self.robot
-        # Scale each action column by its speed limit in one multiply; backward walking is slower.
-        target = actions[:, :3] * self._limits
-        back = actions[:, 0] < 0
-        if back.any():
-            target[back, 0] = actions[back, 0] * r.max_backward
-        if holding.any():
-            target[holding, :2] *= r.held_speed_factor
-        target[~(can_walk & (self.kick_timer <= 0.0))] = 0.0
-        # Acceleration limits: the executed command moves towards the target by at most a*dt.
-        delta = target - self.walk
-        np.clip(delta, -self._accel, self._accel, out=delta)
-        self.walk += delta
-        # The head moves at a capped rate towards its target pan.
-        pan = actions[:, 3] * r.head_pan_limit - self.head_pan
-        np.clip(pan, -self._pan_step, self._pan_step, out=pan)
-        self.head_pan += pan
-        self.kick_timer -= self.dt
-        np.maximum(self.kick_timer, 0.0, out=self.kick_timer)
-        c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
-        w = self._walk_world
-        w[:, 0] = c * self.walk[:, 0] - s * self.walk[:, 1]
-        w[:, 1] = s * self.walk[:, 0] + c * self.walk[:, 1]
-        w[:, 2] = self.walk[:, 2]
-        return w
+        _walk_commands(actions, can_walk, holding, poses, self._limits, r.max_backward, r.held_speed_factor,
+                       self._accel, r.head_pan_limit, self._pan_step, self.dt, self.walk, self.head_pan,
+                       self.kick_timer, self._walk_world)
+        return self._walk_world
+
+    def walk_fractions(self) -> np.ndarray:
+        """``(n,)`` each robot's executed walk as its largest share of a speed limit (0 standing, 1 flat out)."""
+        return _walk_fractions(self.walk, self._limits, self._walk_share)
 
     def ball_in_zone(self, ball_rel: np.ndarray, reach: float, half_width: float) -> np.ndarray:
         """Whether the ball (robot-frame ``(n, 2)``) lies in a zone in front of each robot."""
@@ -131,16 +117,72 @@ class MotorSystem:
     def update_odometry(self, active: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Odometry for this frame: executed walk x dt, biased and noisy; zero for inactive robots."""
         o = self.odo
-        delta = self.walk * self.dt * self._bias
-        trans = np.hypot(delta[:, 0], delta[:, 1])
-        rot = np.abs(delta[:, 2])
-        moving = (trans > 0) | (rot > 0)
-        sd_t = o.noise_translation * trans + o.noise_floor_translation * moving
-        sd_r = o.noise_rotation * rot + o.noise_floor_rotation * moving
         noise = rng.standard_normal((self.n, 3))
-        delta[:, 0] += sd_t * noise[:, 0]
-        delta[:, 1] += sd_t * noise[:, 1]
-        delta[:, 2] += sd_r * noise[:, 2]
-        delta[~active] = 0.0
-        self.odometry[:] = delta
+        _odometry(self.walk, self.dt, self._bias, o.noise_translation, o.noise_floor_translation, o.noise_rotation,
+                  o.noise_floor_rotation, noise, active, self.odometry)
         return self.odometry
+
+
+@njit(cache=True)
+def _walk_commands(actions, can_walk, holding, poses, limits, max_backward, held_factor, accel, pan_limit, pan_step,
+                   dt, walk, head_pan, kick_timer, walk_world):  # pragma: no cover - compiled
+    """One frame of the walk and head for every robot, in place; ``walk_world`` gets the field-frame command.
+
+    Per robot: the target walk is the action scaled by the speed limits (backward by the slower
+    backward limit, a holder's translation by ``held_factor``), zero for a robot that may not walk
+    or is mid-kick; the executed walk and the head pan move towards their targets by at most
+    ``accel`` and ``pan_step``; the kick timer runs down by ``dt`` to zero; the walk is turned into
+    the field frame by the robot's heading.
+    """
+    for i in range(walk.shape[0]):
+        free = can_walk[i] and kick_timer[i] <= 0.0
+        for j in range(3):
+            a = actions[i, j]
+            t = a * max_backward if j == 0 and a < 0 else a * limits[j]
+            if j < 2 and holding[i]:
+                t *= held_factor
+            if not free:
+                t = 0.0
+            delta = min(max(t - walk[i, j], -accel[j]), accel[j])
+            walk[i, j] += delta
+        pan = min(max(actions[i, 3] * pan_limit - head_pan[i], -pan_step), pan_step)
+        head_pan[i] += pan
+        kick_timer[i] = max(kick_timer[i] - dt, 0.0)
+        c, s = math.cos(poses[i, 2]), math.sin(poses[i, 2])
+        walk_world[i, 0] = c * walk[i, 0] - s * walk[i, 1]
+        walk_world[i, 1] = s * walk[i, 0] + c * walk[i, 1]
+        walk_world[i, 2] = walk[i, 2]
+
+
+@njit(cache=True)
+def _odometry(walk, dt, bias, noise_t, floor_t, noise_r, floor_r, noise, active, out):  # pragma: no cover - compiled
+    """This frame's odometry into ``out``: the walk x ``dt``, biased, plus translation- and
+    rotation-scaled normal ``noise`` (with a floor while moving); zero for inactive robots."""
+    for i in range(walk.shape[0]):
+        d0 = walk[i, 0] * dt * bias[0]
+        d1 = walk[i, 1] * dt * bias[1]
+        d2 = walk[i, 2] * dt * bias[2]
+        trans = math.hypot(d0, d1)
+        rot = abs(d2)
+        moving = 1.0 if (trans > 0 or rot > 0) else 0.0
+        sd_t = noise_t * trans + floor_t * moving
+        sd_r = noise_r * rot + floor_r * moving
+        if active[i]:
+            out[i, 0] = d0 + sd_t * noise[i, 0]
+            out[i, 1] = d1 + sd_t * noise[i, 1]
+            out[i, 2] = d2 + sd_r * noise[i, 2]
+        else:
+            out[i, 0] = 0.0
+            out[i, 1] = 0.0
+            out[i, 2] = 0.0
+
+
+@njit(cache=True)
+def _walk_fractions(walk, limits, out):  # pragma: no cover - compiled
+    """Per robot, the largest of ``|walk| / limits`` over the three walk components, into ``out``."""
+    for i in range(walk.shape[0]):
+        m = abs(walk[i, 0]) / limits[0]
+        for j in range(1, 3):
+            m = max(m, abs(walk[i, j]) / limits[j])
+        out[i] = m
+    return out

@@ -17,6 +17,7 @@ import math
 import numpy as np
 import pymunk
 import pymunk.batch as pbatch
+from numba import njit
 
 from cmdash_team.field import FieldSpec
 from cmdash_team.robot import RobotSpec
@@ -34,6 +35,12 @@ _OFF_ANGLE = _LAYOUT.fields[pbatch.BodyFields.ANGLE][0]
 _OFF_POS = _LAYOUT.fields[pbatch.BodyFields.POSITION][0]
 _OFF_VEL = _LAYOUT.fields[pbatch.BodyFields.VELOCITY][0]
 _OFF_ANGVEL = _LAYOUT.fields[pbatch.BodyFields.ANGULAR_VELOCITY][0]
+# The bulk write of the walk: every body's velocity and turn rate (the control bodies' are set).
+_DRIVE_FIELDS = pbatch.BodyFields.VELOCITY | pbatch.BodyFields.ANGULAR_VELOCITY
+_DRIVE_LAYOUT = pbatch.get_body_layout(_DRIVE_FIELDS)
+_DRIVE_STRIDE = _DRIVE_LAYOUT.float_stride
+_DRIVE_VEL = _DRIVE_LAYOUT.fields[pbatch.BodyFields.VELOCITY][0]
+_DRIVE_ANGVEL = _DRIVE_LAYOUT.fields[pbatch.BodyFields.ANGULAR_VELOCITY][0]
 
 # Collision types, so the ball can be told apart in contact queries.
 _CT_ROBOT, _CT_BALL, _CT_WALL = 1, 2, 3
@@ -146,6 +153,7 @@ class World:
         ids = np.frombuffer(buf.int_buf(), dtype=np.int64)
         order = {int(body_id): row for row, body_id in enumerate(ids)}
         self._robot_rows = np.array([order[b.id] for b in self.bodies], dtype=np.intp)
+        self._control_rows = np.array([order[b.id] for b in self.controls], dtype=np.intp)
         self._ball_row = order[ball.id]
         self._n_rows = len(ids)
         self.read_state()
@@ -233,26 +241,29 @@ class World:
         Args:
             walk_world: ``(n, 3)`` commanded velocities ``vx, vy, omega`` in the field frame.
         """
-        controls = self.controls
         cfg = self.config
-        speed = np.hypot(walk_world[:, 0], walk_world[:, 1]) / self.robot.max_forward
-        force = cfg.robot_stand_force + (cfg.robot_drive_force - cfg.robot_stand_force) * np.minimum(speed, 1.0)
         # Only touch a joint when its force changed noticeably: each pymunk attribute write costs.
-        changed = np.flatnonzero(np.abs(force - self._force) > 0.5)
-        for i in changed:
-            self.pivots[i].max_force = float(force[i])
-            self._force[i] = force[i]
-        for i in range(self.n):
-            c = controls[i]
-            c.velocity = (walk_world[i, 0], walk_world[i, 1])
-            c.angular_velocity = walk_world[i, 2]
+        for i in _drive_force_changes(walk_world, self.robot.max_forward, cfg.robot_stand_force,
+                                      cfg.robot_drive_force, self._force):
+            self.pivots[i].max_force = float(self._force[i])
         space = self.space
+        self._drive_controls(walk_world)
         for _ in range(self.config.substeps):
             space.step(self.sub_dt)
         self.read_state()
         self._roll_ball()
         if self.holder >= 0:
             self._snap_held_ball()
+
+    def _drive_controls(self, walk_world: np.ndarray) -> None:
+        """Set the control bodies' velocities to the walk commands in one bulk read and write
+        (every other body is written back the velocity it has)."""
+        buf = self._buffer
+        buf.clear()
+        pbatch.get_space_bodies(self.space, _DRIVE_FIELDS, buf)
+        data = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(self._n_rows, _DRIVE_STRIDE)
+        _set_rows(data, self._control_rows, _DRIVE_VEL, _DRIVE_ANGVEL, walk_world)
+        pbatch.set_space_bodies(self.space, _DRIVE_FIELDS, buf)
 
     def _roll_ball(self) -> None:
         """Carpet rolling friction: a constant deceleration, applied once per frame."""
@@ -272,17 +283,58 @@ class World:
         buf.clear()
         pbatch.get_space_bodies(self.space, _FIELDS, buf)
         data = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(self._n_rows, _STRIDE)
-        rows = data[self._robot_rows]
-        self.poses[:, 0:2] = rows[:, _OFF_POS : _OFF_POS + 2]
-        # pymunk lets angles grow without bound; the world reports them wrapped to [-pi, pi).
-        self.poses[:, 2] = (rows[:, _OFF_ANGLE] + np.pi) % (2 * np.pi) - np.pi
-        self.velocities[:, 0:2] = rows[:, _OFF_VEL : _OFF_VEL + 2]
-        self.velocities[:, 2] = rows[:, _OFF_ANGVEL]
-        b = data[self._ball_row]
-        self.ball[:] = b[_OFF_POS : _OFF_POS + 2]
-        self.ball_velocity[:] = b[_OFF_VEL : _OFF_VEL + 2]
-        if not (np.isfinite(data).all()):
+        if not _unpack_state(data, self._robot_rows, self._ball_row, self.poses, self.velocities, self.ball,
+                             self.ball_velocity):
             raise PhysicsFault(
                 "NaN or infinity in the physics state after a step; this is a simulator bug, "
                 f"please report it with the seed and actions (robots: {self.poses.tolist()}, ball: {self.ball.tolist()})"
             )
+
+
+@njit(cache=True)
+def _drive_force_changes(walk_world, max_forward, stand_force, drive_force, force):  # pragma: no cover - compiled
+    """Robots whose walk force moved by more than 0.5 N; their new force is written into ``force``.
+
+    A robot's force grows linearly from ``stand_force`` at rest to ``drive_force`` at (and above)
+    the full forward speed ``max_forward`` of its commanded field-frame velocity.
+    """
+    changed = []
+    for i in range(walk_world.shape[0]):
+        speed = math.hypot(walk_world[i, 0], walk_world[i, 1]) / max_forward
+        f = stand_force + (drive_force - stand_force) * min(speed, 1.0)
+        if abs(f - force[i]) > 0.5:
+            force[i] = f
+            changed.append(i)
+    return changed
+
+
+@njit(cache=True)
+def _unpack_state(data, robot_rows, ball_row, poses, velocities, ball, ball_velocity):  # pragma: no cover - compiled
+    """Copy one bulk read (rows of ``_FIELDS`` per body) into the state arrays; False if any value
+    of the read is NaN or infinite. Angles are wrapped to [-pi, pi)."""
+    for k in range(robot_rows.shape[0]):
+        row = data[robot_rows[k]]
+        poses[k, 0] = row[_OFF_POS]
+        poses[k, 1] = row[_OFF_POS + 1]
+        poses[k, 2] = (row[_OFF_ANGLE] + np.pi) % (2 * np.pi) - np.pi
+        velocities[k, 0] = row[_OFF_VEL]
+        velocities[k, 1] = row[_OFF_VEL + 1]
+        velocities[k, 2] = row[_OFF_ANGVEL]
+    b = data[ball_row]
+    ball[0] = b[_OFF_POS]
+    ball[1] = b[_OFF_POS + 1]
+    ball_velocity[0] = b[_OFF_VEL]
+    ball_velocity[1] = b[_OFF_VEL + 1]
+    for v in data.ravel():
+        if not math.isfinite(v):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _set_rows(data, rows, vel, angvel, walk_world):  # pragma: no cover - compiled
+    """Write each robot's ``vx, vy, omega`` into its control body's row of a bulk velocity record."""
+    for k in range(rows.shape[0]):
+        data[rows[k], vel] = walk_world[k, 0]
+        data[rows[k], vel + 1] = walk_world[k, 1]
+        data[rows[k], angvel] = walk_world[k, 2]
