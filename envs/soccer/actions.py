@@ -22,6 +22,7 @@ robot's own belief.
 
 from __future__ import annotations
 
+import math
 import warnings
 
 import numpy as np
@@ -34,6 +35,10 @@ KICK_TYPE_SPLIT = 1.0 / 3.0
 GRAB_THRESHOLD = 0.0
 
 FORWARD_KICK, LEFT_HEAD_KICK, RIGHT_HEAD_KICK = 0, 1, 2
+
+# The largest float64 that float32 rounds to 1.0 (halfway to the next float32, a tie to even):
+# an action value is out of the float32 Box exactly when its magnitude is above this.
+_ROUNDS_TO_ONE = 1.0 + 2.0**-24
 
 
 def motion_space(comm_dim: int) -> spaces.Box:
@@ -89,38 +94,51 @@ class ActionValidator:
                 parts.append(f"actions for unknown or finished agents {unknown}")
             raise ValueError("; ".join(parts) + f" (live agents: {agents})")
         skills = self.skill_agents
-        chosen = self.skills.copy()
-        motion = []
-        for i, agent in enumerate(agents):
-            arr = actions[agent]
-            if skills is not None and skills[i]:
-                chosen[i] = self._skill(agent, arr)
-                continue
-            if not isinstance(arr, np.ndarray):
-                arr = np.asarray(arr)
-            if arr.dtype.kind not in "fiu":
-                raise ValueError(f"action for {agent} must be numeric (float), got dtype {arr.dtype}")
-            if arr.shape != (self.dim,):
-                raise ValueError(f"action for {agent} must have shape ({self.dim},), got {arr.shape}")
-            out[i] = arr
-            motion.append(i)
-        rows = out[motion] if skills is not None else out[: len(agents)]
-        if not np.isfinite(rows).all():
-            bad = [agents[i] for i in (motion if skills is not None else range(len(agents)))
-                   if not np.isfinite(out[i]).all()][0]
+        if skills is None:
+            for i, agent in enumerate(agents):
+                out[i] = self._motion(agent, actions[agent])
+            rows = slice(0, len(agents))
+        else:
+            chosen = self.skills.copy()
+            motion = []
+            for i, agent in enumerate(agents):
+                if skills[i]:
+                    chosen[i] = self._skill(agent, actions[agent])
+                else:
+                    out[i] = self._motion(agent, actions[agent])
+                    motion.append(i)
+            rows = motion
+        self._check_and_clip(actions, agents, out, rows)
+        if skills is not None:
+            self.skills[:] = chosen
+        return out
+
+    def _motion(self, agent: str, a: object) -> np.ndarray:
+        arr = a if isinstance(a, np.ndarray) else np.asarray(a)
+        if arr.dtype.kind not in "fiu":
+            raise ValueError(f"action for {agent} must be numeric (float), got dtype {arr.dtype}")
+        if arr.shape != (self.dim,):
+            raise ValueError(f"action for {agent} must have shape ({self.dim},), got {arr.shape}")
+        return arr
+
+    def _check_and_clip(self, actions: dict, agents: list[str], out: np.ndarray, rows: slice | list[int]) -> None:
+        """Refuse NaN or infinity in the motion ``rows`` of ``out``; clip them to [-1, 1] (warning once)."""
+        vals = out[rows]
+        if vals.size == 0:
+            return
+        # NaN and infinities show in the extremes, and whether float32 (the space's dtype) would
+        # put a value outside [-1, 1] depends only on them: rounding to float32 keeps the order.
+        hi, lo = float(vals.max()), float(vals.min())
+        if not (math.isfinite(hi) and math.isfinite(lo)):
+            index = range(len(agents))[rows] if isinstance(rows, slice) else rows
+            bad = [agents[i] for i in index if not np.isfinite(out[i]).all()][0]
             raise ValueError(f"action for {bad} contains NaN or infinity: {np.asarray(actions[bad]).tolist()}")
-        # Compare in float32, the space's dtype, so a float32 value at the bound is in range.
-        f32 = rows.astype(np.float32)
-        clipped = bool((f32 > 1.0).any() or (f32 < -1.0).any())
-        if clipped:
-            idx = motion if skills is not None else slice(0, len(agents))
-            out[idx] = np.clip(out[idx], -1.0, 1.0)
+        if hi > _ROUNDS_TO_ONE or lo < -_ROUNDS_TO_ONE:
+            out[rows] = np.clip(out[rows], -1.0, 1.0)
             if not self.warned:
                 self.warned = True
                 warnings.warn(
                     "an action outside [-1, 1] was clipped (this warning is shown once per episode)",
                     RuntimeWarning,
-                    stacklevel=3,
+                    stacklevel=4,
                 )
-        self.skills[:] = chosen
-        return out

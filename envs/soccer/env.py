@@ -41,7 +41,15 @@ from envs.soccer.config import (
 from envs.soccer.geometric_camera import FrameDetections, GeometricCamera
 from envs.soccer.imaging import ImagingConfig
 from envs.soccer.motion import MotorSystem
-from envs.soccer.observations import box, detections_layout, global_state_layout, pixels_layout, state_layout
+from envs.soccer.observations import (
+    box,
+    detections_layout,
+    game_columns,
+    global_state_layout,
+    pixels_layout,
+    state_layout,
+    write_game_rows,
+)
 from envs.soccer.physics import World
 from envs.soccer.radio import Radio, RadioConfig
 from envs.soccer.referee import Referee
@@ -251,10 +259,14 @@ class SoccerEnv(ParallelEnv, EzPickle):
         shared = Layout(game_blocks())
         # Every layout starts with the shared game blocks, so they are written once for all agents.
         assert all(lay.blocks[: len(shared.blocks)] == shared.blocks for lay in self.layouts.values())
-        self._game = np.zeros((self.n, shared.size))
-        self._game_cols = shared.slices
-        self._team_names = np.array(TEAMS)[self.team]
+        self._game_width = shared.size
+        self._game_cols = game_columns(shared)
+        self._half_scale = max(1, self.halves - 1)
         self._inv_removal = 1.0 / max(referee.removal_duration, 1e-9)
+        # Rows of the stack robots' belief rows that are the belief observers' observations.
+        self._belief_obs_slots = np.array([self._stack_slot[int(i)] for i in self._groups["belief"]], dtype=np.intp)
+        self._message_configs = [self._stack_configs[a].message for a in self.possible_agents]
+        self._holding = np.zeros(self.n, dtype=bool)
 
     # -- spaces -----------------------------------------------------------------------------------
     def observation_space(self, agent: str) -> spaces.Space:
@@ -305,7 +317,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
         ref.last_touch_time = ref.time
         self._radio.reset(self._rng_radio)
         self._comm_in[:] = 0.0
-        self._ball_rel = self._ball_in_robot_frames()
+        self._ball_rel = self._world.ball_in_robot_frames()
         self._detections = self._observe_cameras(ref.active)
         if self._stacks is not None:
             rows = self._stacks.robots
@@ -367,23 +379,26 @@ class SoccerEnv(ParallelEnv, EzPickle):
             self._run_skills(act)
         events = ref.events
         events.clear()
-        self._penalized_before = ~ref.active
+        active = ref.active
+        self._penalized_before = ~active
 
         # Motor commands; penalized robots and robots in set/initial do not walk.
-        holding = np.zeros(self.n, dtype=bool)
+        holding = self._holding
+        holding[:] = False
         if world.holder >= 0:
             holding[world.holder] = True
         walk_world = motor.command(act, ref.can_walk, holding, world.poses)
-        kicked = self._kicks_and_grabs(act) if ref.state == "playing" else ()
+        kicked = self._kicks_and_grabs(act, active) if ref.state == "playing" else ()
 
         world.step(walk_world)
-        self._ball_rel = self._ball_in_robot_frames()
+        self._ball_rel = world.ball_in_robot_frames()
         ref.update(world, walk_world, self._ball_rel, self.robot.frame_dt, kicked)
-        for i in np.flatnonzero(~ref.active):
-            motor.stop(i)
+        active = ref.active
+        if not active.all():
+            for i in np.flatnonzero(~active):
+                motor.stop(i)
         self.cycle += 1
 
-        active = ref.active
         motor.update_odometry(active, self._rng_odometry)
         self._detections = self._observe_cameras(active)
         inboxes = self._radio_frame(act)
@@ -404,25 +419,14 @@ class SoccerEnv(ParallelEnv, EzPickle):
             self.render()
         return obs, rewards, terminations, truncations, infos
 
-    def _ball_in_robot_frames(self) -> np.ndarray:
-        w = self._world
-        dx = w.ball[0] - w.poses[:, 0]
-        dy = w.ball[1] - w.poses[:, 1]
-        c, s = np.cos(w.poses[:, 2]), np.sin(w.poses[:, 2])
-        out = np.empty((self.n, 2))
-        out[:, 0] = c * dx + s * dy
-        out[:, 1] = c * dy - s * dx
-        return out
-
-    def _kicks_and_grabs(self, act: np.ndarray) -> tuple[int, ...]:
+    def _kicks_and_grabs(self, act: np.ndarray, active: np.ndarray) -> tuple[int, ...]:
         """Fire kicks and take or release the ball; returns the robots whose kick hit the ball."""
         world, motor, ref, p = self._world, self._motor, self._referee, self.physics_config
-        active = ref.active
         rel = self._ball_rel
-        dist = np.hypot(rel[:, 0], rel[:, 1])
         kicking = motor.kick_requests(act, active)
         kicked: tuple[int, ...] = ()
         if kicking.any():
+            dist = np.hypot(rel[:, 0], rel[:, 1])
             in_zone = motor.ball_in_zone(rel, p.kick_reach, p.kick_half_width)
             if world.holder >= 0:
                 in_zone[:] = False
@@ -443,6 +447,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
         elif wants.any() and not kicked:
             reach = motor.ball_in_zone(rel, p.grab_reach, p.grab_half_width) & wants
             if reach.any():
+                dist = np.hypot(rel[:, 0], rel[:, 1])
                 cand = np.flatnonzero(reach)
                 i = int(cand[np.argmin(dist[cand])])
                 world.grab_ball(i)
@@ -480,19 +485,20 @@ class SoccerEnv(ParallelEnv, EzPickle):
         now = ref.time
         delivered = radio.deliver(now)
         inboxes: dict[int, list[TeamMessage]] = {}
-        k, cfgs = self.team_size, self._stack_configs
-        active = ref.active
+        k, mcfgs = self.team_size, self._message_configs
+        active = ref.active.tolist()
         decoded: dict[tuple[bytes, int], TeamMessage] = {}  # one broadcast reaches several teammates
         for i, items in enumerate(delivered):
             if not items or not active[i]:
                 continue
-            mcfg = cfgs[self.possible_agents[i]].message
+            mcfg = mcfgs[i]
             msgs = []
             for _, p in items:
                 key = (p, id(mcfg))
-                if key not in decoded:
-                    decoded[key] = decode(p, mcfg)
-                msgs.append(decoded[key])
+                msg = decoded.get(key)
+                if msg is None:
+                    msg = decoded[key] = decode(p, mcfg)
+                msgs.append(msg)
             inboxes[i] = msgs
             if self.comm_dim:
                 for m in msgs:
@@ -501,9 +507,9 @@ class SoccerEnv(ParallelEnv, EzPickle):
                         self._comm_in[i, slot] = m.comm
         if self._stacks is None and not self.comm_dim:
             return inboxes
-        period = self._send_period
+        period, cycle = self._send_period, self.cycle
         for i in range(self.n):
-            if not active[i] or (self.cycle + i) % period:
+            if not active[i] or (cycle + i) % period:
                 continue
             comm = act[i, -self.comm_dim:] if self.comm_dim else ()
             slot = self._stack_slot.get(i)
@@ -513,7 +519,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
             else:
                 msg = TeamMessage(sender=i % k, time=now, pose=(0.0, 0.0, 0.0), pose_confidence=0.0,
                                   comm=tuple(float(c) for c in comm))
-                payload = encode(msg, cfgs[self.possible_agents[i]].message)
+                payload = encode(msg, mcfgs[i])
             radio.send(i, now, payload)
         return inboxes
 
@@ -574,7 +580,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
                 continue
             layout = self.layouts[mode]
             if mode == "belief":  # the stack rows above are these robots' observations
-                rows = self._belief_rows[[self._stack_slot[int(i)] for i in idx]]
+                rows = self._belief_rows[self._belief_obs_slots]
                 for r, i in enumerate(idx):
                     out[self.possible_agents[i]] = rows[r]
                 continue
@@ -601,27 +607,13 @@ class SoccerEnv(ParallelEnv, EzPickle):
         return {a: out[a] for a in self.possible_agents}
 
     def _write_game_blocks(self, layout: Layout, rows: np.ndarray, idx: np.ndarray) -> None:
-        ref, motor, world = self._referee, self._motor, self._world
-        g = self._game  # (n, G) rows of the shared game blocks, same columns in every layout
-        c = self._game_cols
-        g.fill(0.0)
-        g[:, c["game_state"].start + GAME_STATES.index(ref.state)] = 1.0
-        pl = ref.penalty_left
-        g[:, c["penalized"]] = (pl > 0)[:, None]
-        g[:, c["penalty_left"]] = (pl * self._inv_removal)[:, None]
-        g[:, c["own_kickoff"]] = (self._team_names == ref.kickoff_team)[:, None]
-        own_red = self.team == 0
-        red, blue = ref.score["red"], ref.score["blue"]
-        g[:, c["score"]] = np.where(own_red[:, None], (red, blue), (blue, red))
-        g[:, c["clock"]] = ref.clock / self.half_duration
-        g[:, c["half"]] = (ref.half - 1) / max(1, self.halves - 1)
-        g[:, c["odometry"]] = motor.odometry
-        g[:, c["head_pan"]] = motor.head_pan[:, None]
-        if world.holder >= 0:
-            g[world.holder, c["holding"]] = 1.0
-        g[:, c["kicking"]] = (motor.kick_timer > 0)[:, None]
-        g[:, c["hold_time"]] = ref.hold_time[:, None]
-        rows[:, : g.shape[1]] = g[idx]
+        """The shared game blocks (the same first columns in every layout) of robots ``idx`` into ``rows``."""
+        ref, motor = self._referee, self._motor
+        score = ref.score
+        write_game_rows(rows, idx, self._game_cols, self._game_width, GAME_STATES.index(ref.state), ref.penalty_left,
+                        self._inv_removal, self.team, TEAMS.index(ref.kickoff_team), score["red"], score["blue"],
+                        ref.clock / self.half_duration, (ref.half - 1) / self._half_scale, motor.odometry,
+                        motor.head_pan, self._world.holder, motor.kick_timer, ref.hold_time)
 
     def _write_detections(self, layout: Layout, rows: np.ndarray, idx: np.ndarray) -> None:
         d = self._detections
@@ -730,7 +722,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
         if not self.field.on_carpet(p[0], p[1]):
             raise ValueError(f"pose {pose!r} for {agent} is off the carpet")
         self._world.place_robot(i, p)
-        self._ball_rel = self._ball_in_robot_frames()
+        self._ball_rel = self._world.ball_in_robot_frames()
 
     def _agent_index(self, agent: str) -> int:
         if agent not in self._index:

@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 from gymnasium import spaces
+from numba import njit
 
 from cmdash_team.game import GAME_STATES
 from cmdash_team.layout import MAX_DIST, MAX_SCORE, Block, Layout, game_blocks
@@ -20,6 +21,46 @@ from cmdash_team.layout import MAX_DIST, MAX_SCORE, Block, Layout, game_blocks
 def box(layout: Layout) -> spaces.Box:
     """The gymnasium Box of a layout."""
     return spaces.Box(low=layout.low.copy(), high=layout.high.copy(), dtype=np.float32)
+
+
+#: The shared game blocks the env writes per robot, in the order :func:`write_game_rows` takes their columns.
+GAME_COLUMNS = ("game_state", "penalized", "penalty_left", "own_kickoff", "score", "clock", "half", "odometry",
+                "head_pan", "holding", "kicking", "hold_time")
+
+
+def game_columns(layout: Layout) -> np.ndarray:
+    """First column of each of :data:`GAME_COLUMNS` in ``layout``."""
+    return np.array([layout.slices[name].start for name in GAME_COLUMNS], dtype=np.intp)
+
+
+@njit(cache=True)
+def write_game_rows(rows, idx, cols, width, state, penalty_left, inv_removal, team, kickoff_team, score_red,
+                    score_blue, clock, half, odometry, head_pan, holder, kick_timer, hold_time):  # pragma: no cover - compiled
+    """Write the shared game blocks (the first ``width`` columns, starts ``cols``) of robots ``idx`` into ``rows``.
+
+    Per robot: the one-hot game ``state``, whether it is penalized and its removal left times
+    ``inv_removal``, whether its team (0 red, 1 blue) has the kick-off, the score own team first,
+    the normalized ``clock`` and ``half``, its odometry and head pan, whether it holds the ball
+    (robot ``holder``) or is kicking, and how long the ball has been held.
+    """
+    for r in range(idx.shape[0]):
+        i = idx[r]
+        row = rows[r]
+        row[:width] = 0.0
+        row[cols[0] + state] = 1.0
+        row[cols[1]] = 1.0 if penalty_left[i] > 0 else 0.0
+        row[cols[2]] = penalty_left[i] * inv_removal
+        row[cols[3]] = 1.0 if team[i] == kickoff_team else 0.0
+        row[cols[4]] = score_red if team[i] == 0 else score_blue
+        row[cols[4] + 1] = score_blue if team[i] == 0 else score_red
+        row[cols[5]] = clock
+        row[cols[6]] = half
+        for k in range(3):
+            row[cols[7] + k] = odometry[i, k]
+        row[cols[8]] = head_pan[i]
+        row[cols[9]] = 1.0 if i == holder else 0.0
+        row[cols[10]] = 1.0 if kick_timer[i] > 0 else 0.0
+        row[cols[11]] = hold_time[i]
 
 
 def detections_layout(n_robots: int, n_landmarks: int, n_line_points: int, comm: int) -> Layout:

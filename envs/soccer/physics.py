@@ -265,6 +265,10 @@ class World:
         _set_rows(data, self._control_rows, _DRIVE_VEL, _DRIVE_ANGVEL, walk_world)
         pbatch.set_space_bodies(self.space, _DRIVE_FIELDS, buf)
 
+    def ball_in_robot_frames(self) -> np.ndarray:
+        """``(n, 2)`` the ball's position in each robot's frame (x ahead, y to the left), a new array."""
+        return _ball_in_frames(self.poses, self.ball, np.empty((self.n, 2)))
+
     def _roll_ball(self) -> None:
         """Carpet rolling friction: a constant deceleration, applied once per frame."""
         vx, vy = self.ball_velocity
@@ -338,3 +342,15 @@ def _set_rows(data, rows, vel, angvel, walk_world):  # pragma: no cover - compil
         data[rows[k], vel] = walk_world[k, 0]
         data[rows[k], vel + 1] = walk_world[k, 1]
         data[rows[k], angvel] = walk_world[k, 2]
+
+
+@njit(cache=True)
+def _ball_in_frames(poses, ball, out):  # pragma: no cover - compiled
+    """The ball's offset from each robot, turned into that robot's frame, into ``out``."""
+    for i in range(poses.shape[0]):
+        dx = ball[0] - poses[i, 0]
+        dy = ball[1] - poses[i, 1]
+        c, s = math.cos(poses[i, 2]), math.sin(poses[i, 2])
+        out[i, 0] = c * dx + s * dy
+        out[i, 1] = c * dy - s * dx
+    return out

@@ -60,13 +60,14 @@ class Radio:
         self.team = np.asarray(team)
         self.n = len(self.team)
         self.config = config
-        self.mates = [np.flatnonzero((self.team == self.team[i]) & (np.arange(self.n) != i)) for i in range(self.n)]
+        self.mates = [np.flatnonzero((self.team == self.team[i]) & (np.arange(self.n) != i)).tolist()
+                      for i in range(self.n)]
         self.reset(rng)
 
     def reset(self, rng: np.random.Generator) -> None:
         """Empty the air and refill every budget."""
         self.rng = rng
-        self.tokens = np.full(self.n, float(self.config.burst))
+        self.tokens = [float(self.config.burst)] * self.n  # messages each robot may send now
         self.last_time = 0.0
         self._queue: list[tuple[float, int, int, int, bytes]] = []
         self._seq = 0
@@ -78,7 +79,8 @@ class Radio:
     def _refill(self, now: float) -> None:
         dt = now - self.last_time
         if dt > 0:
-            np.minimum(self.tokens + dt * self.config.rate, self.config.burst, out=self.tokens)
+            gain, burst = dt * self.config.rate, float(self.config.burst)
+            self.tokens = [min(t + gain, burst) for t in self.tokens]
             self.last_time = now
 
     def send(self, sender: int, now: float, payload: bytes) -> bool:
@@ -104,13 +106,14 @@ class Radio:
         mates = self.mates[sender]
         if len(mates) == 0:
             return True
-        draws = self.rng.random((2, len(mates)))
-        for k, receiver in enumerate(mates):
-            if draws[0, k] < cfg.loss:
+        losses, jitters = self.rng.random((2, len(mates))).tolist()
+        payload = bytes(payload)
+        for receiver, loss, jitter in zip(mates, losses, jitters):
+            if loss < cfg.loss:
                 self.lost += 1
                 continue
-            arrival = now + cfg.latency + cfg.latency_jitter * draws[1, k]
-            heapq.heappush(self._queue, (arrival, self._seq, int(receiver), sender, bytes(payload)))
+            arrival = now + cfg.latency + cfg.latency_jitter * jitter
+            heapq.heappush(self._queue, (arrival, self._seq, receiver, sender, payload))
             self._seq += 1
         return True
 
@@ -118,7 +121,8 @@ class Radio:
         """Messages arriving by ``now``: for each robot, ``(sender, payload)`` in arrival order."""
         inbox: list[list[tuple[int, bytes]]] = [[] for _ in range(self.n)]
         q = self._queue
-        while q and q[0][0] <= now + 1e-9:
+        due = now + 1e-9
+        while q and q[0][0] <= due:
             _, _, receiver, sender, payload = heapq.heappop(q)
             inbox[receiver].append((sender, payload))
             self.delivered += 1

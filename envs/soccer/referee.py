@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from cmdash_team.field import FieldSpec
 from cmdash_team.formation import kickoff_formation
@@ -52,6 +53,12 @@ class Referee:
         self.team_names = ("red", "blue")
         self.goalie = np.array([i % team_size == 0 for i in range(self.n)])
         self.attack_sign = np.where(self.team == 0, 1.0, -1.0)
+        # The field is symmetric: a robot is in its own penalty area when its x, mirrored for the
+        # blue team, is in red's (so one test covers both teams).
+        assert field.goal_x("blue") == -field.goal_x("red")
+        self._own_area_mirror = np.where(self.team == 0, 1.0, -1.0)
+        reach = field.ball_radius + 0.015
+        self._touch_box = (robot.body_length / 2 + reach, robot.body_width / 2 + reach)
         self.reset("red")
 
     # -- state ------------------------------------------------------------------------------------
@@ -249,19 +256,14 @@ class Referee:
             self.penalty_reason[i] = ""
 
     def _track_touches(self, ball_rel: np.ndarray, kicked: tuple[int, ...]) -> None:
-        r = self.robot
-        reach = self.field.ball_radius + 0.015
-        touching = (
-            (np.abs(ball_rel[:, 0]) <= r.body_length / 2 + reach)
-            & (np.abs(ball_rel[:, 1]) <= r.body_width / 2 + reach)
-            & self.active
-        )
-        if kicked:
-            touching[list(kicked)] = True
+        touching = np.zeros(self.n, dtype=bool)
+        last = _touches(ball_rel, *self._touch_box, self.penalty_left, touching)
+        for i in kicked:
+            touching[i] = True
+            last = max(last, i)
         self.touching = touching
-        if touching.any():
-            idx = np.flatnonzero(touching)
-            self.last_touch_team = int(self.team[idx[-1]])
+        if last >= 0:
+            self.last_touch_team = int(self.team[last])
             self.last_touch_time = self.time
             # A touch while the kick-off ball is still in the centre circle is the kick-off shot;
             # any later touch outside the circle makes the ball playable for a goal again.
@@ -270,7 +272,7 @@ class Referee:
     def _check_ball(self, world: World) -> bool:
         """Goals and ball out; returns True when play restarted."""
         f = self.field
-        bx, by = world.ball
+        bx, by = world.ball.tolist()
         r = f.ball_radius
         if self.kickoff_pending and math.hypot(bx, by) > f.centre_circle_radius + r:
             self.kickoff_pending = False
@@ -324,7 +326,6 @@ class Referee:
     def _check_fouls(self, world: World, walk_world: np.ndarray, dt: float) -> None:
         cfg, f = self.config, self.field
         poses = world.poses
-        active = self.active
         # Ball holding.
         if world.holder >= 0:
             i = world.holder
@@ -333,44 +334,27 @@ class Referee:
             limit = cfg.goalie_holding_limit if (self.goalie[i] and in_area) else cfg.ball_holding_limit
             if cfg.ball_holding and self.hold_time[i] > limit:
                 self.penalize(world, i, "ball_holding")
-        active = self.active  # a holding penalty just removed a robot
-        not_holding = np.ones(self.n, dtype=bool)
+        held = self.hold_time[world.holder] if world.holder >= 0 else 0.0  # a holding penalty just released it
+        self.hold_time[:] = 0.0
         if world.holder >= 0:
-            not_holding[world.holder] = False
-        self.hold_time[not_holding] = 0.0
+            self.hold_time[world.holder] = held
 
-        off = ~f.on_carpet(poses[:, 0], poses[:, 1]) if cfg.leaving_field else np.zeros(self.n, dtype=bool)
-        illegal = np.zeros(self.n, dtype=bool)
-        if cfg.illegal_defender:
-            for t, name in enumerate(self.team_names):
-                illegal |= (self.team == t) & f.in_penalty_area(name, poses[:, 0], poses[:, 1])
-            illegal &= ~self.goalie
-        for i in np.flatnonzero(active & (off | illegal)):
-            self.penalize(world, int(i), "leaving_field" if off[i] else "illegal_defender")
+        if cfg.leaving_field or cfg.illegal_defender:
+            active = self.active
+            foul = np.zeros(self.n, dtype=bool)
+            off = ~f.on_carpet(poses[:, 0], poses[:, 1]) if cfg.leaving_field else foul
+            if cfg.illegal_defender:
+                foul = f.in_penalty_area("red", poses[:, 0] * self._own_area_mirror, poses[:, 1]) & ~self.goalie
+            for i in np.flatnonzero(active & (off | foul)):
+                self.penalize(world, int(i), "leaving_field" if off[i] else "illegal_defender")
         if cfg.pushing:
             self._check_pushing(world, walk_world, dt)
 
     def _check_pushing(self, world: World, walk_world: np.ndarray, dt: float) -> None:
         cfg = self.config
-        active = self.active
-        p = world.poses[:, :2]
-        d = p[None, :, :] - p[:, None, :]  # d[i, j] = p[j] - p[i]
-        dist = np.hypot(d[..., 0], d[..., 1])
-        opp = self.team[:, None] != self.team[None, :]
-        contact = (dist < cfg.pushing_contact_distance) & opp & active[:, None] & active[None, :]
-        if not contact.any():
-            self.push_time[:] = 0.0
-            return
-        with np.errstate(invalid="ignore", divide="ignore"):
-            towards = (walk_world[:, None, 0] * d[..., 0] + walk_world[:, None, 1] * d[..., 1]) / dist
-        pushing = (contact & (towards > cfg.pushing_min_speed)).any(axis=1)
-        self.push_time = np.where(pushing, self.push_time + dt, 0.0)
-        ball_d = np.hypot(p[:, 0] - world.ball[0], p[:, 1] - world.ball[1])
-        ball_d = np.where(active, ball_d, np.inf)
-        nearest = int(np.argmin(ball_d))
-        for i in np.flatnonzero(self.push_time > cfg.pushing_limit):
-            if i == nearest and ball_d[i] <= cfg.pushing_exempt_radius:
-                continue
+        for i in _pushers(world.poses, walk_world, self.team, self.penalty_left, world.ball, dt, self.push_time,
+                          cfg.pushing_contact_distance, cfg.pushing_min_speed, cfg.pushing_limit,
+                          cfg.pushing_exempt_radius):
             self.penalize(world, i, "pushing")
 
     def _end_half(self, world: World) -> None:
@@ -387,3 +371,58 @@ class Referee:
         self.state = "finished"
         self.state_time = 0.0
         self._event("game_end", score=dict(self.score))
+
+
+@njit(cache=True)
+def _touches(ball_rel, half_length, half_width, penalty_left, touching):  # pragma: no cover - compiled
+    """Mark the active robots whose touch box (``|x| <= half_length``, ``|y| <= half_width`` in the
+    robot frame) holds the ball in ``touching``; return the last such robot, or -1."""
+    last = -1
+    for i in range(ball_rel.shape[0]):
+        if abs(ball_rel[i, 0]) <= half_length and abs(ball_rel[i, 1]) <= half_width and penalty_left[i] <= 0.0:
+            touching[i] = True
+            last = i
+    return last
+
+
+@njit(cache=True, error_model="numpy")
+def _pushers(poses, walk_world, team, penalty_left, ball, dt, push_time, contact_distance, min_speed, limit,
+             exempt_radius):  # pragma: no cover - compiled
+    """The pushing rule for one frame: update ``push_time`` and return the robots to remove.
+
+    Active robots of opposite teams closer than ``contact_distance`` are in contact; a robot
+    commanding more than ``min_speed`` towards an opponent it touches is pushing, and its
+    ``push_time`` grows by ``dt`` (it restarts at zero otherwise; with no contact anywhere every
+    clock restarts). A robot pushing for longer than ``limit`` is removed unless it is the active
+    robot nearest the ball and within ``exempt_radius`` of it.
+    """
+    n = poses.shape[0]
+    pushing = np.zeros(n, dtype=np.bool_)
+    contact = False
+    for i in range(n):
+        if penalty_left[i] > 0.0:
+            continue
+        for j in range(n):
+            if team[i] == team[j] or penalty_left[j] > 0.0:
+                continue
+            dx = poses[j, 0] - poses[i, 0]
+            dy = poses[j, 1] - poses[i, 1]
+            dist = math.hypot(dx, dy)
+            if dist < contact_distance:
+                contact = True
+                if (walk_world[i, 0] * dx + walk_world[i, 1] * dy) / dist > min_speed:
+                    pushing[i] = True
+    out = []
+    if not contact:
+        push_time[:] = 0.0
+        return out
+    nearest, nearest_d = 0, np.inf
+    for i in range(n):
+        push_time[i] = push_time[i] + dt if pushing[i] else 0.0
+        d = math.hypot(poses[i, 0] - ball[0], poses[i, 1] - ball[1]) if penalty_left[i] <= 0.0 else np.inf
+        if d < nearest_d:
+            nearest, nearest_d = i, d
+    for i in range(n):
+        if push_time[i] > limit and not (i == nearest and nearest_d <= exempt_radius):
+            out.append(i)
+    return out
