@@ -27,6 +27,7 @@ import warnings
 
 import numpy as np
 from gymnasium import spaces
+from numba import njit
 
 MOTION_FIELDS = ("forward", "sideways", "turn", "head_pan", "kick", "kick_type", "grab")
 N_MOTION = len(MOTION_FIELDS)
@@ -84,7 +85,7 @@ class ActionValidator:
         """Validate ``actions`` for the live ``agents`` into ``out`` (rows in ``agents`` order)."""
         if not isinstance(actions, dict):
             raise ValueError(f"actions must be a dict of agent -> action, got {type(actions).__name__}")
-        if len(actions) != len(agents) or any(a not in actions for a in agents):
+        if len(actions) != len(agents) or not all(map(actions.__contains__, agents)):
             missing = [a for a in agents if a not in actions]
             unknown = [a for a in actions if a not in agents]
             parts = []
@@ -94,46 +95,41 @@ class ActionValidator:
                 parts.append(f"actions for unknown or finished agents {unknown}")
             raise ValueError("; ".join(parts) + f" (live agents: {agents})")
         skills = self.skill_agents
-        if skills is None:
-            for i, agent in enumerate(agents):
-                out[i] = self._motion(agent, actions[agent])
-            rows = slice(0, len(agents))
-        else:
-            chosen = self.skills.copy()
-            motion = []
-            for i, agent in enumerate(agents):
+        chosen = None if skills is None else self.skills.copy()
+        motion = []  # rows of motion actions, when some agents choose skills
+        shape = (self.dim,)
+        for i, agent in enumerate(agents):
+            arr = actions[agent]
+            if chosen is not None:
                 if skills[i]:
-                    chosen[i] = self._skill(agent, actions[agent])
-                else:
-                    out[i] = self._motion(agent, actions[agent])
-                    motion.append(i)
-            rows = motion
-        self._check_and_clip(actions, agents, out, rows)
-        if skills is not None:
-            self.skills[:] = chosen
+                    chosen[i] = self._skill(agent, arr)
+                    continue
+                motion.append(i)
+            if not isinstance(arr, np.ndarray):
+                arr = np.asarray(arr)
+            if arr.dtype.kind not in "fiu":
+                raise ValueError(f"action for {agent} must be numeric (float), got dtype {arr.dtype}")
+            if arr.shape != shape:
+                raise ValueError(f"action for {agent} must have shape ({self.dim},), got {arr.shape}")
+            out[i] = arr
+        if chosen is None:
+            self._check_and_clip(actions, agents, out, slice(0, len(agents)))
+            return out
+        if motion:
+            self._check_and_clip(actions, agents, out, motion)
+        self.skills[:] = chosen
         return out
-
-    def _motion(self, agent: str, a: object) -> np.ndarray:
-        arr = a if isinstance(a, np.ndarray) else np.asarray(a)
-        if arr.dtype.kind not in "fiu":
-            raise ValueError(f"action for {agent} must be numeric (float), got dtype {arr.dtype}")
-        if arr.shape != (self.dim,):
-            raise ValueError(f"action for {agent} must have shape ({self.dim},), got {arr.shape}")
-        return arr
 
     def _check_and_clip(self, actions: dict, agents: list[str], out: np.ndarray, rows: slice | list[int]) -> None:
         """Refuse NaN or infinity in the motion ``rows`` of ``out``; clip them to [-1, 1] (warning once)."""
-        vals = out[rows]
-        if vals.size == 0:
-            return
-        # NaN and infinities show in the extremes, and whether float32 (the space's dtype) would
-        # put a value outside [-1, 1] depends only on them: rounding to float32 keeps the order.
-        hi, lo = float(vals.max()), float(vals.min())
-        if not (math.isfinite(hi) and math.isfinite(lo)):
+        largest = _largest_magnitude(out[rows])
+        if not math.isfinite(largest):
             index = range(len(agents))[rows] if isinstance(rows, slice) else rows
             bad = [agents[i] for i in index if not np.isfinite(out[i]).all()][0]
             raise ValueError(f"action for {bad} contains NaN or infinity: {np.asarray(actions[bad]).tolist()}")
-        if hi > _ROUNDS_TO_ONE or lo < -_ROUNDS_TO_ONE:
+        # Whether float32 (the space's dtype) puts a value outside [-1, 1] depends on the largest
+        # magnitude only: rounding to float32 keeps the order.
+        if largest > _ROUNDS_TO_ONE:
             out[rows] = np.clip(out[rows], -1.0, 1.0)
             if not self.warned:
                 self.warned = True
@@ -142,3 +138,14 @@ class ActionValidator:
                     RuntimeWarning,
                     stacklevel=4,
                 )
+
+
+@njit(cache=True)
+def _largest_magnitude(values):  # pragma: no cover - compiled
+    """The largest ``|v|`` of ``values``, or NaN when any value is NaN or infinite."""
+    largest = 0.0
+    for v in values.ravel():
+        if not math.isfinite(v):
+            return np.nan
+        largest = max(largest, abs(v))
+    return largest

@@ -42,13 +42,16 @@ from envs.soccer.geometric_camera import FrameDetections, GeometricCamera
 from envs.soccer.imaging import ImagingConfig
 from envs.soccer.motion import MotorSystem
 from envs.soccer.observations import (
+    ROBOT_FEATURES,
     box,
     detections_layout,
     game_columns,
     global_state_layout,
     pixels_layout,
     state_layout,
+    write_detection_rows,
     write_game_rows,
+    write_state_rows,
 )
 from envs.soccer.physics import World
 from envs.soccer.radio import Radio, RadioConfig
@@ -267,6 +270,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
         self._belief_obs_slots = np.array([self._stack_slot[int(i)] for i in self._groups["belief"]], dtype=np.intp)
         self._message_configs = [self._stack_configs[a].message for a in self.possible_agents]
         self._holding = np.zeros(self.n, dtype=bool)
+        self._state_order = self._state_slots(self.layouts["state"], self._groups["state"])
 
     # -- spaces -----------------------------------------------------------------------------------
     def observation_space(self, agent: str) -> spaces.Space:
@@ -616,54 +620,29 @@ class SoccerEnv(ParallelEnv, EzPickle):
                         motor.head_pan, self._world.holder, motor.kick_timer, ref.hold_time)
 
     def _write_detections(self, layout: Layout, rows: np.ndarray, idx: np.ndarray) -> None:
-        d = self._detections
-        layout.view(rows, "ball")[:] = d.ball[idx]
-        rb = d.robots[idx]  # (m, n, 4)
-        key = np.where(rb[..., 0] > 0, rb[..., 1], np.inf)
-        order = np.argsort(key, axis=1, kind="stable")
-        rb = rb[np.arange(len(idx))[:, None], order]
-        slots = layout.view(rows, "robots")
-        slots[..., 0:3] = rb[..., 0:3]
-        seen = rb[..., 0] > 0
-        mine = (rb[..., 3] == TEAM_RED) == (self.team[idx][:, None] == 0)
-        slots[..., 3] = seen & mine
-        slots[..., 4] = seen & ~mine
-        layout.view(rows, "landmarks")[:] = d.landmarks[idx]
-        layout.view(rows, "lines")[:] = d.lines[idx]
+        d, c = self._detections, layout.slices
+        write_detection_rows(rows, idx, self.team, TEAM_RED, d.ball, d.robots, d.landmarks, d.lines, c["ball"].start,
+                             c["robots"].start, c["landmarks"].start, c["lines"].start)
 
-    def _robot_features(self, flip: np.ndarray) -> np.ndarray:
-        """``(n_viewers, n, 8)`` robot features in each viewer's team frame (``flip`` per viewer)."""
-        w, ref = self._world, self._referee
-        f = np.zeros((self.n, 8))
-        f[:, 0] = w.poses[:, 0] / 3.0
-        f[:, 1] = w.poses[:, 1] / 2.0
-        f[:, 2] = np.cos(w.poses[:, 2])
-        f[:, 3] = np.sin(w.poses[:, 2])
-        f[:, 4:6] = w.velocities[:, :2]
-        f[:, 6] = w.velocities[:, 2] / 4.0
-        f[:, 7] = ~ref.active
-        f[~ref.active, :7] = 0.0
-        sign = np.where(flip, -1.0, 1.0)[:, None, None]
-        out = np.broadcast_to(f, (len(flip), self.n, 8)).copy()
-        out[..., [0, 1, 2, 3, 4, 5]] *= sign
-        return out
+    def _state_slots(self, layout: Layout, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Which robot each ``state`` observer sees in each robot slot (itself, its teammates, its
+        opponents), and the first column of each slot in ``layout``."""
+        k = self.team_size
+        order = []
+        for i in idx:
+            t = self.team[i]
+            mates = [j for j in range(t * k, (t + 1) * k) if j != i]
+            order.append([i, *mates, *range((1 - t) * k, (2 - t) * k)])
+        c = layout.slices
+        cols = [c["self"].start] + [c["teammates"].start + ROBOT_FEATURES * m for m in range(k - 1)] + [
+            c["opponents"].start + ROBOT_FEATURES * m for m in range(k)]
+        return np.array(order, dtype=np.intp).reshape(len(idx), self.n), np.array(cols, dtype=np.intp)
 
     def _write_state(self, layout: Layout, rows: np.ndarray, idx: np.ndarray) -> None:
-        w, k = self._world, self.team_size
-        flip = self.team[idx] == 1
-        feats = self._robot_features(flip)
-        for r, i in enumerate(idx):
-            t = self.team[i]
-            own = np.arange(t * k, (t + 1) * k)
-            mates = own[own != i]
-            opp = np.arange((1 - t) * k, (2 - t) * k)
-            layout.view(rows[r], "self")[:] = feats[r, i]
-            if len(mates):
-                layout.view(rows[r], "teammates")[:] = feats[r, mates]
-            layout.view(rows[r], "opponents")[:] = feats[r, opp]
-        sign = np.where(flip, -1.0, 1.0)[:, None]
-        ball = np.array([w.ball[0] / 3.0, w.ball[1] / 2.0, w.ball_velocity[0], w.ball_velocity[1]])
-        layout.view(rows, "ball_state")[:] = ball[None, :] * sign
+        w = self._world
+        order, cols = self._state_order
+        write_state_rows(rows, self.team[idx] == 1, order, cols, layout.slices["ball_state"].start, w.poses,
+                         w.velocities, self._referee.penalty_left, w.ball, w.ball_velocity)
 
     def state(self) -> np.ndarray:
         """Ground truth in the field frame (see ``state_space``), for centralized critics."""
@@ -671,8 +650,10 @@ class SoccerEnv(ParallelEnv, EzPickle):
             raise RuntimeError("state() called before reset()")
         L, ref, w = self.state_layout, self._referee, self._world
         out = np.zeros(L.size, dtype=np.float32)
-        L.view(out, "robots")[:] = self._robot_features(np.zeros(1, dtype=bool))[0]
-        L.view(out, "ball_state")[:] = (w.ball[0] / 3.0, w.ball[1] / 2.0, w.ball_velocity[0], w.ball_velocity[1])
+        everyone = np.arange(self.n, dtype=np.intp)
+        write_state_rows(out[None, :], np.zeros(1, dtype=bool), everyone[None, :],
+                         L.slices["robots"].start + ROBOT_FEATURES * everyone, L.slices["ball_state"].start, w.poses,
+                         w.velocities, ref.penalty_left, w.ball, w.ball_velocity)
         L.view(out, "game_state")[GAME_STATES.index(ref.state)] = 1.0
         L.view(out, "score")[:] = (ref.score["red"], ref.score["blue"])
         L.view(out, "clock")[...] = ref.clock / self.half_duration

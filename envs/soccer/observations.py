@@ -63,6 +63,95 @@ def write_game_rows(rows, idx, cols, width, state, penalty_left, inv_removal, te
         row[cols[11]] = hold_time[i]
 
 
+#: Features per robot in ``state`` observations and ``env.state()`` (see :func:`state_layout`).
+ROBOT_FEATURES = 8
+
+
+@njit(cache=True)
+def write_robot_features(poses, velocities, penalty_left, j, sign, row, col):  # pragma: no cover - compiled
+    """Robot ``j``'s :data:`ROBOT_FEATURES` into ``row`` from column ``col``, seen with ``sign``.
+
+    ``x/3, y/2, cos, sin`` of the heading, ``vx, vy, omega/4`` and penalized (1/0); all but the
+    penalized flag are zero while the robot is penalized, and a sign of -1 (the blue team's view,
+    the field turned by 180 degrees) negates all but ``omega/4`` and the flag.
+    """
+    if penalty_left[j] > 0.0:
+        for c in range(6):
+            row[col + c] = 0.0 * sign
+        row[col + 6] = 0.0
+        row[col + 7] = 1.0
+        return
+    row[col] = poses[j, 0] / 3.0 * sign
+    row[col + 1] = poses[j, 1] / 2.0 * sign
+    row[col + 2] = math.cos(poses[j, 2]) * sign
+    row[col + 3] = math.sin(poses[j, 2]) * sign
+    row[col + 4] = velocities[j, 0] * sign
+    row[col + 5] = velocities[j, 1] * sign
+    row[col + 6] = velocities[j, 2] / 4.0
+    row[col + 7] = 0.0
+
+
+@njit(cache=True)
+def write_state_rows(rows, flip, order, cols, ball_col, poses, velocities, penalty_left, ball,
+                     ball_velocity):  # pragma: no cover - compiled
+    """Ground-truth rows: row ``r`` gets robot ``order[r, s]``'s features at column ``cols[s]`` and the
+    ball (``x/3, y/2, vx, vy``) at ``ball_col``, all negated where ``flip[r]`` (blue's view)."""
+    for r in range(rows.shape[0]):
+        sign = -1.0 if flip[r] else 1.0
+        row = rows[r]
+        for s in range(order.shape[1]):
+            write_robot_features(poses, velocities, penalty_left, order[r, s], sign, row, cols[s])
+        row[ball_col] = ball[0] / 3.0 * sign
+        row[ball_col + 1] = ball[1] / 2.0 * sign
+        row[ball_col + 2] = ball_velocity[0] * sign
+        row[ball_col + 3] = ball_velocity[1] * sign
+
+
+@njit(cache=True)
+def write_detection_rows(rows, idx, team, team_red, ball, robots, landmarks, lines, ball_col, robots_col, landmarks_col,
+                         lines_col):  # pragma: no cover - compiled
+    """Robots ``idx``'s camera detections into their ``detections`` rows.
+
+    The ball, landmark and line rows are copied; robot detections go nearest first (unseen last,
+    ties in slot order) as ``seen, distance, bearing`` plus whether the reported uniform is the
+    viewer's team colour or the other (``team_red`` is the red uniform's code; team 0 is red).
+    """
+    n_slots = robots.shape[1]
+    order = np.empty(n_slots, dtype=np.int64)
+    keys = np.empty(n_slots)
+    for r in range(idx.shape[0]):
+        i = idx[r]
+        row = rows[r]
+        for c in range(3):
+            row[ball_col + c] = ball[i, c]
+        for s in range(n_slots):  # a stable insertion sort by distance
+            key = robots[i, s, 1] if robots[i, s, 0] > 0 else np.inf
+            p = s
+            while p > 0 and keys[p - 1] > key:
+                keys[p] = keys[p - 1]
+                order[p] = order[p - 1]
+                p -= 1
+            keys[p] = key
+            order[p] = s
+        own_red = team[i] == 0
+        for s in range(n_slots):
+            det = robots[i, order[s]]
+            c = robots_col + 5 * s
+            row[c] = det[0]
+            row[c + 1] = det[1]
+            row[c + 2] = det[2]
+            seen = det[0] > 0
+            mine = (det[3] == team_red) == own_red
+            row[c + 3] = 1.0 if seen and mine else 0.0
+            row[c + 4] = 1.0 if seen and not mine else 0.0
+        for a in range(landmarks.shape[1]):
+            for c in range(3):
+                row[landmarks_col + 3 * a + c] = landmarks[i, a, c]
+        for a in range(lines.shape[1]):
+            for c in range(3):
+                row[lines_col + 3 * a + c] = lines[i, a, c]
+
+
 def detections_layout(n_robots: int, n_landmarks: int, n_line_points: int, comm: int) -> Layout:
     """Layout of ``obs_mode="detections"``: this frame's camera detections and own sensors.
 
