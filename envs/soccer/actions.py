@@ -22,10 +22,12 @@ robot's own belief.
 
 from __future__ import annotations
 
+import math
 import warnings
 
 import numpy as np
 from gymnasium import spaces
+from numba import njit
 
 MOTION_FIELDS = ("forward", "sideways", "turn", "head_pan", "kick", "kick_type", "grab")
 N_MOTION = len(MOTION_FIELDS)
@@ -34,6 +36,10 @@ KICK_TYPE_SPLIT = 1.0 / 3.0
 GRAB_THRESHOLD = 0.0
 
 FORWARD_KICK, LEFT_HEAD_KICK, RIGHT_HEAD_KICK = 0, 1, 2
+
+# The largest float64 that float32 rounds to 1.0 (halfway to the next float32, a tie to even):
+# an action value is out of the float32 Box exactly when its magnitude is above this.
+_ROUNDS_TO_ONE = 1.0 + 2.0**-24
 
 
 def motion_space(comm_dim: int) -> spaces.Box:
@@ -79,7 +85,7 @@ class ActionValidator:
         """Validate ``actions`` for the live ``agents`` into ``out`` (rows in ``agents`` order)."""
         if not isinstance(actions, dict):
             raise ValueError(f"actions must be a dict of agent -> action, got {type(actions).__name__}")
-        if len(actions) != len(agents) or any(a not in actions for a in agents):
+        if len(actions) != len(agents) or not all(map(actions.__contains__, agents)):
             missing = [a for a in agents if a not in actions]
             unknown = [a for a in actions if a not in agents]
             parts = []
@@ -89,38 +95,57 @@ class ActionValidator:
                 parts.append(f"actions for unknown or finished agents {unknown}")
             raise ValueError("; ".join(parts) + f" (live agents: {agents})")
         skills = self.skill_agents
-        chosen = self.skills.copy()
-        motion = []
+        chosen = None if skills is None else self.skills.copy()
+        motion = []  # rows of motion actions, when some agents choose skills
+        shape = (self.dim,)
         for i, agent in enumerate(agents):
             arr = actions[agent]
-            if skills is not None and skills[i]:
-                chosen[i] = self._skill(agent, arr)
-                continue
+            if chosen is not None:
+                if skills[i]:
+                    chosen[i] = self._skill(agent, arr)
+                    continue
+                motion.append(i)
             if not isinstance(arr, np.ndarray):
                 arr = np.asarray(arr)
             if arr.dtype.kind not in "fiu":
                 raise ValueError(f"action for {agent} must be numeric (float), got dtype {arr.dtype}")
-            if arr.shape != (self.dim,):
+            if arr.shape != shape:
                 raise ValueError(f"action for {agent} must have shape ({self.dim},), got {arr.shape}")
             out[i] = arr
-            motion.append(i)
-        rows = out[motion] if skills is not None else out[: len(agents)]
-        if not np.isfinite(rows).all():
-            bad = [agents[i] for i in (motion if skills is not None else range(len(agents)))
-                   if not np.isfinite(out[i]).all()][0]
+        if chosen is None:
+            self._check_and_clip(actions, agents, out, slice(0, len(agents)))
+            return out
+        if motion:
+            self._check_and_clip(actions, agents, out, motion)
+        self.skills[:] = chosen
+        return out
+
+    def _check_and_clip(self, actions: dict, agents: list[str], out: np.ndarray, rows: slice | list[int]) -> None:
+        """Refuse NaN or infinity in the motion ``rows`` of ``out``; clip them to [-1, 1] (warning once)."""
+        largest = _largest_magnitude(out[rows])
+        if not math.isfinite(largest):
+            index = range(len(agents))[rows] if isinstance(rows, slice) else rows
+            bad = [agents[i] for i in index if not np.isfinite(out[i]).all()][0]
             raise ValueError(f"action for {bad} contains NaN or infinity: {np.asarray(actions[bad]).tolist()}")
-        # Compare in float32, the space's dtype, so a float32 value at the bound is in range.
-        f32 = rows.astype(np.float32)
-        clipped = bool((f32 > 1.0).any() or (f32 < -1.0).any())
-        if clipped:
-            idx = motion if skills is not None else slice(0, len(agents))
-            out[idx] = np.clip(out[idx], -1.0, 1.0)
+        # Whether float32 (the space's dtype) puts a value outside [-1, 1] depends on the largest
+        # magnitude only: rounding to float32 keeps the order.
+        if largest > _ROUNDS_TO_ONE:
+            out[rows] = np.clip(out[rows], -1.0, 1.0)
             if not self.warned:
                 self.warned = True
                 warnings.warn(
                     "an action outside [-1, 1] was clipped (this warning is shown once per episode)",
                     RuntimeWarning,
-                    stacklevel=3,
+                    stacklevel=4,
                 )
-        self.skills[:] = chosen
-        return out
+
+
+@njit(cache=True)
+def _largest_magnitude(values):  # pragma: no cover - compiled
+    """The largest ``|v|`` of ``values``, or NaN when any value is NaN or infinite."""
+    largest = 0.0
+    for v in values.ravel():
+        if not math.isfinite(v):
+            return np.nan
+        largest = max(largest, abs(v))
+    return largest
