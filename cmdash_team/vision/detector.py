@@ -254,19 +254,16 @@ def detect_grids(detectors: Sequence[VisionDetector], reduced: np.ndarray, head_
             raise ValueError("detect_grids needs detectors of one camera model, config and field map")
     camera, grid_config = first.camera.config, first.config.grid
     _check_image(reduced, (n, *first._grid_shape()), classes=False)
-    pans = np.broadcast_to(np.asarray(head_pans, dtype=np.float64), (n,)).tolist()
-    tilt_list = [None] * n if tilts is None else np.broadcast_to(np.asarray(tilts, dtype=np.float64), (n,)).tolist()
-    roll_list = np.broadcast_to(np.asarray(rolls, dtype=np.float64), (n,)).tolist()
-    pitch_list = np.broadcast_to(np.asarray(pitches, dtype=np.float64), (n,)).tolist()
-    on = [True] * n if active is None else np.broadcast_to(np.asarray(active, dtype=bool), (n,)).tolist()
+    pans, roll_list, pitch_list = (_per_frame(x, n) for x in (head_pans, rolls, pitches))
+    tilt_list = [None] * n if tilts is None else _per_frame(tilts, n)
+    on = np.ones(n, dtype=bool) if active is None else np.broadcast_to(np.asarray(active, dtype=bool), (n,))
     rots = np.zeros((n, 3, 3))
     lenses = np.zeros((n, 3))
     views: list[CameraView | None] = [None] * n
-    for i in range(n):
-        if on[i]:
-            view = views[i] = first.camera.view(pans[i], tilt_list[i], roll_list[i], pitch_list[i])
-            rots[i] = view.rotation
-            lenses[i] = view.position
+    for i in np.flatnonzero(on).tolist():
+        view = views[i] = first.camera.view(pans[i], tilt_list[i], roll_list[i], pitch_list[i])
+        rots[i] = view.rotation
+        lenses[i] = view.position
     if offered is not None and _same(offered.camera, camera) and _same(offered.config, grid_config):
         offered_rots, offered_us = offered.rotations, offered.us
     else:
@@ -274,7 +271,7 @@ def detect_grids(detectors: Sequence[VisionDetector], reduced: np.ndarray, head_
     cleared = np.empty(reduced.shape, dtype=np.uint8)  # a copy: the renderer reuses its buffer
     fx, fy, cx, cy = camera.intrinsics
     top, counts, marks, lines = _detect_frames(
-        reduced, np.asarray(on), rots, lenses, fx, fy, cx, cy,
+        reduced, np.ascontiguousarray(on), rots, lenses, fx, fy, cx, cy,
         camera.image_width, camera.image_height, float(grid_config.step), np.ascontiguousarray(offered_rots),
         np.ascontiguousarray(offered_us, dtype=np.int32), *first._kernel_config(), cleared)
     _check_classes(top)
@@ -283,6 +280,12 @@ def detect_grids(detectors: Sequence[VisionDetector], reduced: np.ndarray, head_
         if view is not None:
             detectors[i]._last = (view, None, grid_config, cleared[i], cleared[i], robots)
     return _percepts(counts, marks, lines, pans)
+
+
+def _per_frame(x: np.ndarray | float, n: int) -> list[float]:
+    """A number or an ``(n,)`` array as ``n`` Python floats."""
+    a = np.asarray(x, dtype=np.float64)
+    return (a if a.shape == (n,) else np.broadcast_to(a, (n,))).tolist()
 
 
 def _same(a: object, b: object) -> bool:
@@ -296,9 +299,12 @@ def _percepts(counts: np.ndarray, marks: np.ndarray, lines: np.ndarray, pans: Se
     Distances and bearings are taken here with numpy's hypot and arctan2, as the project's
     polar coordinates are (the compiled arctan2 may differ in the last bit)."""
     x, y = marks[:, 1], marks[:, 2]
-    dist, bearing = np.hypot(x, y), np.arctan2(y, x)
-    robots = np.column_stack((dist, bearing, marks[:, 0]))
-    landmarks = np.column_stack((marks[:, 0], dist, bearing))
+    robots = np.empty(marks.shape)  # rows distance, bearing, team
+    landmarks = np.empty(marks.shape)  # rows id, distance, bearing
+    dist, bearing = np.hypot(x, y, out=robots[:, 0]), np.arctan2(y, x, out=robots[:, 1])
+    robots[:, 2] = landmarks[:, 0] = marks[:, 0]
+    landmarks[:, 1] = dist
+    landmarks[:, 2] = bearing
     d, b = dist.tolist(), bearing.tolist()
     out = []
     m = k = 0

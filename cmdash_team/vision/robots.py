@@ -200,8 +200,22 @@ def _field_horizon(img, run):  # pragma: no cover - compiled
 def _remove_lines(img, max_run, out):  # pragma: no cover - compiled
     """Copy ``img`` to ``out`` with short white runs bounded by green on both ends made green."""
     rows, cols = img.shape
-    out[:, :] = img
+    # Many rows and columns hold no white at all: one pass over the image (with the copy) finds
+    # those that do, and only they are scanned for runs.
+    white_rows = np.zeros(rows, dtype=np.uint8)
+    white_cols = np.zeros(cols, dtype=np.uint8)
+    for r in range(rows):
+        seen = np.uint8(0)
+        for c in range(cols):
+            v = img[r, c]
+            out[r, c] = v
+            w = np.uint8(v == 2)
+            seen |= w
+            white_cols[c] |= w
+        white_rows[r] = seen
     for r in range(rows):  # along rows
+        if not white_rows[r]:
+            continue
         c = 0
         while c < cols:
             if img[r, c] != 2:
@@ -214,6 +228,8 @@ def _remove_lines(img, max_run, out):  # pragma: no cover - compiled
                 for k in range(s, c):
                     out[r, k] = 1
     for c in range(cols):  # along columns
+        if not white_cols[c]:
+            continue
         r = 0
         while r < rows:
             if img[r, c] != 2:

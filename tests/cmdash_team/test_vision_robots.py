@@ -378,3 +378,37 @@ def test_blocked_view_box_from_the_whole_image():
 def test_reduced_image_must_match_the_grid():
     with pytest.raises(ValueError, match="shape"):
         RobotDetector().detect(np.zeros((50, 61), np.uint8), GRID, VIEW)
+
+
+def _short_lines_made_green(img, max_run):
+    """Reference: every maximal white run of at most ``max_run`` samples, along a row or a column,
+    with green just before and just after it, becomes green."""
+    out = img.copy()
+    for grid, target in ((img, out), (img.T, out.T)):
+        for r, line in enumerate(grid):
+            runs, start = [], None
+            for c, v in enumerate([*line.tolist(), -1]):
+                if v == W and start is None:
+                    start = c
+                elif v != W and start is not None:
+                    runs.append((start, c))
+                    start = None
+            for s, e in runs:
+                bounded = s > 0 and e < len(line) and line[s - 1] == Colour.GREEN and line[e] == Colour.GREEN
+                if e - s <= max_run and bounded:
+                    target[r, s:e] = Colour.GREEN
+    return out
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_field_lines_removed_as_short_white_runs_between_green(seed):
+    from cmdash_team.vision.robots import _remove_lines
+
+    rng = np.random.default_rng(seed)
+    for _ in range(200):
+        h, w = rng.integers(1, 40, 2)
+        img = rng.choice(np.array([0, Colour.GREEN, W, K], np.uint8), size=(h, w), p=rng.dirichlet(np.ones(4)))
+        max_run = int(rng.integers(0, 5))
+        out = np.empty_like(img)
+        _remove_lines(img, max_run, out)
+        np.testing.assert_array_equal(out, _short_lines_made_green(img, max_run))

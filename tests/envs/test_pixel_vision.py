@@ -171,7 +171,7 @@ def test_batched_detection_rejects_bad_input():
     from cmdash_team.vision.detector import VisionConfig, VisionDetector, detect_grids
     from cmdash_team.vision.objects import BallConfig
 
-    imager, _, images, pans, rolls, pitches = _rendered_frame(0, n=3)
+    imager, _, images, pans, _, _ = _rendered_frame(0, n=3)
     cam, config = Camera(imager.config.camera), VisionConfig(grid=imager.config.grid)
     dets = [VisionDetector(cam, config) for _ in range(3)]
     bad = images.copy()
