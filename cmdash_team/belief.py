@@ -22,6 +22,7 @@ import numpy as np
 from cmdash_team.game import GAME_STATES
 from cmdash_team.layout import Block, Layout, game_blocks
 from cmdash_team.vision.percepts import TEAM_UNKNOWN
+from cmdash_team.messaging import TeamMessage
 from cmdash_team.world_model import Source, WorldModel
 
 MAX_ROBOT_SLOTS = 8
@@ -54,6 +55,12 @@ def belief_layout(team_size: int, comm_in: int = 0) -> Layout:
     return Layout(blocks)
 
 
+#: The ball source one-hot (own vision, teammate, memory) by ``Source`` value.
+_SOURCE_ONE_HOT = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+#: The belief blocks in the order they lie in a row, contiguous (``BeliefEncoder`` relies on it).
+_BELIEF_BLOCKS = ("pose", "pose_quality", "ball_belief", "ball_relative", "ball_occluder", "robots", "teammates")
+
+
 class BeliefEncoder:
     """Writes belief rows (everything after the game blocks) from a robot's world model.
 
@@ -68,80 +75,97 @@ class BeliefEncoder:
         self.sign = float(team_sign)
         self.team_size = team_size
         sl = layout.slices
-        # The belief blocks are contiguous, from "pose" to "teammates": build them as one flat list
-        # of floats and write the row once (many small numpy writes cost more than the numbers).
+        # The belief blocks are contiguous, from "pose" to "teammates": they are built as one flat
+        # list of plain floats and written with one assignment (many small numpy writes, or
+        # arithmetic on numpy scalars, cost more than the numbers).
         self._start = sl["pose"].start
         self._stop = sl["teammates"].stop
-        (self._k_pose, self._k_quality, self._k_ball, self._k_relative, self._k_occluder, self._k_robots,
-         self._k_mates) = (sl[name].start - self._start for name in
-                           ("pose", "pose_quality", "ball_belief", "ball_relative", "ball_occluder", "robots",
-                            "teammates"))
+        stops = [sl[name].stop for name in _BELIEF_BLOCKS]
+        if [sl[name].start for name in _BELIEF_BLOCKS[1:]] != stops[:-1]:
+            raise ValueError(f"the belief blocks {_BELIEF_BLOCKS} must follow each other in the layout")
         self._n_mates = (sl["teammates"].stop - sl["teammates"].start) // TEAMMATE_FIELDS
-        self._zeros = [0.0] * (self._stop - self._start)
+        self._no_ball = [0.0] * 12  # ball_belief and ball_relative of a robot that knows no ball
+        self._no_occluder = (0.0, 0.0, 0.0)
+        self._robot_pad = [0.0] * (MAX_ROBOT_SLOTS * ROBOT_FIELDS)
+        self._mate_zeros = [0.0] * (self._n_mates * TEAMMATE_FIELDS)
+        # Sender -> (its latest message, the team-frame fields that depend on the message alone),
+        # so a teammate's pose is turned once per message, not once per frame.
+        self._mate_fields: dict[int, tuple] = {}
 
     def write(self, row: np.ndarray, wm: WorldModel, robot_id: int, pose_std: tuple[float, float]) -> None:
         """Fill ``row``'s belief blocks from ``wm`` (the game blocks are the env's to write)."""
+        row[self._start : self._stop] = self.values(wm, robot_id, pose_std)
+
+    def values(self, wm: WorldModel, robot_id: int, pose_std: tuple[float, float]) -> list[float]:
+        """The belief blocks of ``wm`` as one list of floats, in layout order from "pose" to "teammates"."""
         sg = self.sign
-        v = self._zeros.copy()
-        # Plain floats throughout: arithmetic on numpy scalars costs several times more.
-        x, y, th = wm.pose.tolist()
-        c, sn = math.cos(th), math.sin(th)
-        k = self._k_pose
-        v[k : k + 4] = (sg * x, sg * y, sg * c, sg * sn)
-        k = self._k_quality
-        v[k : k + 3] = (wm.pose_confidence, min(pose_std[0], MAX_STD), min(pose_std[1], MAX_STD))
+        x, y, th = wm.pose_values
+        sxy, sth = pose_std
+        # "M if M < v else v" is min(v, M), NaN included, without the call.
+        v = [sg * x, sg * y, sg * math.cos(th), sg * math.sin(th), wm.pose_confidence,
+             MAX_STD if MAX_STD < sxy else sxy, MAX_STD if MAX_STD < sth else sth]
 
         best = wm.best_ball_values()
-        if best is not None:
+        if best is None:
+            v += self._no_ball
+        else:
             bx, by, bvx, bvy, age, std, source, _ = best
-            k = self._k_ball
-            v[k : k + 7] = (1.0, sg * bx, sg * by, sg * bvx, sg * bvy, min(age, MAX_AGE), min(std, MAX_STD))
-            v[k + 7 + int(source)] = 1.0
             dx, dy = bx - x, by - y
-            k = self._k_relative
-            v[k] = math.hypot(dx, dy)
-            v[k + 1] = math.remainder(math.atan2(dy, dx) - th, 2 * math.pi)
+            v += (1.0, sg * bx, sg * by, sg * bvx, sg * bvy, MAX_AGE if MAX_AGE < age else age,
+                  MAX_STD if MAX_STD < std else std)
+            v += _SOURCE_ONE_HOT[source]
+            v += (math.hypot(dx, dy), math.remainder(math.atan2(dy, dx) - th, 2 * math.pi))
         blocker = wm.ball_occluded_by()
-        if blocker is not None:
-            k = self._k_occluder
-            v[k : k + 3] = (1.0, sg * blocker.x, sg * blocker.y)
+        v += self._no_occluder if blocker is None else (1.0, sg * blocker.x, sg * blocker.y)
 
         models = wm.robots
+        n_robot_values = len(v)
         if models:
             own_team = wm.team
             if len(models) > 1:
                 # Nearest first; the index breaks distance ties in list order, as a stable sort does.
                 order = sorted([((m.x - x) ** 2 + (m.y - y) ** 2, i) for i, m in enumerate(models)])
                 models = [models[i] for _, i in order[:MAX_ROBOT_SLOTS]]
-            k = self._k_robots
             for m in models:
                 mv = m.velocity_estimate() if m.in_view else None  # RobotModel.velocity, as floats
-                if mv is None:
-                    vx = vy = has_v = 0.0
-                else:
-                    vx, vy, has_v = sg * mv[0], sg * mv[1], 1.0
                 team = m.team
-                v[k : k + ROBOT_FIELDS] = (1.0, sg * m.x, sg * m.y, vx, vy, has_v, float(team == own_team),
-                                           float(team != own_team and team != TEAM_UNKNOWN), min(m.age, MAX_AGE))
-                k += ROBOT_FIELDS
+                age = m.age
+                v += (1.0, sg * m.x, sg * m.y, *((0.0, 0.0, 0.0) if mv is None else (sg * mv[0], sg * mv[1], 1.0)),
+                      float(team == own_team), float(team != own_team and team != TEAM_UNKNOWN),
+                      MAX_AGE if MAX_AGE < age else age)
+        v += self._robot_pad[len(v) - n_robot_values :]
 
         mates = wm.teammate_messages()  # what teammates() holds, without building its records
         if mates and self._n_mates:
+            block = self._mate_zeros.copy()
             balls = wm.teammate_ball_positions()
-            base = self._k_mates
             for msg, age in mates:
                 sender = msg.sender
                 slot = sender if sender < robot_id else sender - 1
                 if not 0 <= slot < self._n_mates:
                     continue
-                px, py, pth = map(float, msg.pose)
+                head, tail = self._message_fields(msg)
                 ball = balls.get(sender)
-                k = base + slot * TEAMMATE_FIELDS
-                v[k : k + TEAMMATE_FIELDS] = (
-                    1.0, sg * px, sg * py, sg * math.cos(pth), sg * math.sin(pth), msg.pose_confidence,
-                    min(age, MAX_AGE), float(msg.role), float(msg.intent), float(ball is not None),
-                    0.0 if ball is None else sg * ball[0], 0.0 if ball is None else sg * ball[1])
-        row[self._start : self._stop] = v
+                k = slot * TEAMMATE_FIELDS
+                block[k : k + TEAMMATE_FIELDS] = (
+                    *head, MAX_AGE if MAX_AGE < age else age, *tail,
+                    *((0.0, 0.0, 0.0) if ball is None else (1.0, sg * ball[0], sg * ball[1])))
+            v += block
+        else:
+            v += self._mate_zeros
+        return v
+
+    def _message_fields(self, msg: TeamMessage) -> tuple[tuple, tuple]:
+        """A teammate's fields before and after its age: (heard, x, y, cos, sin, confidence), (role, intent)."""
+        known = self._mate_fields.get(msg.sender)
+        if known is not None and known[0] is msg:
+            return known[1]
+        sg = self.sign
+        px, py, pth = map(float, msg.pose)
+        fields = ((1.0, sg * px, sg * py, sg * math.cos(pth), sg * math.sin(pth), msg.pose_confidence),
+                  (float(msg.role), float(msg.intent)))
+        self._mate_fields[msg.sender] = (msg, fields)
+        return fields
 
 
 # -- the typed view ----------------------------------------------------------------------------------

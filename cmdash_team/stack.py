@@ -183,20 +183,21 @@ class TeamStacks:
         odo[penalized] = 0.0
         frames = [None if penalized[k] else percepts[k] for k in range(len(self))]
         self.estimates = est = self.filter.update(odo, frames)
-        pose = est.pose
-        for k, wm in enumerate(self.world_models):
-            if penalized[k] or frames[k] is None:
-                continue
-            wm.update(time, pose[k], float(est.confidence[k]), frames[k], inboxes[k])
+        # Plain floats per robot: the world model works in Python floats.
+        for wm, frame, pose, conf, inbox in zip(self.world_models, frames, est.pose.tolist(),
+                                                est.confidence.tolist(), inboxes):
+            if frame is not None:
+                wm.update(time, pose, conf, frame, inbox)
 
     def write_beliefs(self, rows: np.ndarray) -> None:
         """Write each robot's belief blocks into ``rows`` (``(len, layout.size)``)."""
-        # The covariances' diagonals as floats in one call (numpy scalar indexing costs per item).
+        # The covariances' diagonals as floats in one call (numpy scalar indexing costs per item),
+        # and every robot's blocks written in one assignment.
         variances = np.diagonal(self.estimates.covariance, axis1=1, axis2=2).tolist()
-        for k, (enc, wm, (vx, vy, vth)) in enumerate(zip(self.encoders, self.world_models, variances)):
-            sxy = math.sqrt(max(vx + vy, 0.0) / 2)
-            sth = math.sqrt(max(vth, 0.0))
-            enc.write(rows[k], wm, wm.robot_id, (sxy, sth))
+        enc0 = self.encoders[0]
+        rows[:, enc0._start : enc0._stop] = [
+            enc.values(wm, wm.robot_id, (math.sqrt(max(vx + vy, 0.0) / 2), math.sqrt(max(vth, 0.0))))
+            for enc, wm, (vx, vy, vth) in zip(self.encoders, self.world_models, variances)]
 
     def message(self, k: int, comm: Sequence[float] = (), role: int = 0, intent: int = 0) -> bytes:
         """Robot ``k``'s team message, encoded, announcing ``role`` and ``intent``."""

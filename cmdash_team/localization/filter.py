@@ -386,7 +386,8 @@ class BatchParticleFilter:
             raise ValueError(f"odometry is not numeric: {exc}") from None
         if odom.shape != (self.n_robots, 3):
             raise ValueError(f"odometry must have shape ({self.n_robots}, 3), got {odom.shape}")
-        if not np.all(np.isfinite(odom)):
+        # A sum is finite only if every term is; only then is the exact per-robot test skipped.
+        if not math.isfinite(odom.sum()) and not np.all(np.isfinite(odom)):
             bad = np.flatnonzero(~np.isfinite(odom).all(axis=1)).tolist()
             raise ValueError(f"odometry of robots {bad} contains NaN or infinity")
         return np.ascontiguousarray(odom)
@@ -417,59 +418,64 @@ class BatchParticleFilter:
         self._ess[has_obs] = 1.0 / np.sum(w[has_obs] ** 2, axis=1)
 
     def _decide(self, obs: Observations) -> None:
-        """Per robot: how many particles to replace, whether to resample; draw what that needs."""
+        """Per robot: how many particles to replace, whether to resample; draw what that needs.
+
+        Eight robots' worth of scalars: plain floats in one loop cost less than numpy's masked
+        updates, and give the same numbers (the same IEEE operations in the same order).
+        """
         cfg, n = self.config, self.n_particles
-        n_lm = obs.n_landmarks
-        has_lm = n_lm > 0
-        has_obs = has_lm | (obs.n_line_points > 0)
-        a = cfg.reset_likelihood_smoothing
-        self._quality[has_lm] = (1.0 - a) * self._quality[has_lm] + a * self._p[has_lm]
-        self._n_inject[:] = 0
-        if cfg.method == "sensor_resetting":
-            lost = has_lm & (self._quality < cfg.reset_threshold)
-            self._n_inject[lost] = np.rint(n * (1.0 - self._quality[lost] / cfg.reset_threshold)).astype(
-                np.int64
-            )
-        ratio = None
-        if cfg.method == "augmented":
-            start = has_lm & ~self._avg_started
-            # Starting both averages at the first observation (not at 0, as the textbook does)
-            # avoids a warm-up of ~1/alpha_slow frames during which nothing is ever injected.
-            self._w_slow[start] = self._w_fast[start] = self._p[start]
-            self._avg_started |= has_lm
-            upd = has_lm & ~start
-            self._w_slow[upd] += cfg.alpha_slow * (self._p[upd] - self._w_slow[upd])
-            self._w_fast[upd] += cfg.alpha_fast * (self._p[upd] - self._w_fast[upd])
-            with np.errstate(divide="ignore", invalid="ignore"):
-                ratio = np.where(self._w_slow > 0, 1.0 - self._w_fast / self._w_slow, 0.0)
-        if cfg.resample_ess_fraction >= 1.0:
-            self._resample[:] = has_obs
-        else:
-            self._resample[:] = has_obs & (self._ess < cfg.resample_ess_fraction * n)
-        for b in range(self.n_robots):
-            if not has_obs[b]:
+        a, threshold, method = cfg.reset_likelihood_smoothing, cfg.reset_threshold, cfg.method
+        ess_limit = None if cfg.resample_ess_fraction >= 1.0 else cfg.resample_ess_fraction * n
+        lm_off, pt_off = obs.lm_offsets.tolist(), obs.line_offsets.tolist()
+        quality, p, ess = self._quality.tolist(), self._p.tolist(), self._ess.tolist()
+        n_inject = [0] * self.n_robots
+        resample = [False] * self.n_robots
+        for b, rng in enumerate(self._rngs):
+            has_lm = lm_off[b + 1] > lm_off[b]
+            if not (has_lm or pt_off[b + 1] > pt_off[b]):
                 continue
-            rng = self._rngs[b]
-            if ratio is not None and has_lm[b]:
-                # One uniform per particle on every landmark frame (Thrun's per-sample coin), not
-                # a binomial only when the ratio is positive: the draws must not depend on the sign
-                # of a difference of two nearly equal averages, or the last-bit differences between
-                # the numpy and numba paths would fork the random streams.
-                self._n_inject[b] = int(np.count_nonzero(rng.random(n) < ratio[b]))
-            if self._n_inject[b] > 0:
-                self._resample[b] = True
-            if not self._resample[b]:
+            if has_lm:
+                quality[b] = q = (1.0 - a) * quality[b] + a * p[b]
+                if method == "sensor_resetting":
+                    if q < threshold:
+                        n_inject[b] = round(n * (1.0 - q / threshold))  # round half to even, as np.rint
+                elif method == "augmented":
+                    n_inject[b] = self._augmented_injections(b, p[b], rng)
+            k = n_inject[b]
+            if not (k > 0 or ess_limit is None or ess[b] < ess_limit):
                 continue
+            resample[b] = True
             self._offsets[b] = rng.random()
-            k = int(self._n_inject[b])
             if k == 0:
                 continue
-            if cfg.method == "sensor_resetting":
+            if method == "sensor_resetting":
                 self._inject[b, :k] = poses_from_landmarks(
                     obs.robot_landmarks(b), k, rng, self._positions, cfg, self.field
                 )
             else:
                 self._inject[b, :k] = uniform_poses(k, rng, self.field)
+        self._quality[:] = quality
+        self._n_inject[:] = n_inject
+        self._resample[:] = resample
+
+    def _augmented_injections(self, b: int, p: float, rng: np.random.Generator) -> int:
+        """Augmented MCL on a landmark frame: update robot ``b``'s averages, count the injections."""
+        cfg = self.config
+        if not self._avg_started[b]:
+            # Starting both averages at the first observation (not at 0, as the textbook does)
+            # avoids a warm-up of ~1/alpha_slow frames during which nothing is ever injected.
+            self._avg_started[b] = True
+            w_slow = w_fast = p
+        else:
+            w_slow = self._w_slow[b] + cfg.alpha_slow * (p - self._w_slow[b])
+            w_fast = self._w_fast[b] + cfg.alpha_fast * (p - self._w_fast[b])
+        self._w_slow[b], self._w_fast[b] = w_slow, w_fast
+        ratio = 1.0 - w_fast / w_slow if w_slow > 0 else 0.0
+        # One uniform per particle on every landmark frame (Thrun's per-sample coin), not a
+        # binomial only when the ratio is positive: the draws must not depend on the sign of a
+        # difference of two nearly equal averages, or the last-bit differences between the numpy
+        # and numba paths would fork the random streams.
+        return int(np.count_nonzero(rng.random(self.n_particles) < ratio))
 
     def _phase_b_numpy(self) -> None:
         """Reference path of ``kernels.phase_b``: low-variance resampling plus injected poses."""
@@ -495,18 +501,28 @@ class BatchParticleFilter:
             )
         else:
             self._estimate_numpy()
-        cfg = self.config
-        spread = np.sqrt(np.maximum(self._cov[:, 0, 0] + self._cov[:, 1, 1], 0.0))
-        conf = np.exp(-spread / cfg.confidence_pos_scale)
-        conf *= self._resultant
-        conf *= np.minimum(1.0, self._quality / cfg.reset_threshold)
         return PoseEstimates(
             pose=self._mean.copy(),
             covariance=self._cov.copy(),
-            confidence=conf.clip(0.0, 1.0, out=conf),
+            confidence=self._confidence(),
             likelihood=self._quality.copy(),
             n_injected=n_injected,
         )
+
+    def _confidence(self) -> np.ndarray:
+        """``(B,)`` confidence: ``exp(-spread / scale) * resultant * min(1, likelihood / P)`` in [0, 1].
+
+        Plain floats for the few scalars per robot; the exponential stays numpy's (its last bits
+        differ from ``math.exp``'s).
+        """
+        cfg = self.config
+        scale, threshold = cfg.confidence_pos_scale, cfg.reset_threshold
+        conf = np.exp([-math.sqrt(max(c[0] + c[4], 0.0)) / scale for c in self._cov.reshape(-1, 9).tolist()])
+        conf *= self._resultant
+        # "1.0 if r > 1.0 else r" is np.minimum(1.0, r) including NaN, which min() would drop.
+        conf *= [1.0 if r > 1.0 else r for r in (self._quality / threshold).tolist()]
+        np.minimum(conf, 1.0, out=conf)
+        return np.maximum(conf, 0.0, out=conf)
 
     def _estimate_numpy(self) -> None:
         """Reference path of ``kernels.estimate``."""

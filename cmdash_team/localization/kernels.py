@@ -26,7 +26,45 @@ _TWO_PI = 2.0 * math.pi
 
 @numba.njit(cache=True, inline="always")
 def _wrap(a: float) -> float:
-    return (a + math.pi) % _TWO_PI - math.pi
+    """``(a + pi) % (2 pi) - pi`` with Python's float ``%``, bit for bit (see :func:`_mod_two_pi`)."""
+    return _mod_two_pi(a + math.pi) - math.pi
+
+
+@numba.njit(cache=True, inline="always")
+def _mod_two_pi(x: float) -> float:
+    """``x % (2 pi)`` exactly as Python (and numba's ``%``) computes it, without ``fmod``.
+
+    LLVM executes a float remainder (about 9 ns) even on the branch that skips it, since it
+    treats it as cheap to speculate; here the common case, ``x`` already in [0, 2 pi), returns
+    at once, and the rest is reduced by exact subtractions (:func:`_fmod_positive`), which is
+    what ``fmod`` computes. Zero results are +0.0 and non-finite ``x`` gives NaN, as Python's.
+    """
+    if 0.0 <= x < _TWO_PI:
+        return x if x != 0.0 else 0.0
+    if not (x - x == 0.0):  # NaN or infinity: fmod gives NaN
+        return x - x
+    if x >= 0.0:
+        r = _fmod_positive(x, _TWO_PI)
+        return r if r != 0.0 else 0.0
+    r = -_fmod_positive(-x, _TWO_PI)  # fmod keeps the sign of x; Python's % moves it into [0, 2 pi)
+    return r + _TWO_PI if r != 0.0 else 0.0
+
+
+@numba.njit(cache=True, inline="always")
+def _fmod_positive(x: float, y: float) -> float:
+    """``fmod(x, y)`` for finite ``x >= y > 0``, exactly: subtract ``y * 2**k`` from the largest ``k`` down.
+
+    Each subtraction is exact (Sterbenz: ``x - z`` is exact for ``z <= x < 2 z``) and scaling by
+    powers of two is exact, so the result is ``x - n y`` in [0, y) with no rounding, as fmod's.
+    """
+    z = y
+    while z <= x - z:  # z * 2 <= x, without overflowing
+        z *= 2.0
+    while z >= y:
+        if x >= z:
+            x -= z
+        z *= 0.5
+    return x
 
 
 @numba.njit(cache=True)

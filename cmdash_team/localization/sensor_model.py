@@ -205,7 +205,7 @@ def pack_observations(
     lms: list[np.ndarray] = []
     pts: list[np.ndarray] = []
     # Offsets are counted in Python ints and converted to an array once, which is cheaper than
-    # reading and writing numpy items robot by robot.
+    # reading and writing numpy items robot by robot; empty arrays are not concatenated.
     lm_off, pt_off = [0], [0]
     n_lm = n_pt = 0
     for b, p in enumerate(percepts):
@@ -218,41 +218,49 @@ def pack_observations(
                 lm = _as_rows(lm, 3, "landmark", b)
             if not _is_rows(pt, 2):
                 pt = _as_rows(pt, 2, "line_points", b)
-            if max_line_points == 0:
-                pt = pt[:0]
-            elif len(pt) > max_line_points:
+            k = len(pt)
+            if k > max_line_points:
                 # Even subsampling keeps the points' spread along the lines (which is what
                 # constrains the pose) at a fixed cost; a stride needs no random draws.
-                pt = pt[:: -(-len(pt) // max_line_points)]
-            lms.append(lm)
-            pts.append(pt)
-            n_lm += len(lm)
-            n_pt += len(pt)
+                pt = pt[:: -(-k // max_line_points)] if max_line_points else pt[:0]
+                k = len(pt)
+            if k:
+                pts.append(pt)
+                n_pt += k
+            k = len(lm)
+            if k:
+                lms.append(lm)
+                n_lm += k
         lm_off.append(n_lm)
         pt_off.append(n_pt)
     lm_all = np.concatenate(lms) if lms else np.zeros((0, 3))
     pt_all = np.concatenate(pts) if pts else np.zeros((0, 2))
-    lm_offsets = np.array(lm_off, dtype=np.int64)
-    pt_offsets = np.array(pt_off, dtype=np.int64)
-    # One check over the whole frame is cheap; only on failure look for the robot to blame.
-    if n_lm:
-        ids = lm_all[:, 0]
-        ok_lm = bool(
-            np.isfinite(lm_all).all()
-            and (ids == np.rint(ids)).all()
-            and ids.min() >= 0
-            and ids.max() < n_ids
-            and lm_all[:, 1].min() >= 0
-        )
-        if not ok_lm:
-            for b in range(n_robots):
-                _check_landmark_rows(lm_all[lm_off[b] : lm_off[b + 1]], n_ids, b)
-    if n_pt and not np.isfinite(pt_all).all():
-        bad = int(
-            np.searchsorted(pt_offsets, np.flatnonzero(~np.isfinite(pt_all).all(axis=1))[0], side="right") - 1
-        )
-        raise ValueError(f"robot {bad}: line_points percepts contain NaN or infinity")
-    return Observations(np.ascontiguousarray(lm_all), lm_offsets, np.ascontiguousarray(pt_all), pt_offsets)
+    # One check over the whole frame is cheap; only on failure look for the robot to blame. A sum
+    # is finite only if every term is (a NaN or an infinity carries into it; an overflow only
+    # sends the frame to the exact check).
+    if n_lm and not _landmarks_plausible(lm_all, n_ids):
+        for b in range(n_robots):
+            _check_landmark_rows(lm_all[lm_off[b] : lm_off[b + 1]], n_ids, b)
+    if n_pt and not math.isfinite(pt_all.sum()):
+        pt_offsets = np.array(pt_off, dtype=np.int64)
+        if not np.isfinite(pt_all).all():
+            bad = int(
+                np.searchsorted(pt_offsets, np.flatnonzero(~np.isfinite(pt_all).all(axis=1))[0], side="right") - 1
+            )
+            raise ValueError(f"robot {bad}: line_points percepts contain NaN or infinity")
+    return Observations(lm_all, np.array(lm_off, dtype=np.int64), pt_all, np.array(pt_off, dtype=np.int64))
+
+
+@functools.lru_cache(maxsize=8)
+def _landmark_ids(n_ids: int) -> frozenset[float]:
+    """The valid landmark ids ``0 .. n_ids - 1`` as floats (``-0.0`` counts as 0, NaN is none)."""
+    return frozenset(float(i) for i in range(n_ids))
+
+
+def _landmarks_plausible(rows: np.ndarray, n_ids: int) -> bool:
+    """Whether every row of ``rows`` is finite, has a known integral id and a distance >= 0."""
+    return (math.isfinite(rows.sum()) and rows[:, 1].min() >= 0.0
+            and _landmark_ids(n_ids).issuperset(rows[:, 0].tolist()))
 
 
 # -- likelihoods (numpy reference path) ------------------------------------------------------------

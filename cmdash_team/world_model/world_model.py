@@ -142,6 +142,11 @@ class WorldModel:
         return np.array(self._pose)
 
     @property
+    def pose_values(self) -> tuple[float, float, float]:
+        """:attr:`pose` as plain floats ``(x, y, theta)``, for per-frame readers (m, rad)."""
+        return self._pose
+
+    @property
     def pose_confidence(self) -> float:
         """Localization confidence of the latest update, in [0, 1]."""
         return self._confidence

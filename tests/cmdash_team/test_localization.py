@@ -144,6 +144,31 @@ def test_resampling_kernel_matches_numpy():
     assert np.allclose(w_nb, 1.0 / n)
 
 
+def test_kernel_wrap_is_pythons_modulo_bit_for_bit():
+    """The kernels' angle wrap avoids fmod but gives exactly ``(a + pi) % (2 pi) - pi``."""
+    pytest.importorskip("numba")
+    import numba
+
+    from cmdash_team.localization import kernels
+
+    @numba.njit
+    def wrap_all(a):
+        out = np.empty_like(a)
+        for i in range(len(a)):
+            out[i] = kernels._wrap(a[i])
+        return out
+
+    rng = np.random.default_rng(9)
+    k = np.arange(-50, 51) * math.pi
+    edges = np.concatenate([k, np.nextafter(k, np.inf), np.nextafter(k, -np.inf)])
+    a = np.concatenate([rng.uniform(-8, 8, 20000), rng.uniform(-1e4, 1e4, 2000),
+                        np.exp(rng.uniform(-700, 700, 2000)) * rng.choice([-1.0, 1.0], 2000), edges,
+                        [0.0, -0.0, 5e-324, -5e-324, 1e308, -1e308, np.inf, -np.inf, np.nan]])
+    expected = np.array([(v + math.pi) % (2 * math.pi) - math.pi for v in a.tolist()])
+    np.testing.assert_array_equal(wrap_all(a).view(np.int64)[:-3], expected.view(np.int64)[:-3])
+    assert np.isnan(wrap_all(a)[-3:]).all()
+
+
 @pytest.mark.parametrize("method", METHODS)
 def test_kernels_heading_trig_cache_changes_nothing(walk, method):
     """Particles are bit for bit the same whether the kernels reuse stored cosines and sines or not."""
