@@ -78,15 +78,16 @@ class BeliefEncoder:
         # The belief blocks are contiguous, from "pose" to "teammates": they are built as one flat
         # list of plain floats and written with one assignment (many small numpy writes, or
         # arithmetic on numpy scalars, cost more than the numbers).
-        self._start = sl["pose"].start
-        self._stop = sl["teammates"].stop
+        #: The part of a row the encoder writes: the belief blocks, from "pose" to "teammates".
+        self.span = slice(sl["pose"].start, sl["teammates"].stop)
         stops = [sl[name].stop for name in _BELIEF_BLOCKS]
         if [sl[name].start for name in _BELIEF_BLOCKS[1:]] != stops[:-1]:
             raise ValueError(f"the belief blocks {_BELIEF_BLOCKS} must follow each other in the layout")
         self._n_mates = (sl["teammates"].stop - sl["teammates"].start) // TEAMMATE_FIELDS
-        self._no_ball = [0.0] * 12  # ball_belief and ball_relative of a robot that knows no ball
-        self._no_occluder = (0.0, 0.0, 0.0)
-        self._robot_pad = [0.0] * (MAX_ROBOT_SLOTS * ROBOT_FIELDS)
+        # Zeros for the blocks of what a robot does not know (no ball, no occluder, empty slots).
+        self._no_ball = [0.0] * (sl["ball_relative"].stop - sl["ball_belief"].start)
+        self._no_occluder = [0.0] * (sl["ball_occluder"].stop - sl["ball_occluder"].start)
+        self._robot_pad = [0.0] * (sl["robots"].stop - sl["robots"].start)
         self._mate_zeros = [0.0] * (self._n_mates * TEAMMATE_FIELDS)
         # Sender -> (its latest message, the team-frame fields that depend on the message alone),
         # so a teammate's pose is turned once per message, not once per frame.
@@ -94,7 +95,7 @@ class BeliefEncoder:
 
     def write(self, row: np.ndarray, wm: WorldModel, robot_id: int, pose_std: tuple[float, float]) -> None:
         """Fill ``row``'s belief blocks from ``wm`` (the game blocks are the env's to write)."""
-        row[self._start : self._stop] = self.values(wm, robot_id, pose_std)
+        row[self.span] = self.values(wm, robot_id, pose_std)
 
     def values(self, wm: WorldModel, robot_id: int, pose_std: tuple[float, float]) -> list[float]:
         """The belief blocks of ``wm`` as one list of floats, in layout order from "pose" to "teammates"."""

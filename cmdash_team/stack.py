@@ -194,8 +194,7 @@ class TeamStacks:
         # The covariances' diagonals as floats in one call (numpy scalar indexing costs per item),
         # and every robot's blocks written in one assignment.
         variances = np.diagonal(self.estimates.covariance, axis1=1, axis2=2).tolist()
-        enc0 = self.encoders[0]
-        rows[:, enc0._start : enc0._stop] = [
+        rows[:, self.encoders[0].span] = [
             enc.values(wm, wm.robot_id, (math.sqrt(max(vx + vy, 0.0) / 2), math.sqrt(max(vth, 0.0))))
             for enc, wm, (vx, vy, vth) in zip(self.encoders, self.world_models, variances)]
 

@@ -157,7 +157,8 @@ _FLOAT64 = np.dtype(np.float64)
 
 def _is_rows(value: object, width: int) -> bool:
     """Whether ``value`` is already a native float64 ``(N, width)`` array, usable as it is."""
-    return type(value) is np.ndarray and value.dtype is _FLOAT64 and value.ndim == 2 and value.shape[1] == width
+    # dtype equality, not identity: equal dtypes are often distinct objects (a pickled array's is).
+    return type(value) is np.ndarray and value.dtype == _FLOAT64 and value.ndim == 2 and value.shape[1] == width
 
 
 def _as_rows(value: object, width: int, what: str, b: int) -> np.ndarray:
