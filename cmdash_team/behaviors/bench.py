@@ -75,7 +75,6 @@ def bench(team_size: int = 4, frames: int = 600, seed: int = 0, repeats: int = 3
     n = 2 * team_size
     player = Player()
     reader = BeliefReader(lay)
-    out = np.zeros(7, np.float32)
     best = {"read_us": math.inf, "act_us": math.inf, "decode_belief_us": math.inf}
     few = data[: max(1, frames // 4)]
     for _ in range(repeats):
@@ -87,7 +86,7 @@ def bench(team_size: int = 4, frames: int = 600, seed: int = 0, repeats: int = 3
             views = [player.read(reader, rows[i]) for i in range(n)]
             t1 = time.perf_counter()
             for i in range(n):
-                player.act(views[i], mems[i], out)
+                player.act(views[i], mems[i])  # a new action array, as the policy asks for
             t2 = time.perf_counter()
             read += t1 - t0
             act += t2 - t1
