@@ -36,6 +36,7 @@ _VISION, _TEAMMATE = Source.VISION, Source.TEAMMATE
 _SOURCES = (_VISION, _TEAMMATE, Source.MEMORY)
 _TWO_PI = 2.0 * math.pi  # rad
 _new_tuple = tuple.__new__
+_F32 = np.dtype(np.float32)  # the motion action's dtype, and the belief observation's
 # The env's kick_type component: < -1/3 right head kick, > 1/3 left head kick, else forward.
 _KICK_TYPE_VALUE = {FORWARD_KICK: 0.0, LEFT_HEAD_KICK: 1.0, RIGHT_HEAD_KICK: -1.0}
 
@@ -139,7 +140,7 @@ class Command:
     def action(self, robot: RobotSpec, comm_dim: int = 0) -> np.ndarray:
         """A new float32 motion action (as :meth:`write` fills it) with ``comm_dim`` zero comm floats."""
         # One array built from the tuple costs half of zeros() plus a slice write.
-        return np.array(self.fractions(robot) + (0.0,) * comm_dim, dtype=np.float32)
+        return np.array(self.fractions(robot) + (0.0,) * comm_dim, _F32)
 
 
 def _clip1(v: float) -> float:
@@ -384,9 +385,6 @@ class BeliefReader:
                valid > 0.5, source, bx, by, bvx, bvy, age, distance, bearing, (ox, oy) if occ > 0.5 else None,
                robots, opponents, seen, mates, hold > 0.5, kicking > 0.5, hold_time, pan, use_comm, bounds)
         return f
-
-
-_F32 = np.dtype(np.float32)
 
 
 def _snapshot(vector: np.ndarray) -> memoryview:

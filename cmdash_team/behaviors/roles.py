@@ -253,8 +253,9 @@ class RoleAssigner:
                     ball: tuple[float, float] | None) -> Role:
         """This robot's role when another one attacks: the others split the remaining roles by least
         total walking distance to their spots."""
-        rest = sorted((p for p in players if p[1] != attacker and p[1] < UNIDENTIFIED), key=_INDEX)
-        rest = rest[: self.team_size - 2]
+        rest = [p for p in players if p[1] != attacker and p[1] < UNIDENTIFIED]
+        rest.sort(key=_INDEX)
+        del rest[self.team_size - 2:]
         roles = other_roles(len(rest))
         targets = [spots.spot(role, ball, roles[:k].count(role)) for k, role in enumerate(roles)]
         best, best_cost = None, math.inf
