@@ -251,8 +251,11 @@ class RoleAssigner:
 
     def _other_role(self, players: list[tuple[float, int, float, float]], attacker: int, spots: RoleSpots,
                     ball: tuple[float, float] | None) -> Role:
-        """This robot's role when another one attacks: the others split the remaining roles by least
-        total walking distance to their spots."""
+        """This robot's role when another one attacks.
+
+        The players other than the attacker split the remaining roles by least total walking
+        distance to their spots.
+        """
         rest = [p for p in players if p[1] != attacker and p[1] < UNIDENTIFIED]
         rest.sort(key=_INDEX)
         del rest[self.team_size - 2:]
