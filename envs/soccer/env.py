@@ -44,6 +44,7 @@ from envs.soccer.motion import MotorSystem
 from envs.soccer.observations import (
     ROBOT_FEATURES,
     box,
+    clip_rows,
     detections_layout,
     game_columns,
     global_state_layout,
@@ -405,7 +406,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
 
         motor.update_odometry(active, self._rng_odometry)
         self._detections = self._observe_cameras(active)
-        inboxes = self._radio_frame(act)
+        inboxes = self._radio_frame(act, active)
         if self._stacks is not None:
             self._update_stacks(inboxes, events)
         obs = self._observations()
@@ -430,30 +431,25 @@ class SoccerEnv(ParallelEnv, EzPickle):
         kicking = motor.kick_requests(act, active)
         kicked: tuple[int, ...] = ()
         if kicking.any():
-            dist = np.hypot(rel[:, 0], rel[:, 1])
-            in_zone = motor.ball_in_zone(rel, p.kick_reach, p.kick_half_width)
-            if world.holder >= 0:
-                in_zone[:] = False
-                in_zone[world.holder] = True
-            hitters = np.flatnonzero(kicking & in_zone)
+            if world.holder >= 0:  # a held ball is kicked by its holder only
+                hitter = world.holder if kicking[world.holder] else -1
+            else:
+                hitter = motor.nearest_in_zone(rel, kicking, p.kick_reach, p.kick_half_width)
             for i in np.flatnonzero(kicking):
                 kind, v = motor.kick_velocity(int(i), float(act[i, 5]), world.poses[i], self._rng_physics)
-                if len(hitters) and i == hitters[np.argmin(dist[hitters])]:
+                if i == hitter:
                     world.kick_ball(v)
                     kicked = (int(i),)
                     ref.events.append({"type": "kick", "time": round(ref.time, 6), "agent": self.possible_agents[i],
                                        "kind": ("forward", "left_head", "right_head")[kind],
                                        "speed": round(float(np.hypot(*v)), 4)})
-        wants = motor.grab_requests(act) & active & (motor.kick_timer <= 0.0)
+        wants = motor.grab_requests(act, active)
         if world.holder >= 0:
             if not wants[world.holder]:
                 world.release_ball()
-        elif wants.any() and not kicked:
-            reach = motor.ball_in_zone(rel, p.grab_reach, p.grab_half_width) & wants
-            if reach.any():
-                dist = np.hypot(rel[:, 0], rel[:, 1])
-                cand = np.flatnonzero(reach)
-                i = int(cand[np.argmin(dist[cand])])
+        elif not kicked and wants.any():
+            i = motor.nearest_in_zone(rel, wants, p.grab_reach, p.grab_half_width)
+            if i >= 0:
                 world.grab_ball(i)
                 ref.events.append({"type": "grab", "time": round(ref.time, 6), "agent": self.possible_agents[i]})
         return kicked
@@ -483,14 +479,14 @@ class SoccerEnv(ParallelEnv, EzPickle):
         self._show = agent
 
     # -- radio and stacks ---------------------------------------------------------------------------
-    def _radio_frame(self, act: np.ndarray) -> dict[int, list[TeamMessage]]:
+    def _radio_frame(self, act: np.ndarray, active: np.ndarray) -> dict[int, list[TeamMessage]]:
         """Deliver what arrived, then let robots whose turn it is send; returns inboxes by robot."""
         radio, ref = self._radio, self._referee
         now = ref.time
         delivered = radio.deliver(now)
         inboxes: dict[int, list[TeamMessage]] = {}
         k, mcfgs = self.team_size, self._message_configs
-        active = ref.active.tolist()
+        active = active.tolist()
         decoded: dict[tuple[bytes, int], TeamMessage] = {}  # one broadcast reaches several teammates
         for i, items in enumerate(delivered):
             if not items or not active[i]:
@@ -577,8 +573,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
             self._stacks.write_beliefs(rows)
             if self.comm_dim:
                 rows[:, lay.slices["comm"]] = self._comm_in[self._stacks.robots].reshape(len(rows), -1)
-            np.minimum(rows, lay.high, out=rows)
-            np.maximum(rows, lay.low, out=rows)
+            clip_rows(rows, lay.low, lay.high)
         for mode, idx in self._groups.items():
             if len(idx) == 0:
                 continue
@@ -604,8 +599,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
                     out[self.possible_agents[i]] = {"image": images[i].copy(), "vector": rows[r]}
                 continue
             # Bounds hold by construction; this enforces them cheaply against rounding at the edges.
-            np.minimum(rows, layout.high, out=rows)
-            np.maximum(rows, layout.low, out=rows)
+            clip_rows(rows, layout.low, layout.high)
             for r, i in enumerate(idx):
                 out[self.possible_agents[i]] = rows[r]
         return {a: out[a] for a in self.possible_agents}

@@ -84,19 +84,18 @@ class MotorSystem:
         """``(n,)`` each robot's executed walk as its largest share of a speed limit (0 standing, 1 flat out)."""
         return _walk_fractions(self.walk, self._limits, self._walk_share)
 
-    def ball_in_zone(self, ball_rel: np.ndarray, reach: float, half_width: float) -> np.ndarray:
-        """Whether the ball (robot-frame ``(n, 2)``) lies in a zone in front of each robot."""
-        front = self.robot.body_length / 2
-        x, y = ball_rel[:, 0], ball_rel[:, 1]
-        return (x >= front - 0.01) & (x <= front + reach + 0.042) & (np.abs(y) <= half_width)
+    def nearest_in_zone(self, ball_rel: np.ndarray, candidates: np.ndarray, reach: float, half_width: float) -> int:
+        """The candidate robot nearest the ball among those with the ball (robot-frame ``(n, 2)``)
+        in a zone ``reach`` deep and ``2 * half_width`` wide in front of it; -1 for none."""
+        return _nearest_in_zone(ball_rel, candidates, self.robot.body_length / 2, reach, half_width)
 
     def kick_requests(self, actions: np.ndarray, able: np.ndarray) -> np.ndarray:
         """Robots that fire a kick this frame: kick > threshold, able, and not mid-kick."""
-        return able & (actions[:, 4] > KICK_THRESHOLD) & (self.kick_timer <= 0.0)
+        return _requests(actions, 4, KICK_THRESHOLD, able, self.kick_timer)
 
-    def grab_requests(self, actions: np.ndarray) -> np.ndarray:
-        """Robots that want to hold the ball this frame."""
-        return actions[:, 6] > GRAB_THRESHOLD
+    def grab_requests(self, actions: np.ndarray, able: np.ndarray) -> np.ndarray:
+        """Robots that want to hold the ball this frame: grab > threshold, able, and not mid-kick."""
+        return _requests(actions, 6, GRAB_THRESHOLD, able, self.kick_timer)
 
     def kick_velocity(self, i: int, kick_type_value: float, pose: np.ndarray, rng: np.random.Generator) -> tuple[int, np.ndarray]:
         """Start a kick by robot ``i``; return its kind and the ball's new field-frame velocity."""
@@ -186,3 +185,26 @@ def _walk_fractions(walk, limits, out):  # pragma: no cover - compiled
             m = max(m, abs(walk[i, j]) / limits[j])
         out[i] = m
     return out
+
+
+@njit(cache=True)
+def _requests(actions, column, threshold, able, kick_timer):  # pragma: no cover - compiled
+    """Robots that are ``able``, not mid-kick, and whose action ``column`` is above ``threshold``."""
+    out = np.zeros(actions.shape[0], dtype=np.bool_)
+    for i in range(actions.shape[0]):
+        out[i] = able[i] and actions[i, column] > threshold and kick_timer[i] <= 0.0
+    return out
+
+
+@njit(cache=True)
+def _nearest_in_zone(ball_rel, candidates, front, reach, half_width):  # pragma: no cover - compiled
+    """Index of the nearest-to-the-ball candidate whose zone (from just behind its ``front`` edge
+    to ``reach`` beyond it plus the ball's width, ``|y| <= half_width``) holds the ball; -1 for none."""
+    best, best_d = -1, np.inf
+    for i in range(ball_rel.shape[0]):
+        x, y = ball_rel[i, 0], ball_rel[i, 1]
+        if candidates[i] and x >= front - 0.01 and x <= front + reach + 0.042 and abs(y) <= half_width:
+            d = math.hypot(x, y)
+            if d < best_d:
+                best, best_d = i, d
+    return best

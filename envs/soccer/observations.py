@@ -63,6 +63,21 @@ def write_game_rows(rows, idx, cols, width, state, penalty_left, inv_removal, te
         row[cols[11]] = hold_time[i]
 
 
+@njit(cache=True)
+def clip_rows(rows, low, high):  # pragma: no cover - compiled
+    """Clip every row of ``rows`` to ``[low, high]`` per column in place, as ``np.minimum`` then
+    ``np.maximum`` do: NaN stays NaN, and a value equal to a bound becomes the bound."""
+    for r in range(rows.shape[0]):
+        row = rows[r]
+        for c in range(row.shape[0]):
+            v = row[c]
+            if v >= high[c]:
+                v = high[c]
+            if v <= low[c]:
+                v = low[c]
+            row[c] = v
+
+
 #: Features per robot in ``state`` observations and ``env.state()`` (see :func:`state_layout`).
 ROBOT_FEATURES = 8
 

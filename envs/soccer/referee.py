@@ -345,8 +345,10 @@ class Referee:
             off = ~f.on_carpet(poses[:, 0], poses[:, 1]) if cfg.leaving_field else foul
             if cfg.illegal_defender:
                 foul = f.in_penalty_area("red", poses[:, 0] * self._own_area_mirror, poses[:, 1]) & ~self.goalie
-            for i in np.flatnonzero(active & (off | foul)):
-                self.penalize(world, int(i), "leaving_field" if off[i] else "illegal_defender")
+            fouls = active & (off | foul)
+            if fouls.any():
+                for i in np.flatnonzero(fouls):
+                    self.penalize(world, int(i), "leaving_field" if off[i] else "illegal_defender")
         if cfg.pushing:
             self._check_pushing(world, walk_world, dt)
 
