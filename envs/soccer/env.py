@@ -249,6 +249,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
         self._stacks = (TeamStacks(believers, self.team, team_size, [self._stack_configs[self.possible_agents[i]] for i in believers],
                                    localization, self.layouts["belief"], field) if len(believers) else None)
         self._stack_slot = {int(r): k for k, r in enumerate(believers)}
+        self._stack_robots = believers.tolist()
         self._belief_rows = np.zeros((len(believers), self.layouts["belief"].size), dtype=np.float32)
         self._belief_reader = BeliefReader(self.layouts["belief"])
         self._comm_in = np.zeros((self.n, max(team_size - 1, 0), comm_dim))
@@ -527,16 +528,18 @@ class SoccerEnv(ParallelEnv, EzPickle):
         st, ref = self._stacks, self._referee
         rows = st.robots
         penalized = ~ref.active[rows]
+        removed = penalized.tolist()
+        robots = self._stack_robots
         # The game controller announced a kick-off with automatic placement: every robot knows its
         # team's formation spot (a robot placed by the referee is put exactly there).
         if any(e["type"] == "set" and e.get("placed") for e in events):
             formation = ref.formation()
-            for k, i in enumerate(rows):
-                if not penalized[k]:
+            for k, i in enumerate(robots):
+                if not removed[k]:
                     st.relocate(k, formation[i][None, :], 0.05, math.radians(5.0))
-        percepts = [None if penalized[k] else self._detections.percepts(int(i)) for k, i in enumerate(rows)]
-        st.update(ref.time, self._motor.odometry[rows], percepts, [inboxes.get(int(i), ()) for i in rows],
-                  penalized, self._reentry_spots)
+        percepts = self._detections.percepts
+        st.update(ref.time, self._motor.odometry[rows], [None if r else percepts(i) for r, i in zip(removed, robots)],
+                  [inboxes.get(i, ()) for i in robots], penalized, self._reentry_spots)
 
     def _run_skills(self, act: np.ndarray) -> None:
         """Each skills robot's chosen skill, run on its last belief, becomes its motion action."""
@@ -562,7 +565,6 @@ class SoccerEnv(ParallelEnv, EzPickle):
 
     # -- observations -----------------------------------------------------------------------------
     def _observations(self) -> dict[str, np.ndarray]:
-        out: dict[str, np.ndarray] = {}
         if self._stacks is not None:
             # Every stack robot's belief row, once per frame: the belief observations and the
             # skills both read it.
@@ -574,14 +576,14 @@ class SoccerEnv(ParallelEnv, EzPickle):
             if self.comm_dim:
                 rows[:, lay.slices["comm"]] = self._comm_in[self._stacks.robots].reshape(len(rows), -1)
             clip_rows(rows, lay.low, lay.high)
+        out: list = [None] * self.n  # each robot's observation, by agent index
         for mode, idx in self._groups.items():
             if len(idx) == 0:
                 continue
             layout = self.layouts[mode]
             if mode == "belief":  # the stack rows above are these robots' observations
-                rows = self._belief_rows[self._belief_obs_slots]
-                for r, i in enumerate(idx):
-                    out[self.possible_agents[i]] = rows[r]
+                for i, row in zip(idx.tolist(), self._belief_rows[self._belief_obs_slots]):
+                    out[i] = row
                 continue
             rows = np.zeros((len(idx), layout.size), dtype=np.float32)
             self._write_game_blocks(layout, rows, idx)
@@ -595,14 +597,14 @@ class SoccerEnv(ParallelEnv, EzPickle):
                 rows[:, layout.slices["comm"]] = self._comm_in[idx].reshape(len(idx), -1)
             if mode == "pixels":
                 images = self._pixels.images(self._rng_camera)
-                for r, i in enumerate(idx):
-                    out[self.possible_agents[i]] = {"image": images[i].copy(), "vector": rows[r]}
+                for i, row in zip(idx.tolist(), rows):
+                    out[i] = {"image": images[i].copy(), "vector": row}
                 continue
             # Bounds hold by construction; this enforces them cheaply against rounding at the edges.
             clip_rows(rows, layout.low, layout.high)
-            for r, i in enumerate(idx):
-                out[self.possible_agents[i]] = rows[r]
-        return {a: out[a] for a in self.possible_agents}
+            for i, row in zip(idx.tolist(), rows):
+                out[i] = row
+        return dict(zip(self.possible_agents, out))
 
     def _write_game_blocks(self, layout: Layout, rows: np.ndarray, idx: np.ndarray) -> None:
         """The shared game blocks (the same first columns in every layout) of robots ``idx`` into ``rows``."""

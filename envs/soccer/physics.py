@@ -271,7 +271,7 @@ class World:
 
     def _roll_ball(self) -> None:
         """Carpet rolling friction: a constant deceleration, applied once per frame."""
-        vx, vy = self.ball_velocity
+        vx, vy = self.ball_velocity.tolist()
         speed = math.hypot(vx, vy)
         if speed == 0.0:
             return

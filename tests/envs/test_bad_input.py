@@ -217,3 +217,21 @@ def test_camera_configs_reject_bad_numbers(make, bad):
     cls = getattr(config, make, None) or getattr(imaging, make)
     with pytest.raises(ValueError, match=next(iter(bad))):
         cls(**bad)
+
+
+@pytest.mark.parametrize("value", [1.0, 1.0 + 2**-25, 1.0 + 2**-24, math.nextafter(1.0 + 2**-24, 2.0), 1.0 + 2**-23,
+                                   -1.0 - 2**-24, math.nextafter(-1.0 - 2**-24, -2.0), 1e300, -1e300])
+def test_an_action_is_clipped_exactly_when_float32_puts_it_outside_the_box(value):
+    from envs.soccer.actions import ActionValidator
+
+    validator = ActionValidator(DIM)
+    action = np.zeros(DIM)
+    action[2] = value
+    out = np.zeros((1, DIM))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        validator({"red_0": action}, ["red_0"], out)
+    with np.errstate(over="ignore"):
+        outside = not -1.0 <= np.float32(value) <= 1.0
+    assert bool(caught) == outside
+    assert out[0, 2] == (np.clip(value, -1.0, 1.0) if outside else value)

@@ -92,3 +92,16 @@ def test_unknown_keyword_raises_type_error():
 def test_bad_arguments_raise_value_error(kwargs):
     with pytest.raises(ValueError):
         soccer_v0.parallel_env(**kwargs)
+
+
+def test_observation_clipping_matches_numpy_minimum_then_maximum_bit_for_bit():
+    from envs.soccer.observations import clip_rows
+
+    rng = np.random.default_rng(0)
+    low = rng.choice(np.array([-1.0, 0.0, -0.0, -2.5], np.float32), 64)
+    high = low + rng.choice(np.array([0.0, 1.0, 3.0], np.float32), 64)
+    rows = rng.choice(np.concatenate([low, high, [np.nan, 0.0, -0.0, np.inf, -np.inf]]).astype(np.float32), (16, 64))
+    rows[::3] += rng.normal(0, 1, (len(rows[::3]), 64)).astype(np.float32)
+    expected = np.maximum(np.minimum(rows, high), low)
+    clip_rows(rows, low, high)
+    assert rows.view(np.uint32).tolist() == expected.view(np.uint32).tolist()
