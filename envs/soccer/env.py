@@ -537,9 +537,10 @@ class SoccerEnv(ParallelEnv, EzPickle):
             for k, i in enumerate(robots):
                 if not removed[k]:
                     st.relocate(k, formation[i][None, :], 0.05, math.radians(5.0))
-        percepts = self._detections.percepts
-        st.update(ref.time, self._motor.odometry[rows], [None if r else percepts(i) for r, i in zip(removed, robots)],
-                  [inboxes.get(i, ()) for i in robots], penalized, self._reentry_spots)
+        see = self._detections.percepts
+        percepts = [None if r else see(i) for r, i in zip(removed, robots, strict=True)]
+        st.update(ref.time, self._motor.odometry[rows], percepts, [inboxes.get(i, ()) for i in robots], penalized,
+                  self._reentry_spots)
 
     def _run_skills(self, act: np.ndarray) -> None:
         """Each skills robot's chosen skill, run on its last belief, becomes its motion action."""
@@ -582,7 +583,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
                 continue
             layout = self.layouts[mode]
             if mode == "belief":  # the stack rows above are these robots' observations
-                for i, row in zip(idx.tolist(), self._belief_rows[self._belief_obs_slots]):
+                for i, row in zip(idx.tolist(), self._belief_rows[self._belief_obs_slots], strict=True):
                     out[i] = row
                 continue
             rows = np.zeros((len(idx), layout.size), dtype=np.float32)
@@ -597,14 +598,14 @@ class SoccerEnv(ParallelEnv, EzPickle):
                 rows[:, layout.slices["comm"]] = self._comm_in[idx].reshape(len(idx), -1)
             if mode == "pixels":
                 images = self._pixels.images(self._rng_camera)
-                for i, row in zip(idx.tolist(), rows):
+                for i, row in zip(idx.tolist(), rows, strict=True):
                     out[i] = {"image": images[i].copy(), "vector": row}
                 continue
             # Bounds hold by construction; this enforces them cheaply against rounding at the edges.
             clip_rows(rows, layout.low, layout.high)
-            for i, row in zip(idx.tolist(), rows):
+            for i, row in zip(idx.tolist(), rows, strict=True):
                 out[i] = row
-        return dict(zip(self.possible_agents, out))
+        return dict(zip(self.possible_agents, out, strict=True))
 
     def _write_game_blocks(self, layout: Layout, rows: np.ndarray, idx: np.ndarray) -> None:
         """The shared game blocks (the same first columns in every layout) of robots ``idx`` into ``rows``."""

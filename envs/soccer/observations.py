@@ -34,8 +34,8 @@ def game_columns(layout: Layout) -> np.ndarray:
 
 
 @njit(cache=True)
-def write_game_rows(rows, idx, cols, width, state, penalty_left, inv_removal, team, kickoff_team, score_red,
-                    score_blue, clock, half, odometry, head_pan, holder, kick_timer, hold_time):  # pragma: no cover - compiled
+def write_game_rows(rows, idx, cols, width, state, penalty_left, inv_removal, team, kickoff_team, score_red, score_blue,
+                    clock, half, odometry, head_pan, holder, kick_timer, hold_time):  # pragma: no cover - compiled
     """Write the shared game blocks (the first ``width`` columns, starts ``cols``) of robots ``idx`` into ``rows``.
 
     Per robot: the one-hot game ``state``, whether it is penalized and its removal left times

@@ -108,7 +108,7 @@ class Radio:
             return True
         losses, jitters = self.rng.random((2, len(mates))).tolist()
         payload = bytes(payload)
-        for receiver, loss, jitter in zip(mates, losses, jitters):
+        for receiver, loss, jitter in zip(mates, losses, jitters, strict=True):
             if loss < cfg.loss:
                 self.lost += 1
                 continue

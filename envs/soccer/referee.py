@@ -330,8 +330,10 @@ class Referee:
         if world.holder >= 0:
             i = world.holder
             self.hold_time[i] += dt
-            in_area = bool(f.in_penalty_area(self.team_names[self.team[i]], poses[i, 0], poses[i, 1]))
-            limit = cfg.goalie_holding_limit if (self.goalie[i] and in_area) else cfg.ball_holding_limit
+            # Only the goalie's limit depends on where it holds the ball.
+            x, y = poses[i, 0], poses[i, 1]
+            in_area = self.goalie[i] and bool(f.in_penalty_area(self.team_names[self.team[i]], x, y))
+            limit = cfg.goalie_holding_limit if in_area else cfg.ball_holding_limit
             if cfg.ball_holding and self.hold_time[i] > limit:
                 self.penalize(world, i, "ball_holding")
         held = self.hold_time[world.holder] if world.holder >= 0 else 0.0  # a holding penalty just released it
