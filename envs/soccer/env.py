@@ -44,6 +44,7 @@ from envs.soccer.motion import MotorSystem
 from envs.soccer.observations import (
     ROBOT_FEATURES,
     box,
+    clip_rows,
     detections_layout,
     game_columns,
     global_state_layout,
@@ -248,6 +249,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
         self._stacks = (TeamStacks(believers, self.team, team_size, [self._stack_configs[self.possible_agents[i]] for i in believers],
                                    localization, self.layouts["belief"], field) if len(believers) else None)
         self._stack_slot = {int(r): k for k, r in enumerate(believers)}
+        self._stack_robots = believers.tolist()
         self._belief_rows = np.zeros((len(believers), self.layouts["belief"].size), dtype=np.float32)
         self._belief_reader = BeliefReader(self.layouts["belief"])
         self._comm_in = np.zeros((self.n, max(team_size - 1, 0), comm_dim))
@@ -405,7 +407,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
 
         motor.update_odometry(active, self._rng_odometry)
         self._detections = self._observe_cameras(active)
-        inboxes = self._radio_frame(act)
+        inboxes = self._radio_frame(act, active)
         if self._stacks is not None:
             self._update_stacks(inboxes, events)
         obs = self._observations()
@@ -430,30 +432,25 @@ class SoccerEnv(ParallelEnv, EzPickle):
         kicking = motor.kick_requests(act, active)
         kicked: tuple[int, ...] = ()
         if kicking.any():
-            dist = np.hypot(rel[:, 0], rel[:, 1])
-            in_zone = motor.ball_in_zone(rel, p.kick_reach, p.kick_half_width)
-            if world.holder >= 0:
-                in_zone[:] = False
-                in_zone[world.holder] = True
-            hitters = np.flatnonzero(kicking & in_zone)
+            if world.holder >= 0:  # a held ball is kicked by its holder only
+                hitter = world.holder if kicking[world.holder] else -1
+            else:
+                hitter = motor.nearest_in_zone(rel, kicking, p.kick_reach, p.kick_half_width)
             for i in np.flatnonzero(kicking):
                 kind, v = motor.kick_velocity(int(i), float(act[i, 5]), world.poses[i], self._rng_physics)
-                if len(hitters) and i == hitters[np.argmin(dist[hitters])]:
+                if i == hitter:
                     world.kick_ball(v)
                     kicked = (int(i),)
                     ref.events.append({"type": "kick", "time": round(ref.time, 6), "agent": self.possible_agents[i],
                                        "kind": ("forward", "left_head", "right_head")[kind],
                                        "speed": round(float(np.hypot(*v)), 4)})
-        wants = motor.grab_requests(act) & active & (motor.kick_timer <= 0.0)
+        wants = motor.grab_requests(act, active)
         if world.holder >= 0:
             if not wants[world.holder]:
                 world.release_ball()
-        elif wants.any() and not kicked:
-            reach = motor.ball_in_zone(rel, p.grab_reach, p.grab_half_width) & wants
-            if reach.any():
-                dist = np.hypot(rel[:, 0], rel[:, 1])
-                cand = np.flatnonzero(reach)
-                i = int(cand[np.argmin(dist[cand])])
+        elif not kicked and wants.any():
+            i = motor.nearest_in_zone(rel, wants, p.grab_reach, p.grab_half_width)
+            if i >= 0:
                 world.grab_ball(i)
                 ref.events.append({"type": "grab", "time": round(ref.time, 6), "agent": self.possible_agents[i]})
         return kicked
@@ -483,14 +480,14 @@ class SoccerEnv(ParallelEnv, EzPickle):
         self._show = agent
 
     # -- radio and stacks ---------------------------------------------------------------------------
-    def _radio_frame(self, act: np.ndarray) -> dict[int, list[TeamMessage]]:
+    def _radio_frame(self, act: np.ndarray, active: np.ndarray) -> dict[int, list[TeamMessage]]:
         """Deliver what arrived, then let robots whose turn it is send; returns inboxes by robot."""
         radio, ref = self._radio, self._referee
         now = ref.time
         delivered = radio.deliver(now)
         inboxes: dict[int, list[TeamMessage]] = {}
         k, mcfgs = self.team_size, self._message_configs
-        active = ref.active.tolist()
+        active = active.tolist()
         decoded: dict[tuple[bytes, int], TeamMessage] = {}  # one broadcast reaches several teammates
         for i, items in enumerate(delivered):
             if not items or not active[i]:
@@ -531,16 +528,19 @@ class SoccerEnv(ParallelEnv, EzPickle):
         st, ref = self._stacks, self._referee
         rows = st.robots
         penalized = ~ref.active[rows]
+        removed = penalized.tolist()
+        robots = self._stack_robots
         # The game controller announced a kick-off with automatic placement: every robot knows its
         # team's formation spot (a robot placed by the referee is put exactly there).
         if any(e["type"] == "set" and e.get("placed") for e in events):
             formation = ref.formation()
-            for k, i in enumerate(rows):
-                if not penalized[k]:
+            for k, i in enumerate(robots):
+                if not removed[k]:
                     st.relocate(k, formation[i][None, :], 0.05, math.radians(5.0))
-        percepts = [None if penalized[k] else self._detections.percepts(int(i)) for k, i in enumerate(rows)]
-        st.update(ref.time, self._motor.odometry[rows], percepts, [inboxes.get(int(i), ()) for i in rows],
-                  penalized, self._reentry_spots)
+        see = self._detections.percepts
+        percepts = [None if r else see(i) for r, i in zip(removed, robots, strict=True)]
+        st.update(ref.time, self._motor.odometry[rows], percepts, [inboxes.get(i, ()) for i in robots], penalized,
+                  self._reentry_spots)
 
     def _run_skills(self, act: np.ndarray) -> None:
         """Each skills robot's chosen skill, run on its last belief, becomes its motion action."""
@@ -566,7 +566,6 @@ class SoccerEnv(ParallelEnv, EzPickle):
 
     # -- observations -----------------------------------------------------------------------------
     def _observations(self) -> dict[str, np.ndarray]:
-        out: dict[str, np.ndarray] = {}
         if self._stacks is not None:
             # Every stack robot's belief row, once per frame: the belief observations and the
             # skills both read it.
@@ -577,16 +576,15 @@ class SoccerEnv(ParallelEnv, EzPickle):
             self._stacks.write_beliefs(rows)
             if self.comm_dim:
                 rows[:, lay.slices["comm"]] = self._comm_in[self._stacks.robots].reshape(len(rows), -1)
-            np.minimum(rows, lay.high, out=rows)
-            np.maximum(rows, lay.low, out=rows)
+            clip_rows(rows, lay.low, lay.high)
+        out: list = [None] * self.n  # each robot's observation, by agent index
         for mode, idx in self._groups.items():
             if len(idx) == 0:
                 continue
             layout = self.layouts[mode]
             if mode == "belief":  # the stack rows above are these robots' observations
-                rows = self._belief_rows[self._belief_obs_slots]
-                for r, i in enumerate(idx):
-                    out[self.possible_agents[i]] = rows[r]
+                for i, row in zip(idx.tolist(), self._belief_rows[self._belief_obs_slots], strict=True):
+                    out[i] = row
                 continue
             rows = np.zeros((len(idx), layout.size), dtype=np.float32)
             self._write_game_blocks(layout, rows, idx)
@@ -600,15 +598,14 @@ class SoccerEnv(ParallelEnv, EzPickle):
                 rows[:, layout.slices["comm"]] = self._comm_in[idx].reshape(len(idx), -1)
             if mode == "pixels":
                 images = self._pixels.images(self._rng_camera)
-                for r, i in enumerate(idx):
-                    out[self.possible_agents[i]] = {"image": images[i].copy(), "vector": rows[r]}
+                for i, row in zip(idx.tolist(), rows, strict=True):
+                    out[i] = {"image": images[i].copy(), "vector": row}
                 continue
             # Bounds hold by construction; this enforces them cheaply against rounding at the edges.
-            np.minimum(rows, layout.high, out=rows)
-            np.maximum(rows, layout.low, out=rows)
-            for r, i in enumerate(idx):
-                out[self.possible_agents[i]] = rows[r]
-        return {a: out[a] for a in self.possible_agents}
+            clip_rows(rows, layout.low, layout.high)
+            for i, row in zip(idx.tolist(), rows, strict=True):
+                out[i] = row
+        return dict(zip(self.possible_agents, out, strict=True))
 
     def _write_game_blocks(self, layout: Layout, rows: np.ndarray, idx: np.ndarray) -> None:
         """The shared game blocks (the same first columns in every layout) of robots ``idx`` into ``rows``."""

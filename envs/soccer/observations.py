@@ -34,8 +34,8 @@ def game_columns(layout: Layout) -> np.ndarray:
 
 
 @njit(cache=True)
-def write_game_rows(rows, idx, cols, width, state, penalty_left, inv_removal, team, kickoff_team, score_red,
-                    score_blue, clock, half, odometry, head_pan, holder, kick_timer, hold_time):  # pragma: no cover - compiled
+def write_game_rows(rows, idx, cols, width, state, penalty_left, inv_removal, team, kickoff_team, score_red, score_blue,
+                    clock, half, odometry, head_pan, holder, kick_timer, hold_time):  # pragma: no cover - compiled
     """Write the shared game blocks (the first ``width`` columns, starts ``cols``) of robots ``idx`` into ``rows``.
 
     Per robot: the one-hot game ``state``, whether it is penalized and its removal left times
@@ -61,6 +61,21 @@ def write_game_rows(rows, idx, cols, width, state, penalty_left, inv_removal, te
         row[cols[9]] = 1.0 if i == holder else 0.0
         row[cols[10]] = 1.0 if kick_timer[i] > 0 else 0.0
         row[cols[11]] = hold_time[i]
+
+
+@njit(cache=True)
+def clip_rows(rows, low, high):  # pragma: no cover - compiled
+    """Clip every row of ``rows`` to ``[low, high]`` per column in place, as ``np.minimum`` then
+    ``np.maximum`` do: NaN stays NaN, and a value equal to a bound becomes the bound."""
+    for r in range(rows.shape[0]):
+        row = rows[r]
+        for c in range(row.shape[0]):
+            v = row[c]
+            if v >= high[c]:
+                v = high[c]
+            if v <= low[c]:
+                v = low[c]
+            row[c] = v
 
 
 #: Features per robot in ``state`` observations and ``env.state()`` (see :func:`state_layout`).

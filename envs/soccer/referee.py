@@ -330,8 +330,10 @@ class Referee:
         if world.holder >= 0:
             i = world.holder
             self.hold_time[i] += dt
-            in_area = bool(f.in_penalty_area(self.team_names[self.team[i]], poses[i, 0], poses[i, 1]))
-            limit = cfg.goalie_holding_limit if (self.goalie[i] and in_area) else cfg.ball_holding_limit
+            # Only the goalie's limit depends on where it holds the ball.
+            x, y = poses[i, 0], poses[i, 1]
+            in_area = self.goalie[i] and bool(f.in_penalty_area(self.team_names[self.team[i]], x, y))
+            limit = cfg.goalie_holding_limit if in_area else cfg.ball_holding_limit
             if cfg.ball_holding and self.hold_time[i] > limit:
                 self.penalize(world, i, "ball_holding")
         held = self.hold_time[world.holder] if world.holder >= 0 else 0.0  # a holding penalty just released it
@@ -345,8 +347,10 @@ class Referee:
             off = ~f.on_carpet(poses[:, 0], poses[:, 1]) if cfg.leaving_field else foul
             if cfg.illegal_defender:
                 foul = f.in_penalty_area("red", poses[:, 0] * self._own_area_mirror, poses[:, 1]) & ~self.goalie
-            for i in np.flatnonzero(active & (off | foul)):
-                self.penalize(world, int(i), "leaving_field" if off[i] else "illegal_defender")
+            fouls = active & (off | foul)
+            if fouls.any():
+                for i in np.flatnonzero(fouls):
+                    self.penalize(world, int(i), "leaving_field" if off[i] else "illegal_defender")
         if cfg.pushing:
             self._check_pushing(world, walk_world, dt)
 
