@@ -129,37 +129,53 @@ def rotation_matrices(yaw: np.ndarray | float, pitch: np.ndarray | float,
         ``(..., 3, 3)`` matrices mapping camera-frame vectors to the parent frame.
     """
     yaw, pitch, roll = np.broadcast_arrays(*(np.asarray(a, dtype=np.float64) for a in (yaw, pitch, roll)))
-    cz, sz = np.cos(yaw), np.sin(yaw)
-    cp, sp = np.cos(pitch), np.sin(pitch)
-    cr, sr = np.cos(roll), np.sin(roll)
-    # Columns of Ry(-pitch) @ Rx(roll): forward = (cp, 0, sp); left = (-sp*sr, cr, cp*sr);
-    # up = (-sp*cr, -sr, cp*cr). Then rotate each by the yaw.
-    f = np.stack([cp, np.zeros_like(cp), sp], axis=-1)
-    lft = np.stack([-sp * sr, cr, cp * sr], axis=-1)
-    up = np.stack([-sp * cr, -sr, cp * cr], axis=-1)
     out = np.empty(yaw.shape + (3, 3))
-    for k, col in enumerate((f, lft, up)):
-        out[..., 0, k] = cz * col[..., 0] - sz * col[..., 1]
-        out[..., 1, k] = sz * col[..., 0] + cz * col[..., 1]
-        out[..., 2, k] = col[..., 2]
+    _rotations_kernel(np.ascontiguousarray(yaw).reshape(-1), np.ascontiguousarray(pitch).reshape(-1),
+                      np.ascontiguousarray(roll).reshape(-1), out.reshape(-1, 3, 3))
     return out
 
 
-def _rotation(yaw: float, pitch: float, roll: float) -> np.ndarray:
-    """One :func:`rotation_matrices` matrix from plain floats (the per-frame path of a robot).
+@njit(cache=True)
+def rotation_into(yaw, pitch, roll, out, i):  # pragma: no cover - compiled
+    """Write the :func:`rotation_matrices` matrix of one camera into ``out[i]``.
 
-    The same products and sums as :func:`rotation_matrices`, written out entry by entry (its
-    columns are forward ``(cp, 0, sp)``, left ``(-sp*sr, cr, cp*sr)`` and up ``(-sp*cr, -sr, cp*cr)``
-    turned by the yaw), so that one flat array is built instead of nested lists.
+    Its columns are forward ``(cp, 0, sp)``, left ``(-sp*sr, cr, cp*sr)`` and up
+    ``(-sp*cr, -sr, cp*cr)`` (``Ry(-pitch) @ Rx(roll)``), each turned by the yaw; the zero of
+    the forward column is multiplied in as written, so that the signs of zeros are kept.
     """
-    cz, sz = math.cos(yaw), math.sin(yaw)
-    cp, sp = math.cos(pitch), math.sin(pitch)
-    cr, sr = math.cos(roll), math.sin(roll)
-    l0, l2 = -sp * sr, cp * sr
-    u0, u1, u2 = -sp * cr, -sr, cp * cr
-    return np.array((cz * cp - sz * 0.0, cz * l0 - sz * cr, cz * u0 - sz * u1,
-                     sz * cp + cz * 0.0, sz * l0 + cz * cr, sz * u0 + cz * u1,
-                     sp, l2, u2)).reshape(3, 3)
+    cz = math.cos(yaw)
+    sz = math.sin(yaw)
+    cp = math.cos(pitch)
+    sp = math.sin(pitch)
+    cr = math.cos(roll)
+    sr = math.sin(roll)
+    l0 = -sp * sr
+    u0 = -sp * cr
+    u1 = -sr
+    out[i, 0, 0] = cz * cp - sz * 0.0
+    out[i, 0, 1] = cz * l0 - sz * cr
+    out[i, 0, 2] = cz * u0 - sz * u1
+    out[i, 1, 0] = sz * cp + cz * 0.0
+    out[i, 1, 1] = sz * l0 + cz * cr
+    out[i, 1, 2] = sz * u0 + cz * u1
+    out[i, 2, 0] = sp
+    out[i, 2, 1] = cp * sr
+    out[i, 2, 2] = cp * cr
+
+
+@njit(cache=True)
+def _rotations_kernel(yaw, pitch, roll, out):  # pragma: no cover - compiled
+    """:func:`rotation_into` for every entry of flat angle arrays."""
+    for i in range(yaw.shape[0]):
+        rotation_into(yaw[i], pitch[i], roll[i], out, i)
+
+
+@njit(cache=True)
+def _rotation(yaw, pitch, roll):  # pragma: no cover - compiled
+    """One :func:`rotation_matrices` matrix ``(3, 3)`` from plain floats (a robot's view)."""
+    out = np.empty((1, 3, 3))
+    rotation_into(yaw, pitch, roll, out, 0)
+    return out[0]
 
 
 @dataclass(frozen=True)
@@ -391,14 +407,33 @@ def camera_frames(config: CameraConfig, poses: np.ndarray, pans: np.ndarray,
         ``(origins, rotations)``: ``(n, 3)`` field-frame lens positions (m) and ``(n, 3, 3)``
         rotations whose columns are the forward, left and up axes in the field frame.
     """
-    poses = np.asarray(poses, dtype=np.float64).reshape(-1, 3)
+    poses = np.ascontiguousarray(poses, dtype=np.float64).reshape(-1, 3)
     n = len(poses)
-    pans = np.broadcast_to(np.asarray(pans, dtype=np.float64), (n,))
-    tilts = np.broadcast_to(np.asarray(config.tilt if tilts is None else tilts, dtype=np.float64), (n,))
-    rolls = np.broadcast_to(np.asarray(rolls, dtype=np.float64), (n,))
-    pitches = np.broadcast_to(np.asarray(pitches, dtype=np.float64), (n,))
-    rot = rotation_matrices(poses[:, 2] + pans, tilts + pitches, rolls)
-    c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
-    origins = np.stack([poses[:, 0] + c * config.forward, poses[:, 1] + s * config.forward,
-                        np.full(n, config.height)], axis=-1)
+    origins = np.empty((n, 3))
+    rot = np.empty((n, 3, 3))
+    _frames_kernel(poses, _per_robot(pans, n), _per_robot(config.tilt if tilts is None else tilts, n),
+                   _per_robot(rolls, n), _per_robot(pitches, n), config.forward, config.height, origins, rot)
     return origins, rot
+
+
+def _per_robot(values: np.ndarray | float, n: int) -> np.ndarray:
+    """``values`` as a contiguous ``(n,)`` float array (a scalar repeated; other shapes are
+    broadcast, or raise numpy's error)."""
+    a = np.asarray(values, dtype=np.float64)
+    if a.ndim == 0:
+        return np.full(n, a)
+    if a.shape != (n,):
+        a = np.broadcast_to(a, (n,))
+    return np.ascontiguousarray(a)
+
+
+@njit(cache=True)
+def _frames_kernel(poses, pans, tilts, rolls, pitches, forward, height, origins, rot):  # pragma: no cover - compiled
+    """Fill ``origins`` and ``rot`` for :func:`camera_frames`: the lens ``forward`` metres ahead
+    of each body centre at ``height``, and the rotation of yaw ``theta + pan``, pitch
+    ``tilt + pitch`` and roll ``roll``."""
+    for i in range(poses.shape[0]):
+        rotation_into(poses[i, 2] + pans[i], tilts[i] + pitches[i], rolls[i], rot, i)
+        origins[i, 0] = poses[i, 0] + math.cos(poses[i, 2]) * forward
+        origins[i, 1] = poses[i, 1] + math.sin(poses[i, 2]) * forward
+        origins[i, 2] = height

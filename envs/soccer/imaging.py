@@ -143,7 +143,9 @@ class Scene:
         segs: Line segments.
         cell_segs, cell_circle: Which segments, and whether the centre circle, may be near each
             cell of a grid over the carpet (see :func:`_carpet_cells`).
-        corners: ``(o, 8, 3)`` corners of the objects' 3D bounding boxes (field frame).
+        corners: ``(o, 8, 3)`` corners of the objects' convex hulls (field frame): the boxes
+            around the ball, goal parts and beacons, and for each robot the hull of its body and
+            shadow (``imaging_kernels.robot_corners_into``).
         bboxes: ``(n, o, 4)`` per-camera image boxes of the objects, numbered ball (0), goal
             boxes, beacons, robots.
         vis_idx: ``(n, o)`` per camera, ascending numbers of the objects whose box meets the
@@ -250,22 +252,6 @@ def _project_bboxes(cam: CameraConfig, origins: np.ndarray, rotations: np.ndarra
     return out
 
 
-#: For each of a box's 8 corners (x slowest, z fastest), the positions of its x, y and z in the
-#: box's bounds ``xmin, xmax, ymin, ymax, zmin, zmax``.
-_CORNER_BOUNDS = np.array([(a, 2 + b, 4 + c) for a in (0, 1) for b in (0, 1) for c in (0, 1)])
-
-
-def _bounds_corners(bounds: np.ndarray) -> np.ndarray:
-    """``(..., 8, 3)`` corners of axis-aligned boxes from ``(..., 6)`` bounds
-    ``xmin, xmax, ymin, ymax, zmin, zmax`` (the bounds' own values, copied)."""
-    return bounds[..., _CORNER_BOUNDS]
-
-
-def _box_corners(xmin, xmax, ymin, ymax, zmin, zmax) -> np.ndarray:
-    """``(..., 8, 3)`` corners of axis-aligned boxes given bounds of one shape."""
-    return _bounds_corners(np.stack([xmin, xmax, ymin, ymax, zmin, zmax], -1))
-
-
 @dataclass(frozen=True)
 class StaticScene:
     """The parts of the scene that never move, computed once per field and config.
@@ -342,11 +328,13 @@ def static_scene(config: ImagingConfig | None = None, field_spec: FieldSpec = FI
                             np.minimum(lines[:, 1], lines[:, 3]) - hlw, np.maximum(lines[:, 1], lines[:, 3]) + hlw])
     cell_segs, cell_circle = _carpet_cells(segs, hlw, field_spec.centre_circle_radius,
                                            field_spec.carpet_half_length, field_spec.carpet_half_width)
-    gc = _box_corners(boxes[:, 0], boxes[:, 1], boxes[:, 2], boxes[:, 3], boxes[:, 4], boxes[:, 5])
     top = field_spec.beacon_white_height + 2 * field_spec.beacon_band_height
-    cc = _box_corners(cyls[:, 0] - cyls[:, 2], cyls[:, 0] + cyls[:, 2], cyls[:, 1] - cyls[:, 2],
-                      cyls[:, 1] + cyls[:, 2], np.zeros(len(cyls)), np.full(len(cyls), top))
-    corners = np.concatenate([np.zeros((1, 8, 3)), gc.reshape(-1, 8, 3), cc.reshape(-1, 8, 3)])
+    # Bounding-box corners: the ball's slot (filled per frame), the goal boxes, the beacons.
+    corners = np.zeros((1 + len(boxes) + len(cyls), 8, 3))
+    for k, b in enumerate(boxes):
+        K.box_corners_into(corners, 1 + k, *b)
+    for k, (x, y, r) in enumerate(cyls):
+        K.box_corners_into(corners, 1 + len(boxes) + k, x - r, x + r, y - r, y + r, 0.0, top)
     params = np.zeros(K.N_PARAMS)
     params[K.P_FX], params[K.P_FY], params[K.P_CX], params[K.P_CY] = cam.fx, cam.fy, cam.cx, cam.cy
     params[K.P_CARPET_HL] = field_spec.carpet_half_length
@@ -394,62 +382,30 @@ def build_scene(poses: np.ndarray, teams: np.ndarray, head_pans: np.ndarray, act
     """
     cfg = config or ImagingConfig()
     cam = cfg.camera
-    poses = np.asarray(poses, dtype=np.float64).reshape(-1, 3)
+    poses = np.ascontiguousarray(poses, dtype=np.float64).reshape(-1, 3)
     n = len(poses)
-    teams = np.asarray(teams, dtype=np.int64).reshape(n)
-    active = np.asarray(active, dtype=bool).reshape(n)
+    teams = np.ascontiguousarray(teams, dtype=np.int64).reshape(n)
+    active = np.ascontiguousarray(active, dtype=np.bool_).reshape(n)
     origins, rots = camera_frames(cam, poses, head_pans, tilts, rolls, pitches)
-    idx = np.flatnonzero(active)
-    m = len(idx)
-    hl, hw = robot.body_length / 2, robot.body_width / 2
-    act = poses[idx]
-    robots = np.empty((m, 6))
-    robots[:, :2] = act[:, :2]
-    robots[:, 2] = np.cos(act[:, 2])
-    robots[:, 3] = np.sin(act[:, 2])
-    robots[:, 4:] = (hl, hw)
-    cam_self = np.full(n, -1, dtype=np.int64)
-    cam_self[idx] = np.arange(m)
-    if ball is None:
-        ball_arr = np.zeros(4)
-    else:
-        bx, by = np.asarray(ball, dtype=np.float64).reshape(2)
-        ball_arr = np.array([bx, by, field_spec.ball_radius, field_spec.ball_radius])
+    m = int(np.count_nonzero(active))
+    has_ball = ball is not None
+    bx, by = np.asarray(ball, dtype=np.float64).reshape(2) if has_ball else (0.0, 0.0)
     st = static or static_scene(cfg, field_spec, robot)
-    boxes, cyls = st.boxes, st.cyls
-    # Object bounding boxes: ball, goal boxes, beacons (static corners), robots (footprint +
-    # shadow margin, as a rotation-proof square). The moving objects' bounds are gathered in one
-    # array (the ball's first), turned into corners and written around the static ones.
-    ext = np.hypot(hl + cfg.shadow_margin, hw + cfg.shadow_margin)
-    bounds = np.empty((1 + m, 6))
-    r = ball_arr[3]
-    bounds[0] = (ball_arr[0] - r, ball_arr[0] + r, ball_arr[1] - r, ball_arr[1] + r, 0.0, 2 * r)
-    bounds[1:, 0] = robots[:, 0] - ext
-    bounds[1:, 1] = robots[:, 0] + ext
-    bounds[1:, 2] = robots[:, 1] - ext
-    bounds[1:, 3] = robots[:, 1] + ext
-    bounds[1:, 4] = 0.0
-    bounds[1:, 5] = robot.body_height
-    moving = _bounds_corners(bounds)
-    n_static = len(st.corners) - 1
-    o = 1 + n_static + m
+    o = len(st.corners) + m
+    robots = np.empty((m, 6))
+    teams_on = np.empty(m, dtype=np.int64)
+    cam_self = np.empty(n, dtype=np.int64)
+    ball_arr = np.empty(4)
     corners = np.empty((o, 8, 3))
-    corners[0] = moving[0]
-    corners[1:1 + n_static] = st.corners[1:]
-    corners[1 + n_static:] = moving[1:]
-    # Objects a camera must not list: a missing ball, and its own robot (the lens is inside it).
-    skip = np.zeros((n, o), dtype=np.bool_)
-    if ball is None:
-        skip[:, 0] = True
-    skip[idx, 1 + n_static + np.arange(m)] = True
     bboxes = np.empty((n, o, 4))
     vis_idx = np.empty((n, o), dtype=np.int64)
     n_vis = np.empty(n, dtype=np.int64)
-    # Ascending object numbers in each list: the kernel's tie rule.
-    K.project_bboxes_kernel(origins, rots, corners, st.params, float(cam.image_width), float(cam.image_height),
-                            skip, bboxes, vis_idx, n_vis)
-    return Scene(origins, rots, st.params, robots, teams[idx], cam_self, ball_arr,
-                 boxes, st.box_col, cyls, st.cyl_cols, st.segs, st.cell_segs, st.cell_circle, corners,
+    K.scene_kernel(poses, teams, active, has_ball, float(bx), float(by), field_spec.ball_radius,
+                   robot.body_length / 2, robot.body_width / 2, cfg.shadow_margin, robot.body_height,
+                   st.corners, origins, rots, st.params, float(cam.image_width), float(cam.image_height),
+                   robots, teams_on, cam_self, ball_arr, corners, bboxes, vis_idx, n_vis)
+    return Scene(origins, rots, st.params, robots, teams_on, cam_self, ball_arr,
+                 st.boxes, st.box_col, st.cyls, st.cyl_cols, st.segs, st.cell_segs, st.cell_circle, corners,
                  bboxes, vis_idx, n_vis, cfg)
 
 

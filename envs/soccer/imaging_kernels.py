@@ -160,8 +160,8 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
         cell_segs: ``(ny, nx, c)`` for each cell of a regular grid over the carpet, the numbers of
             the segments that may pass within half a line width of it (-1 padded).
         cell_circle: ``(ny, nx)`` whether the centre circle's line may reach the cell.
-        corners: ``(1 + k + b + m, 8, 3)`` corners of each object's bounding box (the ones
-            ``bboxes`` were projected from), in ``imaging._box_corners`` order.
+        corners: ``(1 + k + b + m, 8, 3)`` corners of each object's hull (the ones ``bboxes``
+            were projected from), in :func:`box_corners_into` order.
         bboxes: ``(n, 1 + k + b + m, 4)`` per-camera image boxes ``umin, umax, vmin, vmax``.
         vis_idx: ``(n, 1 + k + b + m)`` per camera, the ascending numbers of the objects whose
             box meets the image (padding after ``n_vis[i]``). n_vis: ``(n,)`` their count.
@@ -468,7 +468,87 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
 
 
 @njit(cache=True)
-def project_bboxes_kernel(origins, rots, corners, params, width, height, skip, bboxes, vis_idx, n_vis):  # pragma: no cover
+def box_corners_into(corners, k, xmin, xmax, ymin, ymax, zmin, zmax):  # pragma: no cover - compiled
+    """Write the corners of an axis-aligned box to ``corners[k]``: corner ``q`` takes the upper
+    x bound when bit 4 of ``q`` is set, the upper y bound for bit 2 and the upper z bound for
+    bit 1, so corners one bit apart share an edge."""
+    for c in range(8):
+        corners[k, c, 0] = xmax if c & 4 else xmin
+        corners[k, c, 1] = ymax if c & 2 else ymin
+        corners[k, c, 2] = zmax if c & 1 else zmin
+
+
+@njit(cache=True)
+def robot_corners_into(corners, k, x, y, c, s, hl, hw, margin, height):  # pragma: no cover - compiled
+    """Write to ``corners[k]`` the corners of the hull of a robot's body and its shadow: the
+    footprint grown by ``margin`` on the ground, the footprint ``height`` up (heading ``c, s``).
+
+    The corners are numbered as :func:`box_corners_into`'s (bit 4 the body-frame x sign, bit 2
+    the y sign, bit 1 the top), so that corners one bit apart share an edge (the hull's faces
+    are planar quadrilaterals), as :func:`front_box` needs.
+    """
+    for q in range(8):
+        top = q & 1
+        lx = (hl if top else hl + margin) * (1.0 if q & 4 else -1.0)
+        ly = (hw if top else hw + margin) * (1.0 if q & 2 else -1.0)
+        corners[k, q, 0] = x + c * lx - s * ly
+        corners[k, q, 1] = y + s * lx + c * ly
+        corners[k, q, 2] = height if top else 0.0
+
+
+@njit(cache=True)
+def scene_kernel(poses, teams, active, has_ball, bx, by, ball_r, hl, hw, margin, body_h, static_corners,
+                 origins, rots, params, width, height, robots, teams_on, cam_self, ball, corners, bboxes,
+                 vis_idx, n_vis):  # pragma: no cover - compiled
+    """Gather one frame's moving objects and every camera's image boxes (``imaging.build_scene``).
+
+    Args:
+        poses: ``(n, 3)`` robot poses. teams: ``(n,)``. active: ``(n,)`` robots on the field.
+        has_ball, bx, by: Whether there is a ball, and where. ball_r: Its radius.
+        hl, hw: Half length and width of a robot's footprint. margin: Shadow margin around it.
+        body_h: Body height. static_corners: ``(1 + k + b, 8, 3)`` the static scene's corners
+            (the ball's slot first, ignored).
+        origins, rots: The cameras (``cmdash_team.camera.camera_frames``). params: Packed
+            parameters. width, height: Image size (pixels).
+        robots: ``(m, 6)`` output, the active robots ``x, y, cos, sin, hl, hw``; teams_on:
+            ``(m,)`` their teams; cam_self: ``(n,)`` each camera's row in ``robots`` (-1 when
+            off the field); ball: ``(4,)`` ``x, y, z, r`` (zeros without a ball);
+            corners: ``(1 + k + b + m, 8, 3)`` the objects' hulls (ball, statics, robots);
+            bboxes, vis_idx, n_vis: their image boxes and each camera's list
+            (:func:`project_bboxes_kernel`; no camera lists a missing ball or its own robot).
+    """
+    m = 0
+    for i in range(poses.shape[0]):
+        if active[i]:
+            robots[m, 0] = poses[i, 0]
+            robots[m, 1] = poses[i, 1]
+            robots[m, 2] = math.cos(poses[i, 2])
+            robots[m, 3] = math.sin(poses[i, 2])
+            robots[m, 4] = hl
+            robots[m, 5] = hw
+            teams_on[m] = teams[i]
+            cam_self[i] = m
+            m += 1
+        else:
+            cam_self[i] = -1
+    ball[0] = bx if has_ball else 0.0
+    ball[1] = by if has_ball else 0.0
+    ball[2] = ball_r if has_ball else 0.0
+    ball[3] = ball_r if has_ball else 0.0
+    r = ball[3]
+    box_corners_into(corners, 0, ball[0] - r, ball[0] + r, ball[1] - r, ball[1] + r, 0.0, 2 * r)
+    o_rob = static_corners.shape[0]
+    corners[1:o_rob] = static_corners[1:]
+    for j in range(m):
+        robot_corners_into(corners, o_rob + j, robots[j, 0], robots[j, 1], robots[j, 2], robots[j, 3], hl, hw,
+                           margin, body_h)
+    project_bboxes_kernel(origins, rots, corners, params, width, height, has_ball, cam_self, o_rob, bboxes,
+                          vis_idx, n_vis)
+
+
+@njit(cache=True)
+def project_bboxes_kernel(origins, rots, corners, params, width, height, has_ball, cam_self, o_rob, bboxes,
+                          vis_idx, n_vis):  # pragma: no cover - compiled
     """Image boxes of objects from their 3D bounding-box corners, and each camera's visible list.
 
     The compiled twin of ``imaging._project_bboxes`` (same rules: a convex object in front of the
@@ -477,8 +557,9 @@ def project_bboxes_kernel(origins, rots, corners, params, width, height, skip, b
 
     Args:
         origins: ``(n, 3)``. rots: ``(n, 3, 3)``. corners: ``(o, 8, 3)``. params: Packed parameters.
-        width, height: Image size (pixels). skip: ``(n, o)`` objects a camera must not list (its
-            own robot, a missing ball).
+        width, height: Image size (pixels). has_ball: Whether object 0 (the ball) exists.
+        cam_self: ``(n,)`` each camera's own robot (object ``o_rob + cam_self[i]``) or -1; a
+            camera lists neither its own robot nor a missing ball.
         bboxes: ``(n, o, 4)`` output. vis_idx: ``(n, o)`` output (-1 padded). n_vis: ``(n,)`` output.
     """
     n = origins.shape[0]
@@ -524,7 +605,8 @@ def project_bboxes_kernel(origins, rots, corners, params, width, height, skip, b
                 bboxes[i, k, 3] = -big
             meets = (bboxes[i, k, 0] <= width and bboxes[i, k, 1] >= -1.0
                      and bboxes[i, k, 2] <= height and bboxes[i, k, 3] >= -1.0)
-            if meets and not skip[i, k]:
+            skip = (k == 0 and not has_ball) or (cam_self[i] >= 0 and k == o_rob + cam_self[i])
+            if meets and not skip:
                 vis_idx[i, cnt] = k
                 cnt += 1
         for k in range(cnt, o):

@@ -149,26 +149,39 @@ def test_unknown_classify_mode_raises():
         Imager(1, ImagingConfig(classify="hsv"))
 
 
-@pytest.mark.parametrize("with_ball", [True, False])
-def test_scene_corners_are_the_objects_boxes_in_object_order(with_ball):
-    from envs.soccer.imaging import _box_corners
+def _expected_corners(scene, st):
+    """The objects' hull corners by their definition, in object order: a box around the ball,
+    the static ones, and per robot the hull of its footprint grown by the 3 cm shadow margin on
+    the ground and of the 0.28 m high body (corner bits: x sign 4, y sign 2, top 1)."""
+    r = scene.ball[3]
+    bx, by = scene.ball[:2]
+    ball = [(x, y, z) for x in (bx - r, bx + r) for y in (by - r, by + r) for z in (0.0, 2 * r)]
+    robots = []
+    for x, y, c, s, hl, hw in scene.robots:
+        local = [(sx * (hl if top else hl + 0.03), sy * (hw if top else hw + 0.03), 0.28 if top else 0.0)
+                 for sx in (-1, 1) for sy in (-1, 1) for top in (0, 1)]
+        robots.append([(x + c * lx - s * ly, y + s * lx + c * ly, z) for lx, ly, z in local])
+    return np.concatenate([np.array(ball)[None], st.corners[1:], np.array(robots).reshape(-1, 8, 3)])
 
+
+@pytest.mark.parametrize("with_ball", [True, False])
+def test_scene_corners_are_the_objects_hulls_in_object_order(with_ball):
     poses, teams, pans, ball, rolls = _frame(4)
     active = np.ones(len(poses), bool)
     active[[2, 5]] = False  # penalized robots are left out of the objects
     imager = Imager(len(poses))
     scene = imager.scene(poses, teams, pans, active, ball if with_ball else None, rolls=rolls)
     st = imager._static
-    ext = math.hypot(0.15 + 0.03, 0.09 + 0.03)
-    m = len(scene.robots)
-    assert m == 6
-    rc = _box_corners(scene.robots[:, 0] - ext, scene.robots[:, 0] + ext, scene.robots[:, 1] - ext,
-                      scene.robots[:, 1] + ext, np.zeros(m), np.full(m, 0.28))
-    r = scene.ball[3]
-    bc = _box_corners(*(np.array([v]) for v in (scene.ball[0] - r, scene.ball[0] + r, scene.ball[1] - r,
-                                                   scene.ball[1] + r, 0.0, 2 * r)))
-    np.testing.assert_array_equal(scene.corners, np.concatenate([bc, st.corners[1:], rc]))
+    assert len(scene.robots) == 6
+    np.testing.assert_allclose(scene.corners, _expected_corners(scene, st), rtol=0, atol=1e-12)
     np.testing.assert_array_equal(scene.robots[:, :2], poses[active, :2])
+    np.testing.assert_array_equal(scene.teams, teams[active])
+    np.testing.assert_array_equal(scene.cam_self, [0, 1, -1, 2, 3, -1, 4, 5])
+    # The static corners: the goal boxes' and the beacons' bounding boxes.
+    lo, hi = st.corners[1:].min(axis=1), st.corners[1:].max(axis=1)
+    np.testing.assert_array_equal(lo[:len(st.boxes)], st.boxes[:, 0::2])
+    np.testing.assert_array_equal(hi[:len(st.boxes)], st.boxes[:, 1::2])
+    np.testing.assert_allclose(lo[len(st.boxes):, :2], st.cyls[:, :2] - st.cyls[:, 2:])
     if not with_ball:
         assert 0 not in scene.vis_idx  # a missing ball is listed by no camera
 
@@ -180,21 +193,45 @@ def test_compiled_culling_boxes_match_the_numpy_definition():
     imager = Imager(len(poses))
     scene = imager.scene(poses, teams, pans, np.ones(len(poses), bool), ball, rolls=rolls)
     st = imager._static
-    hl, hw, m = 0.15, 0.09, len(scene.robots)
-    ext = math.hypot(hl + 0.03, hw + 0.03)
-    from envs.soccer.imaging import _box_corners
-    rc = _box_corners(scene.robots[:, 0] - ext, scene.robots[:, 0] + ext, scene.robots[:, 1] - ext,
-                      scene.robots[:, 1] + ext, np.zeros(m), np.full(m, 0.28))
-    r = scene.ball[3]
-    bc = _box_corners(*(np.array([v]) for v in (scene.ball[0] - r, scene.ball[0] + r, scene.ball[1] - r,
-                                                   scene.ball[1] + r, 0.0, 2 * r)))
-    corners = np.concatenate([bc, st.corners[1:], rc])
-    ref = _project_bboxes(imager.config.camera, scene.origins, scene.rotations, corners)
+    ref = _project_bboxes(imager.config.camera, scene.origins, scene.rotations, _expected_corners(scene, st))
     np.testing.assert_allclose(scene.bboxes, ref, rtol=1e-9, atol=1e-6)
     for i in range(len(poses)):
         listed = scene.vis_idx[i, :scene.n_vis[i]]
         assert (np.diff(listed) > 0).all()  # ascending: the tie rule of both renderers
         assert 1 + len(st.boxes) + len(st.cyls) + scene.cam_self[i] not in listed
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_culling_changes_no_pixel(seed):
+    """The image boxes, tiles and carpet cells only skip tests that cannot change a pixel: the
+    images equal those rendered with every object's box the whole image."""
+    from dataclasses import replace as dc_replace
+
+    poses, teams, pans, ball, rolls = _frame(seed)
+    # Close encounters too: robots beside and behind each other's lens.
+    poses[4, :2] = poses[3, :2] + 0.3 * np.array([math.cos(poses[3, 2] + 1.2), math.sin(poses[3, 2] + 1.2)])
+    poses[5, :2] = poses[3, :2] - 0.35 * np.array([math.cos(poses[3, 2] - 0.3), math.sin(poses[3, 2] - 0.3)])
+    imager = Imager(len(poses))
+    scene = imager.scene(poses, teams, pans, np.ones(len(poses), bool), ball, rolls=rolls,
+                         tilts=np.linspace(-0.9, 0.3, len(poses)))
+    culled = imager.render_images(scene).copy()
+    n, o = scene.vis_idx.shape
+    everything = np.broadcast_to(np.array([-1e9, 1e9, -1e9, 1e9]), (n, o, 4)).copy()
+    big = np.empty((o, 8, 3))  # hulls that every lens is inside: no narrowing either
+    for k in range(8):
+        big[:, k, 0] = 1e3 if k & 4 else -1e3
+        big[:, k, 1] = 1e3 if k & 2 else -1e3
+        big[:, k, 2] = 1e3 if k & 1 else -1e3
+    listed = np.broadcast_to(np.arange(o), (n, o)).copy()
+    for i in range(n):
+        mine = 1 + len(scene.boxes) + len(scene.cyls) + scene.cam_self[i]
+        keep = [k for k in range(o) if k != mine]
+        listed[i, :len(keep)] = keep
+    plain = dc_replace(scene, bboxes=everything, corners=big, vis_idx=listed,
+                       n_vis=np.full(n, o - 1, dtype=np.int64))
+    np.testing.assert_array_equal(culled, imager.render_images(plain))
+    seen = set(np.unique(culled).tolist())
+    assert {int(Colour.WHITE), int(Colour.BLACK)} <= seen and seen & {int(Colour.RED), int(Colour.BLUE)}
 
 
 def test_vision_report_writes_figures_and_tables(tmp_path):
