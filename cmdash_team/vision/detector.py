@@ -247,6 +247,8 @@ def detect_grids(detectors: Sequence[VisionDetector], reduced: np.ndarray, head_
         ValueError: Detectors that differ, or samples of the wrong shape, dtype or class values.
     """
     n = len(detectors)
+    if n == 0:
+        return []
     first = detectors[0]
     for det in detectors:
         if not (_same(det.camera.config, first.camera.config) and _same(det.config, first.config)
@@ -266,6 +268,9 @@ def detect_grids(detectors: Sequence[VisionDetector], reduced: np.ndarray, head_
         lenses[i] = view.position
     if offered is not None and _same(offered.camera, camera) and _same(offered.config, grid_config):
         offered_rots, offered_us = offered.rotations, offered.us
+        if offered_rots.shape != (n, 3, 3) or offered_us.shape != reduced.shape:
+            raise ValueError(f"offered grids must be rotations of shape {(n, 3, 3)} and pixels of shape "
+                             f"{reduced.shape}, got {offered_rots.shape} and {offered_us.shape}")
     else:
         offered_rots, offered_us = np.full((n, 3, 3), np.nan), np.full(reduced.shape, -1, dtype=np.int32)
     cleared = np.empty(reduced.shape, dtype=np.uint8)  # a copy: the renderer reuses its buffer

@@ -169,6 +169,7 @@ def test_batched_detection_is_each_detectors_own(seed):
 def test_batched_detection_rejects_bad_input():
     from cmdash_team.camera import Camera
     from cmdash_team.vision.detector import VisionConfig, VisionDetector, detect_grids
+    from cmdash_team.vision.grid import OfferedGrids
     from cmdash_team.vision.objects import BallConfig
 
     imager, _, images, pans, _, _ = _rendered_frame(0, n=3)
@@ -183,6 +184,10 @@ def test_batched_detection_rejects_bad_input():
         detect_grids(dets, images[:2], pans)
     with pytest.raises(ValueError, match="dtype"):
         detect_grids(dets, images.astype(np.int32), pans)
+    with pytest.raises(ValueError, match="offered grids"):
+        detect_grids(dets, images, pans, offered=OfferedGrids(cam.config, config.grid, np.zeros((2, 3, 3)),
+                                                              np.zeros(images.shape, np.int32)))
+    assert detect_grids([], images[:0], pans[:0]) == []
     other = VisionDetector(cam, VisionConfig(grid=imager.config.grid, ball=BallConfig(min_area=5.0)))
     with pytest.raises(ValueError, match="one camera model"):
         detect_grids([*dets[:2], other], images, pans)
