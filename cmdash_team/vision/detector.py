@@ -118,7 +118,8 @@ class VisionDetector:
         last = self._last
         if isinstance(last, tuple):
             view, grid, grid_config, reduced, classes, robots = last
-            grid = grid or ScanGrid.for_view(view, grid_config)
+            if grid is None:
+                grid = ScanGrid.for_view(view, grid_config)
             last = self._last = VisionDebug(view, grid, reduced, RobotDetector(robots).detect(reduced, grid, view),
                                             find_regions(classes))
         return last
@@ -184,8 +185,7 @@ class VisionDetector:
         view = self.view(head_pan, tilt, roll, pitch)
         grid = self._grid(view)
         on_grid = self.config.objects_on_grid
-        image = np.ascontiguousarray(image)
-        return self._detect_one(view, grid, grid.sample(image), image, on_grid)
+        return self._detect_one(view, grid, grid.sample(image), np.ascontiguousarray(image), on_grid)
 
     def detect_grid(self, reduced: np.ndarray, head_pan: float, tilt: float | None = None, roll: float = 0.0,
                     pitch: float = 0.0, *, grid: ScanGrid | None = None) -> Percepts:
@@ -206,15 +206,18 @@ class VisionDetector:
         """
         _check_image(reduced, self._grid_shape(), classes=False)
         view = self.view(head_pan, tilt, roll, pitch)
-        return self._detect_one(view, self._grid(view, grid), reduced, reduced, True)
+        return self._detect_one(view, self._grid(view, grid), reduced, None, True)
 
-    def _detect_one(self, view: CameraView, grid: ScanGrid, reduced: np.ndarray, image: np.ndarray,
+    def _detect_one(self, view: CameraView, grid: ScanGrid, reduced: np.ndarray, image: np.ndarray | None,
                     on_grid: bool) -> Percepts:
         """The compiled pipeline (:func:`_detect_frame`) on one frame's samples of ``grid``, with
-        the objects found in the samples (``on_grid``) or in the full ``image``."""
+        the objects found in the samples (``on_grid``) or in the full ``image`` (C-contiguous)."""
+        reduced = np.ascontiguousarray(reduced)
         cleared = np.empty(reduced.shape, dtype=np.uint8)  # a copy: the renderer reuses its buffer
+        if on_grid:
+            image = reduced  # not read
         top, counts, marks, lines = _detect_frame(
-            np.ascontiguousarray(reduced), grid.valid, grid.axes, image, on_grid,
+            reduced, grid.valid, grid.axes, image, on_grid,
             (view.rotation, view.position, *view.intrinsics), *self._kernel_config(), cleared)
         _check_classes(top)
         self._last = (view, grid, None, cleared, cleared if on_grid else image.copy(), self.robot_detector.config)
