@@ -36,9 +36,9 @@ from cmdash_team.vision.objects import (
     BeaconConfig,
     GoalConfig,
     LineConfig,
+    ObjectTables,
     _line_points,
     find_objects,
-    object_tables,
 )
 from cmdash_team.vision.percepts import Percepts
 from cmdash_team.vision.robots import (
@@ -46,7 +46,6 @@ from cmdash_team.vision.robots import (
     RobotDetectorConfig,
     RobotScan,
     accepted_boxes,
-    robot_limits,
     scan_buffers,
     scan_kernel,
 )
@@ -109,6 +108,7 @@ class VisionDetector:
         self._grids: dict[tuple[float, float], ScanGrid] = {}
         self._shape_of: tuple = ()
         self._shape = (0, 0)
+        self._kernel_args: tuple[tuple | None, tuple] = (None, ())
 
     @property
     def last(self) -> VisionDebug | None:
@@ -157,12 +157,18 @@ class VisionDetector:
         return grid
 
     def _kernel_config(self) -> tuple:
-        """The config as the compiled pipeline reads it: robot limits, object tables, line limits."""
-        cfg = self.config
-        objects = object_tables(cfg.ball, cfg.beacons, cfg.goals, self.field)
-        lines = cfg.lines
-        return (robot_limits(self.robot_detector.config), objects.limits, objects.beacons, objects.goals,
-                int(lines.stride), float(lines.max_distance), int(lines.max_points))
+        """The config as the compiled pipeline reads it: robot limits, object tables, line limits
+        (worked out again when the config, the robot detector's config or the field map is replaced)."""
+        of, args = self._kernel_args
+        now = (self.config, self.robot_detector.config, self.field)
+        if of is None or any(a is not b for a, b in zip(of, now, strict=True)):
+            cfg = self.config
+            objects = ObjectTables.of(cfg.ball, cfg.beacons, cfg.goals, self.field)
+            lines = cfg.lines
+            args = (self.robot_detector.limits, objects.limits, objects.beacons, objects.goals,
+                    int(lines.stride), float(lines.max_distance), int(lines.max_points))
+            self._kernel_args = (now, args)
+        return args
 
     def view(self, head_pan: float, tilt: float | None = None, roll: float = 0.0, pitch: float = 0.0) -> CameraView:
         """The camera pose for a head pan (and optional tilt and walk wobble)."""

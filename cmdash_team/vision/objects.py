@@ -276,7 +276,7 @@ class ObjectLimits(NamedTuple):
     beacon_band_top: float
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ObjectTables:
     """What :func:`find_objects` needs of the configs and the field map.
 
@@ -325,17 +325,6 @@ _GOAL_COLOURS = (YELLOW, SKYBLUE)
 # Class codes as plain ints for the compiled detectors (they index region tables).
 _ORANGE, _PINK, _YELLOW, _SKYBLUE = int(ORANGE), int(PINK), int(YELLOW), int(SKYBLUE)
 _GOAL_CODES = tuple(int(c) for c in _GOAL_COLOURS)
-_TABLES: dict[tuple[int, ...], tuple[tuple, ObjectTables]] = {}
-
-
-def object_tables(ball: BallConfig, beacon: BeaconConfig, goal: GoalConfig, fs: FieldSpec) -> ObjectTables:
-    """:meth:`ObjectTables.of`, cached per config and map objects (every frame asks for the same
-    ones; they stay referenced, so their ids are not reused)."""
-    key = (id(ball), id(beacon), id(goal), id(fs))
-    entry = _TABLES.get(key)
-    if entry is None or any(a is not b for a, b in zip(entry[0], (ball, beacon, goal, fs), strict=True)):
-        entry = _TABLES[key] = ((ball, beacon, goal, fs), ObjectTables.of(ball, beacon, goal, fs))
-    return entry[1]
 
 
 @njit(cache=True)

@@ -566,18 +566,6 @@ class RobotLimits(NamedTuple):
                       else float(getattr(cfg, name)) for name in cls._fields})
 
 
-_LIMITS: dict[int, tuple[RobotDetectorConfig, RobotLimits]] = {}
-
-
-def robot_limits(cfg: RobotDetectorConfig) -> RobotLimits:
-    """:meth:`RobotLimits.of` a config, cached per config object (every frame asks for the same one;
-    the config stays referenced, so its id is not reused)."""
-    entry = _LIMITS.get(id(cfg))
-    if entry is None or entry[0] is not cfg:
-        entry = _LIMITS[id(cfg)] = (cfg, RobotLimits.of(cfg))
-    return entry[1]
-
-
 @njit(cache=True)
 def scan_kernel(img, valid, rot, pos, fx, fy, cx, cy, axes, lim, clean, starts, lengths, ints,
                 floats):  # pragma: no cover - compiled
@@ -644,6 +632,16 @@ class RobotDetector:
 
     def __init__(self, config: RobotDetectorConfig | None = None) -> None:
         self.config = config or RobotDetectorConfig()
+        self._limits: tuple[RobotDetectorConfig | None, RobotLimits | None] = (None, None)
+
+    @property
+    def limits(self) -> RobotLimits:
+        """The config's :class:`RobotLimits` (worked out again when ``config`` is replaced)."""
+        of, limits = self._limits
+        if of is not self.config:
+            limits = RobotLimits.of(self.config)
+            self._limits = (self.config, limits)
+        return limits
 
     def detect(self, reduced: np.ndarray, grid: ScanGrid, view: CameraView) -> RobotScan:
         """Find robots in a reduced image.
@@ -664,7 +662,7 @@ class RobotDetector:
             raise ValueError(f"reduced image of shape {img.shape} for a scan grid of shape {valid.shape}")
         clean, starts, lengths, ints, floats = scan_buffers(img.shape)
         horizon, n = scan_kernel(img, valid, view.rotation, view.position, *view.intrinsics, grid.axes,
-                                 robot_limits(self.config), clean, starts, lengths, ints, floats)
+                                 self.limits, clean, starts, lengths, ints, floats)
         rejected = [(c0, c1, _REASONS[why]) for c0, c1, why, _, _ in ints[:n].tolist() if why]
         return RobotScan(clean, int(horizon), starts, lengths, _boxes(ints, floats, n), rejected)
 
