@@ -36,9 +36,9 @@ from cmdash_team.vision.objects import (
     BeaconConfig,
     GoalConfig,
     LineConfig,
+    ObjectTables,
     _line_points,
     find_objects,
-    object_tables,
 )
 from cmdash_team.vision.percepts import Percepts
 from cmdash_team.vision.robots import (
@@ -46,7 +46,6 @@ from cmdash_team.vision.robots import (
     RobotDetectorConfig,
     RobotScan,
     accepted_boxes,
-    robot_limits,
     scan_buffers,
     scan_kernel,
 )
@@ -109,6 +108,7 @@ class VisionDetector:
         self._grids: dict[tuple[float, float], ScanGrid] = {}
         self._shape_of: tuple = ()
         self._shape = (0, 0)
+        self._kernel_args: tuple[tuple | None, tuple] = (None, ())
 
     @property
     def last(self) -> VisionDebug | None:
@@ -118,7 +118,8 @@ class VisionDetector:
         last = self._last
         if isinstance(last, tuple):
             view, grid, grid_config, reduced, classes, robots = last
-            grid = grid or ScanGrid.for_view(view, grid_config)
+            if grid is None:
+                grid = ScanGrid.for_view(view, grid_config)
             last = self._last = VisionDebug(view, grid, reduced, RobotDetector(robots).detect(reduced, grid, view),
                                             find_regions(classes))
         return last
@@ -156,12 +157,18 @@ class VisionDetector:
         return grid
 
     def _kernel_config(self) -> tuple:
-        """The config as the compiled pipeline reads it: robot limits, object tables, line limits."""
-        cfg = self.config
-        objects = object_tables(cfg.ball, cfg.beacons, cfg.goals, self.field)
-        lines = cfg.lines
-        return (robot_limits(self.robot_detector.config), objects.limits, objects.beacons, objects.goals,
-                int(lines.stride), float(lines.max_distance), int(lines.max_points))
+        """The config as the compiled pipeline reads it: robot limits, object tables, line limits
+        (worked out again when the config, the robot detector's config or the field map is replaced)."""
+        of, args = self._kernel_args
+        now = (self.config, self.robot_detector.config, self.field)
+        if of is None or any(a is not b for a, b in zip(of, now, strict=True)):
+            cfg = self.config
+            objects = ObjectTables.of(cfg.ball, cfg.beacons, cfg.goals, self.field)
+            lines = cfg.lines
+            args = (self.robot_detector.limits, objects.limits, objects.beacons, objects.goals,
+                    int(lines.stride), float(lines.max_distance), int(lines.max_points))
+            self._kernel_args = (now, args)
+        return args
 
     def view(self, head_pan: float, tilt: float | None = None, roll: float = 0.0, pitch: float = 0.0) -> CameraView:
         """The camera pose for a head pan (and optional tilt and walk wobble)."""
@@ -184,8 +191,7 @@ class VisionDetector:
         view = self.view(head_pan, tilt, roll, pitch)
         grid = self._grid(view)
         on_grid = self.config.objects_on_grid
-        image = np.ascontiguousarray(image)
-        return self._detect_one(view, grid, grid.sample(image), image, on_grid)
+        return self._detect_one(view, grid, grid.sample(image), np.ascontiguousarray(image), on_grid)
 
     def detect_grid(self, reduced: np.ndarray, head_pan: float, tilt: float | None = None, roll: float = 0.0,
                     pitch: float = 0.0, *, grid: ScanGrid | None = None) -> Percepts:
@@ -206,15 +212,18 @@ class VisionDetector:
         """
         _check_image(reduced, self._grid_shape(), classes=False)
         view = self.view(head_pan, tilt, roll, pitch)
-        return self._detect_one(view, self._grid(view, grid), reduced, reduced, True)
+        return self._detect_one(view, self._grid(view, grid), reduced, None, True)
 
-    def _detect_one(self, view: CameraView, grid: ScanGrid, reduced: np.ndarray, image: np.ndarray,
+    def _detect_one(self, view: CameraView, grid: ScanGrid, reduced: np.ndarray, image: np.ndarray | None,
                     on_grid: bool) -> Percepts:
         """The compiled pipeline (:func:`_detect_frame`) on one frame's samples of ``grid``, with
-        the objects found in the samples (``on_grid``) or in the full ``image``."""
+        the objects found in the samples (``on_grid``) or in the full ``image`` (C-contiguous)."""
+        reduced = np.ascontiguousarray(reduced)
         cleared = np.empty(reduced.shape, dtype=np.uint8)  # a copy: the renderer reuses its buffer
+        if on_grid:
+            image = reduced  # not read
         top, counts, marks, lines = _detect_frame(
-            np.ascontiguousarray(reduced), grid.valid, grid.axes, image, on_grid,
+            reduced, grid.valid, grid.axes, image, on_grid,
             (view.rotation, view.position, *view.intrinsics), *self._kernel_config(), cleared)
         _check_classes(top)
         self._last = (view, grid, None, cleared, cleared if on_grid else image.copy(), self.robot_detector.config)
@@ -247,6 +256,8 @@ def detect_grids(detectors: Sequence[VisionDetector], reduced: np.ndarray, head_
         ValueError: Detectors that differ, or samples of the wrong shape, dtype or class values.
     """
     n = len(detectors)
+    if n == 0:
+        return []
     first = detectors[0]
     for det in detectors:
         if not (_same(det.camera.config, first.camera.config) and _same(det.config, first.config)
@@ -266,6 +277,9 @@ def detect_grids(detectors: Sequence[VisionDetector], reduced: np.ndarray, head_
         lenses[i] = view.position
     if offered is not None and _same(offered.camera, camera) and _same(offered.config, grid_config):
         offered_rots, offered_us = offered.rotations, offered.us
+        if offered_rots.shape != (n, 3, 3) or offered_us.shape != reduced.shape:
+            raise ValueError(f"offered grids must be rotations of shape {(n, 3, 3)} and pixels of shape "
+                             f"{reduced.shape}, got {offered_rots.shape} and {offered_us.shape}")
     else:
         offered_rots, offered_us = np.full((n, 3, 3), np.nan), np.full(reduced.shape, -1, dtype=np.int32)
     cleared = np.empty(reduced.shape, dtype=np.uint8)  # a copy: the renderer reuses its buffer
