@@ -168,7 +168,8 @@ class ChaserPolicy(BasePolicy):
         mem.frames_since_ball += 1
         mem.frames_since_aligned += 1
         if (mem.frames_since_ball <= c.under_chin_frames and mem.last_ball_distance < c.near_ball
-                and abs(mem.last_ball_bearing) < c.kick_bearing and mem.frames_since_aligned <= 2 * c.under_chin_frames):
+                and abs(mem.last_ball_bearing) < c.kick_bearing
+                and mem.frames_since_aligned <= 2 * c.under_chin_frames):
             # The ball was just in front and lined up: it has slipped below the image, so kick.
             action[0] = 0.4
             action[4] = 1.0
