@@ -143,6 +143,8 @@ class Scene:
         segs: Line segments.
         cell_segs, cell_circle: Which segments, and whether the centre circle, may be near each
             cell of a grid over the carpet (see :func:`_carpet_cells`).
+        cell_busy: Counts of the cells that list a line, summed over cell ranges
+            (:func:`_busy_cell_sums`).
         corners: ``(o, 8, 3)`` corners of the objects' convex hulls (field frame): the boxes
             around the ball, goal parts and beacons, and for each robot the hull of its body and
             shadow (``imaging_kernels.robot_corners_into``).
@@ -167,6 +169,7 @@ class Scene:
     segs: np.ndarray
     cell_segs: np.ndarray
     cell_circle: np.ndarray
+    cell_busy: np.ndarray
     corners: np.ndarray
     bboxes: np.ndarray
     vis_idx: np.ndarray
@@ -182,7 +185,7 @@ class Scene:
         """The scene arrays in the kernels' argument order (after the pixel arrays)."""
         return (self.origins, self.rotations, self.params, self.robots, self.teams, self.cam_self,
                 self.ball, self.boxes, self.box_col, self.cyls, self.cyl_cols, self.segs, self.cell_segs,
-                self.cell_circle, self.corners, self.bboxes, self.vis_idx, self.n_vis)
+                self.cell_circle, self.cell_busy, self.corners, self.bboxes, self.vis_idx, self.n_vis)
 
 
 def _static_geometry(fs: FieldSpec, cfg: ImagingConfig) -> tuple[np.ndarray, ...]:
@@ -260,6 +263,7 @@ class StaticScene:
         boxes: Goal boxes. box_col: Their colours. cyls: Beacons. cyl_cols: Beacon colours.
         segs: ``(s, 8)`` line segments with their bounding boxes grown by half a line width.
         cell_segs, cell_circle: The carpet-cell lookup of the lines (see :func:`_carpet_cells`).
+        cell_busy: Their summed-area table (:func:`_busy_cell_sums`).
         corners: ``(1 + k + b, 8, 3)`` bounding-box corners of ball slot (zeros), goals, beacons.
         params: The packed parameters (camera, field, robot appearance).
     """
@@ -271,6 +275,7 @@ class StaticScene:
     segs: np.ndarray
     cell_segs: np.ndarray
     cell_circle: np.ndarray
+    cell_busy: np.ndarray
     corners: np.ndarray
     params: np.ndarray
 
@@ -316,6 +321,16 @@ def _carpet_cells(segs: np.ndarray, half_line: float, circle_r: float, half_leng
     return cell_segs, cell_circle
 
 
+def _busy_cell_sums(cell_segs: np.ndarray, cell_circle: np.ndarray) -> np.ndarray:
+    """Summed-area table of the carpet cells that list a segment or the circle: entry
+    ``[iy, ix]`` counts such cells ``[:iy, :ix]``, so that any rectangle of cells is checked for
+    lines with four lookups. ``(ny + 1, nx + 1)`` int64."""
+    busy = (cell_segs[..., 0] >= 0) | cell_circle
+    sums = np.zeros((busy.shape[0] + 1, busy.shape[1] + 1), dtype=np.int64)
+    sums[1:, 1:] = busy.cumsum(axis=0).cumsum(axis=1)
+    return sums
+
+
 def static_scene(config: ImagingConfig | None = None, field_spec: FieldSpec = FIELD,
                  robot: RobotSpec = ERS7) -> StaticScene:
     """Build the static part of the scene (goals, beacons, lines, parameters)."""
@@ -354,7 +369,7 @@ def static_scene(config: ImagingConfig | None = None, field_spec: FieldSpec = FI
     params[K.P_BEACON_Z2] = top
     params[K.P_BACKGROUND], params[K.P_OFF_CARPET] = cfg.background, cfg.off_carpet
     return StaticScene(boxes, box_col, cyls, cyl_cols, np.ascontiguousarray(segs), cell_segs, cell_circle,
-                       corners, params)
+                       _busy_cell_sums(cell_segs, cell_circle), corners, params)
 
 
 def build_scene(poses: np.ndarray, teams: np.ndarray, head_pans: np.ndarray, active: np.ndarray,
@@ -405,7 +420,7 @@ def build_scene(poses: np.ndarray, teams: np.ndarray, head_pans: np.ndarray, act
                    st.corners, origins, rots, st.params, float(cam.image_width), float(cam.image_height),
                    robots, teams_on, cam_self, ball_arr, corners, bboxes, vis_idx, n_vis)
     return Scene(origins, rots, st.params, robots, teams_on, cam_self, ball_arr,
-                 st.boxes, st.box_col, st.cyls, st.cyl_cols, st.segs, st.cell_segs, st.cell_circle, corners,
+                 st.boxes, st.box_col, st.cyls, st.cyl_cols, st.segs, st.cell_segs, st.cell_circle, st.cell_busy, corners,
                  bboxes, vis_idx, n_vis, cfg)
 
 
@@ -441,7 +456,7 @@ def render_reference(us: np.ndarray, vs: np.ndarray, scene: Scene) -> np.ndarray
     definition of the image that the kernel is tested against.
     """
     (origins, rots, prm, robots, teams, cam_self, ball, boxes, box_col, cyls, cyl_cols, segs, _, _,
-     _, bboxes, _, _) = scene.kernel_args()
+     _, _, bboxes, _, _) = scene.kernel_args()
     o_box, o_cyl, o_rob = 1, 1 + len(boxes), 1 + len(boxes) + len(cyls)
     n, npx = us.shape
     m = len(robots)
@@ -713,9 +728,9 @@ class Imager:
         us, vs = self.grid_pixels(scene)
         _render(us, vs, scene, self._grids, backend or self.config.backend)
         self._through_camera(self._grids, us, vs, rng)
-        if rng is not None:
+        if rng is not None and self.config.noise_rate > 0.0:
             apply_noise(self._grids, rng, self.config.noise_rate)
-            self._grids[us < 0] = 0
+            self._grids[us < 0] = 0  # the samples outside the image stay UNKNOWN
         return self._grids
 
     def render_image(self, scene: Scene, index: int, backend: str | None = None) -> np.ndarray:

@@ -29,6 +29,15 @@ C_GREEN, C_WHITE, C_ORANGE, C_RED, C_BLUE, C_BLACK = 1, 2, 3, 7, 8, 9
 
 #: Side (pixels) of the square image tiles that list the objects a pixel may see.
 TILE = 8
+#: Side (tiles) of the squares of pixels checked at once for seeing nothing but plain carpet
+#: (:func:`plain_carpet_squares`).
+SQUARE = 2
+#: Slack (m) around a square's ground footprint: far above the rounding of the ground point of
+#: any pixel on the carpet (below 1e-12 m).
+GROUND_SLACK = 1e-6
+#: A square's corner rays must point down by more than this (their z component, per unit of
+#: forward distance): far above the rounding of a pixel's ray (below 1e-15).
+DOWN_SLACK = 1e-9
 
 
 @njit(cache=True)
@@ -131,8 +140,83 @@ def front_box(corners, k: int, origins, rots, i: int, fx: float, fy: float, cx: 
 
 
 @njit(cache=True, error_model="numpy")
+def plain_carpet_squares(i, origins, rots, params, cell_busy, u_lo, v_lo, ntx, nty, tile_n, ground,
+                         plain):  # pragma: no cover - compiled
+    """Mark in ``plain`` (``(nsy, nsx)``) the squares of ``SQUARE`` x ``SQUARE`` tiles of camera
+    ``i`` in which every pixel is sure to be plain green carpet, so that the kernel need not
+    trace them.
+
+    A square qualifies when none of its tiles lists an object and the rays through the corners
+    of its pixel range (``TILE * SQUARE`` pixels a side from ``u_lo, v_lo``) point down by more
+    than ``DOWN_SLACK`` and meet the ground, ``GROUND_SLACK`` inside the carpet, in carpet cells
+    that list no line (``cell_busy``, a summed-area table). A ray's z component is affine in
+    the pixel, so every ray of the square points down too; rays all pointing down meet the
+    ground in the convex quadrilateral of the corners' ground points, so every pixel's ground
+    point lies in the box of the corners', and its rounding (pixels on the carpet are at most
+    a few metres away) stays far inside the slack: every pixel gets the kernel's green.
+    ``ground``: ``(nsy + 1, nsx + 1, 3)`` scratch for the corners' ground points and whether
+    their rays point down.
+    """
+    fx = params[P_FX]
+    fy = params[P_FY]
+    cx = params[P_CX]
+    cy = params[P_CY]
+    chl = params[P_CARPET_HL]
+    chw = params[P_CARPET_HW]
+    ncy = cell_busy.shape[0] - 1
+    ncx = cell_busy.shape[1] - 1
+    cell_sx = ncx / (2.0 * chl)
+    cell_sy = ncy / (2.0 * chw)
+    ox = origins[i, 0]
+    oy = origins[i, 1]
+    oz = origins[i, 2]
+    nsy, nsx = plain.shape
+    side = TILE * SQUARE
+    for gy in range(nsy + 1):
+        b = (cy - float(v_lo + side * gy)) / fy
+        for gx in range(nsx + 1):
+            a = (cx - float(u_lo + side * gx)) / fx
+            dz = rots[i, 2, 0] + rots[i, 2, 1] * a + rots[i, 2, 2] * b
+            ground[gy, gx, 2] = 1.0 if dz < -DOWN_SLACK else 0.0
+            if dz < -DOWN_SLACK:
+                t = -oz / dz
+                ground[gy, gx, 0] = ox + t * (rots[i, 0, 0] + rots[i, 0, 1] * a + rots[i, 0, 2] * b)
+                ground[gy, gx, 1] = oy + t * (rots[i, 1, 0] + rots[i, 1, 1] * a + rots[i, 1, 2] * b)
+    for sy in range(nsy):
+        for sx in range(nsx):
+            plain[sy, sx] = False
+            empty = True
+            for ty in range(SQUARE * sy, min(SQUARE * sy + SQUARE, nty)):
+                for tx in range(SQUARE * sx, min(SQUARE * sx + SQUARE, ntx)):
+                    if tile_n[ty * ntx + tx] > 0:
+                        empty = False
+            if not empty:
+                continue
+            if not (ground[sy, sx, 2] > 0.0 and ground[sy, sx + 1, 2] > 0.0 and ground[sy + 1, sx, 2] > 0.0
+                    and ground[sy + 1, sx + 1, 2] > 0.0):
+                continue
+            xmin = min(min(ground[sy, sx, 0], ground[sy, sx + 1, 0]),
+                       min(ground[sy + 1, sx, 0], ground[sy + 1, sx + 1, 0])) - GROUND_SLACK
+            xmax = max(max(ground[sy, sx, 0], ground[sy, sx + 1, 0]),
+                       max(ground[sy + 1, sx, 0], ground[sy + 1, sx + 1, 0])) + GROUND_SLACK
+            ymin = min(min(ground[sy, sx, 1], ground[sy, sx + 1, 1]),
+                       min(ground[sy + 1, sx, 1], ground[sy + 1, sx + 1, 1])) - GROUND_SLACK
+            ymax = max(max(ground[sy, sx, 1], ground[sy, sx + 1, 1]),
+                       max(ground[sy + 1, sx, 1], ground[sy + 1, sx + 1, 1])) + GROUND_SLACK
+            if not (-chl <= xmin and xmax <= chl and -chw <= ymin and ymax <= chw):
+                continue
+            ix0 = min(np.int64((xmin + chl) * cell_sx), ncx - 1)
+            ix1 = min(np.int64((xmax + chl) * cell_sx), ncx - 1)
+            iy0 = min(np.int64((ymin + chw) * cell_sy), ncy - 1)
+            iy1 = min(np.int64((ymax + chw) * cell_sy), ncy - 1)
+            busy = (cell_busy[iy1 + 1, ix1 + 1] - cell_busy[iy0, ix1 + 1] - cell_busy[iy1 + 1, ix0]
+                    + cell_busy[iy0, ix0])
+            plain[sy, sx] = busy == 0
+
+
+@njit(cache=True, error_model="numpy")
 def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, boxes, box_col,
-                  cyls, cyl_cols, segs, cell_segs, cell_circle, corners, bboxes, vis_idx, n_vis,
+                  cyls, cyl_cols, segs, cell_segs, cell_circle, cell_busy, corners, bboxes, vis_idx, n_vis,
                   out):  # pragma: no cover - compiled
     """Fill ``out[i, p]`` with the symbolic colour seen by camera ``i`` through pixel ``p``.
 
@@ -144,7 +228,8 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
     the visible objects whose image box (narrowed by :func:`front_box`) reaches it, and a pixel
     tests only its tile's objects; a ground point on the carpet tests only the segments its
     carpet cell lists (``cell_segs``), and the centre circle only if the cell is flagged
-    (``cell_circle``).
+    (``cell_circle``); and the squares of tiles that surely see plain carpet
+    (:func:`plain_carpet_squares`) are filled with green untraced.
 
     Args:
         us, vs: ``(n, P)`` int32 pixel columns/rows; ``us < 0`` marks a sample outside the image.
@@ -160,6 +245,7 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
         cell_segs: ``(ny, nx, c)`` for each cell of a regular grid over the carpet, the numbers of
             the segments that may pass within half a line width of it (-1 padded).
         cell_circle: ``(ny, nx)`` whether the centre circle's line may reach the cell.
+        cell_busy: ``(ny + 1, nx + 1)`` summed-area table of the cells that list a line.
         corners: ``(1 + k + b + m, 8, 3)`` corners of each object's hull (the ones ``bboxes``
             were projected from), in :func:`box_corners_into` order.
         bboxes: ``(n, 1 + k + b + m, 4)`` per-camera image boxes ``umin, umax, vmin, vmax``.
@@ -209,6 +295,10 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
     nty = (v_hi - v_lo) // TILE + 1
     tile_n = np.empty(ntx * nty, dtype=np.int64)
     tile_obj = np.empty((ntx * nty, n_obj), dtype=np.int64)
+    nsx = (ntx + SQUARE - 1) // SQUARE
+    nsy = (nty + SQUARE - 1) // SQUARE
+    plain = np.empty((nsy, nsx), dtype=np.bool_)
+    square_ground = np.empty((nsy + 1, nsx + 1, 3))
     f_ulo = float(u_lo)
     f_uhi = float(u_hi)
     f_vlo = float(v_lo)
@@ -273,13 +363,20 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
                     t = ty * ntx + tx
                     tile_obj[t, tile_n[t]] = obj
                     tile_n[t] += 1
+        plain_carpet_squares(i, origins, rots, params, cell_busy, u_lo, v_lo, ntx, nty, tile_n, square_ground,
+                             plain)
         for p in range(npx):
             ui = us[i, p]
             if ui < 0:
                 out[i, p] = 0
                 continue
             vi = vs[i, p]
-            tile = ((vi - v_lo) // TILE) * ntx + (ui - u_lo) // TILE
+            ty = (vi - v_lo) // TILE
+            tx = (ui - u_lo) // TILE
+            if plain[ty // SQUARE, tx // SQUARE]:
+                out[i, p] = C_GREEN
+                continue
+            tile = ty * ntx + tx
             nt = tile_n[tile]
             u = float(ui)
             v = float(vi)

@@ -203,8 +203,9 @@ def test_compiled_culling_boxes_match_the_numpy_definition():
 
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])
 def test_culling_changes_no_pixel(seed):
-    """The image boxes, tiles and carpet cells only skip tests that cannot change a pixel: the
-    images equal those rendered with every object's box the whole image."""
+    """The image boxes, tiles, carpet cells and plain-carpet squares only skip tests that cannot
+    change a pixel: the images equal those rendered with every object's box the whole image
+    (every tile then lists every object, so no square is taken for plain carpet)."""
     from dataclasses import replace as dc_replace
 
     poses, teams, pans, ball, rolls = _frame(seed)
@@ -345,6 +346,13 @@ def test_carpet_cells_list_every_line_that_can_whiten_a_point():
     ring = np.abs(np.hypot(p[:, 0], p[:, 1]) - rc) <= hlw
     assert n_white > 10000 and ring.sum() > 1000 and st.cell_circle[iy[ring], ix[ring]].all()
     assert (st.cell_segs[..., 0] < 0).mean() > 0.5  # and most cells list nothing
+    # The summed-area table counts the cells that list a line in any rectangle of cells.
+    busy = (st.cell_segs[..., 0] >= 0) | st.cell_circle
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        (y0, y1), (x0, x1) = np.sort(rng.integers(0, ny, 2)), np.sort(rng.integers(0, nx, 2))
+        total = st.cell_busy[y1 + 1, x1 + 1] - st.cell_busy[y0, x1 + 1] - st.cell_busy[y1 + 1, x0] + st.cell_busy[y0, x0]
+        assert total == busy[y0:y1 + 1, x0:x1 + 1].sum()
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
