@@ -33,8 +33,11 @@ TILE = 8
 #: (:func:`plain_carpet_squares`).
 SQUARE = 2
 #: Slack (m) around a square's ground footprint: far above the rounding of the ground point of
-#: any pixel on the carpet (below 1e-12 m).
+#: any pixel on the carpet seen from a lens at least ``MIN_LENS_HEIGHT`` up (below 1e-10 m).
 GROUND_SLACK = 1e-6
+#: Lowest lens (m) whose squares are checked for plain carpet (a lens nearer the ground sees
+#: the carpet through nearly horizontal rays, whose ground points round more).
+MIN_LENS_HEIGHT = 1e-3
 #: A square's corner rays must point down by more than this (their z component, per unit of
 #: forward distance): far above the rounding of a pixel's ray (below 1e-15).
 DOWN_SLACK = 1e-9
@@ -153,7 +156,8 @@ def plain_carpet_squares(i, origins, rots, params, cell_busy, u_lo, v_lo, ntx, n
     the pixel, so every ray of the square points down too; rays all pointing down meet the
     ground in the convex quadrilateral of the corners' ground points, so every pixel's ground
     point lies in the box of the corners', and its rounding (pixels on the carpet are at most
-    a few metres away) stays far inside the slack: every pixel gets the kernel's green.
+    a few metres away, the lens at least ``MIN_LENS_HEIGHT`` up) stays far inside the slack:
+    every pixel gets the kernel's green.
     ``ground``: ``(nsy + 1, nsx + 1, 3)`` scratch for the corners' ground points and whether
     their rays point down.
     """
@@ -170,6 +174,9 @@ def plain_carpet_squares(i, origins, rots, params, cell_busy, u_lo, v_lo, ntx, n
     ox = origins[i, 0]
     oy = origins[i, 1]
     oz = origins[i, 2]
+    plain[:, :] = False
+    if not oz >= MIN_LENS_HEIGHT:
+        return
     nsy, nsx = plain.shape
     side = TILE * SQUARE
     for gy in range(nsy + 1):
@@ -184,7 +191,6 @@ def plain_carpet_squares(i, origins, rots, params, cell_busy, u_lo, v_lo, ntx, n
                 ground[gy, gx, 1] = oy + t * (rots[i, 1, 0] + rots[i, 1, 1] * a + rots[i, 1, 2] * b)
     for sy in range(nsy):
         for sx in range(nsx):
-            plain[sy, sx] = False
             empty = True
             for ty in range(SQUARE * sy, min(SQUARE * sy + SQUARE, nty)):
                 for tx in range(SQUARE * sx, min(SQUARE * sx + SQUARE, ntx)):
