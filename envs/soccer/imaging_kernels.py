@@ -1,10 +1,13 @@
-"""Numba kernel of the segmented-image synthesizer (see :mod:`envs.soccer.imaging`).
+"""Numba kernels of the segmented-image synthesizer (see :mod:`envs.soccer.imaging`).
 
-One loop over cameras and their pixels; every ray is tested against the objects whose image
-bounding box contains the pixel, and the nearest hit decides the symbolic colour. The arithmetic
-mirrors :func:`envs.soccer.imaging.render_reference` operation for operation, so the two agree
-bit for bit (a test checks it pixel for pixel). ``error_model="numpy"`` makes a division by zero
-give infinity as in numpy instead of raising.
+:func:`scene_kernel` gathers a frame's moving objects, their hulls and every camera's image
+boxes of all objects. :func:`render_kernel` is one loop over cameras and their pixels; every ray
+is tested against the objects whose image box contains the pixel, and the nearest hit decides
+the symbolic colour. The arithmetic mirrors :func:`envs.soccer.imaging.render_reference`
+operation for operation, so the two agree bit for bit (a test checks it pixel for pixel); the
+lookups that skip work (tiles, carpet cells, plain-carpet squares) only skip what cannot change
+a pixel (a test renders without them). ``error_model="numpy"`` makes a division by zero give
+infinity as in numpy instead of raising.
 """
 
 from __future__ import annotations
