@@ -510,19 +510,13 @@ class BatchParticleFilter:
         )
 
     def _confidence(self) -> np.ndarray:
-        """``(B,)`` confidence: ``exp(-spread / scale) * resultant * min(1, likelihood / P)`` in [0, 1].
-
-        Plain floats for the few scalars per robot; the exponential stays numpy's (its last bits
-        differ from ``math.exp``'s).
-        """
+        """``(B,)`` confidence: ``exp(-spread / scale) * resultant * min(1, likelihood / P)`` in [0, 1]."""
         cfg = self.config
-        scale, threshold = cfg.confidence_pos_scale, cfg.reset_threshold
-        conf = np.exp([-math.sqrt(max(c[0] + c[4], 0.0)) / scale for c in self._cov.reshape(-1, 9).tolist()])
+        spread = np.sqrt(np.maximum(self._cov[:, 0, 0] + self._cov[:, 1, 1], 0.0))
+        conf = np.exp(-spread / cfg.confidence_pos_scale)
         conf *= self._resultant
-        # "1.0 if r > 1.0 else r" is np.minimum(1.0, r) including NaN, which min() would drop.
-        conf *= [1.0 if r > 1.0 else r for r in (self._quality / threshold).tolist()]
-        np.minimum(conf, 1.0, out=conf)
-        return np.maximum(conf, 0.0, out=conf)
+        conf *= np.minimum(1.0, self._quality / cfg.reset_threshold)
+        return conf.clip(0.0, 1.0, out=conf)
 
     def _estimate_numpy(self) -> None:
         """Reference path of ``kernels.estimate``."""

@@ -60,6 +60,7 @@ class RobotModel:
         "_sx",
         "_sy",
         "_t0",
+        "_team",
         "age",
         "created",
         "id",
@@ -78,8 +79,9 @@ class RobotModel:
         self.created = self.last_seen = time
         self.in_view = True
         self.age = 0.0
-        self._red = 1 if team == TEAM_RED else 0
-        self._blue = 1 if team == TEAM_BLUE else 0
+        self._red = self._blue = 0
+        self._team = TEAM_UNKNOWN
+        self.count_colour(team)
         self._ht = [0.0] * capacity
         self._hx = [0.0] * capacity
         self._hy = [0.0] * capacity
@@ -97,11 +99,17 @@ class RobotModel:
     @property
     def team(self) -> int:
         """Team colour by majority of the detections: 0 red, 1 blue, -1 unknown or undecided."""
-        if self._red > self._blue:
-            return TEAM_RED
-        if self._blue > self._red:
-            return TEAM_BLUE
-        return TEAM_UNKNOWN
+        return self._team
+
+    def count_colour(self, team: int) -> None:
+        """Count one detection's team colour (``TEAM_UNKNOWN`` counts for neither) into the majority."""
+        if team == TEAM_RED:
+            self._red += 1
+        elif team == TEAM_BLUE:
+            self._blue += 1
+        else:
+            return
+        self._team = TEAM_RED if self._red > self._blue else TEAM_BLUE if self._blue > self._red else TEAM_UNKNOWN
 
     @property
     def history_len(self) -> int:
@@ -209,13 +217,6 @@ class RobotModel:
         return (self._sx - bx * self._st) / n, bx, (self._sy - by * self._st) / n, by
 
 
-def _colour_fit(detected: int, modelled: int) -> int:
-    """2 if the team colours agree, 1 if either is unknown, 0 if they conflict."""
-    if detected == TEAM_UNKNOWN or modelled == TEAM_UNKNOWN:
-        return 1
-    return 2 if detected == modelled else 0
-
-
 class RobotTracker:
     """The set of robot models of one robot, updated once per camera frame.
 
@@ -277,7 +278,9 @@ class RobotTracker:
             if d2 >= match2:
                 continue
             d = math.sqrt(d2)
-            c = _colour_fit(dteam, m.team)
+            # Colour fit: 2 if the team colours agree, 1 if either is unknown, 0 if they conflict.
+            mteam = m._team
+            c = 1 if dteam == TEAM_UNKNOWN or mteam == TEAM_UNKNOWN else 2 if dteam == mteam else 0
             if (best is None or c > best_c
                     or (c == best_c and (d < best_d - tol or (d <= best_d + tol and m._n > best._n)))):
                 best, best_d, best_c = m, d, c
@@ -308,10 +311,7 @@ class RobotTracker:
             best.last_seen = time
             best.ttl = cfg.ttl_frames
             best._frame = frame
-            if dteam == TEAM_RED:
-                best._red += 1
-            elif dteam == TEAM_BLUE:
-                best._blue += 1
+            best.count_colour(dteam)
         self._age_and_expire(time, view)
 
     def _update_simple(self, time: float, detections: list[tuple[float, float, int]], view: ViewWedge) -> None:
