@@ -21,8 +21,8 @@ import numpy as np
 
 from cmdash_team.game import GAME_STATES
 from cmdash_team.layout import Block, Layout, game_blocks
-from cmdash_team.vision.percepts import TEAM_UNKNOWN
 from cmdash_team.messaging import TeamMessage
+from cmdash_team.vision.percepts import TEAM_UNKNOWN
 from cmdash_team.world_model import Source, WorldModel
 
 MAX_ROBOT_SLOTS = 8

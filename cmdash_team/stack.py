@@ -132,7 +132,7 @@ class TeamStacks:
         self.encoders = [BeliefEncoder(layout, 1.0 if self.team[r] == 0 else -1.0, team_size) for r in self.robots]
         self.filter = BatchParticleFilter(m, localization, rng=np.random.default_rng(0), field=field)
         self.estimates: PoseEstimates = self.filter.reset()
-        self._was_penalized = np.zeros(m, dtype=bool)
+        self._was_penalized = [False] * m
         self._odometry = np.zeros((m, 3))
         self.views = [RobotStack(self, k) for k in range(m)]
 
@@ -154,7 +154,7 @@ class TeamStacks:
         self.filter = BatchParticleFilter(len(self), self.filter.config, rng=list(rngs), field=self.field,
                                           initial_poses=initial)
         self.estimates = self.filter.reset(initial_poses=initial)
-        self._was_penalized[:] = False
+        self._was_penalized = [False] * len(self)
 
     def relocate(self, k: int, hypotheses: np.ndarray, std_xy: float, std_theta: float) -> None:
         """Tell robot ``k``'s localization it was placed at one of ``hypotheses`` (the rules say so)."""
@@ -173,19 +173,23 @@ class TeamStacks:
             penalized: ``(len,)`` what the game controller says about each robot.
             reentry_spots: ``(2, 3)`` the two poses where the rules put a robot back (field frame).
         """
-        back = self._was_penalized & ~penalized
-        for k in np.flatnonzero(back):
-            if self.configs[k].reentry_hint:
-                self.relocate(int(k), reentry_spots, 0.15, math.radians(8.0))
-        self._was_penalized[:] = penalized
+        # Eight flags as plain bools: cheaper than numpy masks of eight.
+        now = penalized.tolist()
+        for k, (was, cfg) in enumerate(zip(self._was_penalized, self.configs, strict=True)):
+            if was and not now[k] and cfg.reentry_hint:
+                self.relocate(k, reentry_spots, 0.15, math.radians(8.0))
+        self._was_penalized = now
         odo = self._odometry
         odo[:] = odometry
-        odo[penalized] = 0.0
-        frames = [None if penalized[k] else percepts[k] for k in range(len(self))]
+        frames = list(percepts)
+        for k, out in enumerate(now):
+            if out:
+                odo[k] = 0.0
+                frames[k] = None
         self.estimates = est = self.filter.update(odo, frames)
         # Plain floats per robot: the world model works in Python floats.
         for wm, frame, pose, conf, inbox in zip(self.world_models, frames, est.pose.tolist(),
-                                                est.confidence.tolist(), inboxes):
+                                                est.confidence.tolist(), inboxes, strict=True):
             if frame is not None:
                 wm.update(time, pose, conf, frame, inbox)
 
@@ -196,7 +200,7 @@ class TeamStacks:
         variances = np.diagonal(self.estimates.covariance, axis1=1, axis2=2).tolist()
         rows[:, self.encoders[0].span] = [
             enc.values(wm, wm.robot_id, (math.sqrt(max(vx + vy, 0.0) / 2), math.sqrt(max(vth, 0.0))))
-            for enc, wm, (vx, vy, vth) in zip(self.encoders, self.world_models, variances)]
+            for enc, wm, (vx, vy, vth) in zip(self.encoders, self.world_models, variances, strict=True)]
 
     def message(self, k: int, comm: Sequence[float] = (), role: int = 0, intent: int = 0) -> bytes:
         """Robot ``k``'s team message, encoded, announcing ``role`` and ``intent``."""
