@@ -16,6 +16,7 @@ spots (the rules say where, not which side); before a kick-off, the team's forma
 from __future__ import annotations
 
 import math
+import struct
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
@@ -130,6 +131,9 @@ class TeamStacks:
             WorldModel(int(self.team[r]), int(r % team_size), cfg.world_model) for r, cfg in zip(self.robots, self.configs)
         ]
         self.encoders = [BeliefEncoder(layout, 1.0 if self.team[r] == 0 else -1.0, team_size) for r in self.robots]
+        span = self.encoders[0].span
+        self._belief_format = f"={span.stop - span.start}d"  # native doubles, as numpy's float64
+        self._belief_bytes = bytearray(struct.calcsize(self._belief_format) * m)
         self.filter = BatchParticleFilter(m, localization, rng=np.random.default_rng(0), field=field)
         self.estimates: PoseEstimates = self.filter.reset()
         self._was_penalized = [False] * m
@@ -195,12 +199,16 @@ class TeamStacks:
 
     def write_beliefs(self, rows: np.ndarray) -> None:
         """Write each robot's belief blocks into ``rows`` (``(len, layout.size)``)."""
-        # The covariances' diagonals as floats in one call (numpy scalar indexing costs per item),
-        # and every robot's blocks written in one assignment.
+        # The covariances' diagonals as floats in one call (numpy scalar indexing costs per item).
         variances = np.diagonal(self.estimates.covariance, axis1=1, axis2=2).tolist()
-        rows[:, self.encoders[0].span] = [
-            enc.values(wm, wm.robot_id, (math.sqrt(max(vx + vy, 0.0) / 2), math.sqrt(max(vth, 0.0))))
-            for enc, wm, (vx, vy, vth) in zip(self.encoders, self.world_models, variances, strict=True)]
+        # Each robot's values are packed as doubles into one buffer and all rows written with one
+        # assignment: struct converts Python floats about twice as fast as numpy's list conversion.
+        fmt, buf = self._belief_format, self._belief_bytes
+        step = len(buf) // len(self)
+        for k, (enc, wm, (vx, vy, vth)) in enumerate(zip(self.encoders, self.world_models, variances, strict=True)):
+            pose_std = (math.sqrt(max(vx + vy, 0.0) / 2), math.sqrt(max(vth, 0.0)))
+            struct.pack_into(fmt, buf, k * step, *enc.values(wm, wm.robot_id, pose_std))
+        rows[:, self.encoders[0].span] = np.frombuffer(buf).reshape(len(self), -1)
 
     def message(self, k: int, comm: Sequence[float] = (), role: int = 0, intent: int = 0) -> bytes:
         """Robot ``k``'s team message, encoded, announcing ``role`` and ``intent``."""
