@@ -205,7 +205,9 @@ class SoccerEnv(ParallelEnv, EzPickle):
                              "room for message floats")
         self.team = np.array([0] * team_size + [1] * team_size)
 
+        # Received message floats: comm_dim per teammate; none (and no comm block) without teammates.
         n_comm_in = comm_dim * (team_size - 1)
+        self._comm_width = n_comm_in
         self.layouts: dict[str, Layout] = {
             "belief": belief_layout(team_size, n_comm_in),
             "detections": detections_layout(self.n, len(field.landmarks), camera.max_line_points, n_comm_in),
@@ -574,7 +576,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
             rows[:] = 0.0
             self._write_game_blocks(lay, rows, self._stacks.robots)
             self._stacks.write_beliefs(rows)
-            if self.comm_dim:
+            if self._comm_width:
                 rows[:, lay.slices["comm"]] = self._comm_in[self._stacks.robots].reshape(len(rows), -1)
             clip_rows(rows, lay.low, lay.high)
         out: list = [None] * self.n  # each robot's observation, by agent index
@@ -594,7 +596,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
                 self._write_detections(layout, rows, idx)
             else:
                 self._write_state(layout, rows, idx)
-            if self.comm_dim:
+            if self._comm_width:
                 rows[:, layout.slices["comm"]] = self._comm_in[idx].reshape(len(idx), -1)
             if mode == "pixels":
                 images = self._pixels.images(self._rng_camera)

@@ -62,6 +62,20 @@ def test_team_sizes_play_whole_episode(team_size):
     assert 2 * 2.0 * 30 <= steps < 2 * 2.0 * 30 + 200
 
 
+@pytest.mark.parametrize("mode", ["belief", "detections", "state", "pixels"])
+def test_a_robot_without_teammates_gets_no_comm_block(mode):
+    """With team_size=1 there is nobody to hear: comm_dim keeps the message floats in the action
+    but the observation has no comm block, and the episode runs."""
+    env = soccer_v0.parallel_env(team_size=1, comm_dim=3, obs_mode=mode, half_duration_s=1.0, halves=1)
+    obs, _ = env.reset(seed=0)
+    layout = env.unwrapped.layout("red_0")
+    assert "comm" not in layout.slices and env.action_space("red_0").shape == (7 + 3,)
+    for _ in range(40):
+        obs, *_ = env.step({a: env.action_space(a).sample() for a in env.agents})
+        for a, o in obs.items():
+            assert env.observation_space(a).contains(o), a
+
+
 def test_all_agents_end_together_and_game_terminates():
     env = soccer_v0.parallel_env(**SHORT)
     env.reset(seed=0)
