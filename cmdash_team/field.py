@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from enum import IntEnum
 
 import numpy as np
+from numba import njit
 
 
 class Colour(IntEnum):
@@ -191,19 +192,24 @@ class FieldSpec:
         return -1.0 if self.goal_x(team) > 0 else 1.0
 
     def in_penalty_area(self, team: str, x: np.ndarray | float, y: np.ndarray | float) -> np.ndarray:
-        """Whether field points lie inside the penalty area that ``team`` defends."""
+        """Whether field points lie inside the penalty area that ``team`` defends.
+
+        ``x`` and ``y`` broadcast against each other; scalars give a numpy bool.
+        """
         gx = self.goal_x(team)
-        inside_x = np.abs(np.asarray(x) - gx) <= self.penalty_area_depth
-        # The area lies on the field side of the goal line only.
-        on_field = np.sign(gx) * (np.asarray(x) - gx) <= 0
-        inside_y = np.abs(np.asarray(y)) <= self.penalty_area_width / 2
-        return inside_x & on_field & inside_y
+        xs, ys, out = _point_arrays(x, y)
+        _points_in_penalty_area(xs.ravel(), ys.ravel(), gx, self.penalty_area_depth, self.penalty_area_width / 2,
+                                out.ravel())
+        return out if out.ndim else out[()]
 
     def on_carpet(self, x: np.ndarray | float, y: np.ndarray | float) -> np.ndarray:
-        """Whether field points lie on the carpet."""
-        return (np.abs(np.asarray(x)) <= self.carpet_half_length) & (
-            np.abs(np.asarray(y)) <= self.carpet_half_width
-        )
+        """Whether field points lie on the carpet.
+
+        ``x`` and ``y`` broadcast against each other; scalars give a numpy bool.
+        """
+        xs, ys, out = _point_arrays(x, y)
+        _points_on_carpet(xs.ravel(), ys.ravel(), self.carpet_half_length, self.carpet_half_width, out.ravel())
+        return out if out.ndim else out[()]
 
     def line_segments(self) -> np.ndarray:
         """The painted straight lines as an (N, 4) array of segments ``x0, y0, x1, y1`` (m).
@@ -248,6 +254,42 @@ class FieldSpec:
             ("post_skyblue_right", LandmarkKind.POST, hl, -gw, self.post_radius, S, S),
         ]
         return tuple(Landmark(i, *it) for i, it in enumerate(items))
+
+
+def _point_arrays(x: np.ndarray | float, y: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Field points' ``x`` and ``y`` as float64 arrays of one broadcast shape, and a bool array of it."""
+    xs, ys = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
+    if xs.shape != ys.shape:
+        xs, ys = np.broadcast_arrays(xs, ys)
+    return xs, ys, np.empty(xs.shape, dtype=np.bool_)
+
+
+@njit(cache=True)
+def point_in_penalty_area(x, y, goal_x, depth, half_width):  # pragma: no cover - compiled
+    """Whether the field point ``(x, y)`` lies in the penalty area in front of the goal line at
+    ``goal_x``: within ``depth`` of the line on the field side of it, and ``|y| <= half_width`` (m)."""
+    side = 1.0 if goal_x > 0 else (-1.0 if goal_x < 0 else 0.0)  # the area lies on the field side only
+    return abs(x - goal_x) <= depth and side * (x - goal_x) <= 0 and abs(y) <= half_width
+
+
+@njit(cache=True)
+def point_on_carpet(x, y, half_length, half_width):  # pragma: no cover - compiled
+    """Whether the field point ``(x, y)`` lies on a carpet of ``half_length`` by ``half_width`` (m)."""
+    return abs(x) <= half_length and abs(y) <= half_width
+
+
+@njit(cache=True)
+def _points_in_penalty_area(x, y, goal_x, depth, half_width, out):  # pragma: no cover - compiled
+    """:func:`point_in_penalty_area` of every point of ``x``, ``y`` into ``out``."""
+    for i in range(x.shape[0]):
+        out[i] = point_in_penalty_area(x[i], y[i], goal_x, depth, half_width)
+
+
+@njit(cache=True)
+def _points_on_carpet(x, y, half_length, half_width, out):  # pragma: no cover - compiled
+    """:func:`point_on_carpet` of every point of ``x``, ``y`` into ``out``."""
+    for i in range(x.shape[0]):
+        out[i] = point_on_carpet(x[i], y[i], half_length, half_width)
 
 
 #: The default 2007 field. FieldSpec is frozen, so this instance is safe to share.

@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
-from cmdash_team.field import FieldSpec
+from cmdash_team.field import FieldSpec, point_in_penalty_area, point_on_carpet
 from cmdash_team.formation import kickoff_formation
 from cmdash_team.robot import RobotSpec
 from envs.soccer.config import RefereeConfig
@@ -57,6 +57,9 @@ class Referee:
         # blue team, is in red's (so one test covers both teams).
         assert field.goal_x("blue") == -field.goal_x("red")
         self._own_area_mirror = np.where(self.team == 0, 1.0, -1.0)
+        self._red_area = (field.goal_x("red"), field.penalty_area_depth, field.penalty_area_width / 2)
+        self._carpet = (field.carpet_half_length, field.carpet_half_width)
+        self._fouls = np.zeros(self.n, dtype=np.int8)  # this frame's field foul of each robot (a _FOUL_ code)
         reach = field.ball_radius + 0.015
         self._touch_box = (robot.body_length / 2 + reach, robot.body_width / 2 + reach)
         self.reset("red")
@@ -324,15 +327,15 @@ class Referee:
         self._event("ball_out", line=line, last_touch=last, placed=[round(xy[0], 4), round(xy[1], 4)])
 
     def _check_fouls(self, world: World, walk_world: np.ndarray, dt: float) -> None:
-        cfg, f = self.config, self.field
+        cfg = self.config
         poses = world.poses
         # Ball holding.
         if world.holder >= 0:
             i = world.holder
             self.hold_time[i] += dt
-            # Only the goalie's limit depends on where it holds the ball.
-            x, y = poses[i, 0], poses[i, 1]
-            in_area = self.goalie[i] and bool(f.in_penalty_area(self.team_names[self.team[i]], x, y))
+            # Only the goalie's limit depends on where it holds the ball (its x mirrored for blue).
+            in_area = self.goalie[i] and point_in_penalty_area(float(poses[i, 0] * self._own_area_mirror[i]),
+                                                               float(poses[i, 1]), *self._red_area)
             limit = cfg.goalie_holding_limit if in_area else cfg.ball_holding_limit
             if cfg.ball_holding and self.hold_time[i] > limit:
                 self.penalize(world, i, "ball_holding")
@@ -341,16 +344,11 @@ class Referee:
         if world.holder >= 0:
             self.hold_time[world.holder] = held
 
-        if cfg.leaving_field or cfg.illegal_defender:
-            active = self.active
-            foul = np.zeros(self.n, dtype=bool)
-            off = ~f.on_carpet(poses[:, 0], poses[:, 1]) if cfg.leaving_field else foul
-            if cfg.illegal_defender:
-                foul = f.in_penalty_area("red", poses[:, 0] * self._own_area_mirror, poses[:, 1]) & ~self.goalie
-            fouls = active & (off | foul)
-            if fouls.any():
-                for i in np.flatnonzero(fouls):
-                    self.penalize(world, int(i), "leaving_field" if off[i] else "illegal_defender")
+        if (cfg.leaving_field or cfg.illegal_defender) and _field_fouls(
+                poses, self.penalty_left, self.goalie, self._own_area_mirror, cfg.leaving_field, cfg.illegal_defender,
+                *self._carpet, *self._red_area, self._fouls):
+            for i in np.flatnonzero(self._fouls):
+                self.penalize(world, int(i), _FOUL_REASONS[self._fouls[i]])
         if cfg.pushing:
             self._check_pushing(world, walk_world, dt)
 
@@ -375,6 +373,36 @@ class Referee:
         self.state = "finished"
         self.state_time = 0.0
         self._event("game_end", score=dict(self.score))
+
+
+#: Codes of the field fouls :func:`_field_fouls` finds, indexing their penalty reasons.
+_NO_FOUL, _LEAVING_FIELD, _ILLEGAL_DEFENDER = 0, 1, 2
+_FOUL_REASONS = ("", "leaving_field", "illegal_defender")
+
+
+@njit(cache=True)
+def _field_fouls(poses, penalty_left, goalie, mirror, leaving_field, illegal_defender, carpet_half_length,
+                 carpet_half_width, goal_x, area_depth, area_half_width, fouls):  # pragma: no cover - compiled
+    """Each active robot's field foul of this frame into ``fouls`` (a ``_FOUL`` code); returns how many.
+
+    Leaving the field (off the carpet; checked when ``leaving_field``) comes before being an
+    illegal defender (a field player in its own penalty area: red's area ``goal_x, area_depth,
+    area_half_width`` with the robot's x times ``mirror``; checked when ``illegal_defender``).
+    """
+    count = 0
+    for i in range(poses.shape[0]):
+        fouls[i] = _NO_FOUL
+        if penalty_left[i] > 0.0:
+            continue
+        x, y = poses[i, 0], poses[i, 1]
+        if leaving_field and not point_on_carpet(x, y, carpet_half_length, carpet_half_width):
+            fouls[i] = _LEAVING_FIELD
+        elif illegal_defender and not goalie[i] and point_in_penalty_area(x * mirror[i], y, goal_x, area_depth,
+                                                                          area_half_width):
+            fouls[i] = _ILLEGAL_DEFENDER
+        if fouls[i] != _NO_FOUL:
+            count += 1
+    return count
 
 
 @njit(cache=True)

@@ -246,3 +246,26 @@ def test_shaping_terms_are_reported_by_name_and_sum_to_the_reward():
     assert rew["red_1"] == pytest.approx(sum(terms.values()))
     # The ball moving towards blue's goal is progress for red and regress for blue.
     assert infos["blue_1"]["reward_terms"]["ball_progress"] == pytest.approx(-terms["ball_progress"])
+
+
+def test_penalty_area_and_carpet_point_tests_match_the_field_map():
+    """The compiled point tests against the map's own definitions, on random points, edges and
+    both teams' areas; scalars give numpy bools and the inputs broadcast."""
+    from cmdash_team.field import FIELD
+
+    rng = np.random.default_rng(0)
+    hl, hw, depth, half = FIELD.half_length, FIELD.carpet_half_width, FIELD.penalty_area_depth, FIELD.penalty_area_width / 2
+    edges_x = np.array([-hl, -hl + depth, hl - depth, hl, -FIELD.carpet_half_length, FIELD.carpet_half_length])
+    edges_y = np.array([-half, half, -hw, hw, 0.0])
+    x = np.concatenate([rng.uniform(-3.3, 3.3, 4000), np.repeat(edges_x, len(edges_y)), [np.nan]])
+    y = np.concatenate([rng.uniform(-2.3, 2.3, 4000), np.tile(edges_y, len(edges_x)), [0.0]])
+    red = (x >= -hl) & (x <= -hl + depth) & (np.abs(y) <= half)
+    blue = (x <= hl) & (x >= hl - depth) & (np.abs(y) <= half)
+    carpet = (np.abs(x) <= FIELD.carpet_half_length) & (np.abs(y) <= hw)
+    assert np.array_equal(FIELD.in_penalty_area("red", x, y), red)
+    assert np.array_equal(FIELD.in_penalty_area("blue", x, y), blue)
+    assert np.array_equal(FIELD.on_carpet(x, y), carpet)
+    assert red.any() and blue.any() and not carpet.all()
+    inside = FIELD.in_penalty_area("red", -2.5, 0.0)
+    assert isinstance(inside, np.bool_) and inside and not FIELD.on_carpet(3.1, 0.0)
+    assert FIELD.on_carpet(np.array([[0.0], [3.5]]), np.zeros(3)).tolist() == [[True] * 3, [False] * 3]
