@@ -273,7 +273,6 @@ class SoccerEnv(ParallelEnv, EzPickle):
         # Rows of the stack robots' belief rows that are the belief observers' observations.
         self._belief_obs_slots = np.array([self._stack_slot[int(i)] for i in self._groups["belief"]], dtype=np.intp)
         self._message_configs = [self._stack_configs[a].message for a in self.possible_agents]
-        self._holding = np.zeros(self.n, dtype=bool)
         self._state_order = self._state_slots(self.layouts["state"], self._groups["state"])
 
     # -- spaces -----------------------------------------------------------------------------------
@@ -391,11 +390,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
         self._penalized_before = ~active
 
         # Motor commands; penalized robots and robots in set/initial do not walk.
-        holding = self._holding
-        holding[:] = False
-        if world.holder >= 0:
-            holding[world.holder] = True
-        walk_world = motor.command(act, ref.can_walk, holding, world.poses)
+        walk_world = motor.command(act, ref.can_walk, world.holder, world.poses)
         kicked = self._kicks_and_grabs(act, active) if ref.state == "playing" else ()
 
         world.step(walk_world)
@@ -431,9 +426,10 @@ class SoccerEnv(ParallelEnv, EzPickle):
         """Fire kicks and take or release the ball; returns the robots whose kick hit the ball."""
         world, motor, ref, p = self._world, self._motor, self._referee, self.physics_config
         rel = self._ball_rel
-        kicking = motor.kick_requests(act, active)
+        n_kicks, n_grabs = motor.requests(act, active)
+        kicking, wants = motor.kicking, motor.wanting
         kicked: tuple[int, ...] = ()
-        if kicking.any():
+        if n_kicks:
             if world.holder >= 0:  # a held ball is kicked by its holder only
                 hitter = world.holder if kicking[world.holder] else -1
             else:
@@ -446,11 +442,11 @@ class SoccerEnv(ParallelEnv, EzPickle):
                     ref.events.append({"type": "kick", "time": round(ref.time, 6), "agent": self.possible_agents[i],
                                        "kind": ("forward", "left_head", "right_head")[kind],
                                        "speed": round(float(np.hypot(*v)), 4)})
-        wants = motor.grab_requests(act, active)
+            n_grabs = motor.requests(act, active)[1]  # robots that just kicked are mid-kick: no grab
         if world.holder >= 0:
             if not wants[world.holder]:
                 world.release_ball()
-        elif not kicked and wants.any():
+        elif not kicked and n_grabs:
             i = motor.nearest_in_zone(rel, wants, p.grab_reach, p.grab_half_width)
             if i >= 0:
                 world.grab_ball(i)
@@ -510,9 +506,9 @@ class SoccerEnv(ParallelEnv, EzPickle):
                         self._comm_in[i, slot] = m.comm
         if self._stacks is None and not self.comm_dim:
             return inboxes
-        period, cycle = self._send_period, self.cycle
-        for i in range(self.n):
-            if not active[i] or (cycle + i) % period:
+        period = self._send_period
+        for i in range(-self.cycle % period, self.n, period):  # robot i sends when (cycle + i) % period == 0
+            if not active[i]:
                 continue
             comm = act[i, -self.comm_dim:] if self.comm_dim else ()
             slot = self._stack_slot.get(i)
@@ -534,7 +530,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
         robots = self._stack_robots
         # The game controller announced a kick-off with automatic placement: every robot knows its
         # team's formation spot (a robot placed by the referee is put exactly there).
-        if any(e["type"] == "set" and e.get("placed") for e in events):
+        if events and any(e["type"] == "set" and e.get("placed") for e in events):
             formation = ref.formation()
             for k, i in enumerate(robots):
                 if not removed[k]:

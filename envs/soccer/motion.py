@@ -51,6 +51,8 @@ class MotorSystem:
         self._limits = np.array([robot.max_forward, robot.max_sideways, robot.max_turn])
         self._pan_step = robot.head_pan_speed * self.dt
         self._walk_share = np.zeros(n)
+        self.kicking = np.zeros(n, dtype=bool)  # robots requesting a kick (see requests())
+        self.wanting = np.zeros(n, dtype=bool)  # robots requesting to hold the ball (see requests())
 
     def reset(self) -> None:
         """Stand still, head straight."""
@@ -64,18 +66,17 @@ class MotorSystem:
         self.walk[i] = 0.0
         self.kick_timer[i] = 0.0
 
-    def command(self, actions: np.ndarray, can_walk: np.ndarray, holding: np.ndarray,
-                poses: np.ndarray) -> np.ndarray:
+    def command(self, actions: np.ndarray, can_walk: np.ndarray, holder: int, poses: np.ndarray) -> np.ndarray:
         """Apply walk and head actions; return field-frame velocity commands ``(n, 3)``.
 
         Args:
             actions: ``(n, >=4)`` validated motion actions.
             can_walk: ``(n,)`` bool; robots that may move their legs this frame.
-            holding: ``(n,)`` bool; robots holding the ball walk slower.
+            holder: The robot holding the ball (it walks slower), -1 for none.
             poses: ``(n, 3)`` true poses, to turn robot-frame commands into field-frame ones.
         """
         r = self.robot
-        _walk_commands(actions, can_walk, holding, poses, self._limits, r.max_backward, r.held_speed_factor,
+        _walk_commands(actions, can_walk, holder, poses, self._limits, r.max_backward, r.held_speed_factor,
                        self._accel, r.head_pan_limit, self._pan_step, self.dt, self.walk, self.head_pan,
                        self.kick_timer, self._walk_world)
         return self._walk_world
@@ -89,13 +90,11 @@ class MotorSystem:
         in a zone ``reach`` deep and ``2 * half_width`` wide in front of it; -1 for none."""
         return _nearest_in_zone(ball_rel, candidates, self.robot.body_length / 2, reach, half_width)
 
-    def kick_requests(self, actions: np.ndarray, able: np.ndarray) -> np.ndarray:
-        """Robots that fire a kick this frame: kick > threshold, able, and not mid-kick."""
-        return _requests(actions, 4, KICK_THRESHOLD, able, self.kick_timer)
-
-    def grab_requests(self, actions: np.ndarray, able: np.ndarray) -> np.ndarray:
-        """Robots that want to hold the ball this frame: grab > threshold, able, and not mid-kick."""
-        return _requests(actions, 6, GRAB_THRESHOLD, able, self.kick_timer)
+    def requests(self, actions: np.ndarray, able: np.ndarray) -> tuple[int, int]:
+        """Which robots fire a kick (kick > threshold) and which want to hold the ball (grab >
+        threshold) now, of those ``able`` and not mid-kick, into :attr:`kicking` and
+        :attr:`wanting`; returns how many of each."""
+        return _requests(actions, KICK_THRESHOLD, GRAB_THRESHOLD, able, self.kick_timer, self.kicking, self.wanting)
 
     def kick_velocity(self, i: int, kick_type_value: float, pose: np.ndarray, rng: np.random.Generator) -> tuple[int, np.ndarray]:
         """Start a kick by robot ``i``; return its kind and the ball's new field-frame velocity."""
@@ -123,12 +122,12 @@ class MotorSystem:
 
 
 @njit(cache=True)
-def _walk_commands(actions, can_walk, holding, poses, limits, max_backward, held_factor, accel, pan_limit, pan_step,
+def _walk_commands(actions, can_walk, holder, poses, limits, max_backward, held_factor, accel, pan_limit, pan_step,
                    dt, walk, head_pan, kick_timer, walk_world):  # pragma: no cover - compiled
     """One frame of the walk and head for every robot, in place; ``walk_world`` gets the field-frame command.
 
     Per robot: the target walk is the action scaled by the speed limits (backward by the slower
-    backward limit, a holder's translation by ``held_factor``), zero for a robot that may not walk
+    backward limit, the ``holder``'s translation by ``held_factor``), zero for a robot that may not walk
     or is mid-kick; the executed walk and the head pan move towards their targets by at most
     ``accel`` and ``pan_step``; the kick timer runs down by ``dt`` to zero; the walk is turned into
     the field frame by the robot's heading.
@@ -138,7 +137,7 @@ def _walk_commands(actions, can_walk, holding, poses, limits, max_backward, held
         for j in range(3):
             a = actions[i, j]
             t = a * max_backward if j == 0 and a < 0 else a * limits[j]
-            if j < 2 and holding[i]:
+            if j < 2 and i == holder:
                 t *= held_factor
             if not free:
                 t = 0.0
@@ -188,12 +187,17 @@ def _walk_fractions(walk, limits, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _requests(actions, column, threshold, able, kick_timer):  # pragma: no cover - compiled
-    """Robots that are ``able``, not mid-kick, and whose action ``column`` is above ``threshold``."""
-    out = np.zeros(actions.shape[0], dtype=np.bool_)
+def _requests(actions, kick_threshold, grab_threshold, able, kick_timer, kicking, wanting):  # pragma: no cover - compiled
+    """Robots that are ``able``, not mid-kick, and whose kick (column 4) or grab (column 6) action is
+    above its threshold, into ``kicking`` and ``wanting``; returns the two counts."""
+    n_kick, n_want = 0, 0
     for i in range(actions.shape[0]):
-        out[i] = able[i] and actions[i, column] > threshold and kick_timer[i] <= 0.0
-    return out
+        free = able[i] and kick_timer[i] <= 0.0
+        kicking[i] = free and actions[i, 4] > kick_threshold
+        wanting[i] = free and actions[i, 6] > grab_threshold
+        n_kick += kicking[i]
+        n_want += wanting[i]
+    return n_kick, n_want
 
 
 @njit(cache=True)
