@@ -60,6 +60,7 @@ class Referee:
         self._red_area = (field.goal_x("red"), field.penalty_area_depth, field.penalty_area_width / 2)
         self._carpet = (field.carpet_half_length, field.carpet_half_width)
         self._fouls = np.zeros(self.n, dtype=np.int8)  # this frame's field foul of each robot (a _FOUL_ code)
+        self._due = np.zeros(self.n, dtype=np.intp)  # robots a kernel picked out (removals ending, pushers)
         reach = field.ball_radius + 0.015
         self._touch_box = (robot.body_length / 2 + reach, robot.body_width / 2 + reach)
         self.reset("red")
@@ -247,11 +248,8 @@ class Referee:
             self._end_half(world)
 
     def _serve_penalties(self, world: World, dt: float) -> None:
-        serving = self.penalty_left > 0.0
-        if not serving.any():
-            return
-        self.penalty_left[serving] -= dt
-        for i in np.flatnonzero(serving & (self.penalty_left <= 1e-9)):
+        due = self._due
+        for i in due[: _run_down(self.penalty_left, dt, due)].tolist():
             self.penalty_left[i] = 0.0
             pose = self.reentry_pose(world, i)
             world.place_robot(i, pose)
@@ -354,9 +352,10 @@ class Referee:
 
     def _check_pushing(self, world: World, walk_world: np.ndarray, dt: float) -> None:
         cfg = self.config
-        for i in _pushers(world.poses, walk_world, self.team, self.penalty_left, world.ball, dt, self.push_time,
-                          cfg.pushing_contact_distance, cfg.pushing_min_speed, cfg.pushing_limit,
-                          cfg.pushing_exempt_radius):
+        out = self._due
+        for i in out[: _pushers(world.poses, walk_world, self.team, self.penalty_left, world.ball, dt, self.push_time,
+                                cfg.pushing_contact_distance, cfg.pushing_min_speed, cfg.pushing_limit,
+                                cfg.pushing_exempt_radius, out)].tolist():
             self.penalize(world, i, "pushing")
 
     def _end_half(self, world: World) -> None:
@@ -373,6 +372,20 @@ class Referee:
         self.state = "finished"
         self.state_time = 0.0
         self._event("game_end", score=dict(self.score))
+
+
+@njit(cache=True)
+def _run_down(penalty_left, dt, due):  # pragma: no cover - compiled
+    """Run every serving robot's removal clock (``penalty_left > 0``) down by ``dt``; the robots
+    whose clock reached zero (``<= 1e-9`` s) go into ``due`` in index order; returns how many."""
+    count = 0
+    for i in range(penalty_left.shape[0]):
+        if penalty_left[i] > 0.0:
+            penalty_left[i] -= dt
+            if penalty_left[i] <= 1e-9:
+                due[count] = i
+                count += 1
+    return count
 
 
 #: Codes of the field fouls :func:`_field_fouls` finds, indexing their penalty reasons.
@@ -419,8 +432,9 @@ def _touches(ball_rel, half_length, half_width, penalty_left, touching):  # prag
 
 @njit(cache=True, error_model="numpy")
 def _pushers(poses, walk_world, team, penalty_left, ball, dt, push_time, contact_distance, min_speed, limit,
-             exempt_radius):  # pragma: no cover - compiled
-    """The pushing rule for one frame: update ``push_time`` and return the robots to remove.
+             exempt_radius, out):  # pragma: no cover - compiled
+    """The pushing rule for one frame: update ``push_time``; the robots to remove go into ``out`` in
+    index order, and their number is returned.
 
     Active robots of opposite teams closer than ``contact_distance`` are in contact; a robot
     commanding more than ``min_speed`` towards an opponent it touches is pushing, and its
@@ -444,17 +458,18 @@ def _pushers(poses, walk_world, team, penalty_left, ball, dt, push_time, contact
                 contact = True
                 if (walk_world[i, 0] * dx + walk_world[i, 1] * dy) / dist > min_speed:
                     pushing[i] = True
-    out = []
     if not contact:
         push_time[:] = 0.0
-        return out
+        return 0
     nearest, nearest_d = 0, np.inf
     for i in range(n):
         push_time[i] = push_time[i] + dt if pushing[i] else 0.0
         d = math.hypot(poses[i, 0] - ball[0], poses[i, 1] - ball[1]) if penalty_left[i] <= 0.0 else np.inf
         if d < nearest_d:
             nearest, nearest_d = i, d
+    count = 0
     for i in range(n):
         if push_time[i] > limit and not (i == nearest and nearest_d <= exempt_radius):
-            out.append(i)
-    return out
+            out[count] = i
+            count += 1
+    return count

@@ -254,7 +254,8 @@ def test_penalty_area_and_carpet_point_tests_match_the_field_map():
     from cmdash_team.field import FIELD
 
     rng = np.random.default_rng(0)
-    hl, hw, depth, half = FIELD.half_length, FIELD.carpet_half_width, FIELD.penalty_area_depth, FIELD.penalty_area_width / 2
+    hl, hw = FIELD.half_length, FIELD.carpet_half_width
+    depth, half = FIELD.penalty_area_depth, FIELD.penalty_area_width / 2
     edges_x = np.array([-hl, -hl + depth, hl - depth, hl, -FIELD.carpet_half_length, FIELD.carpet_half_length])
     edges_y = np.array([-half, half, -hw, hw, 0.0])
     x = np.concatenate([rng.uniform(-3.3, 3.3, 4000), np.repeat(edges_x, len(edges_y)), [np.nan]])
