@@ -329,7 +329,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
         if self._stacks is not None:
             rows = self._stacks.robots
             self._stacks.reset([stack_rngs[i] for i in rows], self._world.poses[rows].copy())
-            self._update_stacks({})
+            self._update_stacks({}, ref.active)
         if self._skills is not None:
             self._skill_memory = {int(i): self._skills.new_memory(int(i) % self.team_size, self.team_size)
                                   for i in self._skill_agents}
@@ -397,16 +397,14 @@ class SoccerEnv(ParallelEnv, EzPickle):
         self._ball_rel = world.ball_in_robot_frames()
         ref.update(world, walk_world, self._ball_rel, self.robot.frame_dt, kicked)
         active = ref.active
-        if not active.all():
-            for i in np.flatnonzero(~active):
-                motor.stop(i)
+        motor.stop_removed(active)
         self.cycle += 1
 
         motor.update_odometry(active, self._rng_odometry)
         self._detections = self._observe_cameras(active)
         inboxes = self._radio_frame(act, active)
         if self._stacks is not None:
-            self._update_stacks(inboxes, events)
+            self._update_stacks(inboxes, active, events)
         obs = self._observations()
 
         ev = tuple(events)
@@ -522,10 +520,11 @@ class SoccerEnv(ParallelEnv, EzPickle):
             radio.send(i, now, payload)
         return inboxes
 
-    def _update_stacks(self, inboxes: dict[int, list[TeamMessage]], events: list[dict] = ()) -> None:
+    def _update_stacks(self, inboxes: dict[int, list[TeamMessage]], active: np.ndarray,
+                       events: list[dict] = ()) -> None:
         st, ref = self._stacks, self._referee
         rows = st.robots
-        penalized = ~ref.active[rows]
+        penalized = ~active[rows]
         removed = penalized.tolist()
         robots = self._stack_robots
         # The game controller announced a kick-off with automatic placement: every robot knows its

@@ -61,10 +61,9 @@ class MotorSystem:
         self.kick_timer[:] = 0.0
         self.odometry[:] = 0.0
 
-    def stop(self, i: int) -> None:
-        """Stop robot ``i`` at once (picked up by the referee)."""
-        self.walk[i] = 0.0
-        self.kick_timer[i] = 0.0
+    def stop_removed(self, active: np.ndarray) -> None:
+        """Stop every robot not ``active`` at once (picked up by the referee): no walk, no kick."""
+        _stop_removed(active, self.walk, self.kick_timer)
 
     def command(self, actions: np.ndarray, can_walk: np.ndarray, holder: int, poses: np.ndarray) -> np.ndarray:
         """Apply walk and head actions; return field-frame velocity commands ``(n, 3)``.
@@ -153,6 +152,15 @@ def _walk_commands(actions, can_walk, holder, poses, limits, max_backward, held_
 
 
 @njit(cache=True)
+def _stop_removed(active, walk, kick_timer):  # pragma: no cover - compiled
+    """Zero the executed walk and the kick timer of every robot not ``active``."""
+    for i in range(active.shape[0]):
+        if not active[i]:
+            walk[i, :] = 0.0
+            kick_timer[i] = 0.0
+
+
+@njit(cache=True)
 def _odometry(walk, dt, bias, noise_t, floor_t, noise_r, floor_r, noise, active, out):  # pragma: no cover - compiled
     """This frame's odometry into ``out``: the walk x ``dt``, biased, plus translation- and
     rotation-scaled normal ``noise`` (with a floor while moving); zero for inactive robots."""
@@ -187,7 +195,8 @@ def _walk_fractions(walk, limits, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _requests(actions, kick_threshold, grab_threshold, able, kick_timer, kicking, wanting):  # pragma: no cover - compiled
+def _requests(actions, kick_threshold, grab_threshold, able, kick_timer, kicking,
+              wanting):  # pragma: no cover - compiled
     """Robots that are ``able``, not mid-kick, and whose kick (column 4) or grab (column 6) action is
     above its threshold, into ``kicking`` and ``wanting``; returns the two counts."""
     n_kick, n_want = 0, 0
