@@ -18,6 +18,7 @@ import numpy as np
 import pymunk
 import pymunk.batch as pbatch
 from numba import njit
+from pymunk._chipmunk import lib as _chipmunk
 
 from cmdash_team.field import FieldSpec
 from cmdash_team.robot import RobotSpec
@@ -35,12 +36,6 @@ _OFF_ANGLE = _LAYOUT.fields[pbatch.BodyFields.ANGLE][0]
 _OFF_POS = _LAYOUT.fields[pbatch.BodyFields.POSITION][0]
 _OFF_VEL = _LAYOUT.fields[pbatch.BodyFields.VELOCITY][0]
 _OFF_ANGVEL = _LAYOUT.fields[pbatch.BodyFields.ANGULAR_VELOCITY][0]
-# The bulk write of the walk: every body's velocity and turn rate (the control bodies' are set).
-_DRIVE_FIELDS = pbatch.BodyFields.VELOCITY | pbatch.BodyFields.ANGULAR_VELOCITY
-_DRIVE_LAYOUT = pbatch.get_body_layout(_DRIVE_FIELDS)
-_DRIVE_STRIDE = _DRIVE_LAYOUT.float_stride
-_DRIVE_VEL = _DRIVE_LAYOUT.fields[pbatch.BodyFields.VELOCITY][0]
-_DRIVE_ANGVEL = _DRIVE_LAYOUT.fields[pbatch.BodyFields.ANGULAR_VELOCITY][0]
 
 # Collision types, so the ball can be told apart in contact queries.
 _CT_ROBOT, _CT_BALL, _CT_WALL = 1, 2, 3
@@ -136,6 +131,8 @@ class World:
             self.pivots.append(pivot)
             self.bodies.append(body)
             self.controls.append(control)
+        # The control bodies' Chipmunk handles, for the walk's per-frame velocity writes.
+        self._control_handles = [control._body for control in self.controls]
 
         ball = pymunk.Body(c.ball_mass, pymunk.moment_for_circle(c.ball_mass, 0, f.ball_radius))
         ball_shape = pymunk.Circle(ball, f.ball_radius)
@@ -153,7 +150,6 @@ class World:
         ids = np.frombuffer(buf.int_buf(), dtype=np.int64)
         order = {int(body_id): row for row, body_id in enumerate(ids)}
         self._robot_rows = np.array([order[b.id] for b in self.bodies], dtype=np.intp)
-        self._control_rows = np.array([order[b.id] for b in self.controls], dtype=np.intp)
         self._ball_row = order[ball.id]
         self._n_rows = len(ids)
         self.read_state()
@@ -256,14 +252,16 @@ class World:
             self._snap_held_ball()
 
     def _drive_controls(self, walk_world: np.ndarray) -> None:
-        """Set the control bodies' velocities to the walk commands in one bulk read and write
-        (every other body is written back the velocity it has)."""
-        buf = self._buffer
-        buf.clear()
-        pbatch.get_space_bodies(self.space, _DRIVE_FIELDS, buf)
-        data = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(self._n_rows, _DRIVE_STRIDE)
-        _set_rows(data, self._control_rows, _DRIVE_VEL, _DRIVE_ANGVEL, walk_world)
-        pbatch.set_space_bodies(self.space, _DRIVE_FIELDS, buf)
+        """Set the control bodies' velocities and turn rates to the walk commands.
+
+        Chipmunk's own setters (which pymunk's properties call) are called directly: in the
+        running env that took ~8 us a frame, against ~15 us through the properties and ~24 us
+        for a bulk read and write of every body.
+        """
+        set_velocity, set_turn_rate = _chipmunk.cpBodySetVelocity, _chipmunk.cpBodySetAngularVelocity
+        for handle, (vx, vy, omega) in zip(self._control_handles, walk_world.tolist(), strict=True):
+            set_velocity(handle, (vx, vy))
+            set_turn_rate(handle, omega)
 
     def ball_in_robot_frames(self) -> np.ndarray:
         """``(n, 2)`` the ball's position in each robot's frame (x ahead, y to the left), a new array."""
@@ -333,15 +331,6 @@ def _unpack_state(data, robot_rows, ball_row, poses, velocities, ball, ball_velo
         if not math.isfinite(v):
             return False
     return True
-
-
-@njit(cache=True)
-def _set_rows(data, rows, vel, angvel, walk_world):  # pragma: no cover - compiled
-    """Write each robot's ``vx, vy, omega`` into its control body's row of a bulk velocity record."""
-    for k in range(rows.shape[0]):
-        data[rows[k], vel] = walk_world[k, 0]
-        data[rows[k], vel + 1] = walk_world[k, 1]
-        data[rows[k], angvel] = walk_world[k, 2]
 
 
 @njit(cache=True)
