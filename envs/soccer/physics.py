@@ -2,7 +2,9 @@
 
 This module is the env's narrow adapter to the physics engine. Nothing outside it touches a
 pymunk object: the env sends arrays of commands in and reads arrays of state out (read in bulk
-with ``pymunk.batch``), so the rest of the simulator is plain numpy.
+with ``pymunk.batch``), so the rest of the simulator is plain numpy. What changes every frame
+(walk velocities, drive forces, the rolling or held ball) is written through Chipmunk's own
+setters, the functions pymunk's properties call.
 
 Robots use pymunk's control-body pattern: each robot is a dynamic body tied to a kinematic
 "control" body by a pivot joint and a gear joint with no positional correction and a capped
@@ -131,8 +133,11 @@ class World:
             self.pivots.append(pivot)
             self.bodies.append(body)
             self.controls.append(control)
-        # The control bodies' Chipmunk handles, for the walk's per-frame velocity writes.
+        # Chipmunk handles of what changes every frame (walk velocities, drive forces), written
+        # through Chipmunk's own setters: pymunk's properties call the same functions, with more
+        # Python around them.
         self._control_handles = [control._body for control in self.controls]
+        self._pivot_handles = [pivot._constraint for pivot in self.pivots]
 
         ball = pymunk.Body(c.ball_mass, pymunk.moment_for_circle(c.ball_mass, 0, f.ball_radius))
         ball_shape = pymunk.Circle(ball, f.ball_radius)
@@ -142,6 +147,7 @@ class World:
         space.add(ball, ball_shape)
         self.ball_body = ball
         self.ball_shape = ball_shape
+        self._ball_handle = ball._body
 
         # Row of each body in the bulk read (pymunk's iteration order, static body included).
         buf = self._buffer
@@ -225,8 +231,8 @@ class World:
         x, y, th = self.poses[i]
         d = self.robot.chin_offset
         bx, by = x + d * math.cos(th), y + d * math.sin(th)
-        self.ball_body.position = (bx, by)
-        self.ball_body.velocity = (float(self.velocities[i, 0]), float(self.velocities[i, 1]))
+        _chipmunk.cpBodySetPosition(self._ball_handle, (bx, by))
+        _chipmunk.cpBodySetVelocity(self._ball_handle, (float(self.velocities[i, 0]), float(self.velocities[i, 1])))
         self.ball[:] = (bx, by)
         self.ball_velocity[:] = self.velocities[i, :2]
 
@@ -241,7 +247,7 @@ class World:
         # Only touch a joint when its force changed noticeably: each pymunk attribute write costs.
         for i in _drive_force_changes(walk_world, self.robot.max_forward, cfg.robot_stand_force,
                                       cfg.robot_drive_force, self._force):
-            self.pivots[i].max_force = float(self._force[i])
+            _chipmunk.cpConstraintSetMaxForce(self._pivot_handles[i], float(self._force[i]))
         space = self.space
         self._drive_controls(walk_world)
         for _ in range(self.config.substeps):
@@ -254,9 +260,8 @@ class World:
     def _drive_controls(self, walk_world: np.ndarray) -> None:
         """Set the control bodies' velocities and turn rates to the walk commands.
 
-        Chipmunk's own setters (which pymunk's properties call) are called directly: in the
-        running env that took ~8 us a frame, against ~15 us through the properties and ~24 us
-        for a bulk read and write of every body.
+        Through Chipmunk's own setters: in the running env that took ~8 us a frame, against
+        ~15 us through pymunk's properties and ~24 us for a bulk read and write of every body.
         """
         set_velocity, set_turn_rate = _chipmunk.cpBodySetVelocity, _chipmunk.cpBodySetAngularVelocity
         for handle, (vx, vy, omega) in zip(self._control_handles, walk_world.tolist(), strict=True):
@@ -277,7 +282,7 @@ class World:
         new = min(new, self.config.ball_max_speed)
         k = new / speed
         self.ball_velocity *= k
-        self.ball_body.velocity = (vx * k, vy * k)
+        _chipmunk.cpBodySetVelocity(self._ball_handle, (vx * k, vy * k))
 
     def read_state(self) -> None:
         """Refresh the state arrays from pymunk in one bulk read, and check them for NaN."""
