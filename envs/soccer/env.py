@@ -205,7 +205,9 @@ class SoccerEnv(ParallelEnv, EzPickle):
                              "room for message floats")
         self.team = np.array([0] * team_size + [1] * team_size)
 
+        # Received message floats: comm_dim per teammate; none (and no comm block) without teammates.
         n_comm_in = comm_dim * (team_size - 1)
+        self._comm_width = n_comm_in
         self.layouts: dict[str, Layout] = {
             "belief": belief_layout(team_size, n_comm_in),
             "detections": detections_layout(self.n, len(field.landmarks), camera.max_line_points, n_comm_in),
@@ -271,7 +273,6 @@ class SoccerEnv(ParallelEnv, EzPickle):
         # Rows of the stack robots' belief rows that are the belief observers' observations.
         self._belief_obs_slots = np.array([self._stack_slot[int(i)] for i in self._groups["belief"]], dtype=np.intp)
         self._message_configs = [self._stack_configs[a].message for a in self.possible_agents]
-        self._holding = np.zeros(self.n, dtype=bool)
         self._state_order = self._state_slots(self.layouts["state"], self._groups["state"])
 
     # -- spaces -----------------------------------------------------------------------------------
@@ -328,7 +329,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
         if self._stacks is not None:
             rows = self._stacks.robots
             self._stacks.reset([stack_rngs[i] for i in rows], self._world.poses[rows].copy())
-            self._update_stacks({})
+            self._update_stacks({}, ref.active)
         if self._skills is not None:
             self._skill_memory = {int(i): self._skills.new_memory(int(i) % self.team_size, self.team_size)
                                   for i in self._skill_agents}
@@ -389,27 +390,21 @@ class SoccerEnv(ParallelEnv, EzPickle):
         self._penalized_before = ~active
 
         # Motor commands; penalized robots and robots in set/initial do not walk.
-        holding = self._holding
-        holding[:] = False
-        if world.holder >= 0:
-            holding[world.holder] = True
-        walk_world = motor.command(act, ref.can_walk, holding, world.poses)
+        walk_world = motor.command(act, ref.can_walk, world.holder, world.poses)
         kicked = self._kicks_and_grabs(act, active) if ref.state == "playing" else ()
 
         world.step(walk_world)
         self._ball_rel = world.ball_in_robot_frames()
         ref.update(world, walk_world, self._ball_rel, self.robot.frame_dt, kicked)
         active = ref.active
-        if not active.all():
-            for i in np.flatnonzero(~active):
-                motor.stop(i)
+        motor.stop_removed(active)
         self.cycle += 1
 
         motor.update_odometry(active, self._rng_odometry)
         self._detections = self._observe_cameras(active)
         inboxes = self._radio_frame(act, active)
         if self._stacks is not None:
-            self._update_stacks(inboxes, events)
+            self._update_stacks(inboxes, active, events)
         obs = self._observations()
 
         ev = tuple(events)
@@ -429,9 +424,10 @@ class SoccerEnv(ParallelEnv, EzPickle):
         """Fire kicks and take or release the ball; returns the robots whose kick hit the ball."""
         world, motor, ref, p = self._world, self._motor, self._referee, self.physics_config
         rel = self._ball_rel
-        kicking = motor.kick_requests(act, active)
+        n_kicks, n_grabs = motor.requests(act, active)
+        kicking, wants = motor.kicking, motor.wanting
         kicked: tuple[int, ...] = ()
-        if kicking.any():
+        if n_kicks:
             if world.holder >= 0:  # a held ball is kicked by its holder only
                 hitter = world.holder if kicking[world.holder] else -1
             else:
@@ -444,11 +440,11 @@ class SoccerEnv(ParallelEnv, EzPickle):
                     ref.events.append({"type": "kick", "time": round(ref.time, 6), "agent": self.possible_agents[i],
                                        "kind": ("forward", "left_head", "right_head")[kind],
                                        "speed": round(float(np.hypot(*v)), 4)})
-        wants = motor.grab_requests(act, active)
+            n_grabs = motor.requests(act, active)[1]  # robots that just kicked are mid-kick: no grab
         if world.holder >= 0:
             if not wants[world.holder]:
                 world.release_ball()
-        elif not kicked and wants.any():
+        elif not kicked and n_grabs:
             i = motor.nearest_in_zone(rel, wants, p.grab_reach, p.grab_half_width)
             if i >= 0:
                 world.grab_ball(i)
@@ -508,9 +504,9 @@ class SoccerEnv(ParallelEnv, EzPickle):
                         self._comm_in[i, slot] = m.comm
         if self._stacks is None and not self.comm_dim:
             return inboxes
-        period, cycle = self._send_period, self.cycle
-        for i in range(self.n):
-            if not active[i] or (cycle + i) % period:
+        period = self._send_period
+        for i in range(-self.cycle % period, self.n, period):  # robot i sends when (cycle + i) % period == 0
+            if not active[i]:
                 continue
             comm = act[i, -self.comm_dim:] if self.comm_dim else ()
             slot = self._stack_slot.get(i)
@@ -524,15 +520,16 @@ class SoccerEnv(ParallelEnv, EzPickle):
             radio.send(i, now, payload)
         return inboxes
 
-    def _update_stacks(self, inboxes: dict[int, list[TeamMessage]], events: list[dict] = ()) -> None:
+    def _update_stacks(self, inboxes: dict[int, list[TeamMessage]], active: np.ndarray,
+                       events: list[dict] = ()) -> None:
         st, ref = self._stacks, self._referee
         rows = st.robots
-        penalized = ~ref.active[rows]
+        penalized = ~active[rows]
         removed = penalized.tolist()
         robots = self._stack_robots
         # The game controller announced a kick-off with automatic placement: every robot knows its
         # team's formation spot (a robot placed by the referee is put exactly there).
-        if any(e["type"] == "set" and e.get("placed") for e in events):
+        if events and any(e["type"] == "set" and e.get("placed") for e in events):
             formation = ref.formation()
             for k, i in enumerate(robots):
                 if not removed[k]:
@@ -574,7 +571,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
             rows[:] = 0.0
             self._write_game_blocks(lay, rows, self._stacks.robots)
             self._stacks.write_beliefs(rows)
-            if self.comm_dim:
+            if self._comm_width:
                 rows[:, lay.slices["comm"]] = self._comm_in[self._stacks.robots].reshape(len(rows), -1)
             clip_rows(rows, lay.low, lay.high)
         out: list = [None] * self.n  # each robot's observation, by agent index
@@ -594,7 +591,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
                 self._write_detections(layout, rows, idx)
             else:
                 self._write_state(layout, rows, idx)
-            if self.comm_dim:
+            if self._comm_width:
                 rows[:, layout.slices["comm"]] = self._comm_in[idx].reshape(len(idx), -1)
             if mode == "pixels":
                 images = self._pixels.images(self._rng_camera)

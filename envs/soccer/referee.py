@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
-from cmdash_team.field import FieldSpec
+from cmdash_team.field import FieldSpec, point_in_penalty_area, point_on_carpet
 from cmdash_team.formation import kickoff_formation
 from cmdash_team.robot import RobotSpec
 from envs.soccer.config import RefereeConfig
@@ -57,6 +57,10 @@ class Referee:
         # blue team, is in red's (so one test covers both teams).
         assert field.goal_x("blue") == -field.goal_x("red")
         self._own_area_mirror = np.where(self.team == 0, 1.0, -1.0)
+        self._red_area = (field.goal_x("red"), field.penalty_area_depth, field.penalty_area_width / 2)
+        self._carpet = (field.carpet_half_length, field.carpet_half_width)
+        self._fouls = np.zeros(self.n, dtype=np.int8)  # this frame's field foul of each robot (a _FOUL_ code)
+        self._due = np.zeros(self.n, dtype=np.intp)  # robots a kernel picked out (removals ending, pushers)
         reach = field.ball_radius + 0.015
         self._touch_box = (robot.body_length / 2 + reach, robot.body_width / 2 + reach)
         self.reset("red")
@@ -244,11 +248,8 @@ class Referee:
             self._end_half(world)
 
     def _serve_penalties(self, world: World, dt: float) -> None:
-        serving = self.penalty_left > 0.0
-        if not serving.any():
-            return
-        self.penalty_left[serving] -= dt
-        for i in np.flatnonzero(serving & (self.penalty_left <= 1e-9)):
+        due = self._due
+        for i in due[: _run_down(self.penalty_left, dt, due)].tolist():
             self.penalty_left[i] = 0.0
             pose = self.reentry_pose(world, i)
             world.place_robot(i, pose)
@@ -324,15 +325,15 @@ class Referee:
         self._event("ball_out", line=line, last_touch=last, placed=[round(xy[0], 4), round(xy[1], 4)])
 
     def _check_fouls(self, world: World, walk_world: np.ndarray, dt: float) -> None:
-        cfg, f = self.config, self.field
+        cfg = self.config
         poses = world.poses
         # Ball holding.
         if world.holder >= 0:
             i = world.holder
             self.hold_time[i] += dt
-            # Only the goalie's limit depends on where it holds the ball.
-            x, y = poses[i, 0], poses[i, 1]
-            in_area = self.goalie[i] and bool(f.in_penalty_area(self.team_names[self.team[i]], x, y))
+            # Only the goalie's limit depends on where it holds the ball (its x mirrored for blue).
+            in_area = self.goalie[i] and point_in_penalty_area(float(poses[i, 0] * self._own_area_mirror[i]),
+                                                               float(poses[i, 1]), *self._red_area)
             limit = cfg.goalie_holding_limit if in_area else cfg.ball_holding_limit
             if cfg.ball_holding and self.hold_time[i] > limit:
                 self.penalize(world, i, "ball_holding")
@@ -341,24 +342,20 @@ class Referee:
         if world.holder >= 0:
             self.hold_time[world.holder] = held
 
-        if cfg.leaving_field or cfg.illegal_defender:
-            active = self.active
-            foul = np.zeros(self.n, dtype=bool)
-            off = ~f.on_carpet(poses[:, 0], poses[:, 1]) if cfg.leaving_field else foul
-            if cfg.illegal_defender:
-                foul = f.in_penalty_area("red", poses[:, 0] * self._own_area_mirror, poses[:, 1]) & ~self.goalie
-            fouls = active & (off | foul)
-            if fouls.any():
-                for i in np.flatnonzero(fouls):
-                    self.penalize(world, int(i), "leaving_field" if off[i] else "illegal_defender")
+        if (cfg.leaving_field or cfg.illegal_defender) and _field_fouls(
+                poses, self.penalty_left, self.goalie, self._own_area_mirror, cfg.leaving_field, cfg.illegal_defender,
+                *self._carpet, *self._red_area, self._fouls):
+            for i in np.flatnonzero(self._fouls):
+                self.penalize(world, int(i), _FOUL_REASONS[self._fouls[i]])
         if cfg.pushing:
             self._check_pushing(world, walk_world, dt)
 
     def _check_pushing(self, world: World, walk_world: np.ndarray, dt: float) -> None:
         cfg = self.config
-        for i in _pushers(world.poses, walk_world, self.team, self.penalty_left, world.ball, dt, self.push_time,
-                          cfg.pushing_contact_distance, cfg.pushing_min_speed, cfg.pushing_limit,
-                          cfg.pushing_exempt_radius):
+        out = self._due
+        for i in out[: _pushers(world.poses, walk_world, self.team, self.penalty_left, world.ball, dt, self.push_time,
+                                cfg.pushing_contact_distance, cfg.pushing_min_speed, cfg.pushing_limit,
+                                cfg.pushing_exempt_radius, out)].tolist():
             self.penalize(world, i, "pushing")
 
     def _end_half(self, world: World) -> None:
@@ -378,6 +375,50 @@ class Referee:
 
 
 @njit(cache=True)
+def _run_down(penalty_left, dt, due):  # pragma: no cover - compiled
+    """Run every serving robot's removal clock (``penalty_left > 0``) down by ``dt``; the robots
+    whose clock reached zero (``<= 1e-9`` s) go into ``due`` in index order; returns how many."""
+    count = 0
+    for i in range(penalty_left.shape[0]):
+        if penalty_left[i] > 0.0:
+            penalty_left[i] -= dt
+            if penalty_left[i] <= 1e-9:
+                due[count] = i
+                count += 1
+    return count
+
+
+#: Codes of the field fouls :func:`_field_fouls` finds, indexing their penalty reasons.
+_NO_FOUL, _LEAVING_FIELD, _ILLEGAL_DEFENDER = 0, 1, 2
+_FOUL_REASONS = ("", "leaving_field", "illegal_defender")
+
+
+@njit(cache=True)
+def _field_fouls(poses, penalty_left, goalie, mirror, leaving_field, illegal_defender, carpet_half_length,
+                 carpet_half_width, goal_x, area_depth, area_half_width, fouls):  # pragma: no cover - compiled
+    """Each active robot's field foul of this frame into ``fouls`` (a ``_FOUL`` code); returns how many.
+
+    Leaving the field (off the carpet; checked when ``leaving_field``) comes before being an
+    illegal defender (a field player in its own penalty area: red's area ``goal_x, area_depth,
+    area_half_width`` with the robot's x times ``mirror``; checked when ``illegal_defender``).
+    """
+    count = 0
+    for i in range(poses.shape[0]):
+        fouls[i] = _NO_FOUL
+        if penalty_left[i] > 0.0:
+            continue
+        x, y = poses[i, 0], poses[i, 1]
+        if leaving_field and not point_on_carpet(x, y, carpet_half_length, carpet_half_width):
+            fouls[i] = _LEAVING_FIELD
+        elif illegal_defender and not goalie[i] and point_in_penalty_area(x * mirror[i], y, goal_x, area_depth,
+                                                                          area_half_width):
+            fouls[i] = _ILLEGAL_DEFENDER
+        if fouls[i] != _NO_FOUL:
+            count += 1
+    return count
+
+
+@njit(cache=True)
 def _touches(ball_rel, half_length, half_width, penalty_left, touching):  # pragma: no cover - compiled
     """Mark the active robots whose touch box (``|x| <= half_length``, ``|y| <= half_width`` in the
     robot frame) holds the ball in ``touching``; return the last such robot, or -1."""
@@ -391,8 +432,9 @@ def _touches(ball_rel, half_length, half_width, penalty_left, touching):  # prag
 
 @njit(cache=True, error_model="numpy")
 def _pushers(poses, walk_world, team, penalty_left, ball, dt, push_time, contact_distance, min_speed, limit,
-             exempt_radius):  # pragma: no cover - compiled
-    """The pushing rule for one frame: update ``push_time`` and return the robots to remove.
+             exempt_radius, out):  # pragma: no cover - compiled
+    """The pushing rule for one frame: update ``push_time``; the robots to remove go into ``out`` in
+    index order, and their number is returned.
 
     Active robots of opposite teams closer than ``contact_distance`` are in contact; a robot
     commanding more than ``min_speed`` towards an opponent it touches is pushing, and its
@@ -416,17 +458,18 @@ def _pushers(poses, walk_world, team, penalty_left, ball, dt, push_time, contact
                 contact = True
                 if (walk_world[i, 0] * dx + walk_world[i, 1] * dy) / dist > min_speed:
                     pushing[i] = True
-    out = []
     if not contact:
         push_time[:] = 0.0
-        return out
+        return 0
     nearest, nearest_d = 0, np.inf
     for i in range(n):
         push_time[i] = push_time[i] + dt if pushing[i] else 0.0
         d = math.hypot(poses[i, 0] - ball[0], poses[i, 1] - ball[1]) if penalty_left[i] <= 0.0 else np.inf
         if d < nearest_d:
             nearest, nearest_d = i, d
+    count = 0
     for i in range(n):
         if push_time[i] > limit and not (i == nearest and nearest_d <= exempt_radius):
-            out.append(i)
-    return out
+            out[count] = i
+            count += 1
+    return count
