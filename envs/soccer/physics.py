@@ -3,8 +3,8 @@
 This module is the env's narrow adapter to the physics engine. Nothing outside it touches a
 pymunk object: the env sends arrays of commands in and reads arrays of state out (read in bulk
 with ``pymunk.batch``), so the rest of the simulator is plain numpy. What changes every frame
-(walk velocities, drive forces, the rolling or held ball) is written through Chipmunk's own
-setters, the functions pymunk's properties call.
+(walk velocities, drive forces, the rolling or held ball) is written through pymunk's public
+properties.
 
 Robots use pymunk's control-body pattern: each robot is a dynamic body tied to a kinematic
 "control" body by a pivot joint and a gear joint with no positional correction and a capped
@@ -20,7 +20,6 @@ import numpy as np
 import pymunk
 import pymunk.batch as pbatch
 from numba import njit
-from pymunk._chipmunk import lib as _chipmunk
 
 from cmdash_team.field import FieldSpec
 from cmdash_team.robot import RobotSpec
@@ -133,11 +132,6 @@ class World:
             self.pivots.append(pivot)
             self.bodies.append(body)
             self.controls.append(control)
-        # Chipmunk handles of what changes every frame (walk velocities, drive forces), written
-        # through Chipmunk's own setters: pymunk's properties call the same functions, with more
-        # Python around them.
-        self._control_handles = [control._body for control in self.controls]
-        self._pivot_handles = [pivot._constraint for pivot in self.pivots]
 
         ball = pymunk.Body(c.ball_mass, pymunk.moment_for_circle(c.ball_mass, 0, f.ball_radius))
         ball_shape = pymunk.Circle(ball, f.ball_radius)
@@ -147,7 +141,6 @@ class World:
         space.add(ball, ball_shape)
         self.ball_body = ball
         self.ball_shape = ball_shape
-        self._ball_handle = ball._body
 
         # Row of each body in the bulk read (pymunk's iteration order, static body included).
         buf = self._buffer
@@ -231,8 +224,8 @@ class World:
         x, y, th = self.poses[i]
         d = self.robot.chin_offset
         bx, by = x + d * math.cos(th), y + d * math.sin(th)
-        _chipmunk.cpBodySetPosition(self._ball_handle, (bx, by))
-        _chipmunk.cpBodySetVelocity(self._ball_handle, (float(self.velocities[i, 0]), float(self.velocities[i, 1])))
+        self.ball_body.position = (bx, by)
+        self.ball_body.velocity = (float(self.velocities[i, 0]), float(self.velocities[i, 1]))
         self.ball[:] = (bx, by)
         self.ball_velocity[:] = self.velocities[i, :2]
 
@@ -247,7 +240,7 @@ class World:
         # Only touch a joint when its force changed noticeably: each pymunk attribute write costs.
         for i in _drive_force_changes(walk_world, self.robot.max_forward, cfg.robot_stand_force,
                                       cfg.robot_drive_force, self._force):
-            _chipmunk.cpConstraintSetMaxForce(self._pivot_handles[i], float(self._force[i]))
+            self.pivots[i].max_force = float(self._force[i])
         space = self.space
         self._drive_controls(walk_world)
         for _ in range(self.config.substeps):
@@ -260,13 +253,13 @@ class World:
     def _drive_controls(self, walk_world: np.ndarray) -> None:
         """Set the control bodies' velocities and turn rates to the walk commands.
 
-        Through Chipmunk's own setters: in the running env that took ~8 us a frame, against
-        ~15 us through pymunk's properties and ~24 us for a bulk read and write of every body.
+        Through pymunk's properties, one body at a time: measured in the running env at ~15 us a
+        frame, against ~24 us for a bulk read and write of every body. (Calling Chipmunk's setters
+        directly would save ~7 us more, but only through pymunk's private API.)
         """
-        set_velocity, set_turn_rate = _chipmunk.cpBodySetVelocity, _chipmunk.cpBodySetAngularVelocity
-        for handle, (vx, vy, omega) in zip(self._control_handles, walk_world.tolist(), strict=True):
-            set_velocity(handle, (vx, vy))
-            set_turn_rate(handle, omega)
+        for control, (vx, vy, omega) in zip(self.controls, walk_world.tolist(), strict=True):
+            control.velocity = (vx, vy)
+            control.angular_velocity = omega
 
     def ball_in_robot_frames(self) -> np.ndarray:
         """``(n, 2)`` the ball's position in each robot's frame (x ahead, y to the left), a new array."""
@@ -282,7 +275,7 @@ class World:
         new = min(new, self.config.ball_max_speed)
         k = new / speed
         self.ball_velocity *= k
-        _chipmunk.cpBodySetVelocity(self._ball_handle, (vx * k, vy * k))
+        self.ball_body.velocity = (vx * k, vy * k)
 
     def read_state(self) -> None:
         """Refresh the state arrays from pymunk in one bulk read, and check them for NaN."""
