@@ -164,6 +164,13 @@ def rotation_into(yaw, pitch, roll, out, i):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def view_rotation_into(pan, tilt, roll, pitch, out, i):  # pragma: no cover - compiled
+    """Write the rotation of :meth:`Camera.view` at these angles into ``out[i]`` (the head tilt
+    plus the pitch wobble is the pitch), for compiled callers that pose many views at once."""
+    rotation_into(pan, tilt + pitch, roll, out, i)
+
+
+@njit(cache=True)
 def _rotations_kernel(yaw, pitch, roll, out):  # pragma: no cover - compiled
     """:func:`rotation_into` for every entry of flat angle arrays."""
     for i in range(yaw.shape[0]):
@@ -171,10 +178,10 @@ def _rotations_kernel(yaw, pitch, roll, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _rotation(yaw, pitch, roll):  # pragma: no cover - compiled
-    """One :func:`rotation_matrices` matrix ``(3, 3)`` from plain floats (a robot's view)."""
+def _view_rotation(pan, tilt, roll, pitch):  # pragma: no cover - compiled
+    """One :func:`view_rotation_into` matrix ``(3, 3)`` from plain floats (a robot's view)."""
     out = np.empty((1, 3, 3))
-    rotation_into(yaw, pitch, roll, out, 0)
+    view_rotation_into(pan, tilt, roll, pitch, out, 0)
     return out[0]
 
 
@@ -382,13 +389,17 @@ class Camera:
         c = self.config
         pan, roll, pitch = float(pan), float(roll), float(pitch)
         tilt = c.tilt if tilt is None else float(tilt)
-        rot = _rotation(pan, tilt + pitch, roll)
-        # The fields set as CameraView(...) would, without its frozen per-field setattr calls
-        # (every robot builds a view every frame).
+        rot = _view_rotation(pan, tilt, roll, pitch)
+        # The fields set as CameraView(...) would, without its frozen per-field setattr calls.
         view = object.__new__(CameraView)
-        view.__dict__.update(config=c, rotation=rot, position=np.array((c.forward, 0.0, c.height)), pan=pan,
-                             tilt=float(tilt), roll=roll, pitch=pitch)
+        view.__dict__.update(config=c, rotation=rot, position=self.lens_position(), pan=pan, tilt=tilt, roll=roll,
+                             pitch=pitch)
         return view
+
+    def lens_position(self) -> np.ndarray:
+        """``(3,)`` lens position in the robot frame (m), the same in every view (a new array)."""
+        c = self.config
+        return np.array((c.forward, 0.0, c.height))
 
 
 def camera_frames(config: CameraConfig, poses: np.ndarray, pans: np.ndarray,
@@ -411,12 +422,12 @@ def camera_frames(config: CameraConfig, poses: np.ndarray, pans: np.ndarray,
     n = len(poses)
     origins = np.empty((n, 3))
     rot = np.empty((n, 3, 3))
-    _frames_kernel(poses, _per_robot(pans, n), _per_robot(config.tilt if tilts is None else tilts, n),
-                   _per_robot(rolls, n), _per_robot(pitches, n), config.forward, config.height, origins, rot)
+    _frames_kernel(poses, per_camera(pans, n), per_camera(config.tilt if tilts is None else tilts, n),
+                   per_camera(rolls, n), per_camera(pitches, n), config.forward, config.height, origins, rot)
     return origins, rot
 
 
-def _per_robot(values: np.ndarray | float, n: int) -> np.ndarray:
+def per_camera(values: np.ndarray | float, n: int) -> np.ndarray:
     """``values`` as a contiguous ``(n,)`` float array (a scalar repeated; other shapes are
     broadcast, or raise numpy's error)."""
     a = np.asarray(values, dtype=np.float64)

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from cmdash_team.camera import Camera, CameraView
+from cmdash_team.camera import Camera, CameraView, per_camera, view_rotation_into
 from cmdash_team.field import COLOUR_RGB, FIELD, N_COLOURS, FieldSpec
 from cmdash_team.vision.cmvision import Regions, find_regions
 from cmdash_team.vision.grid import OfferedGrids, ScanGrid, ScanGridConfig, view_grid
@@ -118,6 +118,8 @@ class VisionDetector:
         last = self._last
         if isinstance(last, tuple):
             view, grid, grid_config, reduced, classes, robots = last
+            if isinstance(view, tuple):  # (pan, tilt, roll, pitch)
+                view = self.view(*view)
             if grid is None:
                 grid = ScanGrid.for_view(view, grid_config)
             last = self._last = VisionDebug(view, grid, reduced, RobotDetector(robots).detect(reduced, grid, view),
@@ -265,16 +267,9 @@ def detect_grids(detectors: Sequence[VisionDetector], reduced: np.ndarray, head_
             raise ValueError("detect_grids needs detectors of one camera model, config and field map")
     camera, grid_config = first.camera.config, first.config.grid
     _check_image(reduced, (n, *first._grid_shape()), classes=False)
-    pans, roll_list, pitch_list = (_per_frame(x, n) for x in (head_pans, rolls, pitches))
-    tilt_list = [None] * n if tilts is None else _per_frame(tilts, n)
+    pans, rolls, pitches = (per_camera(x, n) for x in (head_pans, rolls, pitches))
+    tilts = per_camera(camera.tilt if tilts is None else tilts, n)
     on = np.ones(n, dtype=bool) if active is None else np.broadcast_to(np.asarray(active, dtype=bool), (n,))
-    rots = np.zeros((n, 3, 3))
-    lenses = np.zeros((n, 3))
-    views: list[CameraView | None] = [None] * n
-    for i in np.flatnonzero(on).tolist():
-        view = views[i] = first.camera.view(pans[i], tilt_list[i], roll_list[i], pitch_list[i])
-        rots[i] = view.rotation
-        lenses[i] = view.position
     if offered is not None and _same(offered.camera, camera) and _same(offered.config, grid_config):
         offered_rots, offered_us = offered.rotations, offered.us
         if offered_rots.shape != (n, 3, 3) or offered_us.shape != reduced.shape:
@@ -285,21 +280,18 @@ def detect_grids(detectors: Sequence[VisionDetector], reduced: np.ndarray, head_
     cleared = np.empty(reduced.shape, dtype=np.uint8)  # a copy: the renderer reuses its buffer
     fx, fy, cx, cy = camera.intrinsics
     top, counts, marks, lines = _detect_frames(
-        reduced, np.ascontiguousarray(on), rots, lenses, fx, fy, cx, cy,
+        reduced, np.ascontiguousarray(on), pans, tilts, rolls, pitches, first.camera.lens_position(), fx, fy, cx, cy,
         camera.image_width, camera.image_height, float(grid_config.step), np.ascontiguousarray(offered_rots),
         np.ascontiguousarray(offered_us, dtype=np.int32), *first._kernel_config(), cleared)
     _check_classes(top)
     robots = first.robot_detector.config
-    for i, view in enumerate(views):
-        if view is not None:
-            detectors[i]._last = (view, None, grid_config, cleared[i], cleared[i], robots)
-    return _percepts(counts, marks, lines, pans)
-
-
-def _per_frame(x: np.ndarray | float, n: int) -> list[float]:
-    """A number or an ``(n,)`` array as ``n`` Python floats."""
-    a = np.asarray(x, dtype=np.float64)
-    return (a if a.shape == (n,) else np.broadcast_to(a, (n,))).tolist()
+    pan_list = pans.tolist()
+    for i in np.flatnonzero(on).tolist():
+        frame = cleared[i]
+        # The view is posed when ``last`` is first read (its rotation is the kernel's).
+        detectors[i]._last = ((pan_list[i], float(tilts[i]), float(rolls[i]), float(pitches[i])), None, grid_config,
+                              frame, frame, robots)
+    return _percepts(counts, marks, lines, pan_list)
 
 
 def _same(a: object, b: object) -> bool:
@@ -429,12 +421,14 @@ def _detect_frame(reduced, valid, axes, image, on_grid, cam, robot_lim, object_l
 
 
 @njit(cache=True)
-def _detect_frames(images, active, rots, lenses, fx, fy, cx, cy, width, height, step, offered_rots, offered_us,
-                   robot_lim, object_lim, beacon_table, goal_table, line_stride, line_max_distance,
-                   line_max_points, cleared):  # pragma: no cover - compiled
-    """Many frames (``images``: ``(n, rows, cols)`` scan-grid samples): the grid of each active
-    frame's camera rotation (:func:`view_grid`, reusing ``offered_us`` where they are its pixels),
-    its samples cleared outside the image into ``cleared``, then :func:`_detect_in` on the grid.
+def _detect_frames(images, active, pans, tilts, rolls, pitches, lens, fx, fy, cx, cy, width, height, step,
+                   offered_rots, offered_us, robot_lim, object_lim, beacon_table, goal_table, line_stride,
+                   line_max_distance, line_max_points, cleared):  # pragma: no cover - compiled
+    """Many frames (``images``: ``(n, rows, cols)`` scan-grid samples): each active frame's
+    camera posed as :meth:`Camera.view` poses it (head angles ``pans``, ``tilts``, walk wobble
+    ``rolls``, ``pitches``; the lens at ``lens``), the grid of its rotation (:func:`view_grid`,
+    reusing ``offered_us`` where they are its pixels), its samples cleared outside the image into
+    ``cleared``, then :func:`_detect_in` on the grid.
 
     Returns ``(top, counts, marks, lines)``: the largest value of the samples (when it is no
     class, of the first frame holding one, and nothing is detected); ``counts`` ``(n, 4)`` and the
@@ -443,10 +437,12 @@ def _detect_frames(images, active, rots, lenses, fx, fy, cx, cy, width, height, 
     n, rows, cols = images.shape
     valid = np.zeros((n, rows, cols), dtype=np.bool_)
     axes = np.zeros((n, 9))
+    rots = np.zeros((n, 3, 3))
     counts = np.zeros((n, 4), dtype=np.int64)
     top = np.uint8(0)
     for i in range(n):
         if active[i]:
+            view_rotation_into(pans[i], tilts[i], rolls[i], pitches[i], rots, i)
             view_grid(rots[i], fx, fy, cx, cy, width, height, step, offered_rots[i], offered_us[i], axes[i], valid[i])
             top = max(top, _cleared(images[i], valid[i], cleared[i]))
             if top >= N_COLOURS:
@@ -457,7 +453,7 @@ def _detect_frames(images, active, rots, lenses, fx, fy, cx, cy, width, height, 
     n_lines = 0
     for i in range(n):
         if active[i]:
-            found = _detect_in(cleared[i], valid[i], axes[i], cleared[i], True, (rots[i], lenses[i], fx, fy, cx, cy),
+            found = _detect_in(cleared[i], valid[i], axes[i], cleared[i], True, (rots[i], lens, fx, fy, cx, cy),
                                robot_lim, object_lim, beacon_table, goal_table, line_stride, line_max_distance,
                                line_max_points)
             marks, n_marks, lines, n_lines = _collect(i, found, counts, marks, n_marks, lines, n_lines)
