@@ -134,15 +134,17 @@ def _stats(runs, n, parent, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _regions(image, wanted):  # pragma: no cover - compiled
-    """Encode, connect, measure and sort in one call.
+def _regions(image, wanted, runs):  # pragma: no cover - compiled
+    """Encode, connect, measure and sort in one call; ``runs`` is scratch space of at least
+    ``image.size`` rows of four int64 (a caller looking at many images passes one buffer to all).
 
     Returns ``(ints, floats)``: ``(5 k + 257,)`` colour, xmin, xmax, ymin, ymax of the ``k``
     regions one after the other, then the index of each colour's first region; ``(3, k)`` rows
     area, cx, cy (unpacked by :func:`region_arrays`).
     """
     h, w = image.shape
-    runs = np.empty((h * w, 4), dtype=np.int64)
+    if runs.shape[0] < h * w or runs.shape[1] != 4:
+        raise ValueError("run buffer smaller than the image")
     n = _encode_runs(image, wanted, runs)
     parent = np.empty(n, dtype=np.int64)
     _connect(runs, n, parent)
@@ -176,10 +178,11 @@ def _regions(image, wanted):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def region_arrays(image, wanted):  # pragma: no cover - compiled
+def region_arrays(image, wanted, runs):  # pragma: no cover - compiled
     """The regions of the colours ``wanted`` (a 256-entry table) for compiled callers: the fields
-    of :class:`Regions` in its order, ``colour, area, xmin, xmax, ymin, ymax, cx, cy, bounds``."""
-    ints, floats = _regions(image, wanted)
+    of :class:`Regions` in its order, ``colour, area, xmin, xmax, ymin, ymax, cx, cy, bounds``
+    (``runs``: scratch space, as :func:`_regions` takes it)."""
+    ints, floats = _regions(image, wanted, runs)
     m = floats.shape[1]
     return (ints[:m], floats[0], ints[m:2 * m], ints[2 * m:3 * m], ints[3 * m:4 * m], ints[4 * m:5 * m],
             floats[1], floats[2], ints[5 * m:])
@@ -258,7 +261,8 @@ def find_regions(image: np.ndarray, colours: tuple[int, ...] | None = OBJECT_COL
         image: ``(H, W)`` uint8 class map.
         colours: Colours to find regions of (default: the detectors' object colours).
     """
-    return Regions(*region_arrays(_check(image), _wanted(colours)))
+    img = _check(image)
+    return Regions(*region_arrays(img, _wanted(colours), np.empty((img.size, 4), dtype=np.int64)))
 
 
 def _table(colours: tuple[int, ...] | None) -> np.ndarray:

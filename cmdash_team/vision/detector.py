@@ -342,31 +342,46 @@ def _cleared(reduced, valid, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def _scratch(shape):  # pragma: no cover - compiled
+    """Scratch buffers of :func:`_detect_in` for scan-grid samples of ``shape``: the robot scan's
+    (:func:`scan_buffers`), then the regions' runs and the line points' of the samples. Every
+    frame overwrites what it reads, so the frames of a call share one set."""
+    clean, starts, lengths, ints, floats = scan_buffers(shape)
+    size = shape[0] * shape[1]
+    return clean, starts, lengths, ints, floats, np.empty((size, 4), dtype=np.int64), np.empty((size, 2))
+
+
+@njit(cache=True)
 def _detect_in(reduced, valid, axes, image, on_grid, cam, robot_lim, object_lim, beacon_table, goal_table,
-               line_stride, line_max_distance, line_max_points):  # pragma: no cover - compiled
+               line_stride, line_max_distance, line_max_points, scratch):  # pragma: no cover - compiled
     """The pipeline on one frame's cleared scan-grid samples (``valid`` mask, grid ``axes``):
     robots on the samples, then ball, beacons, goals and line points on the samples
     (``on_grid``) or on the full ``image``; line points only below the field horizon and outside
-    robot boxes. ``cam`` is ``(rotation, position, fx, fy, cx, cy)``.
+    robot boxes. ``cam`` is ``(rotation, position, fx, fy, cx, cy)``; ``scratch`` is
+    :func:`_scratch` of the samples' shape.
 
     Returns ``(ball seen, ball x, ball y, robots, landmarks, lines)``: robot-frame points, robots
     as ``(R, 3)`` rows ``team, x, y``, landmarks ``(M, 3)`` rows ``id, x, y``, lines ``(P, 2)``.
     """
     rot, pos, fx, fy, cx, cy = cam
-    clean, starts, lengths, ints, floats = scan_buffers(reduced.shape)
+    clean, starts, lengths, ints, floats, runs, points = scratch
     horizon, n = scan_kernel(reduced, valid, rot, pos, fx, fy, cx, cy, axes, robot_lim, clean, starts, lengths,
                              ints, floats)
     robots, boxes = accepted_boxes(ints, floats, n)
     below = float(horizon if horizon >= 0 else reduced.shape[0])
     if on_grid:
-        seen, bx, by, marks = find_objects(reduced, valid, axes, axes[4], cam, object_lim, beacon_table, goal_table)
+        seen, bx, by, marks = find_objects(reduced, valid, axes, axes[4], cam, object_lim, beacon_table, goal_table,
+                                           runs)
         lines = _line_points(reduced, valid, axes, line_stride, IMAGE_AXES, below, boxes, rot, pos, fx, fy, cx, cy,
-                             line_max_distance, line_max_points)
+                             line_max_distance, line_max_points, points)
     else:
         inside = np.ones(image.shape, dtype=np.bool_)
-        seen, bx, by, marks = find_objects(image, inside, IMAGE_AXES, 1.0, cam, object_lim, beacon_table, goal_table)
+        runs = np.empty((image.size, 4), dtype=np.int64)
+        points = np.empty((image.size, 2))
+        seen, bx, by, marks = find_objects(image, inside, IMAGE_AXES, 1.0, cam, object_lim, beacon_table, goal_table,
+                                           runs)
         lines = _line_points(image, inside, IMAGE_AXES, line_stride, axes, below, boxes, rot, pos, fx, fy, cx, cy,
-                             line_max_distance, line_max_points)
+                             line_max_distance, line_max_points, points)
     return seen, bx, by, robots, marks, lines
 
 
@@ -415,7 +430,7 @@ def _detect_frame(reduced, valid, axes, image, on_grid, cam, robot_lim, object_l
     if top >= N_COLOURS:
         return top, counts, np.empty((0, 3)), np.empty((0, 2))
     found = _detect_in(cleared, valid, axes, image, on_grid, cam, robot_lim, object_lim, beacon_table, goal_table,
-                       line_stride, line_max_distance, line_max_points)
+                       line_stride, line_max_distance, line_max_points, _scratch(reduced.shape))
     marks, n_marks, lines, n_lines = _collect(0, found, counts, np.empty((16, 3)), 0, np.empty((64, 2)), 0)
     return top, counts, marks[:n_marks], lines[:n_lines]
 
@@ -451,11 +466,12 @@ def _detect_frames(images, active, pans, tilts, rolls, pitches, lens, fx, fy, cx
     lines = np.empty((64 * n, 2))
     n_marks = 0
     n_lines = 0
+    scratch = _scratch((rows, cols))
     for i in range(n):
         if active[i]:
             found = _detect_in(cleared[i], valid[i], axes[i], cleared[i], True, (rots[i], lens, fx, fy, cx, cy),
                                robot_lim, object_lim, beacon_table, goal_table, line_stride, line_max_distance,
-                               line_max_points)
+                               line_max_points, scratch)
             marks, n_marks, lines, n_lines = _collect(i, found, counts, marks, n_marks, lines, n_lines)
     return top, counts, marks[:n_marks], lines[:n_lines]
 

@@ -607,16 +607,18 @@ def _goals(classes, valid, axes, cam, reg, lim, table, exclude):  # pragma: no c
 
 
 @njit(cache=True)
-def find_objects(classes, valid, axes, scale, cam, lim, beacon_table, goal_table):  # pragma: no cover - compiled
+def find_objects(classes, valid, axes, scale, cam, lim, beacon_table, goal_table,
+                 runs):  # pragma: no cover - compiled
     """The ball, beacons and goals of one source image (``classes``, its ``valid`` mask, its
     :attr:`Source.axes` and pixels per sample ``scale``), seen by the camera ``cam``
     (``rotation, position, fx, fy, cx, cy``), from its CMVision regions; ``lim``,
-    ``beacon_table`` and ``goal_table`` are an :class:`ObjectTables`' fields.
+    ``beacon_table`` and ``goal_table`` are an :class:`ObjectTables`' fields; ``runs`` is the
+    regions' scratch space (:func:`~cmdash_team.vision.cmvision.region_arrays`).
 
     Returns ``(ball seen, ball x, ball y, landmarks)``: the ball's robot-frame centre, and
     ``(M, 3)`` rows ``landmark id, x, y`` of the beacons, then the goals and posts.
     """
-    reg = region_arrays(classes, OBJECT_WANTED)
+    reg = region_arrays(classes, OBJECT_WANTED, runs)
     seen, bx, by = _ball(valid, axes, scale, cam, reg, lim)
     beacons, used = _beacons(classes, valid, axes, cam, reg, lim, beacon_table)
     goals = _goals(classes, valid, axes, cam, reg, lim, goal_table, used)
@@ -628,11 +630,13 @@ def find_objects(classes, valid, axes, scale, cam, lim, beacon_table, goal_table
 
 @njit(cache=True)
 def _line_points(classes, valid, axes, stride, scan_axes, horizon, boxes, rot, pos, fx, fy, cx, cy,
-                 max_distance, max_points):  # pragma: no cover - compiled
+                 max_distance, max_points, out):  # pragma: no cover - compiled
     """The scan of :func:`detect_line_points`: edge test, keep test, ground projection, range
-    limit and even subsampling (as ``np.linspace(0, n - 1, max_points).round()`` picks)."""
+    limit and even subsampling (as ``np.linspace(0, n - 1, max_points).round()`` picks).
+    ``out`` is scratch space for the points found, at least ``classes.size`` rows of two."""
     h, w = classes.shape
-    out = np.empty((h * w, 2))
+    if out.shape[0] < h * w or out.shape[1] != 2:
+        raise ValueError("point buffer smaller than the image")
     n = 0
     for r in range(h):
         # The scan-grid row is affine along a source row, so its largest value is at one end; a
@@ -700,4 +704,5 @@ def detect_line_points(src: Source, view: CameraView, cfg: LineConfig, horizon: 
     boxes = _NO_BOXES if boxes is None else np.ascontiguousarray(boxes, dtype=np.float64).reshape(-1, 3)
     return _line_points(src.classes, src.valid, src.axes, int(cfg.stride),
                         IMAGE_AXES if scan_axes is None else scan_axes, float(horizon), boxes,
-                        view.rotation, view.position, *view.intrinsics, float(cfg.max_distance), int(cfg.max_points))
+                        view.rotation, view.position, *view.intrinsics, float(cfg.max_distance), int(cfg.max_points),
+                        np.empty((src.classes.size, 2)))

@@ -177,44 +177,46 @@ assert [int(Colour[k]) for k in ("GREEN", "WHITE", "ORANGE", "YELLOW", "SKYBLUE"
 
 
 @njit(cache=True)
-def _field_horizon(img, run):  # pragma: no cover - compiled
-    """Highest row where a run of ``run`` green samples starts in any column (-1: none)."""
+def _class_masks(img, out, white, green):  # pragma: no cover - compiled
+    """Copy ``img`` to ``out`` and write, per row, bit masks of its white (2) and green (1)
+    samples: ``white[r, j]`` bit ``b`` is column ``64 j + b`` (``(rows, words)`` uint64)."""
     rows, cols = img.shape
-    best = -1
-    for c in range(cols):
-        k = 0
-        for r in range(rows):
-            if img[r, c] == 1:
-                k += 1
-                if k >= run:
-                    start = r - run + 1
-                    if best < 0 or start < best:
-                        best = start
-                    break
-            else:
-                k = 0
-    return best
+    for r in range(rows):
+        for j in range(white.shape[1]):
+            base = 64 * j
+            w = np.uint64(0)
+            g = np.uint64(0)
+            for b in range(min(64, cols - base)):  # a loop from 0 (vectorized)
+                v = img[r, base + b]
+                out[r, base + b] = v
+                w |= np.uint64(v == 2) << np.uint64(b)
+                g |= np.uint64(v == 1) << np.uint64(b)
+            white[r, j] = w
+            green[r, j] = g
 
 
 @njit(cache=True)
 def _remove_lines(img, max_run, out):  # pragma: no cover - compiled
-    """Copy ``img`` to ``out`` with short white runs bounded by green on both ends made green."""
+    """Copy ``img`` to ``out`` with short white runs bounded by green on both ends made green.
+
+    Returns the ``(rows, words)`` bit masks of the green samples of ``out`` (as
+    :func:`_class_masks` packs them), from which :func:`_field_horizon` reads the field horizon.
+    Runs along rows are scanned in the rows that hold white; runs along columns are found in all
+    columns at once from the row masks: a run of ``k`` white samples in rows ``s .. s + k - 1`` of
+    a column, with green in rows ``s - 1`` and ``s + k``, is a bounded run (white and green are
+    exclusive, so it is the whole run).
+    """
     rows, cols = img.shape
-    # Many rows and columns hold no white at all: one pass over the image (with the copy) finds
-    # those that do, and only they are scanned for runs.
-    white_rows = np.zeros(rows, dtype=np.uint8)
-    white_cols = np.zeros(cols, dtype=np.uint8)
-    for r in range(rows):
-        seen = np.uint8(0)
-        for c in range(cols):
-            v = img[r, c]
-            out[r, c] = v
-            w = np.uint8(v == 2)
-            seen |= w
-            white_cols[c] |= w
-        white_rows[r] = seen
+    words = (cols + 63) // 64
+    white = np.empty((rows, words), dtype=np.uint64)
+    green = np.empty((rows, words), dtype=np.uint64)
+    _class_masks(img, out, white, green)
+    made = np.zeros((rows, words), dtype=np.uint64)  # samples made green
     for r in range(rows):  # along rows
-        if not white_rows[r]:
+        seen = np.uint64(0)
+        for j in range(words):
+            seen |= white[r, j]
+        if not seen:
             continue
         c = 0
         while c < cols:
@@ -226,21 +228,42 @@ def _remove_lines(img, max_run, out):  # pragma: no cover - compiled
                 c += 1
             if c - s <= max_run and s > 0 and c < cols and img[r, s - 1] == 1 and img[r, c] == 1:
                 for k in range(s, c):
-                    out[r, k] = 1
-    for c in range(cols):  # along columns
-        if not white_cols[c]:
-            continue
-        r = 0
-        while r < rows:
-            if img[r, c] != 2:
-                r += 1
-                continue
-            s = r
-            while r < rows and img[r, c] == 2:
-                r += 1
-            if r - s <= max_run and s > 0 and r < rows and img[s - 1, c] == 1 and img[r, c] == 1:
-                for k in range(s, r):
-                    out[k, c] = 1
+                    made[r, k // 64] |= np.uint64(1) << np.uint64(k % 64)
+    for j in range(words):  # along columns, all at once
+        for k in range(1, max_run + 1):
+            for s in range(1, rows - k):
+                m = green[s - 1, j] & green[s + k, j]
+                for t in range(k):
+                    m &= white[s + t, j]
+                if m:
+                    for t in range(k):
+                        made[s + t, j] |= m
+    for r in range(rows):
+        for j in range(words):
+            m = made[r, j]
+            if m:
+                green[r, j] |= m
+                base = 64 * j
+                for b in range(min(64, cols - base)):
+                    if (m >> np.uint64(b)) & np.uint64(1):
+                        out[r, base + b] = 1
+    return green
+
+
+@njit(cache=True)
+def _field_horizon(green, run):  # pragma: no cover - compiled
+    """Highest row where a run of ``run`` green samples starts in any column (-1: none), from the
+    image's green row masks (:func:`_remove_lines`): the first row whose mask and those of the
+    ``run - 1`` rows below it share a bit."""
+    rows, words = green.shape
+    for r in range(rows - run + 1):
+        for j in range(words):
+            m = green[r, j]
+            for t in range(1, run):
+                m &= green[r + t, j]
+            if m:
+                return r
+    return -1
 
 
 @njit(cache=True)
@@ -574,8 +597,8 @@ def scan_kernel(img, valid, rot, pos, fx, fy, cx, cy, axes, lim, clean, starts, 
     :func:`_find_boxes`; a view without floor gives :func:`_blocked_box`'s row when
     ``lim.report_blocked_view``). ``lim`` is a :class:`RobotLimits`, ``axes`` the grid's
     :attr:`ScanGrid.axes`. Returns ``(horizon, rows written)``, the horizon -1 without floor."""
-    _remove_lines(img, lim.max_line_run, clean)
-    horizon = _field_horizon(clean, lim.horizon_green_run)
+    green = _remove_lines(img, lim.max_line_run, clean)
+    horizon = _field_horizon(green, lim.horizon_green_run)
     if horizon < 0:
         if not lim.report_blocked_view:
             return -1, 0

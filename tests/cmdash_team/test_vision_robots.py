@@ -406,9 +406,26 @@ def test_field_lines_removed_as_short_white_runs_between_green(seed):
 
     rng = np.random.default_rng(seed)
     for _ in range(200):
-        h, w = rng.integers(1, 40, 2)
+        h, w = rng.integers(1, 40), rng.integers(1, 150)  # rows of one, two and three mask words
         img = rng.choice(np.array([0, Colour.GREEN, W, K], np.uint8), size=(h, w), p=rng.dirichlet(np.ones(4)))
         max_run = int(rng.integers(0, 5))
         out = np.empty_like(img)
-        _remove_lines(img, max_run, out)
+        green = _remove_lines(img, max_run, out)
         np.testing.assert_array_equal(out, _short_lines_made_green(img, max_run))
+        bits = (green[:, :, None] >> np.arange(64, dtype=np.uint64)) & np.uint64(1)
+        np.testing.assert_array_equal(bits.reshape(h, -1)[:, :w].astype(bool), out == Colour.GREEN)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_field_horizon_is_the_highest_start_of_a_green_run(seed):
+    from cmdash_team.vision.robots import _field_horizon, _remove_lines
+
+    rng = np.random.default_rng(seed)
+    for _ in range(200):
+        h, w = rng.integers(1, 30), rng.integers(1, 150)
+        img = rng.choice(np.array([0, Colour.GREEN, W], np.uint8), size=(h, w), p=[0.6, 0.3, 0.1])
+        run = int(rng.integers(1, 4))
+        green = _remove_lines(img, 0, np.empty_like(img))  # max_run 0: nothing is made green
+        g = img == Colour.GREEN
+        starts = [r for r in range(h - run + 1) if g[r:r + run].all(axis=0).any()]
+        assert _field_horizon(green, run) == (starts[0] if starts else -1)
