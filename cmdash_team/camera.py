@@ -427,10 +427,10 @@ def camera_frames(config: CameraConfig, poses: np.ndarray, pans: np.ndarray,
     return origins, rot
 
 
-def per_camera(values: np.ndarray | float, n: int) -> np.ndarray:
-    """``values`` as a contiguous ``(n,)`` float array (a scalar repeated; other shapes are
+def per_camera(values: np.ndarray | float, n: int, dtype: type = np.float64) -> np.ndarray:
+    """``values`` as a contiguous ``(n,)`` array of ``dtype`` (a scalar repeated; other shapes are
     broadcast, or raise numpy's error)."""
-    a = np.asarray(values, dtype=np.float64)
+    a = np.asarray(values, dtype=dtype)
     if a.ndim == 0:
         return np.full(n, a)
     if a.shape != (n,):

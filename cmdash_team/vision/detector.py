@@ -36,6 +36,7 @@ from cmdash_team.vision.objects import (
     BeaconConfig,
     GoalConfig,
     LineConfig,
+    ObjectLimits,
     ObjectTables,
     _line_points,
     find_objects,
@@ -44,6 +45,7 @@ from cmdash_team.vision.percepts import Percepts
 from cmdash_team.vision.robots import (
     RobotDetector,
     RobotDetectorConfig,
+    RobotLimits,
     RobotScan,
     accepted_boxes,
     scan_buffers,
@@ -160,14 +162,17 @@ class VisionDetector:
 
     def _kernel_config(self) -> tuple:
         """The config as the compiled pipeline reads it: robot limits, object tables, line limits
+        (the :class:`RobotLimits` and :class:`ObjectLimits` as plain tuples of their fields)
         (worked out again when the config, the robot detector's config or the field map is replaced)."""
         of, args = self._kernel_args
         now = (self.config, self.robot_detector.config, self.field)
-        if of is None or any(a is not b for a, b in zip(of, now, strict=True)):
+        if of is None or of[0] is not now[0] or of[1] is not now[1] or of[2] is not now[2]:
             cfg = self.config
             objects = ObjectTables.of(cfg.ball, cfg.beacons, cfg.goals, self.field)
             lines = cfg.lines
-            args = (self.robot_detector.limits, objects.limits, objects.beacons, objects.goals,
+            # The limits as plain tuples: numba types a named tuple's every field on each call
+            # (~2.5 us each), a plain one's much faster; the kernels name the fields again.
+            args = (tuple(self.robot_detector.limits), tuple(objects.limits), objects.beacons, objects.goals,
                     int(lines.stride), float(lines.max_distance), int(lines.max_points))
             self._kernel_args = (now, args)
         return args
@@ -261,15 +266,19 @@ def detect_grids(detectors: Sequence[VisionDetector], reduced: np.ndarray, head_
     if n == 0:
         return []
     first = detectors[0]
+    camera, config, field_spec, robots = first.camera.config, first.config, first.field, first.robot_detector.config
     for det in detectors:
-        if not (_same(det.camera.config, first.camera.config) and _same(det.config, first.config)
-                and det.field is first.field and _same(det.robot_detector.config, first.robot_detector.config)):
+        if (det.camera.config is camera and det.config is config and det.field is field_spec
+                and det.robot_detector.config is robots):
+            continue  # the usual case: one set of config objects for all
+        if not (det.camera.config == camera and det.config == config and det.field is field_spec
+                and det.robot_detector.config == robots):
             raise ValueError("detect_grids needs detectors of one camera model, config and field map")
-    camera, grid_config = first.camera.config, first.config.grid
+    grid_config = config.grid
     _check_image(reduced, (n, *first._grid_shape()), classes=False)
     pans, rolls, pitches = (per_camera(x, n) for x in (head_pans, rolls, pitches))
     tilts = per_camera(camera.tilt if tilts is None else tilts, n)
-    on = np.ones(n, dtype=bool) if active is None else np.broadcast_to(np.asarray(active, dtype=bool), (n,))
+    on = per_camera(True if active is None else active, n, np.bool_)
     if offered is not None and _same(offered.camera, camera) and _same(offered.config, grid_config):
         offered_rots, offered_us = offered.rotations, offered.us
         if offered_rots.shape != (n, 3, 3) or offered_us.shape != reduced.shape:
@@ -280,17 +289,16 @@ def detect_grids(detectors: Sequence[VisionDetector], reduced: np.ndarray, head_
     cleared = np.empty(reduced.shape, dtype=np.uint8)  # a copy: the renderer reuses its buffer
     fx, fy, cx, cy = camera.intrinsics
     top, counts, marks, lines = _detect_frames(
-        reduced, np.ascontiguousarray(on), pans, tilts, rolls, pitches, first.camera.lens_position(), fx, fy, cx, cy,
+        reduced, on, pans, tilts, rolls, pitches, first.camera.lens_position(), fx, fy, cx, cy,
         camera.image_width, camera.image_height, float(grid_config.step), np.ascontiguousarray(offered_rots),
         np.ascontiguousarray(offered_us, dtype=np.int32), *first._kernel_config(), cleared)
     _check_classes(top)
-    robots = first.robot_detector.config
     pan_list = pans.tolist()
-    for i in np.flatnonzero(on).tolist():
-        frame = cleared[i]
-        # The view is posed when ``last`` is first read (its rotation is the kernel's).
-        detectors[i]._last = ((pan_list[i], float(tilts[i]), float(rolls[i]), float(pitches[i])), None, grid_config,
-                              frame, frame, robots)
+    for i, pose in enumerate(zip(pan_list, tilts.tolist(), rolls.tolist(), pitches.tolist(), strict=True)):
+        if on[i]:
+            frame = cleared[i]
+            # The view is posed when ``last`` is first read (its rotation is the kernel's).
+            detectors[i]._last = (pose, None, grid_config, frame, frame, robots)
     return _percepts(counts, marks, lines, pan_list)
 
 
@@ -421,10 +429,13 @@ def _collect(i, found, counts, marks, n_marks, lines, n_lines):  # pragma: no co
 
 
 @njit(cache=True)
-def _detect_frame(reduced, valid, axes, image, on_grid, cam, robot_lim, object_lim, beacon_table, goal_table,
+def _detect_frame(reduced, valid, axes, image, on_grid, cam, robot_values, object_values, beacon_table, goal_table,
                   line_stride, line_max_distance, line_max_points, cleared):  # pragma: no cover - compiled
     """One frame: the samples cleared outside the image into ``cleared``, then :func:`_detect_in`.
-    Returns ``(top, counts, marks, lines)`` as :func:`_detect_frames` does for one frame."""
+    Returns ``(top, counts, marks, lines)`` as :func:`_detect_frames` does for one frame (the
+    limits as :meth:`VisionDetector._kernel_config` gives them)."""
+    robot_lim = RobotLimits(*robot_values)
+    object_lim = ObjectLimits(*object_values)
     counts = np.zeros((1, 4), dtype=np.int64)
     top = _cleared(reduced, valid, cleared)
     if top >= N_COLOURS:
@@ -437,18 +448,21 @@ def _detect_frame(reduced, valid, axes, image, on_grid, cam, robot_lim, object_l
 
 @njit(cache=True)
 def _detect_frames(images, active, pans, tilts, rolls, pitches, lens, fx, fy, cx, cy, width, height, step,
-                   offered_rots, offered_us, robot_lim, object_lim, beacon_table, goal_table, line_stride,
+                   offered_rots, offered_us, robot_values, object_values, beacon_table, goal_table, line_stride,
                    line_max_distance, line_max_points, cleared):  # pragma: no cover - compiled
     """Many frames (``images``: ``(n, rows, cols)`` scan-grid samples): each active frame's
     camera posed as :meth:`Camera.view` poses it (head angles ``pans``, ``tilts``, walk wobble
     ``rolls``, ``pitches``; the lens at ``lens``), the grid of its rotation (:func:`view_grid`,
     reusing ``offered_us`` where they are its pixels), its samples cleared outside the image into
-    ``cleared``, then :func:`_detect_in` on the grid.
+    ``cleared``, then :func:`_detect_in` on the grid (the limits as
+    :meth:`VisionDetector._kernel_config` gives them).
 
     Returns ``(top, counts, marks, lines)``: the largest value of the samples (when it is no
     class, of the first frame holding one, and nothing is detected); ``counts`` ``(n, 4)`` and the
     rows of :func:`_collect`, one frame after another.
     """
+    robot_lim = RobotLimits(*robot_values)
+    object_lim = ObjectLimits(*object_values)
     n, rows, cols = images.shape
     valid = np.zeros((n, rows, cols), dtype=np.bool_)
     axes = np.zeros((n, 9))
