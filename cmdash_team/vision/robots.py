@@ -282,13 +282,10 @@ def _column_lengths(img, valid, horizon, floor_run, starts, lengths):  # pragma:
         while r < rows and valid[r, c]:
             last_valid = r
             v = img[r, c]
-            if v == 1 or v == 3:
-                k += 1
-                if k >= floor_run:
-                    end = r - floor_run + 1
-                    break
-            else:
-                k = 0
+            k = (k + 1) * np.int64((v == 1) | (v == 3))  # the floor run so far (branch-free)
+            if k >= floor_run:
+                end = r - floor_run + 1
+                break
             r += 1
         if end < 0:
             end = last_valid + 1  # the obstacle runs out of the image's bottom
@@ -340,8 +337,7 @@ def _find_boxes(img, valid, horizon, starts, lengths, rot, pos, fx, fy, cx, cy, 
         body = 0
         for r in range(top, min(starts[c] + lengths[c], rows)):
             v = img[r, c]
-            if valid[r, c] and (v == 2 or v == 7 or v == 8):
-                body += 1
+            body += valid[r, c] & ((v == 2) | (v == 7) | (v == 8))  # branch-free counts
         if body < min_column_body:
             lengths[c] = 0
     # Groups of neighbouring kept columns of similar length. Every kept column between a group's
@@ -409,15 +405,12 @@ def _find_boxes(img, valid, horizon, starts, lengths, rot, pos, fx, fy, cx, cy, 
         red = 0
         for r in range(top, bottom):
             for c in range(c0, c1 + 1):
-                if valid[r, c]:
-                    v = img[r, c]
-                    count += 1
-                    if v == 2:
-                        white += 1
-                    elif v == 4 or v == 5 or v == 6:
-                        landmark += 1
-                    elif v == 7:
-                        red += 1
+                inside = valid[r, c]
+                v = img[r, c]
+                count += inside
+                white += inside & (v == 2)
+                landmark += inside & ((v == 4) | (v == 5) | (v == 6))
+                red += inside & (v == 7)
         if count == 0:
             ints[g, _I_REASON] = _EMPTY
             continue
@@ -442,11 +435,10 @@ def _find_boxes(img, valid, horizon, starts, lengths, rot, pos, fx, fy, cx, cy, 
         band_body = 0
         for r in range(top, horizon):
             for c in range(c0, c1 + 1):
-                if valid[r, c]:
-                    band += 1
-                    v = img[r, c]
-                    if v == 2 or v == 7 or v == 8:
-                        band_body += 1
+                inside = valid[r, c]
+                v = img[r, c]
+                band += inside
+                band_body += inside & ((v == 2) | (v == 7) | (v == 8))
         if band >= ncol and band_body < min_body_above * band:  # only when the band is in the image
             ints[g, _I_REASON] = _NO_BODY
             continue
