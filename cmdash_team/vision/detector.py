@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -234,13 +235,42 @@ class VisionDetector:
             (view.rotation, view.position, *view.intrinsics), *self._kernel_config(), cleared)
         _check_classes(top)
         self._last = (view, grid, None, cleared, cleared if on_grid else image.copy(), self.robot_detector.config)
-        return _percepts(counts, marks, lines, (view.pan,))[0]
+        return _percepts(counts, marks, lines, (view.pan,)).percepts[0]
+
+
+class GridPercepts(NamedTuple):
+    """:func:`detect_grid_rows`' result: the percepts, and the rows their arrays are slices of.
+
+    Attributes:
+        percepts: One :class:`Percepts` per frame.
+        counts: ``(n, 4)`` per frame: ball seen (0 or 1), robots, landmarks, line points.
+        robots: ``(M, 3)`` rows ``distance, bearing, team``, frame after frame: per frame its
+            ball (when seen; team 0), its robots, its landmarks (their team column is the id).
+        landmarks: ``(M, 3)`` the same rows as ``id, distance, bearing``.
+        lines: ``(P, 2)`` the line points, frame after frame.
+    """
+
+    percepts: list[Percepts]
+    counts: np.ndarray
+    robots: np.ndarray
+    landmarks: np.ndarray
+    lines: np.ndarray
 
 
 def detect_grids(detectors: Sequence[VisionDetector], reduced: np.ndarray, head_pans: np.ndarray, *,
                  tilts: np.ndarray | None = None, rolls: np.ndarray | float = 0.0,
                  pitches: np.ndarray | float = 0.0, active: np.ndarray | None = None,
                  offered: OfferedGrids | None = None) -> list[Percepts]:
+    """:meth:`VisionDetector.detect_grid` of many frames at once (the percepts of
+    :func:`detect_grid_rows`)."""
+    return detect_grid_rows(detectors, reduced, head_pans, tilts=tilts, rolls=rolls, pitches=pitches, active=active,
+                            offered=offered).percepts
+
+
+def detect_grid_rows(detectors: Sequence[VisionDetector], reduced: np.ndarray, head_pans: np.ndarray, *,
+                     tilts: np.ndarray | None = None, rolls: np.ndarray | float = 0.0,
+                     pitches: np.ndarray | float = 0.0, active: np.ndarray | None = None,
+                     offered: OfferedGrids | None = None) -> GridPercepts:
     """:meth:`VisionDetector.detect_grid` of many frames at once, one compiled call for all:
     detector ``i`` on frame ``i`` (each robot's own camera of a match frame), for every active
     ``i``. Each detector's :attr:`~VisionDetector.last` then describes its frame.
@@ -257,14 +287,14 @@ def detect_grids(detectors: Sequence[VisionDetector], reduced: np.ndarray, head_
             detectors' camera and grid shape; ignored otherwise.
 
     Returns:
-        ``n`` percepts, as each detector's ``detect_grid`` gives them.
+        ``n`` percepts, as each detector's ``detect_grid`` gives them, with their rows.
 
     Raises:
         ValueError: Detectors that differ, or samples of the wrong shape, dtype or class values.
     """
     n = len(detectors)
     if n == 0:
-        return []
+        return GridPercepts([], np.zeros((0, 4), dtype=np.int64), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 2)))
     first = detectors[0]
     camera, config, field_spec, robots = first.camera.config, first.config, first.field, first.robot_detector.config
     for det in detectors:
@@ -307,9 +337,10 @@ def _same(a: object, b: object) -> bool:
     return a is b or a == b
 
 
-def _percepts(counts: np.ndarray, marks: np.ndarray, lines: np.ndarray, pans: Sequence[float]) -> list[Percepts]:
+def _percepts(counts: np.ndarray, marks: np.ndarray, lines: np.ndarray, pans: Sequence[float]) -> GridPercepts:
     """Percepts of the compiled pipeline's output (:func:`_collect`): per frame, its ``counts`` of
-    ball, robot, landmark and line rows, and the rows themselves, one frame after another.
+    ball, robot, landmark and line rows, and the rows themselves, one frame after another (with
+    the rows, as :class:`GridPercepts`).
     Distances and bearings are taken here with numpy's hypot and arctan2, as the project's
     polar coordinates are (the compiled arctan2 may differ in the last bit)."""
     x, y = marks[:, 1], marks[:, 2]
@@ -333,7 +364,7 @@ def _percepts(counts: np.ndarray, marks: np.ndarray, lines: np.ndarray, pans: Se
                             head_pan=float(pan)))
         m += n_marks
         k += n_lines
-    return out
+    return GridPercepts(out, counts, robots, landmarks, lines)
 
 
 @njit(cache=True)

@@ -21,9 +21,8 @@ from numba import njit
 from cmdash_team.camera import Camera, walk_wobble
 from cmdash_team.field import FieldSpec
 from cmdash_team.robot import RobotSpec
-from cmdash_team.vision.detector import VisionConfig, VisionDetector, detect_grids
+from cmdash_team.vision.detector import GridPercepts, VisionConfig, VisionDetector, detect_grid_rows
 from cmdash_team.vision.grid import OfferedGrids
-from cmdash_team.vision.percepts import Percepts
 from envs.soccer.geometric_camera import FrameDetections
 from envs.soccer.imaging import Imager, ImagingConfig
 
@@ -73,11 +72,11 @@ class PixelCamera:
             # The pixels render_grids just sampled (the Imager's grid_pixels buffers).
             offered = OfferedGrids(*self._grid_args, self.scene.rotations, self.imager.grid_pixel_buffers[0])
         pans = np.asarray(head_pan, dtype=np.float64)
-        percepts = detect_grids(self.detectors, images, pans, rolls=roll, pitches=pitch, active=active,
-                                offered=offered)
-        self._pack(percepts)
+        found = detect_grid_rows(self.detectors, images, pans, rolls=roll, pitches=pitch, active=active,
+                                 offered=offered)
+        self._pack(found)
         return FrameDetections(ball=self._ball, robots=self._robots, landmarks=self._lms, lines=self._lines,
-                               head_pan=pans.copy(), source=percepts)
+                               head_pan=pans.copy(), source=found.percepts)
 
     def render_scene(self, poses: np.ndarray, head_pan: np.ndarray, active: np.ndarray, ball: np.ndarray) -> None:
         """Build this frame's scene without detecting (for image observations and display)."""
@@ -91,13 +90,32 @@ class PixelCamera:
         """A noise-free full image of robot ``i``'s camera, for display."""
         return self.imager.render_image(self.scene, i)
 
-    def _pack(self, percepts: list[Percepts]) -> None:
-        """Write percepts into the fixed-size arrays the observations read (one compiled call
-        per robot: :func:`_pack_row`)."""
-        for i, p in enumerate(percepts):
-            b = p.ball
-            _pack_row(i, b is not None, 0.0 if b is None else b[0], 0.0 if b is None else b[1], p.robots,
-                      p.landmarks, p.line_points, self._ball, self._robots, self._lms, self._lines)
+    def _pack(self, found: GridPercepts) -> None:
+        """Write the frame's percepts into the fixed-size arrays the observations read (one
+        compiled call for all robots, from the percepts' rows: :func:`_pack_frames`)."""
+        _pack_frames(found.counts, found.robots, found.landmarks, found.lines, self._ball, self._robots, self._lms,
+                     self._lines)
+
+
+@njit(cache=True)
+def _pack_frames(counts, robots, landmarks, lines, out_ball, out_robots, out_lms,
+                 out_lines):  # pragma: no cover - compiled
+    """:func:`_pack_row` of every frame of a :class:`~cmdash_team.vision.detector.GridPercepts`
+    (its ``counts`` and rows): frame ``i``'s ball is its first row when seen, then come its robots
+    and its landmarks, and its line points."""
+    m = 0
+    k = 0
+    for i in range(counts.shape[0]):
+        seen, n_robots, n_marks, n_lines = counts[i, 0], counts[i, 1], counts[i, 2], counts[i, 3]
+        distance = bearing = 0.0
+        if seen:
+            distance, bearing = robots[m, 0], robots[m, 1]
+            m += 1
+        marks = m + n_robots
+        _pack_row(i, seen != 0, distance, bearing, robots[m:marks], landmarks[marks:marks + n_marks],
+                  lines[k:k + n_lines], out_ball, out_robots, out_lms, out_lines)
+        m = marks + n_marks
+        k += n_lines
 
 
 @njit(cache=True)

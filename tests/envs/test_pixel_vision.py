@@ -166,6 +166,35 @@ def test_batched_detection_is_each_detectors_own(seed):
             np.testing.assert_array_equal(last.grid.valid, own_grid.valid)
 
 
+@pytest.mark.parametrize("seed", [0, 1])
+def test_frames_packed_at_once_as_row_by_row(seed):
+    """``_pack_frames`` on ``detect_grid_rows``' rows writes what ``_pack_row`` writes for each
+    robot's percepts (an inactive robot's rows cleared)."""
+    from cmdash_team.camera import Camera
+    from cmdash_team.vision.detector import VisionConfig, VisionDetector, detect_grid_rows
+    from envs.soccer.pixel_camera import _pack_frames, _pack_row
+
+    imager, scene, images, pans, rolls, pitches = _rendered_frame(seed)
+    n = len(pans)
+    cam, config = Camera(imager.config.camera), VisionConfig(grid=imager.config.grid)
+    active = np.ones(n, bool)
+    active[2] = False
+    found = detect_grid_rows([VisionDetector(cam, config) for _ in range(n)], images, pans, rolls=rolls,
+                             pitches=pitches, active=active)
+    assert sum(p.ball is not None for p in found.percepts) + sum(len(p.robots) for p in found.percepts) > 0
+    shapes = ((n, 3), (n, 3, 4), (n, 10, 3), (n, 6, 3))
+    got = [np.ones(s) for s in shapes]
+    want = [np.ones(s) for s in shapes]
+    _pack_frames(found.counts, found.robots, found.landmarks, found.lines, *got)
+    for i, p in enumerate(found.percepts):
+        b = p.ball
+        _pack_row(i, b is not None, 0.0 if b is None else b[0], 0.0 if b is None else b[1], p.robots, p.landmarks,
+                  p.line_points, *want)
+    for g, w in zip(got, want, strict=True):
+        np.testing.assert_array_equal(g, w)
+    assert not got[0][2].any() and not got[1][2].any()
+
+
 def test_batched_detection_rejects_bad_input():
     from cmdash_team.camera import Camera
     from cmdash_team.vision.detector import VisionConfig, VisionDetector, detect_grids
