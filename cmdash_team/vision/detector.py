@@ -13,9 +13,10 @@ Distances are measured on the ground from the robot's body centre and bearings i
 frame, as :class:`~cmdash_team.vision.percepts.Percepts` defines them.
 
 All of a frame's detection is one compiled call (``_detect_in``); :func:`detect_grids` runs it
-for every robot of a match frame in one call, with each camera's scan grid worked out in it as
-well. Python builds the camera poses and the :class:`Percepts`; the debug data
-(:attr:`VisionDetector.last`) is built only when asked for.
+for every robot of a match frame in one call, with each camera's pose and scan grid worked out in
+it as well, and the frames sharing one set of scratch buffers. Python builds the
+:class:`Percepts`; the debug data (:attr:`VisionDetector.last`, with its camera view) is built
+only when asked for.
 """
 
 from __future__ import annotations

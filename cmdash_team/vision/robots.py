@@ -22,9 +22,11 @@ vertical line of the world. The steps, each with its named threshold in
 Where the detector stops follows from the image: a far robot's bottom lies close to the field
 horizon, so its columns become short and are dropped (``min_column_length``).
 
-The numeric work is compiled (numba): steps 1-3 are one kernel each, and steps 4-7 one kernel per
-image (``_find_boxes``) that writes a row of numbers per group of columns, with the reason code of
-a dropped box; so does the blocked-view extension (``_blocked_box``). Ground points are taken with
+The numeric work is compiled (numba): line removal (step 2) packs each row's white and green
+samples into bit masks, from which it finds the column runs and then the field horizon (step 1)
+of all columns at once; step 3 is one kernel, and steps 4-7 one kernel per image
+(``_find_boxes``) that writes a row of numbers per group of columns, with the reason code of a
+dropped box; so does the blocked-view extension (``_blocked_box``). Ground points are taken with
 the camera's compiled ray kernels. :func:`scan_kernel` runs all the steps in one compiled call
 (the pipeline's kernels call it too, with :func:`accepted_boxes`); :class:`RobotDetector` only
 turns its rows into :class:`RobotBox` objects and ``(col0, col1, reason)`` tuples.

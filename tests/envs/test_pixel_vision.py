@@ -174,7 +174,7 @@ def test_frames_packed_at_once_as_row_by_row(seed):
     from cmdash_team.vision.detector import VisionConfig, VisionDetector, detect_grid_rows
     from envs.soccer.pixel_camera import _pack_frames, _pack_row
 
-    imager, scene, images, pans, rolls, pitches = _rendered_frame(seed)
+    imager, _scene, images, pans, rolls, pitches = _rendered_frame(seed)
     n = len(pans)
     cam, config = Camera(imager.config.camera), VisionConfig(grid=imager.config.grid)
     active = np.ones(n, bool)
