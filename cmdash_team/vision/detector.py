@@ -13,20 +13,22 @@ Distances are measured on the ground from the robot's body centre and bearings i
 frame, as :class:`~cmdash_team.vision.percepts.Percepts` defines them.
 
 All of a frame's detection is one compiled call (``_detect_in``); :func:`detect_grids` runs it
-for every robot of a match frame in one call, with each camera's scan grid worked out in it as
-well. Python builds the camera poses and the :class:`Percepts`; the debug data
-(:attr:`VisionDetector.last`) is built only when asked for.
+for every robot of a match frame in one call, with each camera's pose and scan grid worked out in
+it as well, and the frames sharing one set of scratch buffers. Python builds the
+:class:`Percepts`; the debug data (:attr:`VisionDetector.last`, with its camera view) is built
+only when asked for.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from cmdash_team.camera import Camera, CameraView
+from cmdash_team.camera import Camera, CameraView, per_camera, view_rotation_into
 from cmdash_team.field import COLOUR_RGB, FIELD, N_COLOURS, FieldSpec
 from cmdash_team.vision.cmvision import Regions, find_regions
 from cmdash_team.vision.grid import OfferedGrids, ScanGrid, ScanGridConfig, view_grid
@@ -36,6 +38,7 @@ from cmdash_team.vision.objects import (
     BeaconConfig,
     GoalConfig,
     LineConfig,
+    ObjectLimits,
     ObjectTables,
     _line_points,
     find_objects,
@@ -44,6 +47,7 @@ from cmdash_team.vision.percepts import Percepts
 from cmdash_team.vision.robots import (
     RobotDetector,
     RobotDetectorConfig,
+    RobotLimits,
     RobotScan,
     accepted_boxes,
     scan_buffers,
@@ -118,6 +122,8 @@ class VisionDetector:
         last = self._last
         if isinstance(last, tuple):
             view, grid, grid_config, reduced, classes, robots = last
+            if isinstance(view, tuple):  # (pan, tilt, roll, pitch)
+                view = self.view(*view)
             if grid is None:
                 grid = ScanGrid.for_view(view, grid_config)
             last = self._last = VisionDebug(view, grid, reduced, RobotDetector(robots).detect(reduced, grid, view),
@@ -158,14 +164,17 @@ class VisionDetector:
 
     def _kernel_config(self) -> tuple:
         """The config as the compiled pipeline reads it: robot limits, object tables, line limits
+        (the :class:`RobotLimits` and :class:`ObjectLimits` as plain tuples of their fields)
         (worked out again when the config, the robot detector's config or the field map is replaced)."""
         of, args = self._kernel_args
         now = (self.config, self.robot_detector.config, self.field)
-        if of is None or any(a is not b for a, b in zip(of, now, strict=True)):
+        if of is None or of[0] is not now[0] or of[1] is not now[1] or of[2] is not now[2]:
             cfg = self.config
             objects = ObjectTables.of(cfg.ball, cfg.beacons, cfg.goals, self.field)
             lines = cfg.lines
-            args = (self.robot_detector.limits, objects.limits, objects.beacons, objects.goals,
+            # The limits as plain tuples: numba types a named tuple's every field on each call
+            # (~2.5 us each), a plain one's much faster; the kernels name the fields again.
+            args = (tuple(self.robot_detector.limits), tuple(objects.limits), objects.beacons, objects.goals,
                     int(lines.stride), float(lines.max_distance), int(lines.max_points))
             self._kernel_args = (now, args)
         return args
@@ -227,13 +236,42 @@ class VisionDetector:
             (view.rotation, view.position, *view.intrinsics), *self._kernel_config(), cleared)
         _check_classes(top)
         self._last = (view, grid, None, cleared, cleared if on_grid else image.copy(), self.robot_detector.config)
-        return _percepts(counts, marks, lines, (view.pan,))[0]
+        return _percepts(counts, marks, lines, (view.pan,)).percepts[0]
+
+
+class GridPercepts(NamedTuple):
+    """:func:`detect_grid_rows`' result: the percepts, and the rows their arrays are slices of.
+
+    Attributes:
+        percepts: One :class:`Percepts` per frame.
+        counts: ``(n, 4)`` per frame: ball seen (0 or 1), robots, landmarks, line points.
+        robots: ``(M, 3)`` rows ``distance, bearing, team``, frame after frame: per frame its
+            ball (when seen; team 0), its robots, its landmarks (their team column is the id).
+        landmarks: ``(M, 3)`` the same rows as ``id, distance, bearing``.
+        lines: ``(P, 2)`` the line points, frame after frame.
+    """
+
+    percepts: list[Percepts]
+    counts: np.ndarray
+    robots: np.ndarray
+    landmarks: np.ndarray
+    lines: np.ndarray
 
 
 def detect_grids(detectors: Sequence[VisionDetector], reduced: np.ndarray, head_pans: np.ndarray, *,
                  tilts: np.ndarray | None = None, rolls: np.ndarray | float = 0.0,
                  pitches: np.ndarray | float = 0.0, active: np.ndarray | None = None,
                  offered: OfferedGrids | None = None) -> list[Percepts]:
+    """:meth:`VisionDetector.detect_grid` of many frames at once (the percepts of
+    :func:`detect_grid_rows`)."""
+    return detect_grid_rows(detectors, reduced, head_pans, tilts=tilts, rolls=rolls, pitches=pitches, active=active,
+                            offered=offered).percepts
+
+
+def detect_grid_rows(detectors: Sequence[VisionDetector], reduced: np.ndarray, head_pans: np.ndarray, *,
+                     tilts: np.ndarray | None = None, rolls: np.ndarray | float = 0.0,
+                     pitches: np.ndarray | float = 0.0, active: np.ndarray | None = None,
+                     offered: OfferedGrids | None = None) -> GridPercepts:
     """:meth:`VisionDetector.detect_grid` of many frames at once, one compiled call for all:
     detector ``i`` on frame ``i`` (each robot's own camera of a match frame), for every active
     ``i``. Each detector's :attr:`~VisionDetector.last` then describes its frame.
@@ -250,31 +288,28 @@ def detect_grids(detectors: Sequence[VisionDetector], reduced: np.ndarray, head_
             detectors' camera and grid shape; ignored otherwise.
 
     Returns:
-        ``n`` percepts, as each detector's ``detect_grid`` gives them.
+        ``n`` percepts, as each detector's ``detect_grid`` gives them, with their rows.
 
     Raises:
         ValueError: Detectors that differ, or samples of the wrong shape, dtype or class values.
     """
     n = len(detectors)
     if n == 0:
-        return []
+        return GridPercepts([], np.zeros((0, 4), dtype=np.int64), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 2)))
     first = detectors[0]
+    camera, config, field_spec, robots = first.camera.config, first.config, first.field, first.robot_detector.config
     for det in detectors:
-        if not (_same(det.camera.config, first.camera.config) and _same(det.config, first.config)
-                and det.field is first.field and _same(det.robot_detector.config, first.robot_detector.config)):
+        if (det.camera.config is camera and det.config is config and det.field is field_spec
+                and det.robot_detector.config is robots):
+            continue  # the usual case: one set of config objects for all
+        if not (det.camera.config == camera and det.config == config and det.field is field_spec
+                and det.robot_detector.config == robots):
             raise ValueError("detect_grids needs detectors of one camera model, config and field map")
-    camera, grid_config = first.camera.config, first.config.grid
+    grid_config = config.grid
     _check_image(reduced, (n, *first._grid_shape()), classes=False)
-    pans, roll_list, pitch_list = (_per_frame(x, n) for x in (head_pans, rolls, pitches))
-    tilt_list = [None] * n if tilts is None else _per_frame(tilts, n)
-    on = np.ones(n, dtype=bool) if active is None else np.broadcast_to(np.asarray(active, dtype=bool), (n,))
-    rots = np.zeros((n, 3, 3))
-    lenses = np.zeros((n, 3))
-    views: list[CameraView | None] = [None] * n
-    for i in np.flatnonzero(on).tolist():
-        view = views[i] = first.camera.view(pans[i], tilt_list[i], roll_list[i], pitch_list[i])
-        rots[i] = view.rotation
-        lenses[i] = view.position
+    pans, rolls, pitches = (per_camera(x, n) for x in (head_pans, rolls, pitches))
+    tilts = per_camera(camera.tilt if tilts is None else tilts, n)
+    on = per_camera(True if active is None else active, n, np.bool_)
     if offered is not None and _same(offered.camera, camera) and _same(offered.config, grid_config):
         offered_rots, offered_us = offered.rotations, offered.us
         if offered_rots.shape != (n, 3, 3) or offered_us.shape != reduced.shape:
@@ -285,21 +320,17 @@ def detect_grids(detectors: Sequence[VisionDetector], reduced: np.ndarray, head_
     cleared = np.empty(reduced.shape, dtype=np.uint8)  # a copy: the renderer reuses its buffer
     fx, fy, cx, cy = camera.intrinsics
     top, counts, marks, lines = _detect_frames(
-        reduced, np.ascontiguousarray(on), rots, lenses, fx, fy, cx, cy,
+        reduced, on, pans, tilts, rolls, pitches, first.camera.lens_position(), fx, fy, cx, cy,
         camera.image_width, camera.image_height, float(grid_config.step), np.ascontiguousarray(offered_rots),
         np.ascontiguousarray(offered_us, dtype=np.int32), *first._kernel_config(), cleared)
     _check_classes(top)
-    robots = first.robot_detector.config
-    for i, view in enumerate(views):
-        if view is not None:
-            detectors[i]._last = (view, None, grid_config, cleared[i], cleared[i], robots)
-    return _percepts(counts, marks, lines, pans)
-
-
-def _per_frame(x: np.ndarray | float, n: int) -> list[float]:
-    """A number or an ``(n,)`` array as ``n`` Python floats."""
-    a = np.asarray(x, dtype=np.float64)
-    return (a if a.shape == (n,) else np.broadcast_to(a, (n,))).tolist()
+    pan_list = pans.tolist()
+    for i, pose in enumerate(zip(pan_list, tilts.tolist(), rolls.tolist(), pitches.tolist(), strict=True)):
+        if on[i]:
+            frame = cleared[i]
+            # The view is posed when ``last`` is first read (its rotation is the kernel's).
+            detectors[i]._last = (pose, None, grid_config, frame, frame, robots)
+    return _percepts(counts, marks, lines, pan_list)
 
 
 def _same(a: object, b: object) -> bool:
@@ -307,9 +338,10 @@ def _same(a: object, b: object) -> bool:
     return a is b or a == b
 
 
-def _percepts(counts: np.ndarray, marks: np.ndarray, lines: np.ndarray, pans: Sequence[float]) -> list[Percepts]:
+def _percepts(counts: np.ndarray, marks: np.ndarray, lines: np.ndarray, pans: Sequence[float]) -> GridPercepts:
     """Percepts of the compiled pipeline's output (:func:`_collect`): per frame, its ``counts`` of
-    ball, robot, landmark and line rows, and the rows themselves, one frame after another.
+    ball, robot, landmark and line rows, and the rows themselves, one frame after another (with
+    the rows, as :class:`GridPercepts`).
     Distances and bearings are taken here with numpy's hypot and arctan2, as the project's
     polar coordinates are (the compiled arctan2 may differ in the last bit)."""
     x, y = marks[:, 1], marks[:, 2]
@@ -333,7 +365,7 @@ def _percepts(counts: np.ndarray, marks: np.ndarray, lines: np.ndarray, pans: Se
                             head_pan=float(pan)))
         m += n_marks
         k += n_lines
-    return out
+    return GridPercepts(out, counts, robots, landmarks, lines)
 
 
 @njit(cache=True)
@@ -350,31 +382,46 @@ def _cleared(reduced, valid, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def _scratch(shape):  # pragma: no cover - compiled
+    """Scratch buffers of :func:`_detect_in` for scan-grid samples of ``shape``: the robot scan's
+    (:func:`scan_buffers`), then the regions' runs and the line points' of the samples. Every
+    frame overwrites what it reads, so the frames of a call share one set."""
+    clean, starts, lengths, ints, floats = scan_buffers(shape)
+    size = shape[0] * shape[1]
+    return clean, starts, lengths, ints, floats, np.empty((size, 4), dtype=np.int64), np.empty((size, 2))
+
+
+@njit(cache=True)
 def _detect_in(reduced, valid, axes, image, on_grid, cam, robot_lim, object_lim, beacon_table, goal_table,
-               line_stride, line_max_distance, line_max_points):  # pragma: no cover - compiled
+               line_stride, line_max_distance, line_max_points, scratch):  # pragma: no cover - compiled
     """The pipeline on one frame's cleared scan-grid samples (``valid`` mask, grid ``axes``):
     robots on the samples, then ball, beacons, goals and line points on the samples
     (``on_grid``) or on the full ``image``; line points only below the field horizon and outside
-    robot boxes. ``cam`` is ``(rotation, position, fx, fy, cx, cy)``.
+    robot boxes. ``cam`` is ``(rotation, position, fx, fy, cx, cy)``; ``scratch`` is
+    :func:`_scratch` of the samples' shape.
 
     Returns ``(ball seen, ball x, ball y, robots, landmarks, lines)``: robot-frame points, robots
     as ``(R, 3)`` rows ``team, x, y``, landmarks ``(M, 3)`` rows ``id, x, y``, lines ``(P, 2)``.
     """
     rot, pos, fx, fy, cx, cy = cam
-    clean, starts, lengths, ints, floats = scan_buffers(reduced.shape)
+    clean, starts, lengths, ints, floats, runs, points = scratch
     horizon, n = scan_kernel(reduced, valid, rot, pos, fx, fy, cx, cy, axes, robot_lim, clean, starts, lengths,
                              ints, floats)
     robots, boxes = accepted_boxes(ints, floats, n)
     below = float(horizon if horizon >= 0 else reduced.shape[0])
     if on_grid:
-        seen, bx, by, marks = find_objects(reduced, valid, axes, axes[4], cam, object_lim, beacon_table, goal_table)
+        seen, bx, by, marks = find_objects(reduced, valid, axes, axes[4], cam, object_lim, beacon_table, goal_table,
+                                           runs)
         lines = _line_points(reduced, valid, axes, line_stride, IMAGE_AXES, below, boxes, rot, pos, fx, fy, cx, cy,
-                             line_max_distance, line_max_points)
+                             line_max_distance, line_max_points, points)
     else:
         inside = np.ones(image.shape, dtype=np.bool_)
-        seen, bx, by, marks = find_objects(image, inside, IMAGE_AXES, 1.0, cam, object_lim, beacon_table, goal_table)
+        runs = np.empty((image.size, 4), dtype=np.int64)
+        points = np.empty((image.size, 2))
+        seen, bx, by, marks = find_objects(image, inside, IMAGE_AXES, 1.0, cam, object_lim, beacon_table, goal_table,
+                                           runs)
         lines = _line_points(image, inside, IMAGE_AXES, line_stride, axes, below, boxes, rot, pos, fx, fy, cx, cy,
-                             line_max_distance, line_max_points)
+                             line_max_distance, line_max_points, points)
     return seen, bx, by, robots, marks, lines
 
 
@@ -414,39 +461,49 @@ def _collect(i, found, counts, marks, n_marks, lines, n_lines):  # pragma: no co
 
 
 @njit(cache=True)
-def _detect_frame(reduced, valid, axes, image, on_grid, cam, robot_lim, object_lim, beacon_table, goal_table,
+def _detect_frame(reduced, valid, axes, image, on_grid, cam, robot_values, object_values, beacon_table, goal_table,
                   line_stride, line_max_distance, line_max_points, cleared):  # pragma: no cover - compiled
     """One frame: the samples cleared outside the image into ``cleared``, then :func:`_detect_in`.
-    Returns ``(top, counts, marks, lines)`` as :func:`_detect_frames` does for one frame."""
+    Returns ``(top, counts, marks, lines)`` as :func:`_detect_frames` does for one frame (the
+    limits as :meth:`VisionDetector._kernel_config` gives them)."""
+    robot_lim = RobotLimits(*robot_values)
+    object_lim = ObjectLimits(*object_values)
     counts = np.zeros((1, 4), dtype=np.int64)
     top = _cleared(reduced, valid, cleared)
     if top >= N_COLOURS:
         return top, counts, np.empty((0, 3)), np.empty((0, 2))
     found = _detect_in(cleared, valid, axes, image, on_grid, cam, robot_lim, object_lim, beacon_table, goal_table,
-                       line_stride, line_max_distance, line_max_points)
+                       line_stride, line_max_distance, line_max_points, _scratch(reduced.shape))
     marks, n_marks, lines, n_lines = _collect(0, found, counts, np.empty((16, 3)), 0, np.empty((64, 2)), 0)
     return top, counts, marks[:n_marks], lines[:n_lines]
 
 
 @njit(cache=True)
-def _detect_frames(images, active, rots, lenses, fx, fy, cx, cy, width, height, step, offered_rots, offered_us,
-                   robot_lim, object_lim, beacon_table, goal_table, line_stride, line_max_distance,
-                   line_max_points, cleared):  # pragma: no cover - compiled
-    """Many frames (``images``: ``(n, rows, cols)`` scan-grid samples): the grid of each active
-    frame's camera rotation (:func:`view_grid`, reusing ``offered_us`` where they are its pixels),
-    its samples cleared outside the image into ``cleared``, then :func:`_detect_in` on the grid.
+def _detect_frames(images, active, pans, tilts, rolls, pitches, lens, fx, fy, cx, cy, width, height, step,
+                   offered_rots, offered_us, robot_values, object_values, beacon_table, goal_table, line_stride,
+                   line_max_distance, line_max_points, cleared):  # pragma: no cover - compiled
+    """Many frames (``images``: ``(n, rows, cols)`` scan-grid samples): each active frame's
+    camera posed as :meth:`Camera.view` poses it (head angles ``pans``, ``tilts``, walk wobble
+    ``rolls``, ``pitches``; the lens at ``lens``), the grid of its rotation (:func:`view_grid`,
+    reusing ``offered_us`` where they are its pixels), its samples cleared outside the image into
+    ``cleared``, then :func:`_detect_in` on the grid (the limits as
+    :meth:`VisionDetector._kernel_config` gives them).
 
     Returns ``(top, counts, marks, lines)``: the largest value of the samples (when it is no
     class, of the first frame holding one, and nothing is detected); ``counts`` ``(n, 4)`` and the
     rows of :func:`_collect`, one frame after another.
     """
+    robot_lim = RobotLimits(*robot_values)
+    object_lim = ObjectLimits(*object_values)
     n, rows, cols = images.shape
     valid = np.zeros((n, rows, cols), dtype=np.bool_)
     axes = np.zeros((n, 9))
+    rots = np.zeros((n, 3, 3))
     counts = np.zeros((n, 4), dtype=np.int64)
     top = np.uint8(0)
     for i in range(n):
         if active[i]:
+            view_rotation_into(pans[i], tilts[i], rolls[i], pitches[i], rots, i)
             view_grid(rots[i], fx, fy, cx, cy, width, height, step, offered_rots[i], offered_us[i], axes[i], valid[i])
             top = max(top, _cleared(images[i], valid[i], cleared[i]))
             if top >= N_COLOURS:
@@ -455,11 +512,12 @@ def _detect_frames(images, active, rots, lenses, fx, fy, cx, cy, width, height, 
     lines = np.empty((64 * n, 2))
     n_marks = 0
     n_lines = 0
+    scratch = _scratch((rows, cols))
     for i in range(n):
         if active[i]:
-            found = _detect_in(cleared[i], valid[i], axes[i], cleared[i], True, (rots[i], lenses[i], fx, fy, cx, cy),
+            found = _detect_in(cleared[i], valid[i], axes[i], cleared[i], True, (rots[i], lens, fx, fy, cx, cy),
                                robot_lim, object_lim, beacon_table, goal_table, line_stride, line_max_distance,
-                               line_max_points)
+                               line_max_points, scratch)
             marks, n_marks, lines, n_lines = _collect(i, found, counts, marks, n_marks, lines, n_lines)
     return top, counts, marks[:n_marks], lines[:n_lines]
 

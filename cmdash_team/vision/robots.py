@@ -22,9 +22,11 @@ vertical line of the world. The steps, each with its named threshold in
 Where the detector stops follows from the image: a far robot's bottom lies close to the field
 horizon, so its columns become short and are dropped (``min_column_length``).
 
-The numeric work is compiled (numba): steps 1-3 are one kernel each, and steps 4-7 one kernel per
-image (``_find_boxes``) that writes a row of numbers per group of columns, with the reason code of
-a dropped box; so does the blocked-view extension (``_blocked_box``). Ground points are taken with
+The numeric work is compiled (numba): line removal (step 2) packs each row's white and green
+samples into bit masks, from which it finds the column runs and then the field horizon (step 1)
+of all columns at once; step 3 is one kernel, and steps 4-7 one kernel per image
+(``_find_boxes``) that writes a row of numbers per group of columns, with the reason code of a
+dropped box; so does the blocked-view extension (``_blocked_box``). Ground points are taken with
 the camera's compiled ray kernels. :func:`scan_kernel` runs all the steps in one compiled call
 (the pipeline's kernels call it too, with :func:`accepted_boxes`); :class:`RobotDetector` only
 turns its rows into :class:`RobotBox` objects and ``(col0, col1, reason)`` tuples.
@@ -177,44 +179,46 @@ assert [int(Colour[k]) for k in ("GREEN", "WHITE", "ORANGE", "YELLOW", "SKYBLUE"
 
 
 @njit(cache=True)
-def _field_horizon(img, run):  # pragma: no cover - compiled
-    """Highest row where a run of ``run`` green samples starts in any column (-1: none)."""
+def _class_masks(img, out, white, green):  # pragma: no cover - compiled
+    """Copy ``img`` to ``out`` and write, per row, bit masks of its white (2) and green (1)
+    samples: ``white[r, j]`` bit ``b`` is column ``64 j + b`` (``(rows, words)`` uint64)."""
     rows, cols = img.shape
-    best = -1
-    for c in range(cols):
-        k = 0
-        for r in range(rows):
-            if img[r, c] == 1:
-                k += 1
-                if k >= run:
-                    start = r - run + 1
-                    if best < 0 or start < best:
-                        best = start
-                    break
-            else:
-                k = 0
-    return best
+    for r in range(rows):
+        for j in range(white.shape[1]):
+            base = 64 * j
+            w = np.uint64(0)
+            g = np.uint64(0)
+            for b in range(min(64, cols - base)):  # a loop from 0 (vectorized)
+                v = img[r, base + b]
+                out[r, base + b] = v
+                w |= np.uint64(v == 2) << np.uint64(b)
+                g |= np.uint64(v == 1) << np.uint64(b)
+            white[r, j] = w
+            green[r, j] = g
 
 
 @njit(cache=True)
 def _remove_lines(img, max_run, out):  # pragma: no cover - compiled
-    """Copy ``img`` to ``out`` with short white runs bounded by green on both ends made green."""
+    """Copy ``img`` to ``out`` with short white runs bounded by green on both ends made green.
+
+    Returns the ``(rows, words)`` bit masks of the green samples of ``out`` (as
+    :func:`_class_masks` packs them), from which :func:`_field_horizon` reads the field horizon.
+    Runs along rows are scanned in the rows that hold white; runs along columns are found in all
+    columns at once from the row masks: a run of ``k`` white samples in rows ``s .. s + k - 1`` of
+    a column, with green in rows ``s - 1`` and ``s + k``, is a bounded run (white and green are
+    exclusive, so it is the whole run).
+    """
     rows, cols = img.shape
-    # Many rows and columns hold no white at all: one pass over the image (with the copy) finds
-    # those that do, and only they are scanned for runs.
-    white_rows = np.zeros(rows, dtype=np.uint8)
-    white_cols = np.zeros(cols, dtype=np.uint8)
-    for r in range(rows):
-        seen = np.uint8(0)
-        for c in range(cols):
-            v = img[r, c]
-            out[r, c] = v
-            w = np.uint8(v == 2)
-            seen |= w
-            white_cols[c] |= w
-        white_rows[r] = seen
+    words = (cols + 63) // 64
+    white = np.empty((rows, words), dtype=np.uint64)
+    green = np.empty((rows, words), dtype=np.uint64)
+    _class_masks(img, out, white, green)
+    made = np.zeros((rows, words), dtype=np.uint64)  # samples made green
     for r in range(rows):  # along rows
-        if not white_rows[r]:
+        seen = np.uint64(0)
+        for j in range(words):
+            seen |= white[r, j]
+        if not seen:
             continue
         c = 0
         while c < cols:
@@ -226,21 +230,42 @@ def _remove_lines(img, max_run, out):  # pragma: no cover - compiled
                 c += 1
             if c - s <= max_run and s > 0 and c < cols and img[r, s - 1] == 1 and img[r, c] == 1:
                 for k in range(s, c):
-                    out[r, k] = 1
-    for c in range(cols):  # along columns
-        if not white_cols[c]:
-            continue
-        r = 0
-        while r < rows:
-            if img[r, c] != 2:
-                r += 1
-                continue
-            s = r
-            while r < rows and img[r, c] == 2:
-                r += 1
-            if r - s <= max_run and s > 0 and r < rows and img[s - 1, c] == 1 and img[r, c] == 1:
-                for k in range(s, r):
-                    out[k, c] = 1
+                    made[r, k // 64] |= np.uint64(1) << np.uint64(k % 64)
+    for j in range(words):  # along columns, all at once
+        for k in range(1, max_run + 1):
+            for s in range(1, rows - k):
+                m = green[s - 1, j] & green[s + k, j]
+                for t in range(k):
+                    m &= white[s + t, j]
+                if m:
+                    for t in range(k):
+                        made[s + t, j] |= m
+    for r in range(rows):
+        for j in range(words):
+            m = made[r, j]
+            if m:
+                green[r, j] |= m
+                base = 64 * j
+                for b in range(min(64, cols - base)):
+                    if (m >> np.uint64(b)) & np.uint64(1):
+                        out[r, base + b] = 1
+    return green
+
+
+@njit(cache=True)
+def _field_horizon(green, run):  # pragma: no cover - compiled
+    """Highest row where a run of ``run`` green samples starts in any column (-1: none), from the
+    image's green row masks (:func:`_remove_lines`): the first row whose mask and those of the
+    ``run - 1`` rows below it share a bit."""
+    rows, words = green.shape
+    for r in range(rows - run + 1):
+        for j in range(words):
+            m = green[r, j]
+            for t in range(1, run):
+                m &= green[r + t, j]
+            if m:
+                return r
+    return -1
 
 
 @njit(cache=True)
@@ -259,13 +284,10 @@ def _column_lengths(img, valid, horizon, floor_run, starts, lengths):  # pragma:
         while r < rows and valid[r, c]:
             last_valid = r
             v = img[r, c]
-            if v == 1 or v == 3:
-                k += 1
-                if k >= floor_run:
-                    end = r - floor_run + 1
-                    break
-            else:
-                k = 0
+            k = (k + 1) * np.int64((v == 1) | (v == 3))  # the floor run so far (branch-free)
+            if k >= floor_run:
+                end = r - floor_run + 1
+                break
             r += 1
         if end < 0:
             end = last_valid + 1  # the obstacle runs out of the image's bottom
@@ -317,8 +339,7 @@ def _find_boxes(img, valid, horizon, starts, lengths, rot, pos, fx, fy, cx, cy, 
         body = 0
         for r in range(top, min(starts[c] + lengths[c], rows)):
             v = img[r, c]
-            if valid[r, c] and (v == 2 or v == 7 or v == 8):
-                body += 1
+            body += valid[r, c] & ((v == 2) | (v == 7) | (v == 8))  # branch-free counts
         if body < min_column_body:
             lengths[c] = 0
     # Groups of neighbouring kept columns of similar length. Every kept column between a group's
@@ -386,15 +407,12 @@ def _find_boxes(img, valid, horizon, starts, lengths, rot, pos, fx, fy, cx, cy, 
         red = 0
         for r in range(top, bottom):
             for c in range(c0, c1 + 1):
-                if valid[r, c]:
-                    v = img[r, c]
-                    count += 1
-                    if v == 2:
-                        white += 1
-                    elif v == 4 or v == 5 or v == 6:
-                        landmark += 1
-                    elif v == 7:
-                        red += 1
+                inside = valid[r, c]
+                v = img[r, c]
+                count += inside
+                white += inside & (v == 2)
+                landmark += inside & ((v == 4) | (v == 5) | (v == 6))
+                red += inside & (v == 7)
         if count == 0:
             ints[g, _I_REASON] = _EMPTY
             continue
@@ -419,11 +437,10 @@ def _find_boxes(img, valid, horizon, starts, lengths, rot, pos, fx, fy, cx, cy, 
         band_body = 0
         for r in range(top, horizon):
             for c in range(c0, c1 + 1):
-                if valid[r, c]:
-                    band += 1
-                    v = img[r, c]
-                    if v == 2 or v == 7 or v == 8:
-                        band_body += 1
+                inside = valid[r, c]
+                v = img[r, c]
+                band += inside
+                band_body += inside & ((v == 2) | (v == 7) | (v == 8))
         if band >= ncol and band_body < min_body_above * band:  # only when the band is in the image
             ints[g, _I_REASON] = _NO_BODY
             continue
@@ -574,8 +591,8 @@ def scan_kernel(img, valid, rot, pos, fx, fy, cx, cy, axes, lim, clean, starts, 
     :func:`_find_boxes`; a view without floor gives :func:`_blocked_box`'s row when
     ``lim.report_blocked_view``). ``lim`` is a :class:`RobotLimits`, ``axes`` the grid's
     :attr:`ScanGrid.axes`. Returns ``(horizon, rows written)``, the horizon -1 without floor."""
-    _remove_lines(img, lim.max_line_run, clean)
-    horizon = _field_horizon(clean, lim.horizon_green_run)
+    green = _remove_lines(img, lim.max_line_run, clean)
+    horizon = _field_horizon(green, lim.horizon_green_run)
     if horizon < 0:
         if not lim.report_blocked_view:
             return -1, 0
