@@ -675,6 +675,8 @@ class Imager:
         self._grids = np.zeros((self.n,) + self.config.grid.shape(cam), dtype=np.uint8)
         self._grid_us = np.empty(self._grids.shape, dtype=np.int32)
         self._grid_vs = np.empty(self._grids.shape, dtype=np.int32)
+        self._grid_along = np.empty((self.n, 2))
+        self._grid_down = np.empty((self.n, 2))
         self._static = static_scene(self.config, field_spec, robot)
         self._table = None
         if self.config.classify == "yuv":
@@ -725,8 +727,18 @@ class Imager:
                      backend: str | None = None) -> np.ndarray:
         """``(n, rows, cols)`` uint8 scan-grid samples of all cameras (the fast path; 0 outside
         the image). The buffer is reused by the next call."""
-        us, vs = self.grid_pixels(scene)
-        _render(us, vs, scene, self._grids, backend or self.config.backend)
+        backend = backend or self.config.backend
+        if backend == "numba":
+            if scene.n_cameras != self.n:
+                raise ValueError(f"scene has {scene.n_cameras} cameras, the imager {self.n}")
+            us, vs = self._grid_us, self._grid_vs
+            cam = self.config.camera
+            K.render_grid_kernel(cam.fx, cam.fy, cam.cx, cam.cy, float(self.config.grid.step), cam.image_width,
+                                 cam.image_height, self._grid_along, self._grid_down, us, vs, *scene.kernel_args(),
+                                 self._grids.reshape(self.n, -1))
+        else:
+            us, vs = self.grid_pixels(scene)
+            _render(us, vs, scene, self._grids, backend)
         self._through_camera(self._grids, us, vs, rng)
         if rng is not None and self.config.noise_rate > 0.0:
             apply_noise(self._grids, rng, self.config.noise_rate)

@@ -1,7 +1,9 @@
 """Numba kernels of the segmented-image synthesizer (see :mod:`envs.soccer.imaging`).
 
 :func:`scene_kernel` gathers a frame's moving objects, their hulls and every camera's image
-boxes of all objects. :func:`render_kernel` is one loop over cameras and their pixels; every ray
+boxes of all objects. :func:`render_samples` is one loop over cameras and their pixels (for given
+pixels through :func:`render_kernel`; for the scan grids through :func:`render_grid_kernel`, which
+makes the grids' pixels in the same call); every ray
 is tested against the objects whose image box contains the pixel, and the nearest hit decides
 the symbolic colour. The arithmetic mirrors :func:`envs.soccer.imaging.render_reference`
 operation for operation, so the two agree bit for bit (a test checks it pixel for pixel); the
@@ -16,6 +18,8 @@ import math
 
 import numpy as np
 from numba import njit
+
+from cmdash_team.vision.grid import _axes_kernel, _grid_pixels_kernel
 
 # Indices into the packed parameter vector; imaging.py builds it with the same layout.
 P_FX, P_FY, P_CX, P_CY = 0, 1, 2, 3
@@ -145,6 +149,28 @@ def front_box(corners, k: int, origins, rots, i: int, fx: float, fy: float, cx: 
     return umin - pad, umax + pad, vmin - pad, vmax + pad
 
 
+@njit(cache=True)
+def pixel_range(us, vs):  # pragma: no cover - compiled
+    """``(u_lo, u_hi, v_lo, v_hi)``: the extent of the samples with ``us >= 0`` (``u_hi = -1``
+    when there are none). Selects rather than branches, which the compiler runs without jumps."""
+    far = np.int32(1 << 30)
+    u_lo = far
+    u_hi = np.int32(-1)
+    v_lo = far
+    v_hi = -far
+    n, npx = us.shape
+    for i in range(n):
+        for p in range(npx):
+            u = us[i, p]
+            v = vs[i, p]
+            ok = u >= 0
+            u_lo = min(u_lo, u if ok else far)
+            u_hi = max(u_hi, u)
+            v_lo = min(v_lo, v if ok else far)
+            v_hi = max(v_hi, v if ok else -far)
+    return np.int64(u_lo), np.int64(u_hi), np.int64(v_lo), np.int64(v_hi)
+
+
 @njit(cache=True, error_model="numpy")
 def plain_carpet_squares(i, origins, rots, params, cell_busy, u_lo, v_lo, ntx, nty, tile_n, ground,
                          plain):  # pragma: no cover - compiled
@@ -223,10 +249,43 @@ def plain_carpet_squares(i, origins, rots, params, cell_busy, u_lo, v_lo, ntx, n
             plain[sy, sx] = busy == 0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True)
 def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, boxes, box_col,
                   cyls, cyl_cols, segs, cell_segs, cell_circle, cell_busy, corners, bboxes, vis_idx, n_vis,
                   out):  # pragma: no cover - compiled
+    """Fill ``out[i, p]`` with the symbolic colour seen by camera ``i`` through pixel ``p``
+    (:func:`render_samples` over the extent of the valid samples; same arguments)."""
+    u_lo, u_hi, v_lo, v_hi = pixel_range(us, vs)
+    render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots, teams, cam_self, ball, boxes,
+                   box_col, cyls, cyl_cols, segs, cell_segs, cell_circle, cell_busy, corners, bboxes, vis_idx,
+                   n_vis, out)
+
+
+@njit(cache=True)
+def render_grid_kernel(fx, fy, cx, cy, step, width, height, along, down, us, vs, origins, rots, params, robots,
+                       teams, cam_self, ball, boxes, box_col, cyls, cyl_cols, segs, cell_segs, cell_circle,
+                       cell_busy, corners, bboxes, vis_idx, n_vis, out):  # pragma: no cover - compiled
+    """Every camera's scan grid in one call: its pixels into ``us, vs`` (``(n, rows, cols)``
+    int32, as ``cmdash_team.vision.grid.grid_pixels`` makes them, by its compiled kernels) and
+    their colours into ``out`` (``(n, rows * cols)`` uint8; :func:`render_samples`).
+
+    The grid's pixels lie in the ``width x height`` image, whose extent therefore replaces the
+    scan of :func:`pixel_range`. ``fx, fy, cx, cy``: intrinsics; ``step``: grid spacing
+    (pixels); ``along, down``: ``(n, 2)`` scratch for the grids' axes; the rest as
+    :func:`render_kernel`'s.
+    """
+    _axes_kernel(rots, fx, fy, along, down)
+    _grid_pixels_kernel(along, down, cx, cy, step, width, height, us, vs)
+    n = us.shape[0]
+    render_samples(np.int64(0), np.int64(width - 1), np.int64(0), np.int64(height - 1), us.reshape((n, -1)),
+                   vs.reshape((n, -1)), origins, rots, params, robots, teams, cam_self, ball, boxes, box_col, cyls,
+                   cyl_cols, segs, cell_segs, cell_circle, cell_busy, corners, bboxes, vis_idx, n_vis, out)
+
+
+@njit(cache=True, error_model="numpy")
+def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots, teams, cam_self, ball, boxes,
+                   box_col, cyls, cyl_cols, segs, cell_segs, cell_circle, cell_busy, corners, bboxes, vis_idx,
+                   n_vis, out):  # pragma: no cover - compiled
     """Fill ``out[i, p]`` with the symbolic colour seen by camera ``i`` through pixel ``p``.
 
     Objects are numbered ball (0), goal boxes (1..k), beacons (k+1..k+b), robots (k+b+1..);
@@ -241,6 +300,8 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
     (:func:`plain_carpet_squares`) are filled with green untraced.
 
     Args:
+        u_lo, u_hi, v_lo, v_hi: Bounds (pixels) of the columns and rows of every valid sample
+            (``u_hi < 0``: there are none); the tiles cut this range.
         us, vs: ``(n, P)`` int32 pixel columns/rows; ``us < 0`` marks a sample outside the image.
         origins: ``(n, 3)`` lens positions. rots: ``(n, 3, 3)`` camera-to-field rotations.
         params: Packed float parameters (``P_*`` indices).
@@ -286,17 +347,6 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
     br2 = br * br
     inf = np.inf
     # The pixel range of all valid samples, cut into tiles.
-    u_lo = np.int64(1 << 30)
-    u_hi = np.int64(-1)
-    v_lo = np.int64(1 << 30)
-    v_hi = np.int64(-(1 << 30))
-    for i in range(n):
-        for p in range(npx):
-            if us[i, p] >= 0:
-                u_lo = min(u_lo, np.int64(us[i, p]))
-                u_hi = max(u_hi, np.int64(us[i, p]))
-                v_lo = min(v_lo, np.int64(vs[i, p]))
-                v_hi = max(v_hi, np.int64(vs[i, p]))
     if u_hi < 0:
         out[:, :] = 0
         return

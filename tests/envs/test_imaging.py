@@ -41,8 +41,14 @@ def test_scan_grid_fast_path_equals_full_image_at_its_pixels():
     scene = imager.scene(poses, teams, pans, np.ones(len(poses), bool), ball, rolls=rolls)
     full = imager.render_images(scene).copy()
     grids = imager.render_grids(scene).copy()
+    sampled_us, sampled_vs = (b.copy() for b in imager.grid_pixel_buffers)
     grids_ref = imager.render_grids(scene, backend="numpy").copy()
     us, vs = imager.grid_pixels(scene)
+    # The compiled fast path makes its pixels in the same call: they are grid_pixels' own.
+    np.testing.assert_array_equal(sampled_us, us)
+    np.testing.assert_array_equal(sampled_vs, vs)
+    with pytest.raises(ValueError, match="cameras"):
+        Imager(len(poses) - 1).render_grids(scene)
     ok = us >= 0
     cam = np.broadcast_to(np.arange(len(poses))[:, None, None], us.shape)
     np.testing.assert_array_equal(grids[ok], full[cam[ok], vs[ok], us[ok]])
