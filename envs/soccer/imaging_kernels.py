@@ -172,14 +172,14 @@ def pixel_range(us, vs):  # pragma: no cover - compiled
 
 
 @njit(cache=True, error_model="numpy")
-def plain_carpet_squares(i, origins, rots, params, cell_busy, u_lo, v_lo, ntx, nty, tile_n, ground,
+def plain_carpet_squares(i, origins, rots, params, cell_busy, a_sq, b_sq, ntx, nty, tile_n, ground,
                          plain):  # pragma: no cover - compiled
     """Mark in ``plain`` (``(nsy, nsx)``) the squares of ``SQUARE`` x ``SQUARE`` tiles of camera
     ``i`` in which every pixel is sure to be plain green carpet, so that the kernel need not
     trace them.
 
     A square qualifies when none of its tiles lists an object and the rays through the corners
-    of its pixel range (``TILE * SQUARE`` pixels a side from ``u_lo, v_lo``) point down by more
+    of its pixel range (``TILE * SQUARE`` pixels a side) point down by more
     than ``DOWN_SLACK`` and meet the ground, ``GROUND_SLACK`` inside the carpet, in carpet cells
     that list no line (``cell_busy``, a summed-area table). A ray's z component is affine in
     the pixel, so every ray of the square points down too; rays all pointing down meet the
@@ -187,13 +187,10 @@ def plain_carpet_squares(i, origins, rots, params, cell_busy, u_lo, v_lo, ntx, n
     point lies in the box of the corners', and its rounding (pixels on the carpet are at most
     a few metres away, the lens at least ``MIN_LENS_HEIGHT`` up) stays far inside the slack:
     every pixel gets the kernel's green.
-    ``ground``: ``(nsy + 1, nsx + 1, 3)`` scratch for the corners' ground points and whether
+    ``a_sq, b_sq``: ``(nsx + 1,)``, ``(nsy + 1,)`` the corners' ray coordinates ``(cx - u) / fx``
+    and ``(cy - v) / fy`` (the same for every camera); ``ground``: ``(nsy + 1, nsx + 1, 3)`` scratch for the corners' ground points and whether
     their rays point down.
     """
-    fx = params[P_FX]
-    fy = params[P_FY]
-    cx = params[P_CX]
-    cy = params[P_CY]
     chl = params[P_CARPET_HL]
     chw = params[P_CARPET_HW]
     ncy = cell_busy.shape[0] - 1
@@ -207,11 +204,10 @@ def plain_carpet_squares(i, origins, rots, params, cell_busy, u_lo, v_lo, ntx, n
     if not oz >= MIN_LENS_HEIGHT:
         return
     nsy, nsx = plain.shape
-    side = TILE * SQUARE
     for gy in range(nsy + 1):
-        b = (cy - float(v_lo + side * gy)) / fy
+        b = b_sq[gy]
         for gx in range(nsx + 1):
-            a = (cx - float(u_lo + side * gx)) / fx
+            a = a_sq[gx]
             dz = rots[i, 2, 0] + rots[i, 2, 1] * a + rots[i, 2, 2] * b
             ground[gy, gx, 2] = 1.0 if dz < -DOWN_SLACK else 0.0
             if dz < -DOWN_SLACK:
@@ -219,25 +215,23 @@ def plain_carpet_squares(i, origins, rots, params, cell_busy, u_lo, v_lo, ntx, n
                 ground[gy, gx, 0] = ox + t * (rots[i, 0, 0] + rots[i, 0, 1] * a + rots[i, 0, 2] * b)
                 ground[gy, gx, 1] = oy + t * (rots[i, 1, 0] + rots[i, 1, 1] * a + rots[i, 1, 2] * b)
     for sy in range(nsy):
+        ty0 = SQUARE * sy
         for sx in range(nsx):
-            empty = True
-            for ty in range(SQUARE * sy, min(SQUARE * sy + SQUARE, nty)):
-                for tx in range(SQUARE * sx, min(SQUARE * sx + SQUARE, ntx)):
-                    if tile_n[ty * ntx + tx] > 0:
-                        empty = False
-            if not empty:
-                continue
             if not (ground[sy, sx, 2] > 0.0 and ground[sy, sx + 1, 2] > 0.0 and ground[sy + 1, sx, 2] > 0.0
                     and ground[sy + 1, sx + 1, 2] > 0.0):
                 continue
-            xmin = min(min(ground[sy, sx, 0], ground[sy, sx + 1, 0]),
-                       min(ground[sy + 1, sx, 0], ground[sy + 1, sx + 1, 0])) - GROUND_SLACK
-            xmax = max(max(ground[sy, sx, 0], ground[sy, sx + 1, 0]),
-                       max(ground[sy + 1, sx, 0], ground[sy + 1, sx + 1, 0])) + GROUND_SLACK
-            ymin = min(min(ground[sy, sx, 1], ground[sy, sx + 1, 1]),
-                       min(ground[sy + 1, sx, 1], ground[sy + 1, sx + 1, 1])) - GROUND_SLACK
-            ymax = max(max(ground[sy, sx, 1], ground[sy, sx + 1, 1]),
-                       max(ground[sy + 1, sx, 1], ground[sy + 1, sx + 1, 1])) + GROUND_SLACK
+            x00 = ground[sy, sx, 0]
+            x01 = ground[sy, sx + 1, 0]
+            x10 = ground[sy + 1, sx, 0]
+            x11 = ground[sy + 1, sx + 1, 0]
+            y00 = ground[sy, sx, 1]
+            y01 = ground[sy, sx + 1, 1]
+            y10 = ground[sy + 1, sx, 1]
+            y11 = ground[sy + 1, sx + 1, 1]
+            xmin = min(min(x00, x01), min(x10, x11)) - GROUND_SLACK
+            xmax = max(max(x00, x01), max(x10, x11)) + GROUND_SLACK
+            ymin = min(min(y00, y01), min(y10, y11)) - GROUND_SLACK
+            ymax = max(max(y00, y01), max(y10, y11)) + GROUND_SLACK
             if not (-chl <= xmin and xmax <= chl and -chw <= ymin and ymax <= chw):
                 continue
             ix0 = min(np.int64((xmin + chl) * cell_sx), ncx - 1)
@@ -246,7 +240,21 @@ def plain_carpet_squares(i, origins, rots, params, cell_busy, u_lo, v_lo, ntx, n
             iy1 = min(np.int64((ymax + chw) * cell_sy), ncy - 1)
             busy = (cell_busy[iy1 + 1, ix1 + 1] - cell_busy[iy0, ix1 + 1] - cell_busy[iy1 + 1, ix0]
                     + cell_busy[iy0, ix0])
-            plain[sy, sx] = busy == 0
+            if busy != 0:
+                continue
+            # Whether a tile lists an object (counts are never negative): a square wholly
+            # inside the tiles is read with constant bounds, which the compiler unrolls.
+            tx0 = SQUARE * sx
+            listed = np.int64(0)
+            if ty0 + SQUARE <= nty and tx0 + SQUARE <= ntx:
+                for dy in range(SQUARE):
+                    for dx in range(SQUARE):
+                        listed |= tile_n[(ty0 + dy) * ntx + tx0 + dx]
+            else:
+                for ty in range(ty0, min(ty0 + SQUARE, nty)):
+                    for tx in range(tx0, min(tx0 + SQUARE, ntx)):
+                        listed |= tile_n[ty * ntx + tx]
+            plain[sy, sx] = listed == 0
 
 
 @njit(cache=True)
@@ -374,6 +382,14 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
     b_of = np.empty(v_hi - v_lo + 1)
     for vi in range(v_lo, v_hi + 1):
         b_of[vi - v_lo] = (cy - float(vi)) / fy
+    # Those of the plain-carpet squares' corners.
+    side = TILE * SQUARE
+    a_sq = np.empty(nsx + 1)
+    for gx in range(nsx + 1):
+        a_sq[gx] = (cx - float(u_lo + side * gx)) / fx
+    b_sq = np.empty(nsy + 1)
+    for gy in range(nsy + 1):
+        b_sq[gy] = (cy - float(v_lo + side * gy)) / fy
     for i in range(n):
         ox = origins[i, 0]
         oy = origins[i, 1]
@@ -422,7 +438,7 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
                     t = ty * ntx + tx
                     tile_obj[t, tile_n[t]] = obj
                     tile_n[t] += 1
-        plain_carpet_squares(i, origins, rots, params, cell_busy, u_lo, v_lo, ntx, nty, tile_n, square_ground,
+        plain_carpet_squares(i, origins, rots, params, cell_busy, a_sq, b_sq, ntx, nty, tile_n, square_ground,
                              plain)
         for p in range(npx):
             ui = us[i, p]
