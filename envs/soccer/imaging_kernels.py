@@ -34,8 +34,13 @@ N_PARAMS = 21
 # because numba cannot read an IntEnum; imaging.py asserts they match).
 C_GREEN, C_WHITE, C_ORANGE, C_RED, C_BLUE, C_BLACK = 1, 2, 3, 7, 8, 9
 
+#: log2 of :data:`TILE`: a pixel's tile is its offset from the tiles' corner shifted right by it.
+TILE_SHIFT = 3
 #: Side (pixels) of the square image tiles that list the objects a pixel may see.
-TILE = 8
+TILE = 1 << TILE_SHIFT
+#: Object count given to the tiles of plain-carpet squares (:func:`plain_carpet_squares`); the
+#: kernel tests for a negative count, after which the compiler knows the count is not negative.
+PLAIN_TILE = -1
 #: Side (tiles) of the squares of pixels checked at once for seeing nothing but plain carpet
 #: (:func:`plain_carpet_squares`).
 SQUARE = 2
@@ -172,11 +177,11 @@ def pixel_range(us, vs):  # pragma: no cover - compiled
 
 
 @njit(cache=True, error_model="numpy")
-def plain_carpet_squares(i, origins, rots, params, cell_busy, a_sq, b_sq, ntx, nty, tile_n, ground,
-                         plain):  # pragma: no cover - compiled
-    """Mark in ``plain`` (``(nsy, nsx)``) the squares of ``SQUARE`` x ``SQUARE`` tiles of camera
-    ``i`` in which every pixel is sure to be plain green carpet, so that the kernel need not
-    trace them.
+def plain_carpet_squares(i, origins, rots, params, cell_busy, a_sq, b_sq, ntx, nty, tile_n,
+                         ground):  # pragma: no cover - compiled
+    """Set to ``PLAIN_TILE`` the object counts ``tile_n`` (``ntx x nty`` tiles of camera ``i``)
+    of the tiles of the squares of ``SQUARE`` x ``SQUARE`` tiles in which every pixel is sure to
+    be plain green carpet, so that the kernel need not trace them (one lookup per pixel).
 
     A square qualifies when none of its tiles lists an object and the rays through the corners
     of its pixel range (``TILE * SQUARE`` pixels a side) point down by more
@@ -200,10 +205,10 @@ def plain_carpet_squares(i, origins, rots, params, cell_busy, a_sq, b_sq, ntx, n
     ox = origins[i, 0]
     oy = origins[i, 1]
     oz = origins[i, 2]
-    plain[:, :] = False
     if not oz >= MIN_LENS_HEIGHT:
         return
-    nsy, nsx = plain.shape
+    nsy = ground.shape[0] - 1
+    nsx = ground.shape[1] - 1
     for gy in range(nsy + 1):
         b = b_sq[gy]
         for gx in range(nsx + 1):
@@ -254,7 +259,10 @@ def plain_carpet_squares(i, origins, rots, params, cell_busy, a_sq, b_sq, ntx, n
                 for ty in range(ty0, min(ty0 + SQUARE, nty)):
                     for tx in range(tx0, min(tx0 + SQUARE, ntx)):
                         listed |= tile_n[ty * ntx + tx]
-            plain[sy, sx] = listed == 0
+            if listed == 0:
+                for ty in range(ty0, min(ty0 + SQUARE, nty)):
+                    for tx in range(tx0, min(tx0 + SQUARE, ntx)):
+                        tile_n[ty * ntx + tx] = PLAIN_TILE
 
 
 @njit(cache=True)
@@ -364,7 +372,6 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
     tile_obj = np.empty((ntx * nty, n_obj), dtype=np.int64)
     nsx = (ntx + SQUARE - 1) // SQUARE
     nsy = (nty + SQUARE - 1) // SQUARE
-    plain = np.empty((nsy, nsx), dtype=np.bool_)
     square_ground = np.empty((nsy + 1, nsx + 1, 3))
     f_ulo = float(u_lo)
     f_uhi = float(u_hi)
@@ -438,21 +445,18 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
                     t = ty * ntx + tx
                     tile_obj[t, tile_n[t]] = obj
                     tile_n[t] += 1
-        plain_carpet_squares(i, origins, rots, params, cell_busy, a_sq, b_sq, ntx, nty, tile_n, square_ground,
-                             plain)
+        plain_carpet_squares(i, origins, rots, params, cell_busy, a_sq, b_sq, ntx, nty, tile_n, square_ground)
         for p in range(npx):
             ui = us[i, p]
             if ui < 0:
                 out[i, p] = 0
                 continue
             vi = vs[i, p]
-            ty = (vi - v_lo) // TILE
-            tx = (ui - u_lo) // TILE
-            if plain[ty // SQUARE, tx // SQUARE]:
+            tile = ((vi - v_lo) >> TILE_SHIFT) * ntx + ((ui - u_lo) >> TILE_SHIFT)
+            nt = tile_n[tile]
+            if nt < 0:  # PLAIN_TILE
                 out[i, p] = C_GREEN
                 continue
-            tile = ty * ntx + tx
-            nt = tile_n[tile]
             u = float(ui)
             v = float(vi)
             a = a_of[ui - u_lo]
