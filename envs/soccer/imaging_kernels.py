@@ -382,6 +382,7 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
     bmax = max(abs(cy - f_vlo), abs(cy - f_vhi)) / fy
     reach = 2.0 * math.sqrt(1.0 + amax * amax + bmax * bmax)
     pts = np.empty((8, 3))
+    lens_local = np.empty((robots.shape[0], 2))
     # Each column's and row's ray coordinates, computed once (the same expressions).
     a_of = np.empty(u_hi - u_lo + 1)
     for ui in range(u_lo, u_hi + 1):
@@ -411,6 +412,12 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
         r21 = rots[i, 2, 1]
         r22 = rots[i, 2, 2]
         me = cam_self[i]
+        # The lens in each robot's frame (the robot tests' ray origins).
+        for j in range(robots.shape[0]):
+            rx = ox - robots[j, 0]
+            ry = oy - robots[j, 1]
+            lens_local[j, 0] = robots[j, 2] * rx + robots[j, 3] * ry
+            lens_local[j, 1] = -robots[j, 3] * rx + robots[j, 2] * ry
         # List each object in the tiles its box reaches. A valid pixel u satisfies
         # floor(umin) <= u <= floor(umax) whenever umin <= u <= umax (u is an integer), so the
         # tile range from the floors of the clipped box misses none of the box's pixels.
@@ -539,10 +546,8 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
                     s = robots[j, 3]
                     hl = robots[j, 4]
                     hw = robots[j, 5]
-                    rx = ox - robots[j, 0]
-                    ry = oy - robots[j, 1]
-                    lox = c * rx + s * ry
-                    loy = -s * rx + c * ry
+                    lox = lens_local[j, 0]
+                    loy = lens_local[j, 1]
                     ldx = c * dx + s * dy
                     ldy = -s * dx + c * dy
                     tn = -inf
