@@ -193,8 +193,8 @@ def plain_carpet_squares(i, origins, rots, params, cell_busy, a_sq, b_sq, ntx, n
     a few metres away, the lens at least ``MIN_LENS_HEIGHT`` up) stays far inside the slack:
     every pixel gets the kernel's green.
     ``a_sq, b_sq``: ``(nsx + 1,)``, ``(nsy + 1,)`` the corners' ray coordinates ``(cx - u) / fx``
-    and ``(cy - v) / fy`` (the same for every camera); ``ground``: ``(nsy + 1, nsx + 1, 3)`` scratch for the corners' ground points and whether
-    their rays point down.
+    and ``(cy - v) / fy`` (the same for every camera); ``ground``: ``(nsy + 1, nsx + 1, 3)``
+    scratch for the corners' ground points and whether their rays point down.
     """
     chl = params[P_CARPET_HL]
     chw = params[P_CARPET_HW]
