@@ -1,7 +1,9 @@
 """Numba kernels of the segmented-image synthesizer (see :mod:`envs.soccer.imaging`).
 
 :func:`scene_kernel` gathers a frame's moving objects, their hulls and every camera's image
-boxes of all objects. :func:`render_kernel` is one loop over cameras and their pixels; every ray
+boxes of all objects. :func:`render_samples` is one loop over cameras and their pixels (for given
+pixels through :func:`render_kernel`; for the scan grids through :func:`render_grid_kernel`, which
+makes the grids' pixels in the same call); every ray
 is tested against the objects whose image box contains the pixel, and the nearest hit decides
 the symbolic colour. The arithmetic mirrors :func:`envs.soccer.imaging.render_reference`
 operation for operation, so the two agree bit for bit (a test checks it pixel for pixel); the
@@ -17,6 +19,8 @@ import math
 import numpy as np
 from numba import njit
 
+from cmdash_team.vision.grid import _axes_kernel, _grid_pixels_kernel
+
 # Indices into the packed parameter vector; imaging.py builds it with the same layout.
 P_FX, P_FY, P_CX, P_CY = 0, 1, 2, 3
 P_CARPET_HL, P_CARPET_HW, P_HALF_LINE, P_CIRCLE_R = 4, 5, 6, 7
@@ -30,8 +34,13 @@ N_PARAMS = 21
 # because numba cannot read an IntEnum; imaging.py asserts they match).
 C_GREEN, C_WHITE, C_ORANGE, C_RED, C_BLUE, C_BLACK = 1, 2, 3, 7, 8, 9
 
+#: log2 of :data:`TILE`: a pixel's tile is its offset from the tiles' corner shifted right by it.
+TILE_SHIFT = 3
 #: Side (pixels) of the square image tiles that list the objects a pixel may see.
-TILE = 8
+TILE = 1 << TILE_SHIFT
+#: Object count given to the tiles of plain-carpet squares (:func:`plain_carpet_squares`); the
+#: kernel tests for a negative count, after which the compiler knows the count is not negative.
+PLAIN_TILE = -1
 #: Side (tiles) of the squares of pixels checked at once for seeing nothing but plain carpet
 #: (:func:`plain_carpet_squares`).
 SQUARE = 2
@@ -145,15 +154,37 @@ def front_box(corners, k: int, origins, rots, i: int, fx: float, fy: float, cx: 
     return umin - pad, umax + pad, vmin - pad, vmax + pad
 
 
+@njit(cache=True)
+def pixel_range(us, vs):  # pragma: no cover - compiled
+    """``(u_lo, u_hi, v_lo, v_hi)``: the extent of the samples with ``us >= 0`` (``u_hi = -1``
+    when there are none). Selects rather than branches, which the compiler runs without jumps."""
+    far = np.int32(1 << 30)
+    u_lo = far
+    u_hi = np.int32(-1)
+    v_lo = far
+    v_hi = -far
+    n, npx = us.shape
+    for i in range(n):
+        for p in range(npx):
+            u = us[i, p]
+            v = vs[i, p]
+            ok = u >= 0
+            u_lo = min(u_lo, u if ok else far)
+            u_hi = max(u_hi, u)
+            v_lo = min(v_lo, v if ok else far)
+            v_hi = max(v_hi, v if ok else -far)
+    return np.int64(u_lo), np.int64(u_hi), np.int64(v_lo), np.int64(v_hi)
+
+
 @njit(cache=True, error_model="numpy")
-def plain_carpet_squares(i, origins, rots, params, cell_busy, u_lo, v_lo, ntx, nty, tile_n, ground,
-                         plain):  # pragma: no cover - compiled
-    """Mark in ``plain`` (``(nsy, nsx)``) the squares of ``SQUARE`` x ``SQUARE`` tiles of camera
-    ``i`` in which every pixel is sure to be plain green carpet, so that the kernel need not
-    trace them.
+def plain_carpet_squares(i, origins, rots, params, cell_busy, a_sq, b_sq, ntx, nty, tile_n,
+                         ground):  # pragma: no cover - compiled
+    """Set to ``PLAIN_TILE`` the object counts ``tile_n`` (``ntx x nty`` tiles of camera ``i``)
+    of the tiles of the squares of ``SQUARE`` x ``SQUARE`` tiles in which every pixel is sure to
+    be plain green carpet, so that the kernel need not trace them (one lookup per pixel).
 
     A square qualifies when none of its tiles lists an object and the rays through the corners
-    of its pixel range (``TILE * SQUARE`` pixels a side from ``u_lo, v_lo``) point down by more
+    of its pixel range (``TILE * SQUARE`` pixels a side) point down by more
     than ``DOWN_SLACK`` and meet the ground, ``GROUND_SLACK`` inside the carpet, in carpet cells
     that list no line (``cell_busy``, a summed-area table). A ray's z component is affine in
     the pixel, so every ray of the square points down too; rays all pointing down meet the
@@ -161,13 +192,10 @@ def plain_carpet_squares(i, origins, rots, params, cell_busy, u_lo, v_lo, ntx, n
     point lies in the box of the corners', and its rounding (pixels on the carpet are at most
     a few metres away, the lens at least ``MIN_LENS_HEIGHT`` up) stays far inside the slack:
     every pixel gets the kernel's green.
-    ``ground``: ``(nsy + 1, nsx + 1, 3)`` scratch for the corners' ground points and whether
-    their rays point down.
+    ``a_sq, b_sq``: ``(nsx + 1,)``, ``(nsy + 1,)`` the corners' ray coordinates ``(cx - u) / fx``
+    and ``(cy - v) / fy`` (the same for every camera); ``ground``: ``(nsy + 1, nsx + 1, 3)``
+    scratch for the corners' ground points and whether their rays point down.
     """
-    fx = params[P_FX]
-    fy = params[P_FY]
-    cx = params[P_CX]
-    cy = params[P_CY]
     chl = params[P_CARPET_HL]
     chw = params[P_CARPET_HW]
     ncy = cell_busy.shape[0] - 1
@@ -177,15 +205,14 @@ def plain_carpet_squares(i, origins, rots, params, cell_busy, u_lo, v_lo, ntx, n
     ox = origins[i, 0]
     oy = origins[i, 1]
     oz = origins[i, 2]
-    plain[:, :] = False
     if not oz >= MIN_LENS_HEIGHT:
         return
-    nsy, nsx = plain.shape
-    side = TILE * SQUARE
+    nsy = ground.shape[0] - 1
+    nsx = ground.shape[1] - 1
     for gy in range(nsy + 1):
-        b = (cy - float(v_lo + side * gy)) / fy
+        b = b_sq[gy]
         for gx in range(nsx + 1):
-            a = (cx - float(u_lo + side * gx)) / fx
+            a = a_sq[gx]
             dz = rots[i, 2, 0] + rots[i, 2, 1] * a + rots[i, 2, 2] * b
             ground[gy, gx, 2] = 1.0 if dz < -DOWN_SLACK else 0.0
             if dz < -DOWN_SLACK:
@@ -193,25 +220,23 @@ def plain_carpet_squares(i, origins, rots, params, cell_busy, u_lo, v_lo, ntx, n
                 ground[gy, gx, 0] = ox + t * (rots[i, 0, 0] + rots[i, 0, 1] * a + rots[i, 0, 2] * b)
                 ground[gy, gx, 1] = oy + t * (rots[i, 1, 0] + rots[i, 1, 1] * a + rots[i, 1, 2] * b)
     for sy in range(nsy):
+        ty0 = SQUARE * sy
         for sx in range(nsx):
-            empty = True
-            for ty in range(SQUARE * sy, min(SQUARE * sy + SQUARE, nty)):
-                for tx in range(SQUARE * sx, min(SQUARE * sx + SQUARE, ntx)):
-                    if tile_n[ty * ntx + tx] > 0:
-                        empty = False
-            if not empty:
-                continue
             if not (ground[sy, sx, 2] > 0.0 and ground[sy, sx + 1, 2] > 0.0 and ground[sy + 1, sx, 2] > 0.0
                     and ground[sy + 1, sx + 1, 2] > 0.0):
                 continue
-            xmin = min(min(ground[sy, sx, 0], ground[sy, sx + 1, 0]),
-                       min(ground[sy + 1, sx, 0], ground[sy + 1, sx + 1, 0])) - GROUND_SLACK
-            xmax = max(max(ground[sy, sx, 0], ground[sy, sx + 1, 0]),
-                       max(ground[sy + 1, sx, 0], ground[sy + 1, sx + 1, 0])) + GROUND_SLACK
-            ymin = min(min(ground[sy, sx, 1], ground[sy, sx + 1, 1]),
-                       min(ground[sy + 1, sx, 1], ground[sy + 1, sx + 1, 1])) - GROUND_SLACK
-            ymax = max(max(ground[sy, sx, 1], ground[sy, sx + 1, 1]),
-                       max(ground[sy + 1, sx, 1], ground[sy + 1, sx + 1, 1])) + GROUND_SLACK
+            x00 = ground[sy, sx, 0]
+            x01 = ground[sy, sx + 1, 0]
+            x10 = ground[sy + 1, sx, 0]
+            x11 = ground[sy + 1, sx + 1, 0]
+            y00 = ground[sy, sx, 1]
+            y01 = ground[sy, sx + 1, 1]
+            y10 = ground[sy + 1, sx, 1]
+            y11 = ground[sy + 1, sx + 1, 1]
+            xmin = min(min(x00, x01), min(x10, x11)) - GROUND_SLACK
+            xmax = max(max(x00, x01), max(x10, x11)) + GROUND_SLACK
+            ymin = min(min(y00, y01), min(y10, y11)) - GROUND_SLACK
+            ymax = max(max(y00, y01), max(y10, y11)) + GROUND_SLACK
             if not (-chl <= xmin and xmax <= chl and -chw <= ymin and ymax <= chw):
                 continue
             ix0 = min(np.int64((xmin + chl) * cell_sx), ncx - 1)
@@ -220,13 +245,63 @@ def plain_carpet_squares(i, origins, rots, params, cell_busy, u_lo, v_lo, ntx, n
             iy1 = min(np.int64((ymax + chw) * cell_sy), ncy - 1)
             busy = (cell_busy[iy1 + 1, ix1 + 1] - cell_busy[iy0, ix1 + 1] - cell_busy[iy1 + 1, ix0]
                     + cell_busy[iy0, ix0])
-            plain[sy, sx] = busy == 0
+            if busy != 0:
+                continue
+            # Whether a tile lists an object (counts are never negative): a square wholly
+            # inside the tiles is read with constant bounds, which the compiler unrolls.
+            tx0 = SQUARE * sx
+            listed = np.int64(0)
+            if ty0 + SQUARE <= nty and tx0 + SQUARE <= ntx:
+                for dy in range(SQUARE):
+                    for dx in range(SQUARE):
+                        listed |= tile_n[(ty0 + dy) * ntx + tx0 + dx]
+            else:
+                for ty in range(ty0, min(ty0 + SQUARE, nty)):
+                    for tx in range(tx0, min(tx0 + SQUARE, ntx)):
+                        listed |= tile_n[ty * ntx + tx]
+            if listed == 0:
+                for ty in range(ty0, min(ty0 + SQUARE, nty)):
+                    for tx in range(tx0, min(tx0 + SQUARE, ntx)):
+                        tile_n[ty * ntx + tx] = PLAIN_TILE
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True)
 def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, boxes, box_col,
                   cyls, cyl_cols, segs, cell_segs, cell_circle, cell_busy, corners, bboxes, vis_idx, n_vis,
                   out):  # pragma: no cover - compiled
+    """Fill ``out[i, p]`` with the symbolic colour seen by camera ``i`` through pixel ``p``
+    (:func:`render_samples` over the extent of the valid samples; same arguments)."""
+    u_lo, u_hi, v_lo, v_hi = pixel_range(us, vs)
+    render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots, teams, cam_self, ball, boxes,
+                   box_col, cyls, cyl_cols, segs, cell_segs, cell_circle, cell_busy, corners, bboxes, vis_idx,
+                   n_vis, out)
+
+
+@njit(cache=True)
+def render_grid_kernel(fx, fy, cx, cy, step, width, height, along, down, us, vs, origins, rots, params, robots,
+                       teams, cam_self, ball, boxes, box_col, cyls, cyl_cols, segs, cell_segs, cell_circle,
+                       cell_busy, corners, bboxes, vis_idx, n_vis, out):  # pragma: no cover - compiled
+    """Every camera's scan grid in one call: its pixels into ``us, vs`` (``(n, rows, cols)``
+    int32, as ``cmdash_team.vision.grid.grid_pixels`` makes them, by its compiled kernels) and
+    their colours into ``out`` (``(n, rows * cols)`` uint8; :func:`render_samples`).
+
+    The grid's pixels lie in the ``width x height`` image, whose extent therefore replaces the
+    scan of :func:`pixel_range`. ``fx, fy, cx, cy``: intrinsics; ``step``: grid spacing
+    (pixels); ``along, down``: ``(n, 2)`` scratch for the grids' axes; the rest as
+    :func:`render_kernel`'s.
+    """
+    _axes_kernel(rots, fx, fy, along, down)
+    _grid_pixels_kernel(along, down, cx, cy, step, width, height, us, vs)
+    n = us.shape[0]
+    render_samples(np.int64(0), np.int64(width - 1), np.int64(0), np.int64(height - 1), us.reshape((n, -1)),
+                   vs.reshape((n, -1)), origins, rots, params, robots, teams, cam_self, ball, boxes, box_col, cyls,
+                   cyl_cols, segs, cell_segs, cell_circle, cell_busy, corners, bboxes, vis_idx, n_vis, out)
+
+
+@njit(cache=True, error_model="numpy")
+def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots, teams, cam_self, ball, boxes,
+                   box_col, cyls, cyl_cols, segs, cell_segs, cell_circle, cell_busy, corners, bboxes, vis_idx,
+                   n_vis, out):  # pragma: no cover - compiled
     """Fill ``out[i, p]`` with the symbolic colour seen by camera ``i`` through pixel ``p``.
 
     Objects are numbered ball (0), goal boxes (1..k), beacons (k+1..k+b), robots (k+b+1..);
@@ -241,6 +316,8 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
     (:func:`plain_carpet_squares`) are filled with green untraced.
 
     Args:
+        u_lo, u_hi, v_lo, v_hi: Bounds (pixels) of the columns and rows of every valid sample
+            (``u_hi < 0``: there are none); the tiles cut this range.
         us, vs: ``(n, P)`` int32 pixel columns/rows; ``us < 0`` marks a sample outside the image.
         origins: ``(n, 3)`` lens positions. rots: ``(n, 3, 3)`` camera-to-field rotations.
         params: Packed float parameters (``P_*`` indices).
@@ -286,17 +363,6 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
     br2 = br * br
     inf = np.inf
     # The pixel range of all valid samples, cut into tiles.
-    u_lo = np.int64(1 << 30)
-    u_hi = np.int64(-1)
-    v_lo = np.int64(1 << 30)
-    v_hi = np.int64(-(1 << 30))
-    for i in range(n):
-        for p in range(npx):
-            if us[i, p] >= 0:
-                u_lo = min(u_lo, np.int64(us[i, p]))
-                u_hi = max(u_hi, np.int64(us[i, p]))
-                v_lo = min(v_lo, np.int64(vs[i, p]))
-                v_hi = max(v_hi, np.int64(vs[i, p]))
     if u_hi < 0:
         out[:, :] = 0
         return
@@ -306,7 +372,6 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
     tile_obj = np.empty((ntx * nty, n_obj), dtype=np.int64)
     nsx = (ntx + SQUARE - 1) // SQUARE
     nsy = (nty + SQUARE - 1) // SQUARE
-    plain = np.empty((nsy, nsx), dtype=np.bool_)
     square_ground = np.empty((nsy + 1, nsx + 1, 3))
     f_ulo = float(u_lo)
     f_uhi = float(u_hi)
@@ -317,6 +382,7 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
     bmax = max(abs(cy - f_vlo), abs(cy - f_vhi)) / fy
     reach = 2.0 * math.sqrt(1.0 + amax * amax + bmax * bmax)
     pts = np.empty((8, 3))
+    lens_local = np.empty((robots.shape[0], 2))
     # Each column's and row's ray coordinates, computed once (the same expressions).
     a_of = np.empty(u_hi - u_lo + 1)
     for ui in range(u_lo, u_hi + 1):
@@ -324,6 +390,14 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
     b_of = np.empty(v_hi - v_lo + 1)
     for vi in range(v_lo, v_hi + 1):
         b_of[vi - v_lo] = (cy - float(vi)) / fy
+    # Those of the plain-carpet squares' corners.
+    side = TILE * SQUARE
+    a_sq = np.empty(nsx + 1)
+    for gx in range(nsx + 1):
+        a_sq[gx] = (cx - float(u_lo + side * gx)) / fx
+    b_sq = np.empty(nsy + 1)
+    for gy in range(nsy + 1):
+        b_sq[gy] = (cy - float(v_lo + side * gy)) / fy
     for i in range(n):
         ox = origins[i, 0]
         oy = origins[i, 1]
@@ -338,6 +412,12 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
         r21 = rots[i, 2, 1]
         r22 = rots[i, 2, 2]
         me = cam_self[i]
+        # The lens in each robot's frame (the robot tests' ray origins).
+        for j in range(robots.shape[0]):
+            rx = ox - robots[j, 0]
+            ry = oy - robots[j, 1]
+            lens_local[j, 0] = robots[j, 2] * rx + robots[j, 3] * ry
+            lens_local[j, 1] = -robots[j, 3] * rx + robots[j, 2] * ry
         # List each object in the tiles its box reaches. A valid pixel u satisfies
         # floor(umin) <= u <= floor(umax) whenever umin <= u <= umax (u is an integer), so the
         # tile range from the floors of the clipped box misses none of the box's pixels.
@@ -372,21 +452,18 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
                     t = ty * ntx + tx
                     tile_obj[t, tile_n[t]] = obj
                     tile_n[t] += 1
-        plain_carpet_squares(i, origins, rots, params, cell_busy, u_lo, v_lo, ntx, nty, tile_n, square_ground,
-                             plain)
+        plain_carpet_squares(i, origins, rots, params, cell_busy, a_sq, b_sq, ntx, nty, tile_n, square_ground)
         for p in range(npx):
             ui = us[i, p]
             if ui < 0:
                 out[i, p] = 0
                 continue
             vi = vs[i, p]
-            ty = (vi - v_lo) // TILE
-            tx = (ui - u_lo) // TILE
-            if plain[ty // SQUARE, tx // SQUARE]:
+            tile = ((vi - v_lo) >> TILE_SHIFT) * ntx + ((ui - u_lo) >> TILE_SHIFT)
+            nt = tile_n[tile]
+            if nt < 0:  # PLAIN_TILE
                 out[i, p] = C_GREEN
                 continue
-            tile = ty * ntx + tx
-            nt = tile_n[tile]
             u = float(ui)
             v = float(vi)
             a = a_of[ui - u_lo]
@@ -469,10 +546,8 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
                     s = robots[j, 3]
                     hl = robots[j, 4]
                     hw = robots[j, 5]
-                    rx = ox - robots[j, 0]
-                    ry = oy - robots[j, 1]
-                    lox = c * rx + s * ry
-                    loy = -s * rx + c * ry
+                    lox = lens_local[j, 0]
+                    loy = lens_local[j, 1]
                     ldx = c * dx + s * dy
                     ldy = -s * dx + c * dy
                     tn = -inf
