@@ -62,12 +62,14 @@ def horizon_axes(config: CameraConfig, rotations: np.ndarray) -> tuple[np.ndarra
     flat = np.ascontiguousarray(r.reshape(-1, 3, 3))
     along = np.empty((len(flat), 2))
     down = np.empty((len(flat), 2))
-    _axes_kernel(flat, config.fx, config.fy, along, down)
+    axes_kernel(flat, config.fx, config.fy, along, down)
     return along.reshape(lead + (2,)), down.reshape(lead + (2,))
 
 
 @njit(cache=True)
-def _axes_kernel(rot, fx, fy, along, down):  # pragma: no cover - compiled
+def axes_kernel(rot, fx, fy, along, down):  # pragma: no cover - compiled
+    """Write :func:`horizon_axes`' unit vectors for ``(n, 3, 3)`` rotations into ``along`` and
+    ``down`` (each ``(n, 2)``); ``fx, fy`` are the focal lengths in pixels."""
     for i in range(rot.shape[0]):
         gu = -rot[i, 2, 1] / fx
         gv = -rot[i, 2, 2] / fy
@@ -105,7 +107,7 @@ def grid_points(config: CameraConfig, grid: ScanGridConfig, along: np.ndarray, d
 
 
 @njit(cache=True)
-def _grid_pixels_kernel(along, down, cx, cy, step, width, height, us, vs):  # pragma: no cover - compiled
+def grid_pixels_kernel(along, down, cx, cy, step, width, height, us, vs):  # pragma: no cover - compiled
     """Fill ``us, vs`` (``(n, rows, cols)`` int32) with the rounded grid pixels of ``n`` cameras."""
     n, gr, gc = us.shape
     for i in range(n):
@@ -157,7 +159,7 @@ def _axes_to_pixels(config: CameraConfig, grid: ScanGridConfig, along: np.ndarra
         if us.shape != shape or vs.shape != shape or us.dtype != np.int32 or vs.dtype != np.int32:
             raise ValueError(f"grid pixel buffers must be int32 of shape {shape}, got {us.shape} {us.dtype}, "
                              f"{vs.shape} {vs.dtype}")
-    _grid_pixels_kernel(np.ascontiguousarray(along), np.ascontiguousarray(down), config.cx, config.cy,
+    grid_pixels_kernel(np.ascontiguousarray(along), np.ascontiguousarray(down), config.cx, config.cy,
                         float(grid.step), config.image_width, config.image_height, us, vs)
     return us, vs
 
@@ -222,14 +224,14 @@ def view_grid(rot, fx, fy, cx, cy, width, height, step, offered_rot, offered_us,
     rows, cols = valid.shape
     along = np.empty((1, 2))
     down = np.empty((1, 2))
-    _axes_kernel(rot.reshape(1, 3, 3), fx, fy, along, down)
+    axes_kernel(rot.reshape(1, 3, 3), fx, fy, along, down)
     _axes_vector(cx, cy, rows, cols, step, along[0], down[0], axes)
     if offered_rot[2, 1] == rot[2, 1] and offered_rot[2, 2] == rot[2, 2]:
         us = offered_us
     else:
         us3 = np.empty((1, rows, cols), dtype=np.int32)
         vs3 = np.empty((1, rows, cols), dtype=np.int32)
-        _grid_pixels_kernel(along, down, cx, cy, step, width, height, us3, vs3)
+        grid_pixels_kernel(along, down, cx, cy, step, width, height, us3, vs3)
         us = us3[0]
     for r in range(rows):
         for c in range(cols):

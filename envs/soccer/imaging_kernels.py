@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numba import njit
 
-from cmdash_team.vision.grid import _axes_kernel, _grid_pixels_kernel
+from cmdash_team.vision.grid import axes_kernel, grid_pixels_kernel
 
 # Indices into the packed parameter vector; imaging.py builds it with the same layout.
 P_FX, P_FY, P_CX, P_CY = 0, 1, 2, 3
@@ -290,8 +290,8 @@ def render_grid_kernel(fx, fy, cx, cy, step, width, height, along, down, us, vs,
     (pixels); ``along, down``: ``(n, 2)`` scratch for the grids' axes; the rest as
     :func:`render_kernel`'s.
     """
-    _axes_kernel(rots, fx, fy, along, down)
-    _grid_pixels_kernel(along, down, cx, cy, step, width, height, us, vs)
+    axes_kernel(rots, fx, fy, along, down)
+    grid_pixels_kernel(along, down, cx, cy, step, width, height, us, vs)
     n = us.shape[0]
     render_samples(np.int64(0), np.int64(width - 1), np.int64(0), np.int64(height - 1), us.reshape((n, -1)),
                    vs.reshape((n, -1)), origins, rots, params, robots, teams, cam_self, ball, boxes, box_col, cyls,
