@@ -68,6 +68,39 @@ def _fmod_positive(x: float, y: float) -> float:
 
 
 @numba.njit(cache=True)
+def _line_loglik(particles, trig, pts, codes, levels, grid_par, ll_out):  # pragma: no cover - compiled
+    """``ll_out[i]`` = sum over the line points ``pts`` of particle ``i``'s grid log-likelihood.
+
+    A cell's value is ``levels[codes[ix, iy]]`` (the grid's distinct values and a small index per
+    cell, a quarter of the float64 grid's memory, so fewer lookups miss the cache). Points are
+    the outer loop so the particles' independent sums run side by side; each particle's sum
+    still adds its points in order.
+    """
+    n = ll_out.shape[0]
+    x_last, y_last = float(codes.shape[0] - 1), float(codes.shape[1] - 1)
+    for i in range(n):
+        ll_out[i] = 0.0
+    for r in range(pts.shape[0]):
+        px, py = pts[r, 0], pts[r, 1]
+        for i in range(n):
+            x, y, c, s = particles[i, 0], particles[i, 1], trig[i, 0], trig[i, 1]
+            fx = x + c * px - s * py
+            fy = y + s * px + c * py
+            ll_out[i] += levels[codes[_cell(fx, grid_par[0], grid_par[2], x_last), _cell(fy, grid_par[1], grid_par[2], y_last)]]
+
+
+@numba.njit(cache=True, inline="always")
+def _cell(v: float, origin: float, inv_res: float, last: float) -> int:
+    """Grid cell of coordinate ``v``: ``floor((v - origin) * inv_res)`` clamped to ``0 .. last``.
+
+    Clamping in floating point first and then truncating gives the same index as flooring and
+    then clamping for every finite ``v`` (below 0 both give 0, from ``last`` up both give
+    ``last``, in between truncation is the floor), without a floor instruction per lookup.
+    """
+    return int(min(max((v - origin) * inv_res, 0.0), last))
+
+
+@numba.njit(cache=True)
 def _logaddexp(a: float, b: float) -> float:
     # np.logaddexp semantics (including -inf arguments) for scalars.
     if a == -np.inf:
@@ -92,7 +125,8 @@ def phase_a(
     lm_par,
     pts,
     pt_off,
-    grid,
+    grid_codes,
+    grid_levels,
     grid_par,
     carpet,
     trig,
@@ -105,11 +139,11 @@ def phase_a(
 
     ``motion`` = (trans, rot_to_trans, rot, trans_to_rot, trans_floor, rot_floor);
     ``lm_par`` = (rel_std, floor, bearing_std, log_eps, log1m_eps); ``grid_par`` = (x0, y0, inv_res);
-    ``carpet`` = (half_length, half_width); ``trig``, ``trig_ok`` as in the module docstring
+    ``grid_codes``, ``grid_levels`` = the line grid's ``codes`` and ``levels`` (see
+    ``sensor_model.LineGrid``); ``carpet`` = (half_length, half_width); ``trig``, ``trig_ok`` as in the module docstring
     (read before the motion step, valid for every robot after it).
     """
     n_b, n = weights.shape
-    nx, ny = grid.shape
     for b in range(n_b):
         dx0, dy0, dth0 = odom[b, 0], odom[b, 1], odom[b, 2]
         trans = math.hypot(dx0, dy0)
@@ -142,6 +176,7 @@ def phase_a(
         ess_out[b] = 0.0
         if n_lm == 0 and q1 == q0:
             continue
+        _line_loglik(particles[b], trig[b], pts[q0:q1], grid_codes, grid_levels, grid_par, ll_out[b])
         p = 0.0
         mx = -np.inf
         for i in range(n):
@@ -156,19 +191,9 @@ def phase_a(
                 ed = (d_obs - math.sqrt(ex * ex + ey * ey)) / sig_d
                 eb = _wrap(b_obs - (math.atan2(ey, ex) - th)) / lm_par[2]
                 ll_lm += _logaddexp(lm_par[3], lm_par[4] - 0.5 * (ed * ed + eb * eb))
-            ll_ln = 0.0
-            if q1 > q0:
-                c, s = trig[b, i, 0], trig[b, i, 1]
-                for r in range(q0, q1):
-                    px, py = pts[r, 0], pts[r, 1]
-                    fx = x + c * px - s * py
-                    fy = y + s * px + c * py
-                    ix = min(max(math.floor((fx - grid_par[0]) * grid_par[2]), 0), nx - 1)
-                    iy = min(max(math.floor((fy - grid_par[1]) * grid_par[2]), 0), ny - 1)
-                    ll_ln += grid[ix, iy]
             if n_lm > 0:
                 p += weights[b, i] * math.exp(ll_lm / n_lm)
-            ll = ll_lm + ll_ln
+            ll = ll_lm + ll_out[b, i]
             ll_out[b, i] = ll
             mx = max(mx, ll)
         p_out[b] = p

@@ -36,6 +36,9 @@ class LineGrid:
         loglik: ``(nx, ny)`` log-likelihood of a point falling in each cell (already multiplied by
             ``line_point_weight``).
         distance: ``(nx, ny)`` distance from each cell centre to the nearest painted line edge (m).
+        levels: The distinct values of ``loglik``, ascending (a few thousand).
+        codes: ``(nx, ny)`` unsigned index of each cell's value in ``levels``: ``levels[codes]``
+            equals ``loglik`` exactly, in a quarter of its memory (what the compiled kernel reads).
         x0: Field x of the grid's lower edge (m).
         y0: Field y of the grid's lower edge (m).
         inv_resolution: Cells per metre (1/m).
@@ -43,6 +46,8 @@ class LineGrid:
 
     loglik: np.ndarray
     distance: np.ndarray
+    levels: np.ndarray
+    codes: np.ndarray
     x0: float
     y0: float
     inv_resolution: float
@@ -87,6 +92,9 @@ def _distance_grid(field: FieldSpec, resolution: float, margin: float) -> tuple[
     return d, -hx, -hy
 
 
+_UINT16_VALUES = 1 << 16  # distinct values a uint16 code can index (count)
+
+
 def build_line_grid(config: LocalizationConfig, field: FieldSpec = FIELD) -> LineGrid:
     """Precompute the line-point log-likelihood grid for ``config`` on ``field``."""
     d, x0, y0 = _distance_grid(field, float(config.grid_resolution), float(config.grid_margin))
@@ -94,7 +102,11 @@ def build_line_grid(config: LocalizationConfig, field: FieldSpec = FIELD) -> Lin
     log_eps = math.log(eps) if eps > 0 else -np.inf
     ll = np.logaddexp(log_eps, math.log1p(-eps) - 0.5 * (d / config.line_point_std) ** 2)
     ll = np.ascontiguousarray(config.line_point_weight * ll)
-    return LineGrid(loglik=ll, distance=d, x0=x0, y0=y0, inv_resolution=1.0 / config.grid_resolution)
+    levels, codes = np.unique(ll, return_inverse=True)
+    code_type = np.uint16 if len(levels) <= _UINT16_VALUES else np.uint32
+    codes = np.ascontiguousarray(codes.reshape(ll.shape).astype(code_type))
+    return LineGrid(loglik=ll, distance=d, levels=levels, codes=codes, x0=x0, y0=y0,
+                    inv_resolution=1.0 / config.grid_resolution)
 
 
 # -- observations of a batch of robots ------------------------------------------------------------

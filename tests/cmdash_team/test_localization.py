@@ -83,6 +83,23 @@ def test_line_distance_and_grid():
     assert np.isfinite(grid.lookup(np.array([50.0, -50.0]), np.array([0.0, 90.0]))).all()
 
 
+def test_line_grid_codes_index_its_values_exactly():
+    grid = build_line_grid(LocalizationConfig())
+    assert grid.codes.dtype.kind == "u" and grid.codes.shape == grid.loglik.shape
+    assert np.array_equal(grid.levels[grid.codes], grid.loglik)
+
+
+def test_compiled_grid_cell_is_floor_then_clamp():
+    pytest.importorskip("numba")
+    from cmdash_team.localization.kernels import _cell
+
+    rng = np.random.default_rng(4)
+    origin, inv_res, last = -3.4, 50.0, 399
+    v = np.concatenate([rng.uniform(-20.0, 20.0, 2000), origin + np.arange(-2, last + 3) / inv_res])
+    want = np.clip(np.floor((v - origin) * inv_res), 0, last).astype(int)
+    assert [_cell(float(a), origin, inv_res, float(last)) for a in v] == want.tolist()
+
+
 def test_true_pose_explains_percepts_better_than_a_shifted_one():
     rng = np.random.default_rng(3)
     pose = np.array([-1.0, 0.5, 0.8])
