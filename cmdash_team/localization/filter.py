@@ -178,6 +178,8 @@ class BatchParticleFilter:
         self._mean = np.zeros((b, 3))
         self._cov = np.zeros((b, 3, 3))
         self._resultant = np.zeros(b)
+        self._conf_par = np.array([cfg.confidence_pos_scale, cfg.reset_threshold])
+        self._conf_terms = np.zeros((b, 2))
         self._quality = np.zeros(b)
         self._w_slow = np.zeros(b)
         self._w_fast = np.zeros(b)
@@ -366,7 +368,7 @@ class BatchParticleFilter:
             self._phase_a_numpy(odom, obs)
         self._decide(obs)
         if self._kernels is not None:
-            self._kernels.phase_b(
+            self._kernels.phase_b_and_estimate(
                 self._particles,
                 self._weights,
                 self._trig,
@@ -375,10 +377,18 @@ class BatchParticleFilter:
                 self._offsets,
                 self._n_inject,
                 self._inject,
+                self._trig_ok,
+                self._quality,
+                self._conf_par,
+                self._mean,
+                self._cov,
+                self._resultant,
+                self._conf_terms,
             )
         else:
             self._phase_b_numpy()
-        return self._estimate(self._n_inject.copy())
+            self._estimate_numpy()
+        return self._estimates(self._n_inject.copy())
 
     def _check_odometry(self, odometry: np.ndarray) -> np.ndarray:
         try:
@@ -496,12 +506,18 @@ class BatchParticleFilter:
         self._weights[rs] = 1.0 / n
 
     def _estimate(self, n_injected: np.ndarray) -> PoseEstimates:
+        """Compute the estimates of the current clouds and return them."""
         if self._kernels is not None:
             self._kernels.estimate(
-                self._particles, self._weights, self._trig, self._trig_ok, self._mean, self._cov, self._resultant
+                self._particles, self._weights, self._trig, self._trig_ok, self._quality, self._conf_par,
+                self._mean, self._cov, self._resultant, self._conf_terms,
             )
         else:
             self._estimate_numpy()
+        return self._estimates(n_injected)
+
+    def _estimates(self, n_injected: np.ndarray) -> PoseEstimates:
+        """The estimates last computed, as new arrays."""
         return PoseEstimates(
             pose=self._mean.copy(),
             covariance=self._cov.copy(),
@@ -511,16 +527,17 @@ class BatchParticleFilter:
         )
 
     def _confidence(self) -> np.ndarray:
-        """``(B,)`` confidence: ``exp(-spread / scale) * resultant * min(1, likelihood / P)`` in [0, 1]."""
-        cfg = self.config
-        spread = np.sqrt(np.maximum(self._cov[:, 0, 0] + self._cov[:, 1, 1], 0.0))
-        conf = np.exp(-spread / cfg.confidence_pos_scale)
+        """``(B,)`` confidence: ``exp(-spread / scale) * resultant * min(1, likelihood / P)`` in [0, 1].
+
+        The exponent and the last factor are ``_conf_terms``, computed with the estimate.
+        """
+        conf = np.exp(self._conf_terms[:, 0])
         conf *= self._resultant
-        conf *= np.minimum(1.0, self._quality / cfg.reset_threshold)
+        conf *= self._conf_terms[:, 1]
         return conf.clip(0.0, 1.0, out=conf)
 
     def _estimate_numpy(self) -> None:
-        """Reference path of ``kernels.estimate``."""
+        """Reference path of ``kernels.estimate`` (mean, covariance, resultant, confidence terms)."""
         w, p = self._weights, self._particles
         mx = np.sum(w * p[:, :, 0], axis=1)
         my = np.sum(w * p[:, :, 1], axis=1)
@@ -538,6 +555,10 @@ class BatchParticleFilter:
             axis=2,
         )
         self._cov[:] = np.einsum("bn,bni,bnj->bij", w, e, e)
+        cfg = self.config
+        spread = np.sqrt(np.maximum(self._cov[:, 0, 0] + self._cov[:, 1, 1], 0.0))
+        self._conf_terms[:, 0] = -spread / cfg.confidence_pos_scale
+        self._conf_terms[:, 1] = np.minimum(1.0, self._quality / cfg.reset_threshold)
 
 
 class ParticleFilter:

@@ -258,11 +258,26 @@ def phase_b(particles, weights, trig, scratch, resample, offsets, n_inject, inje
 
 
 @numba.njit(cache=True)
-def estimate(particles, weights, trig, trig_ok, mean_out, cov_out, resultant_out):  # pragma: no cover
-    """Weighted mean (circular in theta), covariance and heading resultant length per robot.
+def phase_b_and_estimate(
+    particles, weights, trig, scratch, resample, offsets, n_inject, inject,
+    trig_ok, quality, conf_par, mean_out, cov_out, resultant_out, conf_terms_out,
+):  # pragma: no cover - compiled
+    """:func:`phase_b` then :func:`estimate`, in one call from Python (the frame's last kernel)."""
+    phase_b(particles, weights, trig, scratch, resample, offsets, n_inject, inject)
+    estimate(particles, weights, trig, trig_ok, quality, conf_par, mean_out, cov_out, resultant_out, conf_terms_out)
+
+
+@numba.njit(cache=True)
+def estimate(
+    particles, weights, trig, trig_ok, quality, conf_par, mean_out, cov_out, resultant_out, conf_terms_out
+):  # pragma: no cover - compiled
+    """Weighted mean (circular in theta), covariance, heading resultant length and confidence terms per robot.
 
     Headings' cosines and sines come from ``trig`` where ``trig_ok`` says they are current, and
-    are computed (and stored there) where not.
+    are computed (and stored there) where not. ``conf_par`` = (pos_scale, reset_threshold);
+    ``conf_terms_out[b]`` = ``(-spread / pos_scale, min(1, quality[b] / reset_threshold))``, the
+    exponent and last factor of ``filter.BatchParticleFilter._confidence`` (the exponential
+    itself stays in numpy, whose ``exp`` differs from libm's in the last bit).
     """
     n_b, n = weights.shape
     for b in range(n_b):
@@ -298,3 +313,6 @@ def estimate(particles, weights, trig, trig_ok, mean_out, cov_out, resultant_out
         cov_out[b, 1, 0] = cov_out[b, 0, 1]
         cov_out[b, 2, 0] = cov_out[b, 0, 2]
         cov_out[b, 2, 1] = cov_out[b, 1, 2]
+        spread = math.sqrt(max(cov_out[b, 0, 0] + cov_out[b, 1, 1], 0.0))
+        conf_terms_out[b, 0] = -spread / conf_par[0]
+        conf_terms_out[b, 1] = min(1.0, quality[b] / conf_par[1])
