@@ -57,6 +57,8 @@ def belief_layout(team_size: int, comm_in: int = 0) -> Layout:
 
 #: The ball source one-hot (own vision, teammate, memory) by ``Source`` value.
 _SOURCE_ONE_HOT = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+#: A robot slot's velocity fields (vx, vy, has velocity) when its model has no velocity estimate.
+_NO_VELOCITY = (0.0, 0.0, 0.0)
 #: The belief blocks in the order they lie in a row, contiguous (``BeliefEncoder`` relies on it).
 _BELIEF_BLOCKS = ("pose", "pose_quality", "ball_belief", "ball_relative", "ball_occluder", "robots", "teammates")
 
@@ -131,8 +133,9 @@ class BeliefEncoder:
                 mv = m.velocity_estimate() if m.in_view else None  # RobotModel.velocity, as floats
                 team = m.team
                 age = m.age
-                v += (1.0, sg * m.x, sg * m.y, *((0.0, 0.0, 0.0) if mv is None else (sg * mv[0], sg * mv[1], 1.0)),
-                      float(team == own_team), float(team != own_team and team != TEAM_UNKNOWN),
+                v += (1.0, sg * m.x, sg * m.y)
+                v += _NO_VELOCITY if mv is None else (sg * mv[0], sg * mv[1], 1.0)
+                v += (float(team == own_team), float(team != own_team and team != TEAM_UNKNOWN),
                       MAX_AGE if MAX_AGE < age else age)
         v += self._robot_pad[len(v) - n_robot_values :]
 

@@ -184,19 +184,21 @@ class WorldModel:
         if self._mate_balls_frame == self._frame_id:
             return self._mate_balls
         cfg, now = self.config, self._time
+        limit, deceleration, growth = cfg.teammate_max_age, cfg.ball_deceleration, cfg.report_sigma_growth
         out = []
         for msg in self._messages.values():
             rep = msg.ball
             if rep is None:
                 continue
-            dt = max(0.0, now - msg.time)
+            dt = now - msg.time
+            dt = dt if dt > 0.0 else 0.0  # max(0.0, dt) without the call
             age = dt + rep.age
-            if age > cfg.teammate_max_age:
+            if age > limit:
                 continue
-            x, y, vx, vy = roll(rep.position[0], rep.position[1], rep.velocity[0], rep.velocity[1], dt,
-                                cfg.ball_deceleration)
+            (x, y), (vx, vy) = rep.position, rep.velocity
+            x, y, vx, vy = roll(x, y, vx, vy, dt, deceleration)
             # The sender's filter std already holds its pose uncertainty (update() puts it in).
-            out.append((x, y, vx, vy, age, rep.std + cfg.report_sigma_growth * dt, msg.sender))
+            out.append((x, y, vx, vy, age, rep.std + growth * dt, msg.sender))
         self._mate_balls_frame, self._mate_balls = self._frame_id, out
         return out
 
@@ -288,7 +290,8 @@ class WorldModel:
         now = self._time
         out = []
         for msg in self._messages.values():
-            age = max(0.0, now - msg.time)
+            age = now - msg.time
+            age = age if age > 0.0 else 0.0  # max(0.0, age) without the call
             if age <= limit:
                 out.append((msg, age))
         return out
