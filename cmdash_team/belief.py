@@ -57,6 +57,7 @@ def belief_layout(team_size: int, comm_in: int = 0) -> Layout:
 
 #: The ball source one-hot (own vision, teammate, memory) by ``Source`` value.
 _SOURCE_ONE_HOT = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+_TWO_PI = 2 * math.pi  # rad, one turn
 #: A robot slot's velocity fields (vx, vy, has velocity) when its model has no velocity estimate.
 _NO_VELOCITY = (0.0, 0.0, 0.0)
 #: The belief blocks in the order they lie in a row, contiguous (``BeliefEncoder`` relies on it).
@@ -117,7 +118,7 @@ class BeliefEncoder:
             v += (1.0, sg * bx, sg * by, sg * bvx, sg * bvy, MAX_AGE if MAX_AGE < age else age,
                   MAX_STD if MAX_STD < std else std)
             v += _SOURCE_ONE_HOT[source]
-            v += (math.hypot(dx, dy), math.remainder(math.atan2(dy, dx) - th, 2 * math.pi))
+            v += (math.hypot(dx, dy), math.remainder(math.atan2(dy, dx) - th, _TWO_PI))
         blocker = wm.ball_occluded_by()
         v += self._no_occluder if blocker is None else (1.0, sg * blocker.x, sg * blocker.y)
 
@@ -135,7 +136,7 @@ class BeliefEncoder:
                 age = m.age
                 v += (1.0, sg * m.x, sg * m.y)
                 v += _NO_VELOCITY if mv is None else (sg * mv[0], sg * mv[1], 1.0)
-                v += (float(team == own_team), float(team != own_team and team != TEAM_UNKNOWN),
+                v += (1.0 if team == own_team else 0.0, 1.0 if team != own_team and team != TEAM_UNKNOWN else 0.0,
                       MAX_AGE if MAX_AGE < age else age)
         v += self._robot_pad[len(v) - n_robot_values :]
 
