@@ -394,9 +394,21 @@ def decode(data: bytes | bytearray | memoryview, config: MessageConfig = DEFAULT
         for i, v in enumerate(comm):
             if not -1.0 <= v <= 1.0:  # also rejects NaN
                 raise ValueError(f"team message comm[{i}] = {v} is not in [-1, 1]")
-    return TeamMessage(
-        sender=sender, time=time_ms / 1000, pose=(x / 1000, y / 1000, theta / _ANGLE_SCALE),
-        pose_confidence=conf / 255, ball=ball, robots=tuple(robots), role=role, intent=intent,
-        comm=tuple(comm),
-    )
+    return _received(sender, time_ms / 1000, (x / 1000, y / 1000, theta / _ANGLE_SCALE), conf / 255, ball,
+                     tuple(robots), role, intent, tuple(comm))
+
+
+def _received(sender: int, time: float, pose: tuple[float, float, float], pose_confidence: float,
+              ball: BallReport | None, robots: tuple[RobotReport, ...], role: int, intent: int,
+              comm: tuple[float, ...]) -> TeamMessage:
+    """A decoded :class:`TeamMessage` with every field given, built without the dataclass's ``__init__``.
+
+    The frozen dataclass's ``__init__`` sets each of the nine fields through ``object.__setattr__``,
+    which costs about half of a decode; a decoded message has all its fields, so they go into the
+    instance dict at once, in field order, leaving the instance as ``__init__`` would.
+    """
+    message = object.__new__(TeamMessage)
+    message.__dict__.update(sender=sender, time=time, pose=pose, pose_confidence=pose_confidence, ball=ball,
+                            robots=robots, role=role, intent=intent, comm=comm)
+    return message
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import struct
-from dataclasses import replace
+from dataclasses import FrozenInstanceError, fields, replace
 
 import numpy as np
 import pytest
@@ -82,6 +82,17 @@ def test_round_trip_keeps_every_field_at_the_encoding_resolution(m):
     # A decoded message is a fixed point of the encoding.
     assert encode(d) == data
     assert decode(encode(d)) == d
+
+
+@settings(max_examples=50, deadline=None)
+@given(messages())
+def test_a_decoded_message_is_the_frozen_dataclass_its_constructor_builds(m):
+    d = decode(encode(m))
+    built = TeamMessage(**{f.name: getattr(d, f.name) for f in fields(TeamMessage)})
+    assert type(d) is TeamMessage and d == built and hash(d) == hash(built) and repr(d) == repr(built)
+    assert list(vars(d).items()) == list(vars(built).items())
+    with pytest.raises(FrozenInstanceError):
+        d.sender = 0  # type: ignore[misc]
 
 
 @settings(max_examples=300, deadline=None)
