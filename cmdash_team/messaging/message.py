@@ -324,6 +324,11 @@ def encode(message: TeamMessage, config: MessageConfig = DEFAULT_MESSAGE_CONFIG)
 
 # -- decoding ------------------------------------------------------------------------------------
 
+#: Builds a named tuple from a tuple of all its fields in one C call: what the named tuple's
+#: ``__new__`` does, without that Python-level function (a third of the cost per robot report).
+_new_tuple = tuple.__new__
+
+
 
 def decode(data: bytes | bytearray | memoryview, config: MessageConfig = DEFAULT_MESSAGE_CONFIG) -> TeamMessage:
     """Decode bytes made by :func:`encode`.
@@ -369,7 +374,7 @@ def decode(data: bytes | bytearray | memoryview, config: MessageConfig = DEFAULT
         bx, by, bvx, bvy, age, std = _BALL.unpack_from(data, offset)
         if min(bx, by, bvx, bvy) == -_I16 - 1:
             raise ValueError(_BEYOND.format("ball"))
-        ball = BallReport((bx / 1000, by / 1000), (bvx / 1000, bvy / 1000), age / 1000, std / 1000)
+        ball = _new_tuple(BallReport, ((bx / 1000, by / 1000), (bvx / 1000, bvy / 1000), age / 1000, std / 1000))
         offset += _BALL.size
     robots = []
     for i in range(n_robots):
@@ -387,7 +392,7 @@ def decode(data: bytes | bytearray | memoryview, config: MessageConfig = DEFAULT
             raise ValueError(f"team message robot {i} has a velocity but its velocity flag is clear")
         else:
             velocity = None
-        robots.append(RobotReport((rx / 1000, ry / 1000), velocity, team, age / 1000))
+        robots.append(_new_tuple(RobotReport, ((rx / 1000, ry / 1000), velocity, team, age / 1000)))
     comm: tuple[float, ...] = ()
     if comm_dim:
         comm = struct.unpack_from(f"<{comm_dim}e", data, offset)
