@@ -324,6 +324,11 @@ def encode(message: TeamMessage, config: MessageConfig = DEFAULT_MESSAGE_CONFIG)
 
 # -- decoding ------------------------------------------------------------------------------------
 
+#: Builds a named tuple from a tuple of all its fields in one C call: what the named tuple's
+#: ``__new__`` does, without that Python-level function (a third of the cost per robot report).
+_new_tuple = tuple.__new__
+
+
 
 def decode(data: bytes | bytearray | memoryview, config: MessageConfig = DEFAULT_MESSAGE_CONFIG) -> TeamMessage:
     """Decode bytes made by :func:`encode`.
@@ -369,7 +374,7 @@ def decode(data: bytes | bytearray | memoryview, config: MessageConfig = DEFAULT
         bx, by, bvx, bvy, age, std = _BALL.unpack_from(data, offset)
         if min(bx, by, bvx, bvy) == -_I16 - 1:
             raise ValueError(_BEYOND.format("ball"))
-        ball = BallReport((bx / 1000, by / 1000), (bvx / 1000, bvy / 1000), age / 1000, std / 1000)
+        ball = _new_tuple(BallReport, ((bx / 1000, by / 1000), (bvx / 1000, bvy / 1000), age / 1000, std / 1000))
         offset += _BALL.size
     robots = []
     for i in range(n_robots):
@@ -387,16 +392,28 @@ def decode(data: bytes | bytearray | memoryview, config: MessageConfig = DEFAULT
             raise ValueError(f"team message robot {i} has a velocity but its velocity flag is clear")
         else:
             velocity = None
-        robots.append(RobotReport((rx / 1000, ry / 1000), velocity, team, age / 1000))
+        robots.append(_new_tuple(RobotReport, ((rx / 1000, ry / 1000), velocity, team, age / 1000)))
     comm: tuple[float, ...] = ()
     if comm_dim:
         comm = struct.unpack_from(f"<{comm_dim}e", data, offset)
         for i, v in enumerate(comm):
             if not -1.0 <= v <= 1.0:  # also rejects NaN
                 raise ValueError(f"team message comm[{i}] = {v} is not in [-1, 1]")
-    return TeamMessage(
-        sender=sender, time=time_ms / 1000, pose=(x / 1000, y / 1000, theta / _ANGLE_SCALE),
-        pose_confidence=conf / 255, ball=ball, robots=tuple(robots), role=role, intent=intent,
-        comm=tuple(comm),
-    )
+    return _received(sender, time_ms / 1000, (x / 1000, y / 1000, theta / _ANGLE_SCALE), conf / 255, ball,
+                     tuple(robots), role, intent, tuple(comm))
+
+
+def _received(sender: int, time: float, pose: tuple[float, float, float], pose_confidence: float,
+              ball: BallReport | None, robots: tuple[RobotReport, ...], role: int, intent: int,
+              comm: tuple[float, ...]) -> TeamMessage:
+    """A decoded :class:`TeamMessage` with every field given, built without the dataclass's ``__init__``.
+
+    The frozen dataclass's ``__init__`` sets each of the nine fields through ``object.__setattr__``,
+    which costs about half of a decode; a decoded message has all its fields, so they go into the
+    instance dict at once, in field order, leaving the instance as ``__init__`` would.
+    """
+    message = object.__new__(TeamMessage)
+    message.__dict__.update(sender=sender, time=time, pose=pose, pose_confidence=pose_confidence, ball=ball,
+                            robots=robots, role=role, intent=intent, comm=comm)
+    return message
 
