@@ -36,8 +36,8 @@ Arguments (keyword-only; an unknown one raises ``TypeError``)
   scene geometry with a recognition, noise and false-positive model fitted to the pixel pipeline
   (``cmdash-team calibrate-camera``; the committed file ``envs/soccer/data/geometric_camera.json``).
   ``"pixels"`` renders every robot's colour-segmented camera image and runs the CMDash'07 detectors
-  on it (``imaging=ImagingConfig(...)``, ``detector=VisionConfig(...)``); measured 2.3x slower than
-  ``"geometric"`` in belief mode (``cmdash-team bench``: 412 against 940 steps/s).
+  on it (``imaging=ImagingConfig(...)``, ``detector=VisionConfig(...)``); in belief mode it measured
+  60 % of ``"geometric"``'s speed (``cmdash-team bench``: 795 against 1,335 steps/s).
 - ``action_mode`` (default ``"motion"``): the motion action below, or ``"skills"``: ``Discrete(7)``, the
   index of a CMDash skill (go_to_ball, dodge_and_shoot, kick_to_goal, pass, go_to_role_position,
   search_ball, block_goal; :mod:`cmdash_team.behaviors.skills`) that the env runs for the frame on
