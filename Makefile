@@ -7,7 +7,7 @@ BIN := $(VENV)/bin
 CORE := $(VENV)/.installed-core
 FULL := $(VENV)/.installed-test
 
-.PHONY: demo test bench clean
+.PHONY: demo test bench clean clean-kernels
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -33,3 +33,8 @@ bench: $(CORE)
 
 clean:
 	rm -rf $(VENV) runs
+
+# numba's on-disk kernel cache (cache=True) does not notice when a kernel that another module's
+# kernel calls has changed: after editing kernels, drop the cache so everything is compiled anew.
+clean-kernels:
+	find cmdash_team envs policies -name '*.nbi' -delete -o -name '*.nbc' -delete
