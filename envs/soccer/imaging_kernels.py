@@ -91,6 +91,15 @@ def corner_in_camera(corners, k, c, rots, i, ox, oy, oz):  # pragma: no cover - 
 
 
 @njit(cache=True)
+def widen_with_image_of(box, fx, fy, cx, cy, f, left, up):  # pragma: no cover - compiled
+    """``box = (umin, umax, vmin, vmax)`` grown to hold the image of the camera-frame point
+    ``(f, left, up)`` (forward, left, up; ``f > 0``) under the pinhole ``fx, fy, cx, cy``."""
+    u = cx - fx * left / f
+    v = cy - fy * up / f
+    return min(box[0], u), max(box[1], u), min(box[2], v), max(box[3], v)
+
+
+@njit(cache=True)
 def front_box(corners, k: int, origins, rots, i: int, fx: float, fy: float, cx: float, cy: float,
               reach: float, pts):
     """An image box ``umin, umax, vmin, vmax`` holding every pixel through which camera ``i`` can
@@ -122,36 +131,24 @@ def front_box(corners, k: int, origins, rots, i: int, fx: float, fy: float, cx: 
     if not d2 > 0.0:
         return -np.inf, np.inf, -np.inf, np.inf
     cut = math.sqrt(d2) / reach
-    umin = np.inf
-    umax = -np.inf
-    vmin = np.inf
-    vmax = -np.inf
+    box = (np.inf, -np.inf, np.inf, -np.inf)
     for c in range(8):
         f, left, up = corner_in_camera(corners, k, c, rots, i, ox, oy, oz)
         pts[c, 0] = f
         pts[c, 1] = left
         pts[c, 2] = up
         if f >= cut:
-            u = cx - fx * left / f
-            v = cy - fy * up / f
-            umin = min(umin, u)
-            umax = max(umax, u)
-            vmin = min(vmin, v)
-            vmax = max(vmax, v)
+            box = widen_with_image_of(box, fx, fy, cx, cy, f, left, up)
     for c in range(8):
         for bit in (1, 2, 4):
             e = c | bit
             if e == c or (pts[c, 0] >= cut) == (pts[e, 0] >= cut):
                 continue
             s = (cut - pts[c, 0]) / (pts[e, 0] - pts[c, 0])
-            u = cx - fx * (pts[c, 1] + s * (pts[e, 1] - pts[c, 1])) / cut
-            v = cy - fy * (pts[c, 2] + s * (pts[e, 2] - pts[c, 2])) / cut
-            umin = min(umin, u)
-            umax = max(umax, u)
-            vmin = min(vmin, v)
-            vmax = max(vmax, v)
+            box = widen_with_image_of(box, fx, fy, cx, cy, cut, pts[c, 1] + s * (pts[e, 1] - pts[c, 1]),
+                                      pts[c, 2] + s * (pts[e, 2] - pts[c, 2]))
     pad = 2.0
-    return umin - pad, umax + pad, vmin - pad, vmax + pad
+    return box[0] - pad, box[1] + pad, box[2] - pad, box[3] + pad
 
 
 @njit(cache=True)
@@ -754,26 +751,18 @@ def project_bboxes_kernel(origins, rots, corners, params, width, height, has_bal
     for i in range(n):
         cnt = 0
         for k in range(o):
-            umin = np.inf
-            umax = -np.inf
-            vmin = np.inf
-            vmax = -np.inf
+            box = (np.inf, -np.inf, np.inf, -np.inf)
             n_front = 0
             for c in range(8):
                 f, left, up = corner_in_camera(corners, k, c, rots, i, origins[i, 0], origins[i, 1], origins[i, 2])
                 if f > 1e-6:
                     n_front += 1
-                    u = cx - fx * left / f
-                    v = cy - fy * up / f
-                    umin = min(umin, u)
-                    umax = max(umax, u)
-                    vmin = min(vmin, v)
-                    vmax = max(vmax, v)
+                    box = widen_with_image_of(box, fx, fy, cx, cy, f, left, up)
             if n_front == 8:
-                bboxes[i, k, 0] = umin - pad
-                bboxes[i, k, 1] = umax + pad
-                bboxes[i, k, 2] = vmin - pad
-                bboxes[i, k, 3] = vmax + pad
+                bboxes[i, k, 0] = box[0] - pad
+                bboxes[i, k, 1] = box[1] + pad
+                bboxes[i, k, 2] = box[2] - pad
+                bboxes[i, k, 3] = box[3] + pad
             elif n_front > 0:
                 bboxes[i, k, 0] = -big
                 bboxes[i, k, 1] = big
