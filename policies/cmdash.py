@@ -129,12 +129,14 @@ class CMDashPolicy(BasePolicy):
         return robot
 
     def act(self, agent: str, observation: np.ndarray) -> np.ndarray:
-        reader, mem, comm_dim = self._robot(agent)
+        robot = self._robots.get(agent)
+        reader, mem, comm_dim = self._robot(agent) if robot is None else robot
+        player = self.player
         if self.fast_decode:
-            frame = self.player.read(reader, np.asarray(observation))
+            frame = player.read(reader, np.asarray(observation))
         else:
-            frame = self.player.frame(decode_belief(self.layouts[agent], observation))
-        return self.player.act(frame, mem, comm_dim=comm_dim)
+            frame = player.frame(decode_belief(self.layouts[agent], observation))
+        return player.act(frame, mem, None, None, comm_dim)
 
     def announcement(self, agent: str) -> tuple[Role, Intent]:
         """The role and intent ``agent`` would put in its team message (``NONE`` before it acted)."""

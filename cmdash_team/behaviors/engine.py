@@ -118,9 +118,15 @@ class Command:
     def fractions(self, robot: RobotSpec) -> tuple[float, float, float, float, float, float, float]:
         """The seven motion components (fractions of the walk and head limits, kick, kick type, grab)."""
         fwd = self.forward / (robot.max_forward if self.forward >= 0.0 else robot.max_backward)
-        return (_clip1(fwd), _clip1(self.sideways / robot.max_sideways), _clip1(self.turn / robot.max_turn),
-                _clip1(self.head_pan / robot.head_pan_limit), 1.0 if self.kick else 0.0,
-                _KICK_TYPE_VALUE[self.kick_type], 1.0 if self.grab else -1.0)
+        side = self.sideways / robot.max_sideways
+        turn = self.turn / robot.max_turn
+        pan = self.head_pan / robot.head_pan_limit
+        # Each limited to [-1, 1] by conditionals written out (four clip() calls cost a fifth of the method).
+        return (-1.0 if fwd < -1.0 else (1.0 if fwd > 1.0 else fwd),
+                -1.0 if side < -1.0 else (1.0 if side > 1.0 else side),
+                -1.0 if turn < -1.0 else (1.0 if turn > 1.0 else turn),
+                -1.0 if pan < -1.0 else (1.0 if pan > 1.0 else pan),
+                1.0 if self.kick else 0.0, _KICK_TYPE_VALUE[self.kick_type], 1.0 if self.grab else -1.0)
 
     def write(self, out: np.ndarray, robot: RobotSpec) -> np.ndarray:
         """Write the motion action (fractions of the walk limits, in [-1, 1]) into ``out``.
@@ -141,10 +147,6 @@ class Command:
         """A new float32 motion action (as :meth:`write` fills it) with ``comm_dim`` zero comm floats."""
         # One array built from the tuple costs half of zeros() plus a slice write.
         return np.array(self.fractions(robot) + (0.0,) * comm_dim, _F32)
-
-
-def _clip1(v: float) -> float:
-    return -1.0 if v < -1.0 else (1.0 if v > 1.0 else v)
 
 
 def clip(v: float, lo: float, hi: float) -> float:

@@ -127,14 +127,16 @@ class Navigator:
             tx, ty = self.area.field_waypoint(f.x, f.y, tx, ty)
         self.target = (tx, ty)
         m.tick(dt)
-        blocker = self.blocking(f, tx, ty) if (avoid or m.state == AVOID) else None
         if m.state == GO_TO_POINT:
-            if (avoid and blocker is not None and m.elapsed(c.avoid_enter_time)
-                    and abs(f.bearing_to(tx, ty)) < c.facing_tolerance):
-                self.side = self.choose_side(f, tx, ty, blocker[0], blocker[1], field_player)
-                self.obstacle = blocker
-                m.goto(AVOID)
+            # The path is only looked at once the other conditions hold (it is the costly test).
+            if avoid and m.elapsed(c.avoid_enter_time) and abs(f.bearing_to(tx, ty)) < c.facing_tolerance:
+                blocker = self.blocking(f, tx, ty)
+                if blocker is not None:
+                    self.side = self.choose_side(f, tx, ty, blocker[0], blocker[1], field_player)
+                    self.obstacle = blocker
+                    m.goto(AVOID)
         elif m.state == AVOID:
+            blocker = self.blocking(f, tx, ty)
             self._follow_obstacle(f, blocker)
             if (m.elapsed(c.avoid_min_time) and blocker is None) or m.elapsed(c.avoid_max_time):
                 self.obstacle = None

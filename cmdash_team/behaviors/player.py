@@ -36,6 +36,8 @@ from cmdash_team.world_model import Source
 # the behaviour compares roles several times per frame.
 GOALIE, ATTACKER, SUPPORTER, DEFENDER = Role.GOALIE, Role.ATTACKER, Role.SUPPORTER, Role.DEFENDER
 _MEMORY = Source.MEMORY
+_NO_INTENT, _POSITION, _CHASE_BALL, _PASS, _KICK, _SEARCH_BALL, _BLOCK = (
+    Intent.NONE, Intent.POSITION, Intent.CHASE_BALL, Intent.PASS, Intent.KICK, Intent.SEARCH_BALL, Intent.BLOCK)
 
 
 class RobotMemory:
@@ -123,10 +125,13 @@ class Player:
 
     def __init__(self, config: BehaviorConfig | None = None) -> None:
         self.config = config if config is not None else BehaviorConfig()
-        self.dt = self.config.robot.frame_dt
+        self.robot = self.config.robot
+        self.dt = self.robot.frame_dt
         fld = self.config.field
         m = self.config.ball_bounds_margin
         self._bounds = (fld.carpet_half_length + m, fld.carpet_half_width + m)
+        # The opponent goal's centre, the aim of a ball not yet held (FieldSpec computes it on access).
+        self._goal_centre = (fld.half_length, 0.0)
 
     def new_memory(self, index: int, team_size: int) -> RobotMemory:
         """A fresh memory for robot ``index`` of a team of ``team_size``."""
@@ -170,19 +175,19 @@ class Player:
         elif state == "ready":
             self.ready(f, mem, cmd)
         elif state == "set":
-            mem.intent = Intent.NONE
+            mem.intent = _NO_INTENT
             mem.head.follow_ball(f, cmd, self.dt)
         else:
-            mem.intent = Intent.NONE
+            mem.intent = _NO_INTENT
         if out is None:
-            return cmd.action(self.config.robot, comm_dim)
-        return cmd.write(out, self.config.robot)
+            return cmd.action(self.robot, comm_dim)
+        return cmd.write(out, self.robot)
 
     # -- game states --------------------------------------------------------------------------------
     def ready(self, f: Frame, mem: RobotMemory, cmd: Command) -> None:
         """Walk to the own kick-off spot, facing the attack direction."""
         x, y = mem.formation_spot(f.own_kickoff)
-        mem.intent = Intent.POSITION
+        mem.intent = _POSITION
         mem.nav.step(f, cmd, self.dt, x, y, 0.0, avoid=self.config.avoid, field_player=not mem.goalie)
         mem.head.follow_ball(f, cmd, self.dt)
 
@@ -242,7 +247,7 @@ class Player:
             mem.aim_locked = True
         elif not f.holding:
             mem.aim_locked = False
-            mem.aim = (c.field.half_length, 0.0)
+            mem.aim = self._goal_centre
         goalie = mem.goalie
         ball_target = mem.area.goalie_clear_target if goalie else mem.area.field_target
         if grab_only and f.holding:
@@ -257,11 +262,11 @@ class Player:
             mem.shooter.step(f, cmd, self.dt, mem.aim, dodge=dodge, direct_kick=c.direct_kick, avoid=c.avoid,
                              field_player=not goalie, ball_target=ball_target)
         if not f.holding:
-            mem.intent = Intent.CHASE_BALL
-        elif mem.aim[0] < c.field.half_length:  # the aim is a teammate, not the goal line
-            mem.intent = Intent.PASS
+            mem.intent = _CHASE_BALL
+        elif mem.aim[0] < self._goal_centre[0]:  # the aim is a teammate, not the goal line
+            mem.intent = _PASS
         else:
-            mem.intent = Intent.KICK
+            mem.intent = _KICK
         if f.holding:
             mem.head.look_at(f, cmd, self.dt, *mem.aim)
         else:
@@ -275,17 +280,17 @@ class Player:
         k = 0
         if role == DEFENDER and mem.team_size >= 5:
             k = 1 if mem.index == max(range(2, mem.team_size)) else 0
-        x, y = mem.spots.spot(role, ball, k)
+        x, y = mem.spots.supporter(ball, k) if role == SUPPORTER else mem.spots.defender(ball, k)
         if role == SUPPORTER and c.open_positioning:
             x, y = self.open_spot(f, mem, x, y)
         heading = math.atan2(f.by - y, f.bx - x) if ball is not None else 0.0
-        mem.intent = Intent.POSITION
+        mem.intent = _POSITION
         mem.nav.step(f, cmd, self.dt, x, y, heading, avoid=c.avoid, field_player=not mem.goalie)
         mem.head.follow_ball(f, cmd, self.dt)
 
     def search_ball(self, f: Frame, mem: RobotMemory, cmd: Command) -> None:
         """Look for the ball: around an occluder, head scan, turn, teammates' reports, wander."""
-        mem.intent = Intent.SEARCH_BALL
+        mem.intent = _SEARCH_BALL
         fallback = mem.spots.spot(mem.role if mem.role != ATTACKER else SUPPORTER, None)
         if mem.goalie:
             fallback = mem.spots.goalie(None)
@@ -304,7 +309,7 @@ class Player:
             ball = (f.bx, f.by) if f.ball_valid else (0.0, 0.0)
             x, y = mem.spots.goalie(ball)
             x, y = mem.area.field_target(x, y)
-            mem.intent = Intent.BLOCK
+            mem.intent = _BLOCK
             mem.nav.step(f, cmd, self.dt, x, y, math.atan2(ball[1] - y, ball[0] - x), avoid=c.avoid)
             mem.head.follow_ball(f, cmd, self.dt)
             return
@@ -316,7 +321,7 @@ class Player:
         ball = (f.bx, f.by) if f.ball_valid else None
         x, y = mem.spots.goalie(ball)
         heading = math.atan2(f.by - y, f.bx - x) if ball is not None else 0.0
-        mem.intent = Intent.BLOCK
+        mem.intent = _BLOCK
         mem.nav.step(f, cmd, self.dt, x, y, heading, avoid=False, field_player=False)
         mem.head.follow_ball(f, cmd, self.dt)
 

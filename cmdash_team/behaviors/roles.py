@@ -37,9 +37,9 @@ GOALIE, ATTACKER, SUPPORTER, DEFENDER = Role.GOALIE, Role.ATTACKER, Role.SUPPORT
 
 #: Tie-break index of a teammate seen by the camera but not identified: it loses ties.
 UNIDENTIFIED = 1_000
-# Orders of the (eta, index, x, y) contender tuples: the attacker is the least (eta, index).
-_ETA_THEN_INDEX = itemgetter(0, 1)
+# The index of an (eta, index, x, y) contender tuple, to order the players by it.
 _INDEX = itemgetter(1)
+_TWO_PI = 2.0 * math.pi  # rad
 
 
 def teammate_id(slot: int, own_index: int) -> int:
@@ -69,10 +69,13 @@ class RoleSpots:
         self.field = field
         self.area = area
         self.supporter_side = 1.0
+        # Field measures the spots use, looked up once (FieldSpec computes them on each access).
+        self.goal_x = -field.half_length
+        self.side_limit = field.half_width - config.side_line_inset
 
     def goalie(self, ball: tuple[float, float] | None) -> tuple[float, float]:
         """On the line from the goal centre to the ball, ``goalie_radius`` out, inside the area."""
-        gx = -self.field.half_length
+        gx = self.goal_x
         if ball is None:
             return self.area.goalie_target(gx + self.config.goalie_radius, 0.0)
         dx, dy = ball[0] - gx, ball[1]
@@ -83,7 +86,7 @@ class RoleSpots:
     def defender(self, ball: tuple[float, float] | None, k: int = 0) -> tuple[float, float]:
         """Between the ball and the own goal, farther out the farther the ball is."""
         c = self.config
-        gx = -self.field.half_length
+        gx = self.goal_x
         bx, by = ball if ball is not None else (0.0, 0.0)
         dx, dy = bx - gx, by
         d = math.hypot(dx, dy) or 1.0
@@ -103,7 +106,7 @@ class RoleSpots:
         elif by < -c.supporter_switch:
             self.supporter_side = 1.0
         side = self.supporter_side if k == 0 else -self.supporter_side
-        limit = self.field.half_width - c.side_line_inset
+        limit = self.side_limit
         x = clip(bx - c.supporter_back, *c.supporter_x_range)
         y = clip(by + side * c.supporter_side, -limit, limit)
         return self.area.field_target(x, y)
@@ -170,10 +173,12 @@ class RoleAssigner:
         dx, dy = bx - x, by - y
         t = math.hypot(dx, dy) / r.max_forward
         if theta is not None:
-            t += abs(wrap(math.atan2(dy, dx) - theta)) / r.max_turn
+            # wrap() and clip() written out: eta runs for every contender at every assignment.
+            t += abs(math.remainder(math.atan2(dy, dx) - theta, _TWO_PI)) / r.max_turn
         if x > bx:
             t += c.behind_penalty
-        return t + (1.0 - clip(confidence, 0.0, 1.0)) * c.confidence_penalty
+        trust = 0.0 if confidence < 0.0 else (1.0 if confidence > 1.0 else confidence)
+        return t + (1.0 - trust) * c.confidence_penalty
 
     def assign(self, f: Frame, spots: RoleSpots, dt: float | None = None) -> Role:
         """Choose the role from the belief (and the teammates' reports in it).
@@ -198,7 +203,8 @@ class RoleAssigner:
             return self.role
         players = self._contenders(f)
         self.etas = {p[1]: p[0] for p in players}
-        attacker = min(players, key=_ETA_THEN_INDEX)[1]
+        # The least (eta, index): indices are unique, so the whole tuples order as their first two items.
+        attacker = min(players)[1]
         self.last_attacker = attacker
         if attacker == self.index:
             self.role = ATTACKER
@@ -207,46 +213,50 @@ class RoleAssigner:
         return self.role
 
     def _contenders(self, f: Frame) -> list[tuple[float, int, float, float]]:
-        """``(eta, index, x, y)`` of every field player that may take a role, the attacker bonus applied."""
+        """``(eta, index, x, y)`` of every field player that may take a role, the attacker bonus applied.
+
+        Hysteresis: the bonus goes to whoever this robot found to be the attacker last frame, not to
+        itself, so robots with the same information give it to the same robot and still agree.
+        """
         c = self.config
+        eta = self.eta
         valid, bx, by = f.ball_valid, f.bx, f.by
-        me = self.index
-        players = [(self.eta(f.x, f.y, f.theta, f.confidence, bx, by) if valid else c.unknown_time, me, f.x, f.y)]
+        me, last, bonus = self.index, self.last_attacker, c.attacker_bonus
+        e = eta(f.x, f.y, f.theta, f.confidence, bx, by) if valid else c.unknown_time
+        players = [(e - bonus if me == last else e, me, f.x, f.y)]
         heard: dict[int, tuple[float, float]] = {}
+        max_age = c.teammate_max_age
         for slot, tx, ty, tth, confidence, age, _, mate_ball in f.teammates:
             tid = teammate_id(slot, me)
-            if tid == 0 or age > c.teammate_max_age:
+            if tid == 0 or age > max_age:
                 continue
             heard[tid] = (tx, ty)
             if mate_ball is not None:
-                e = self.eta(tx, ty, tth, confidence, mate_ball[0], mate_ball[1])
+                e = eta(tx, ty, tth, confidence, mate_ball[0], mate_ball[1])
             elif valid:
-                e = self.eta(tx, ty, tth, confidence, bx, by) + c.no_ball_penalty
+                e = eta(tx, ty, tth, confidence, bx, by) + c.no_ball_penalty
             else:
                 e = c.unknown_time
-            players.append((e + age, tid, tx, ty))
+            e += age
+            players.append((e - bonus if tid == last else e, tid, tx, ty))
         for tid in range(1, self.team_size):
             if tid == me or tid in heard:
                 continue
             hx, hy = self._home.get(tid, (0.0, 0.0))
-            e = self.eta(hx, hy, None, 1.0, bx, by) + c.unheard_penalty if valid else c.unknown_time
-            players.append((e, tid, hx, hy))
-        if valid:
+            e = eta(hx, hy, None, 1.0, bx, by) + c.unheard_penalty if valid else c.unknown_time
+            players.append((e - bonus if tid == last else e, tid, hx, hy))
+        if valid and f.mates_seen:
             # Teammates the camera sees that no report explains: silent teammates, wherever they are.
             r2 = c.seen_teammate_radius ** 2
+            spots = heard.values()
             for k, (mx, my) in enumerate(f.mates_seen):
-                for hx, hy in heard.values():
+                for hx, hy in spots:
                     if (mx - hx) ** 2 + (my - hy) ** 2 < r2:
                         break
                 else:
-                    players.append((self.eta(mx, my, None, 1.0, bx, by), UNIDENTIFIED + k, mx, my))
-        # Hysteresis: the bonus goes to whoever this robot found to be the attacker last frame, not to
-        # itself, so robots with the same information give it to the same robot and still agree.
-        last = self.last_attacker
-        if last is not None:
-            for k, p in enumerate(players):
-                if p[1] == last:
-                    players[k] = (p[0] - c.attacker_bonus, last, p[2], p[3])
+                    e = eta(mx, my, None, 1.0, bx, by)
+                    tid = UNIDENTIFIED + k
+                    players.append((e - bonus if tid == last else e, tid, mx, my))
         return players
 
     def _other_role(self, players: list[tuple[float, int, float, float]], attacker: int, spots: RoleSpots,
@@ -261,11 +271,13 @@ class RoleAssigner:
         del rest[self.team_size - 2:]
         roles = other_roles(len(rest))
         targets = [spots.spot(role, ball, roles[:k].count(role)) for k, role in enumerate(roles)]
+        # Walking distance of player i to target j, once; each assignment adds them up in target order.
+        walk = [[math.hypot(p[2] - tx, p[3] - ty) for tx, ty in targets] for p in rest]
         best, best_cost = None, math.inf
         for perm in permutations(range(len(rest))):
             cost = 0.0
             for j, i in enumerate(perm):
-                cost += math.hypot(rest[i][2] - targets[j][0], rest[i][3] - targets[j][1])
+                cost += walk[i][j]
             if cost < best_cost - 1e-9:
                 best, best_cost = perm, cost
         for j, i in enumerate(best or ()):

@@ -115,7 +115,6 @@ class Shooter:
         c, m, r = self.config, self.machine, self.robot
         m.tick(dt)
         self.kicked = False
-        aim_err = wrap(math.atan2(aim[1] - f.y, aim[0] - f.x) - f.theta)
 
         # Transitions that hold in every state: the ball arrived under the chin, or left it.
         if f.holding:
@@ -139,6 +138,8 @@ class Shooter:
                               avoid=avoid, field_player=field_player)
                 cmd.grab = True  # harmless until the ball is in reach
                 return
+        # The aim's bearing, which every state from here on steers or kicks by (the approach does not).
+        aim_err = wrap(math.atan2(aim[1] - f.y, aim[0] - f.x) - f.theta)
         if m.state == CHARGE:
             if f.kicking:
                 m.goto(RECOVER)
