@@ -133,7 +133,7 @@ class CMDashPolicy(BasePolicy):
         reader, mem, comm_dim = self._robot(agent) if robot is None else robot
         player = self.player
         if self.fast_decode:
-            frame = player.read(reader, np.asarray(observation))
+            frame = player.read(reader, observation if type(observation) is np.ndarray else np.asarray(observation))
         else:
             frame = player.frame(decode_belief(self.layouts[agent], observation))
         return player.act(frame, mem, None, None, comm_dim)

@@ -79,6 +79,9 @@ class OwnArea:
 
 def _segment_hits_box(x0: float, y0: float, x1: float, y1: float, xmax: float, ymax: float) -> bool:
     """Whether the segment crosses the box ``x < xmax, |y| < ymax`` (Liang-Barsky clipping)."""
+    if x0 >= xmax and x1 >= xmax:
+        # Wholly on the open side of the front edge: the clipping below would find no overlap.
+        return False
     t0, t1 = 0.0, 1.0
     dx, dy = x1 - x0, y1 - y0
     for p, q in ((dx, xmax - x0), (dy, ymax - y0), (-dy, ymax + y0)):

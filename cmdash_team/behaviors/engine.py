@@ -311,7 +311,8 @@ class Frame:
                 mates = src() if callable(src) else list(src)  # a reader's list is new, a Belief's is copied
                 lim_x, lim_y = self._bounds
                 for k, m in enumerate(mates):
-                    if m.ball is not None and (abs(m.ball[0]) > lim_x or abs(m.ball[1]) > lim_y):
+                    ball = m.ball
+                    if ball is not None and (abs(ball[0]) > lim_x or abs(ball[1]) > lim_y):
                         mates[k] = m._replace(ball=None)
             self._mates = mates
         return mates

@@ -227,7 +227,7 @@ class RoleAssigner:
         heard: dict[int, tuple[float, float]] = {}
         max_age = c.teammate_max_age
         for slot, tx, ty, tth, confidence, age, _, mate_ball in f.teammates:
-            tid = teammate_id(slot, me)
+            tid = slot if slot < me else slot + 1  # teammate_id(), written out
             if tid == 0 or age > max_age:
                 continue
             heard[tid] = (tx, ty)
@@ -272,7 +272,8 @@ class RoleAssigner:
         roles = other_roles(len(rest))
         targets = [spots.spot(role, ball, roles[:k].count(role)) for k, role in enumerate(roles)]
         # Walking distance of player i to target j, once; each assignment adds them up in target order.
-        walk = [[math.hypot(p[2] - tx, p[3] - ty) for tx, ty in targets] for p in rest]
+        hypot = math.hypot
+        walk = [[hypot(px - tx, py - ty) for tx, ty in targets] for _, _, px, py in rest]
         best, best_cost = None, math.inf
         for perm in permutations(range(len(rest))):
             cost = 0.0
