@@ -323,8 +323,8 @@ class Frame:
         return self.cos * dx + self.sin * dy, -self.sin * dx + self.cos * dy
 
     def bearing_to(self, px: float, py: float) -> float:
-        """Bearing of a team-frame point from the own pose (rad)."""
-        return wrap(math.atan2(py - self.y, px - self.x) - self.theta)
+        """Bearing of a team-frame point from the own pose (rad), wrapped as :func:`wrap` does."""
+        return math.remainder(math.atan2(py - self.y, px - self.x) - self.theta, _TWO_PI)
 
 
 class BeliefReader:

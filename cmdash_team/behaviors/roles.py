@@ -26,7 +26,7 @@ from operator import itemgetter
 
 from cmdash_team.behaviors.areas import OwnArea
 from cmdash_team.behaviors.config import RoleConfig
-from cmdash_team.behaviors.engine import Frame, clip, wrap
+from cmdash_team.behaviors.engine import Frame, clip
 from cmdash_team.field import FieldSpec
 from cmdash_team.formation import DEFENDING
 from cmdash_team.messaging import Role

@@ -95,6 +95,21 @@ def test_belief_reader_reads_any_float_dtype_alike_and_keeps_its_own_copy():
 
 
 # -- navigation (report 5.1) -----------------------------------------------------------------------
+@pytest.mark.parametrize(("segment", "hits"), [
+    ((0.0, 0.0, 1.0, 0.5), False),     # wholly in front of the box
+    ((-1.0, 0.0, 0.5, 0.2), False),    # starts on the front edge, walks away
+    ((0.5, 0.0, -1.0, 0.9), False),    # ends on the front edge
+    ((0.5, 0.0, -2.0, 0.0), True),     # through the front edge
+    ((-2.0, 2.0, -2.0, -2.0), True),   # across both sides
+    ((-2.0, 2.0, -1.5, 1.5), False),   # beside the box
+    ((-2.0, 0.0, -1.5, 0.1), True),    # inside
+])
+def test_segment_hits_box_x_below_front_and_within_half_width(segment, hits):
+    from cmdash_team.behaviors.areas import _segment_hits_box
+
+    assert _segment_hits_box(*segment, -1.0, 1.0) is hits
+
+
 def _frames_until(nav, cmd, f, state, target=(2.0, 0.0), limit=200, **kw):
     for k in range(1, limit + 1):
         cmd.clear()
