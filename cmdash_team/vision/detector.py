@@ -121,9 +121,12 @@ class VisionDetector:
         the frame's detection saw."""
         last = self._last
         if isinstance(last, tuple):
-            view, grid, grid_config, reduced, classes, robots = last
-            if isinstance(view, tuple):  # (pan, tilt, roll, pitch)
-                view = self.view(*view)
+            if len(last) == 2:  # frame i of a batch (detect_grid_rows): its view is posed now
+                i, (pans, tilts, rolls, pitches, frames, grid_config, robots) = last
+                view, grid, reduced = self.view(pans[i], tilts[i], rolls[i], pitches[i]), None, frames[i]
+                classes = reduced
+            else:
+                view, grid, grid_config, reduced, classes, robots = last
             if grid is None:
                 grid = ScanGrid.for_view(view, grid_config)
             last = self._last = VisionDebug(view, grid, reduced, RobotDetector(robots).detect(reduced, grid, view),
@@ -231,12 +234,12 @@ class VisionDetector:
         cleared = np.empty(reduced.shape, dtype=np.uint8)  # a copy: the renderer reuses its buffer
         if on_grid:
             image = reduced  # not read
-        top, counts, marks, lines = _detect_frame(
+        top, counts, marks, xy, lines = _detect_frame(
             reduced, grid.valid, grid.axes, image, on_grid,
             (view.rotation, view.position, *view.intrinsics), *self._kernel_config(), cleared)
         _check_classes(top)
         self._last = (view, grid, None, cleared, cleared if on_grid else image.copy(), self.robot_detector.config)
-        return _percepts(counts, marks, lines, (view.pan,)).percepts[0]
+        return _percepts(counts, marks, xy, lines, (view.pan,)).percepts[0]
 
 
 class GridPercepts(NamedTuple):
@@ -308,7 +311,7 @@ def detect_grid_rows(detectors: Sequence[VisionDetector], reduced: np.ndarray, h
     grid_config = config.grid
     _check_image(reduced, (n, *first._grid_shape()), classes=False)
     pans, rolls, pitches = (per_camera(x, n) for x in (head_pans, rolls, pitches))
-    tilts = per_camera(camera.tilt if tilts is None else tilts, n)
+    tilts = _fixed_tilts(camera.tilt, n) if tilts is None else per_camera(tilts, n)
     on = per_camera(True if active is None else active, n, np.bool_)
     if offered is not None and _same(offered.camera, camera) and _same(offered.config, grid_config):
         offered_rots, offered_us = offered.rotations, offered.us
@@ -319,18 +322,33 @@ def detect_grid_rows(detectors: Sequence[VisionDetector], reduced: np.ndarray, h
         offered_rots, offered_us = np.full((n, 3, 3), np.nan), np.full(reduced.shape, -1, dtype=np.int32)
     cleared = np.empty(reduced.shape, dtype=np.uint8)  # a copy: the renderer reuses its buffer
     fx, fy, cx, cy = camera.intrinsics
-    top, counts, marks, lines = _detect_frames(
+    top, counts, marks, xy, lines = _detect_frames(
         reduced, on, pans, tilts, rolls, pitches, first.camera.lens_position(), fx, fy, cx, cy,
         camera.image_width, camera.image_height, float(grid_config.step), np.ascontiguousarray(offered_rots),
         np.ascontiguousarray(offered_us, dtype=np.int32), *first._kernel_config(), cleared)
     _check_classes(top)
     pan_list = pans.tolist()
-    for i, pose in enumerate(zip(pan_list, tilts.tolist(), rolls.tolist(), pitches.tolist(), strict=True)):
-        if on[i]:
-            frame = cleared[i]
-            # The view is posed when ``last`` is first read (its rotation is the kernel's).
-            detectors[i]._last = (pose, None, grid_config, frame, frame, robots)
-    return _percepts(counts, marks, lines, pan_list)
+    # What ``last`` is built from when first read (the view posed then has the kernel's rotation).
+    batch = (pan_list, tilts.tolist(), rolls.tolist(), pitches.tolist(), cleared, grid_config, robots)
+    for i, detected in enumerate(on.tolist()):
+        if detected:
+            detectors[i]._last = (i, batch)
+    return _percepts(counts, marks, xy, lines, pan_list)
+
+
+_TILTS: dict[tuple[float, int], np.ndarray] = {}
+
+
+def _fixed_tilts(tilt: float, n: int) -> np.ndarray:
+    """``(n,)`` read-only array of one head tilt (kept: most calls use the camera's default)."""
+    key = (tilt, n)
+    tilts = _TILTS.get(key)
+    if tilts is None:
+        if len(_TILTS) > 8:
+            _TILTS.clear()
+        tilts = _TILTS[key] = np.full(n, float(tilt))
+        tilts.flags.writeable = False
+    return tilts
 
 
 def _same(a: object, b: object) -> bool:
@@ -338,32 +356,35 @@ def _same(a: object, b: object) -> bool:
     return a is b or a == b
 
 
-def _percepts(counts: np.ndarray, marks: np.ndarray, lines: np.ndarray, pans: Sequence[float]) -> GridPercepts:
+def _percepts(counts: np.ndarray, marks: np.ndarray, xy: np.ndarray, lines: np.ndarray,
+              pans: Sequence[float]) -> GridPercepts:
     """Percepts of the compiled pipeline's output (:func:`_collect`): per frame, its ``counts`` of
     ball, robot, landmark and line rows, and the rows themselves, one frame after another (with
-    the rows, as :class:`GridPercepts`).
+    the rows, as :class:`GridPercepts`). ``marks`` rows are ``code, -, -, code`` (the team or
+    landmark id), their robot-frame points ``xy`` rows ``x, y``.
+
     Distances and bearings are taken here with numpy's hypot and arctan2, as the project's
-    polar coordinates are (the compiled arctan2 may differ in the last bit)."""
-    x, y = marks[:, 1], marks[:, 2]
-    robots = np.empty(marks.shape)  # rows distance, bearing, team
-    landmarks = np.empty(marks.shape)  # rows id, distance, bearing
-    dist, bearing = np.hypot(x, y, out=robots[:, 0]), np.arctan2(y, x, out=robots[:, 1])
-    robots[:, 2] = landmarks[:, 0] = marks[:, 0]
-    landmarks[:, 1] = dist
-    landmarks[:, 2] = bearing
-    d, b = dist.tolist(), bearing.tolist()
+    polar coordinates are (the compiled arctan2 may differ in the last bit), and written into
+    the middle columns of ``marks``: its columns ``1..3`` are the robot rows ``distance, bearing,
+    team`` and its columns ``0..2`` the landmark rows ``id, distance, bearing``, so every
+    percept's arrays are views of ``marks`` and ``lines``. (numpy's arctan2 takes a different,
+    vectorized path only when its output does not overlap its inputs, so the points are kept
+    apart from ``marks``.)"""
+    x, y = xy[:, 0], xy[:, 1]
+    np.hypot(x, y, out=marks[:, 1])
+    np.arctan2(y, x, out=marks[:, 2])
+    robots, landmarks = marks[:, 1:4], marks[:, 0:3]
     out = []
     m = k = 0
     for (seen, n_robots, n_marks, n_lines), pan in zip(counts.tolist(), pans, strict=True):
         ball = None
         if seen:
-            ball = (d[m], b[m])
+            ball = (marks.item(m, 1), marks.item(m, 2))
             m += 1
-        r = robots[m:m + n_robots]
-        m += n_robots
-        out.append(Percepts(ball=ball, robots=r, landmarks=landmarks[m:m + n_marks], line_points=lines[k:k + n_lines],
-                            head_pan=float(pan)))
-        m += n_marks
+        mid = m + n_robots
+        end = mid + n_marks
+        out.append(Percepts(ball, robots[m:mid], landmarks[mid:end], lines[k:k + n_lines], pan))
+        m = end
         k += n_lines
     return GridPercepts(out, counts, robots, landmarks, lines)
 
@@ -426,56 +447,94 @@ def _detect_in(reduced, valid, axes, image, on_grid, cam, robot_lim, object_lim,
 
 
 @njit(cache=True)
+def _room(buf, n, k):  # pragma: no cover - compiled
+    """``buf``, or a bigger copy of its first ``n`` rows when it has no room for ``k`` more."""
+    if n + k <= buf.shape[0]:
+        return buf
+    bigger = np.empty((max(2 * buf.shape[0], n + k), buf.shape[1]))
+    bigger[:n] = buf[:n]
+    return bigger
+
+
+@njit(cache=True)
 def _append(buf, n, rows):  # pragma: no cover - compiled
     """``rows`` written after the first ``n`` rows of ``buf`` (a bigger copy when it is full):
     returns the buffer and its new row count."""
     k = rows.shape[0]
-    if n + k > buf.shape[0]:
-        bigger = np.empty((max(2 * buf.shape[0], n + k), buf.shape[1]))
-        bigger[:n] = buf[:n]
-        buf = bigger
+    buf = _room(buf, n, k)
     buf[n:n + k] = rows
     return buf, n + k
 
 
 @njit(cache=True)
-def _collect(i, found, counts, marks, n_marks, lines, n_lines):  # pragma: no cover - compiled
-    """Append frame ``i``'s :func:`_detect_in` result to the output: ``counts[i]`` = ball seen,
-    robots, landmarks, line points; ``marks`` rows ``0, x, y`` (the ball), ``team, x, y`` (the
-    robots), ``id, x, y`` (the landmarks); ``lines`` rows ``x, y``. Returns the grown outputs."""
+def _append_marks(marks, xy, n, rows):  # pragma: no cover - compiled
+    """Rows ``code, x, y`` written after the first ``n`` rows of the outputs: ``code, -, -, code``
+    to ``marks`` (the middle columns are left for the distance and bearing) and ``x, y`` to
+    ``xy`` (bigger copies when they are full). Returns both and their new row count."""
+    k = rows.shape[0]
+    marks = _room(marks, n, k)
+    xy = _room(xy, n, k)
+    for j in range(k):
+        marks[n + j, 0] = rows[j, 0]
+        marks[n + j, 3] = rows[j, 0]
+        xy[n + j, 0] = rows[j, 1]
+        xy[n + j, 1] = rows[j, 2]
+    return marks, xy, n + k
+
+
+@njit(cache=True)
+def _collect(i, found, counts, out):  # pragma: no cover - compiled
+    """Append frame ``i``'s :func:`_detect_in` result to the output ``out`` = ``(marks, xy,
+    marks' rows, lines, lines' rows)``: ``counts[i]`` = ball seen, robots, landmarks, line points;
+    :func:`_append_marks` rows ``0, x, y`` (the ball), ``team, x, y`` (the robots), ``id, x, y``
+    (the landmarks); ``lines`` rows ``x, y``. Returns the grown output."""
     seen, bx, by, robots, landmarks, points = found
+    marks, xy, n_marks, lines, n_lines = out
     if seen:
         ball = np.empty((1, 3))
         ball[0, 0] = 0.0
         ball[0, 1] = bx
         ball[0, 2] = by
-        marks, n_marks = _append(marks, n_marks, ball)
-    marks, n_marks = _append(marks, n_marks, robots)
-    marks, n_marks = _append(marks, n_marks, landmarks)
+        marks, xy, n_marks = _append_marks(marks, xy, n_marks, ball)
+    marks, xy, n_marks = _append_marks(marks, xy, n_marks, robots)
+    marks, xy, n_marks = _append_marks(marks, xy, n_marks, landmarks)
     lines, n_lines = _append(lines, n_lines, points)
     counts[i, 0] = 1 if seen else 0
     counts[i, 1] = robots.shape[0]
     counts[i, 2] = landmarks.shape[0]
     counts[i, 3] = points.shape[0]
-    return marks, n_marks, lines, n_lines
+    return marks, xy, n_marks, lines, n_lines
+
+
+@njit(cache=True)
+def _outputs(n):  # pragma: no cover - compiled
+    """Empty :func:`_collect` outputs with room for the usual rows of ``n`` frames."""
+    return np.empty((16 * n, 4)), np.empty((16 * n, 2)), 0, np.empty((64 * n, 2)), 0
+
+
+@njit(cache=True)
+def _trimmed(top, counts, out):  # pragma: no cover - compiled
+    """``(top, counts, marks, xy, lines)``: the :func:`_collect` output cut to its rows."""
+    marks, xy, n_marks, lines, n_lines = out
+    return top, counts, marks[:n_marks], xy[:n_marks], lines[:n_lines]
 
 
 @njit(cache=True)
 def _detect_frame(reduced, valid, axes, image, on_grid, cam, robot_values, object_values, beacon_table, goal_table,
                   line_stride, line_max_distance, line_max_points, cleared):  # pragma: no cover - compiled
     """One frame: the samples cleared outside the image into ``cleared``, then :func:`_detect_in`.
-    Returns ``(top, counts, marks, lines)`` as :func:`_detect_frames` does for one frame (the
+    Returns ``(top, counts, marks, xy, lines)`` as :func:`_detect_frames` does for one frame (the
     limits as :meth:`VisionDetector._kernel_config` gives them)."""
     robot_lim = RobotLimits(*robot_values)
     object_lim = ObjectLimits(*object_values)
     counts = np.zeros((1, 4), dtype=np.int64)
+    out = _outputs(1)
     top = _cleared(reduced, valid, cleared)
     if top >= N_COLOURS:
-        return top, counts, np.empty((0, 3)), np.empty((0, 2))
+        return _trimmed(top, counts, out)
     found = _detect_in(cleared, valid, axes, image, on_grid, cam, robot_lim, object_lim, beacon_table, goal_table,
                        line_stride, line_max_distance, line_max_points, _scratch(reduced.shape))
-    marks, n_marks, lines, n_lines = _collect(0, found, counts, np.empty((16, 3)), 0, np.empty((64, 2)), 0)
-    return top, counts, marks[:n_marks], lines[:n_lines]
+    return _trimmed(top, counts, _collect(0, found, counts, out))
 
 
 @njit(cache=True)
@@ -489,7 +548,7 @@ def _detect_frames(images, active, pans, tilts, rolls, pitches, lens, fx, fy, cx
     ``cleared``, then :func:`_detect_in` on the grid (the limits as
     :meth:`VisionDetector._kernel_config` gives them).
 
-    Returns ``(top, counts, marks, lines)``: the largest value of the samples (when it is no
+    Returns ``(top, counts, marks, xy, lines)``: the largest value of the samples (when it is no
     class, of the first frame holding one, and nothing is detected); ``counts`` ``(n, 4)`` and the
     rows of :func:`_collect`, one frame after another.
     """
@@ -500,6 +559,7 @@ def _detect_frames(images, active, pans, tilts, rolls, pitches, lens, fx, fy, cx
     axes = np.zeros((n, 9))
     rots = np.zeros((n, 3, 3))
     counts = np.zeros((n, 4), dtype=np.int64)
+    out = _outputs(n)
     top = np.uint8(0)
     for i in range(n):
         if active[i]:
@@ -507,19 +567,15 @@ def _detect_frames(images, active, pans, tilts, rolls, pitches, lens, fx, fy, cx
             view_grid(rots[i], fx, fy, cx, cy, width, height, step, offered_rots[i], offered_us[i], axes[i], valid[i])
             top = max(top, _cleared(images[i], valid[i], cleared[i]))
             if top >= N_COLOURS:
-                return top, counts, np.empty((0, 3)), np.empty((0, 2))
-    marks = np.empty((16 * n, 3))
-    lines = np.empty((64 * n, 2))
-    n_marks = 0
-    n_lines = 0
+                return _trimmed(top, counts, out)
     scratch = _scratch((rows, cols))
     for i in range(n):
         if active[i]:
             found = _detect_in(cleared[i], valid[i], axes[i], cleared[i], True, (rots[i], lens, fx, fy, cx, cy),
                                robot_lim, object_lim, beacon_table, goal_table, line_stride, line_max_distance,
                                line_max_points, scratch)
-            marks, n_marks, lines, n_lines = _collect(i, found, counts, marks, n_marks, lines, n_lines)
-    return top, counts, marks[:n_marks], lines[:n_lines]
+            out = _collect(i, found, counts, out)
+    return _trimmed(top, counts, out)
 
 
 _UINT8 = np.dtype(np.uint8)
