@@ -40,6 +40,7 @@ from cmdash_team.vision.objects import (
     LineConfig,
     ObjectLimits,
     ObjectTables,
+    _line_masks,
     _line_points,
     find_objects,
 )
@@ -407,9 +408,9 @@ def _scratch(shape):  # pragma: no cover - compiled
     """Scratch buffers of :func:`_detect_in` for scan-grid samples of ``shape``: the robot scan's
     (:func:`scan_buffers`), then the regions' runs and the line points' of the samples. Every
     frame overwrites what it reads, so the frames of a call share one set."""
-    clean, starts, lengths, ints, floats = scan_buffers(shape)
+    clean, starts, lengths, ints, floats, masks = scan_buffers(shape)
     size = shape[0] * shape[1]
-    return clean, starts, lengths, ints, floats, np.empty((size, 4), dtype=np.int64), np.empty((size, 2))
+    return clean, starts, lengths, ints, floats, masks, np.empty((size, 4), dtype=np.int64), np.empty((size, 2))
 
 
 @njit(cache=True)
@@ -425,24 +426,26 @@ def _detect_in(reduced, valid, axes, image, on_grid, cam, robot_lim, object_lim,
     as ``(R, 3)`` rows ``team, x, y``, landmarks ``(M, 3)`` rows ``id, x, y``, lines ``(P, 2)``.
     """
     rot, pos, fx, fy, cx, cy = cam
-    clean, starts, lengths, ints, floats, runs, points = scratch
+    clean, starts, lengths, ints, floats, masks, runs, points = scratch
     horizon, n = scan_kernel(reduced, valid, rot, pos, fx, fy, cx, cy, axes, robot_lim, clean, starts, lengths,
-                             ints, floats)
+                             ints, floats, masks)
     robots, boxes = accepted_boxes(ints, floats, n)
     below = float(horizon if horizon >= 0 else reduced.shape[0])
     if on_grid:
         seen, bx, by, marks = find_objects(reduced, valid, axes, axes[4], cam, object_lim, beacon_table, goal_table,
                                            runs)
+        # The scan's masks of the samples: white ones are valid, as the samples are cleared.
         lines = _line_points(reduced, valid, axes, line_stride, IMAGE_AXES, below, boxes, rot, pos, fx, fy, cx, cy,
-                             line_max_distance, line_max_points, points)
+                             line_max_distance, line_max_points, points, masks[0], masks[1])
     else:
         inside = np.ones(image.shape, dtype=np.bool_)
         runs = np.empty((image.size, 4), dtype=np.int64)
         points = np.empty((image.size, 2))
         seen, bx, by, marks = find_objects(image, inside, IMAGE_AXES, 1.0, cam, object_lim, beacon_table, goal_table,
                                            runs)
+        white, green = _line_masks(image, inside)
         lines = _line_points(image, inside, IMAGE_AXES, line_stride, axes, below, boxes, rot, pos, fx, fy, cx, cy,
-                             line_max_distance, line_max_points, points)
+                             line_max_distance, line_max_points, points, white, green)
     return seen, bx, by, robots, marks, lines
 
 

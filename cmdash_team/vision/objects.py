@@ -36,6 +36,7 @@ from cmdash_team.field import (
     LandmarkKind,
 )
 from cmdash_team.checks import check_thresholds
+from cmdash_team.vision.bits import WORD_BITS, class_masks, left_set, lowest_bit, right_set
 from cmdash_team.vision.cmvision import OBJECT_WANTED, region_arrays, span_kernel
 from cmdash_team.vision.grid import ScanGrid, axes_from_pixel, axes_to_pixel
 
@@ -630,13 +631,17 @@ def find_objects(classes, valid, axes, scale, cam, lim, beacon_table, goal_table
 
 @njit(cache=True)
 def _line_points(classes, valid, axes, stride, scan_axes, horizon, boxes, rot, pos, fx, fy, cx, cy,
-                 max_distance, max_points, out):  # pragma: no cover - compiled
+                 max_distance, max_points, out, white, green):  # pragma: no cover - compiled
     """The scan of :func:`detect_line_points`: edge test, keep test, ground projection, range
     limit and even subsampling (as ``np.linspace(0, n - 1, max_points).round()`` picks).
-    ``out`` is scratch space for the points found, at least ``classes.size`` rows of two."""
+    ``out`` is scratch space for the points found, at least ``classes.size`` rows of two;
+    ``white`` and ``green`` are the :mod:`~cmdash_team.vision.bits` row masks of the samples that
+    are white and valid, and of the green samples (:func:`_line_masks`), from which the edge test
+    takes each row's white samples next to green ones a word at a time (in column order)."""
     h, w = classes.shape
     if out.shape[0] < h * w or out.shape[1] != 2:
         raise ValueError("point buffer smaller than the image")
+    words = white.shape[1]
     n = 0
     for r in range(h):
         # The scan-grid row is affine along a source row, so its largest value is at one end; a
@@ -645,30 +650,34 @@ def _line_points(classes, valid, axes, stride, scan_axes, horizon, boxes, rot, p
         last = axes_from_pixel(scan_axes, w - 1.0, float(r))[0]
         if max(first, last) < horizon - 1e-6:
             continue
-        for c in range(w):
-            if classes[r, c] != WHITE or not valid[r, c]:
-                continue
-            if stride > 1 and r % stride != 0 and c % stride != 0:
-                continue
-            if not ((r > 0 and classes[r - 1, c] == GREEN) or (r + 1 < h and classes[r + 1, c] == GREEN)
-                    or (c > 0 and classes[r, c - 1] == GREEN) or (c + 1 < w and classes[r, c + 1] == GREEN)):
-                continue
-            gr, gc = axes_from_pixel(scan_axes, float(c), float(r))
-            if not gr >= horizon:
-                continue
-            inside = False
-            for b in range(boxes.shape[0]):
-                if gc >= boxes[b, 0] - 0.5 and gc <= boxes[b, 1] + 0.5 and gr <= boxes[b, 2]:
-                    inside = True
-                    break
-            if inside:
-                continue
-            u, v = axes_to_pixel(axes, float(r), float(c))
-            x, y, hit = ground_kernel(rot, pos, fx, fy, cx, cy, u, v, 0.0)
-            if hit and math.hypot(x - pos[0], y - pos[1]) <= max_distance:
-                out[n, 0] = x
-                out[n, 1] = y
-                n += 1
+        for j in range(words):
+            near = left_set(green, r, j) | right_set(green, r, j)
+            if r > 0:
+                near |= green[r - 1, j]
+            if r + 1 < h:
+                near |= green[r + 1, j]
+            edge = white[r, j] & near
+            while edge:
+                c = WORD_BITS * j + lowest_bit(edge)
+                edge &= edge - np.uint64(1)
+                if stride > 1 and r % stride != 0 and c % stride != 0:
+                    continue
+                gr, gc = axes_from_pixel(scan_axes, float(c), float(r))
+                if not gr >= horizon:
+                    continue
+                inside = False
+                for b in range(boxes.shape[0]):
+                    if gc >= boxes[b, 0] - 0.5 and gc <= boxes[b, 1] + 0.5 and gr <= boxes[b, 2]:
+                        inside = True
+                        break
+                if inside:
+                    continue
+                u, v = axes_to_pixel(axes, float(r), float(c))
+                x, y, hit = ground_kernel(rot, pos, fx, fy, cx, cy, u, v, 0.0)
+                if hit and math.hypot(x - pos[0], y - pos[1]) <= max_distance:
+                    out[n, 0] = x
+                    out[n, 1] = y
+                    n += 1
     if n <= max_points:
         return out[:n].copy()
     m = max(max_points, 0)
@@ -679,6 +688,22 @@ def _line_points(classes, valid, axes, stride, scan_axes, horizon, boxes, rot, p
         picked[i, 0] = out[k, 0]
         picked[i, 1] = out[k, 1]
     return picked
+
+
+@njit(cache=True)
+def _line_masks(classes, valid):  # pragma: no cover - compiled
+    """``(white, green)`` row masks of a source for :func:`_line_points`: its samples that are
+    white and valid, and its green samples."""
+    h, w = classes.shape
+    words = (w + WORD_BITS - 1) // WORD_BITS
+    white = np.empty((h, words), dtype=np.uint64)
+    green = np.empty((h, words), dtype=np.uint64)
+    class_masks(classes, np.empty((h, w), dtype=np.uint8), white, green)
+    for r in range(h):
+        for c in range(w):
+            if not valid[r, c]:
+                white[r, c // WORD_BITS] &= ~(np.uint64(1) << np.uint64(c % WORD_BITS))
+    return white, green
 
 
 _NO_BOXES = np.zeros((0, 3))
@@ -705,4 +730,4 @@ def detect_line_points(src: Source, view: CameraView, cfg: LineConfig, horizon: 
     return _line_points(src.classes, src.valid, src.axes, int(cfg.stride),
                         IMAGE_AXES if scan_axes is None else scan_axes, float(horizon), boxes,
                         view.rotation, view.position, *view.intrinsics, float(cfg.max_distance), int(cfg.max_points),
-                        np.empty((src.classes.size, 2)))
+                        np.empty((src.classes.size, 2)), *_line_masks(src.classes, src.valid))

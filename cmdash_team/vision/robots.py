@@ -23,8 +23,8 @@ Where the detector stops follows from the image: a far robot's bottom lies close
 horizon, so its columns become short and are dropped (``min_column_length``).
 
 The numeric work is compiled (numba): line removal (step 2) packs each row's white and green
-samples into bit masks, from which it finds the column runs and then the field horizon (step 1)
-of all columns at once; step 3 is one kernel, and steps 4-7 one kernel per image
+samples into bit masks (:mod:`cmdash_team.vision.bits`), from which it finds where runs along a
+row start and the runs along columns, and then the field horizon (step 1), of all columns at once; step 3 is one kernel, and steps 4-7 one kernel per image
 (``_find_boxes``) that writes a row of numbers per group of columns, with the reason code of a
 dropped box; so does the blocked-view extension (``_blocked_box``). Ground points are taken with
 the camera's compiled ray kernels. :func:`scan_kernel` runs all the steps in one compiled call
@@ -44,6 +44,7 @@ from numba import njit
 from cmdash_team.camera import CameraView, ground_kernel
 from cmdash_team.field import Colour
 from cmdash_team.checks import check_thresholds
+from cmdash_team.vision.bits import WORD_BITS, class_masks, left_set, lowest_bit
 from cmdash_team.vision.grid import ScanGrid, axes_to_pixel
 from cmdash_team.vision.percepts import TEAM_BLUE, TEAM_RED
 
@@ -179,58 +180,34 @@ assert [int(Colour[k]) for k in ("GREEN", "WHITE", "ORANGE", "YELLOW", "SKYBLUE"
 
 
 @njit(cache=True)
-def _class_masks(img, out, white, green):  # pragma: no cover - compiled
-    """Copy ``img`` to ``out`` and write, per row, bit masks of its white (2) and green (1)
-    samples: ``white[r, j]`` bit ``b`` is column ``64 j + b`` (``(rows, words)`` uint64)."""
-    rows, cols = img.shape
-    for r in range(rows):
-        for j in range(white.shape[1]):
-            base = 64 * j
-            w = np.uint64(0)
-            g = np.uint64(0)
-            for b in range(min(64, cols - base)):  # a loop from 0 (vectorized)
-                v = img[r, base + b]
-                out[r, base + b] = v
-                w |= np.uint64(v == 2) << np.uint64(b)
-                g |= np.uint64(v == 1) << np.uint64(b)
-            white[r, j] = w
-            green[r, j] = g
-
-
-@njit(cache=True)
-def _remove_lines(img, max_run, out):  # pragma: no cover - compiled
+def _remove_lines(img, max_run, out, masks):  # pragma: no cover - compiled
     """Copy ``img`` to ``out`` with short white runs bounded by green on both ends made green.
 
-    Returns the ``(rows, words)`` bit masks of the green samples of ``out`` (as
-    :func:`_class_masks` packs them), from which :func:`_field_horizon` reads the field horizon.
-    Runs along rows are scanned in the rows that hold white; runs along columns are found in all
-    columns at once from the row masks: a run of ``k`` white samples in rows ``s .. s + k - 1`` of
-    a column, with green in rows ``s - 1`` and ``s + k``, is a bounded run (white and green are
-    exclusive, so it is the whole run).
+    ``masks`` (``(3, rows, words)`` uint64, :mod:`~cmdash_team.vision.bits` row masks) gets the
+    white and the green samples of ``img`` and the green samples of ``out``; the last is returned,
+    for :func:`_field_horizon`. A bounded run along a row starts at a white sample with green on
+    its left (the masks find them), and is followed to its end; runs along columns are found in
+    all columns at once from the row masks: a run of ``k`` white samples in rows
+    ``s .. s + k - 1`` of a column, with green in rows ``s - 1`` and ``s + k``, is a bounded run
+    (white and green are exclusive, so it is the whole run).
     """
     rows, cols = img.shape
-    words = (cols + 63) // 64
-    white = np.empty((rows, words), dtype=np.uint64)
-    green = np.empty((rows, words), dtype=np.uint64)
-    _class_masks(img, out, white, green)
-    made = np.zeros((rows, words), dtype=np.uint64)  # samples made green
+    words = masks.shape[2]
+    white, green, made = masks[0], masks[1], masks[2]  # ``made``: the samples made green, at first
+    class_masks(img, out, white, green)
+    made[:] = 0
     for r in range(rows):  # along rows
-        seen = np.uint64(0)
         for j in range(words):
-            seen |= white[r, j]
-        if not seen:
-            continue
-        c = 0
-        while c < cols:
-            if img[r, c] != 2:
-                c += 1
-                continue
-            s = c
-            while c < cols and img[r, c] == 2:
-                c += 1
-            if c - s <= max_run and s > 0 and c < cols and img[r, s - 1] == 1 and img[r, c] == 1:
-                for k in range(s, c):
-                    made[r, k // 64] |= np.uint64(1) << np.uint64(k % 64)
+            starts = white[r, j] & left_set(green, r, j)
+            while starts:
+                s = WORD_BITS * j + lowest_bit(starts)
+                starts &= starts - np.uint64(1)
+                c = s + 1
+                while c < cols and img[r, c] == 2:
+                    c += 1
+                if c - s <= max_run and c < cols and img[r, c] == 1:
+                    for k in range(s, c):
+                        made[r, k // WORD_BITS] |= np.uint64(1) << np.uint64(k % WORD_BITS)
     for j in range(words):  # along columns, all at once
         for k in range(1, max_run + 1):
             for s in range(1, rows - k):
@@ -243,13 +220,13 @@ def _remove_lines(img, max_run, out):  # pragma: no cover - compiled
     for r in range(rows):
         for j in range(words):
             m = made[r, j]
+            made[r, j] = m | green[r, j]
             if m:
-                green[r, j] |= m
-                base = 64 * j
-                for b in range(min(64, cols - base)):
+                base = WORD_BITS * j
+                for b in range(min(WORD_BITS, cols - base)):
                     if (m >> np.uint64(b)) & np.uint64(1):
                         out[r, base + b] = 1
-    return green
+    return made
 
 
 @njit(cache=True)
@@ -584,14 +561,16 @@ class RobotLimits(NamedTuple):
 
 
 @njit(cache=True)
-def scan_kernel(img, valid, rot, pos, fx, fy, cx, cy, axes, lim, clean, starts, lengths, ints,
-                floats):  # pragma: no cover - compiled
+def scan_kernel(img, valid, rot, pos, fx, fy, cx, cy, axes, lim, clean, starts, lengths, ints, floats,
+                masks):  # pragma: no cover - compiled
     """Steps 1-7 on one reduced image: line removal into ``clean``, the field horizon, the column
     scan into ``starts`` and ``lengths``, and the box rows into ``ints`` and ``floats`` (see
     :func:`_find_boxes`; a view without floor gives :func:`_blocked_box`'s row when
-    ``lim.report_blocked_view``). ``lim`` is a :class:`RobotLimits`, ``axes`` the grid's
-    :attr:`ScanGrid.axes`. Returns ``(horizon, rows written)``, the horizon -1 without floor."""
-    green = _remove_lines(img, lim.max_line_run, clean)
+    ``lim.report_blocked_view``), with the row masks of :func:`_remove_lines` in ``masks`` (its
+    first two are those of ``img``: the line-point scan reads them too). ``lim`` is a
+    :class:`RobotLimits`, ``axes`` the grid's :attr:`ScanGrid.axes`. Returns
+    ``(horizon, rows written)``, the horizon -1 without floor."""
+    green = _remove_lines(img, lim.max_line_run, clean, masks)
     horizon = _field_horizon(green, lim.horizon_green_run)
     if horizon < 0:
         if not lim.report_blocked_view:
@@ -632,12 +611,14 @@ def accepted_boxes(ints, floats, n):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def scan_buffers(shape):  # pragma: no cover - compiled
-    """Fresh ``clean, starts, lengths, ints, floats`` buffers of :func:`scan_kernel` for a reduced
-    image of ``shape``: one output row per group of columns (at most one per column) and one for a
-    blocked view."""
-    cols = shape[1]
+    """Fresh ``clean, starts, lengths, ints, floats, masks`` buffers of :func:`scan_kernel` for a
+    reduced image of ``shape``: one output row per group of columns (at most one per column) and
+    one for a blocked view, and three row masks."""
+    rows, cols = shape
+    words = (cols + WORD_BITS - 1) // WORD_BITS
     return (np.empty(shape, dtype=np.uint8), np.zeros(cols, dtype=np.int64), np.zeros(cols, dtype=np.int64),
-            np.zeros((cols + 1, 5), dtype=np.int64), np.zeros((cols + 1, 7), dtype=np.float64))
+            np.zeros((cols + 1, 5), dtype=np.int64), np.zeros((cols + 1, 7), dtype=np.float64),
+            np.zeros((3, rows, words), dtype=np.uint64))
 
 
 class RobotDetector:
@@ -677,9 +658,9 @@ class RobotDetector:
         valid = np.ascontiguousarray(grid.valid)
         if img.ndim != 2 or img.shape != valid.shape:
             raise ValueError(f"reduced image of shape {img.shape} for a scan grid of shape {valid.shape}")
-        clean, starts, lengths, ints, floats = scan_buffers(img.shape)
+        clean, starts, lengths, ints, floats, masks = scan_buffers(img.shape)
         horizon, n = scan_kernel(img, valid, view.rotation, view.position, *view.intrinsics, grid.axes,
-                                 self.limits, clean, starts, lengths, ints, floats)
+                                 self.limits, clean, starts, lengths, ints, floats, masks)
         rejected = [(c0, c1, _REASONS[why]) for c0, c1, why, _, _ in ints[:n].tolist() if why]
         return RobotScan(clean, int(horizon), starts, lengths, _boxes(ints, floats, n), rejected)
 

@@ -211,6 +211,31 @@ def test_line_points_filtered_by_horizon_boxes_and_range_then_subsampled_evenly(
     assert few.tolist() == every[np.linspace(0, len(every) - 1, 25).round().astype(int)].tolist()
 
 
+@pytest.mark.parametrize("seed", range(3))
+def test_line_points_are_the_valid_white_samples_next_to_green(seed):
+    """On random images one to four mask words wide, with invalid samples not cleared and a
+    stride: a point for every valid white sample (on a kept row or column) with a green
+    4-neighbour, in row-major order."""
+    rng = np.random.default_rng(seed)
+    view = Camera().view(0.0)
+    axes = np.array([0.0, 100.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 1.0])  # u = col, v = 100 + row: the ground
+    for _ in range(12):
+        h, w = int(rng.integers(1, 30)), int(rng.integers(1, 208))
+        img = rng.choice(np.array([0, GREEN, WHITE], np.uint8), size=(h, w), p=rng.dirichlet(np.ones(3)))
+        valid = rng.random((h, w)) < 0.8
+        stride = int(rng.integers(1, 3))
+        src = Source(img, valid, axes, 1.0)
+        cfg = LineConfig(max_points=10_000, max_distance=50.0, stride=stride)
+        want = []
+        for r, c in _edges(img):
+            if valid[r, c] and not (stride > 1 and r % stride and c % stride):
+                x, y, dist = src.ground(view, r, c)
+                if 0.0 <= dist <= cfg.max_distance:
+                    want.append([x, y])
+        got = detect_line_points(src, view, cfg)
+        assert got.tolist() == want
+
+
 @pytest.mark.parametrize("bad", [{"max_points": -1}, {"max_distance": 0.0}, {"max_distance": float("nan")},
                                  {"stride": 0}, {"max_points": 2.5}])
 def test_line_config_rejects_bad_values(bad):

@@ -400,6 +400,11 @@ def _short_lines_made_green(img, max_run):
     return out
 
 
+def _masks(img):
+    """A row-mask buffer of ``_remove_lines`` for an image."""
+    return np.zeros((3, img.shape[0], (img.shape[1] + 63) // 64), dtype=np.uint64)
+
+
 @pytest.mark.parametrize("seed", range(4))
 def test_field_lines_removed_as_short_white_runs_between_green(seed):
     from cmdash_team.vision.robots import _remove_lines
@@ -410,7 +415,7 @@ def test_field_lines_removed_as_short_white_runs_between_green(seed):
         img = rng.choice(np.array([0, Colour.GREEN, W, K], np.uint8), size=(h, w), p=rng.dirichlet(np.ones(4)))
         max_run = int(rng.integers(0, 5))
         out = np.empty_like(img)
-        green = _remove_lines(img, max_run, out)
+        green = _remove_lines(img, max_run, out, _masks(img))
         np.testing.assert_array_equal(out, _short_lines_made_green(img, max_run))
         bits = (green[:, :, None] >> np.arange(64, dtype=np.uint64)) & np.uint64(1)
         np.testing.assert_array_equal(bits.reshape(h, -1)[:, :w].astype(bool), out == Colour.GREEN)
@@ -425,7 +430,7 @@ def test_field_horizon_is_the_highest_start_of_a_green_run(seed):
         h, w = rng.integers(1, 30), rng.integers(1, 150)
         img = rng.choice(np.array([0, Colour.GREEN, W], np.uint8), size=(h, w), p=[0.6, 0.3, 0.1])
         run = int(rng.integers(1, 4))
-        green = _remove_lines(img, 0, np.empty_like(img))  # max_run 0: nothing is made green
+        green = _remove_lines(img, 0, np.empty_like(img), _masks(img))  # max_run 0: nothing is made green
         g = img == Colour.GREEN
         starts = [r for r in range(h - run + 1) if g[r:r + run].all(axis=0).any()]
         assert _field_horizon(green, run) == (starts[0] if starts else -1)
