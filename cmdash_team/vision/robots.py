@@ -308,16 +308,20 @@ def _find_boxes(img, valid, horizon, starts, lengths, rot, pos, fx, fy, cx, cy, 
     """
     rows, cols = img.shape
     top = max(horizon - rows_above, 0)
-    # Step 4: short columns and columns without robot colours from ``top`` to their end.
+    # Step 4: short columns and columns without robot colours from ``top`` to their end (counted
+    # row by row, all columns at once).
+    ends = np.empty(cols, dtype=np.int64)
+    body = np.zeros(cols, dtype=np.int64)
+    last = top
     for c in range(cols):
-        if lengths[c] < min_column_length:
-            lengths[c] = 0
-            continue
-        body = 0
-        for r in range(top, min(starts[c] + lengths[c], rows)):
+        ends[c] = min(starts[c] + lengths[c], rows) if lengths[c] >= min_column_length else top
+        last = max(last, ends[c])
+    for r in range(top, last):
+        for c in range(cols):
             v = img[r, c]
-            body += valid[r, c] & ((v == 2) | (v == 7) | (v == 8))  # branch-free counts
-        if body < min_column_body:
+            body[c] += (r < ends[c]) & valid[r, c] & ((v == 2) | (v == 7) | (v == 8))  # branch-free counts
+    for c in range(cols):
+        if lengths[c] < min_column_length or body[c] < min_column_body:
             lengths[c] = 0
     # Groups of neighbouring kept columns of similar length. Every kept column between a group's
     # ends belongs to it (a dissimilar one starts a new group), so only the ends are stored.
@@ -353,6 +357,8 @@ def _find_boxes(img, valid, horizon, starts, lengths, rot, pos, fx, fy, cx, cy, 
         ints[n, _I_COL1] = last
         n += 1
     # Steps 5-7 per group.
+    pink = np.empty(cols, dtype=np.bool_)  # columns with pink above the field horizon...
+    pink_known = False  # ...found for the first box that needs them
     for g in range(n):
         c0 = ints[g, _I_COL0]
         c1 = ints[g, _I_COL1]
@@ -398,12 +404,12 @@ def _find_boxes(img, valid, horizon, starts, lengths, rot, pos, fx, fy, cx, cy, 
         if landmark / count > max_landmark_fraction:
             ints[g, _I_REASON] = _LANDMARK
             continue
+        if not pink_known:
+            _pink_columns(img, horizon, pink)
+            pink_known = True
         marked = 0
         for c in range(c0, c1 + 1):
-            for r in range(horizon + 1):
-                if img[r, c] == 6:
-                    marked += 1
-                    break
+            marked += pink[c]
         if marked / ncol >= beacon_columns:
             ints[g, _I_REASON] = _BEACON
             continue
@@ -469,6 +475,16 @@ def _find_boxes(img, valid, horizon, starts, lengths, rot, pos, fx, fy, cx, cy, 
         floats[g, _F_Y] = py
         floats[g, _F_DISTANCE] = math.hypot(px, py)
     return n
+
+
+@njit(cache=True)
+def _pink_columns(img, horizon, out):  # pragma: no cover - compiled
+    """Set ``out[c]`` where column ``c`` of ``img`` has pink (6) in rows ``0 .. horizon`` (row by
+    row, all columns at once)."""
+    out[:] = False
+    for r in range(horizon + 1):
+        for c in range(img.shape[1]):
+            out[c] |= img[r, c] == 6
 
 
 @njit(cache=True)
