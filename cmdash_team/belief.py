@@ -15,21 +15,22 @@ the scripted behaviours read.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from cmdash_team.game import GAME_STATES
 from cmdash_team.layout import Block, Layout, game_blocks
-from cmdash_team.messaging import TeamMessage
-from cmdash_team.vision.percepts import TEAM_UNKNOWN
+from cmdash_team.vision.percepts import TEAM_RED
 from cmdash_team.world_model import Source, WorldModel
+from cmdash_team.world_model import kernels as K
 
-MAX_ROBOT_SLOTS = 8
-MAX_AGE = 30.0  # s; older estimates are reported at this age
-MAX_STD = 5.0  # m
-TEAMMATE_FIELDS = 12
-ROBOT_FIELDS = 9
+MAX_ROBOT_SLOTS = K.MAX_ROBOT_SLOTS_
+MAX_AGE = K.MAX_AGE_  # s; older estimates are reported at this age
+MAX_STD = K.MAX_STD_  # m
+TEAMMATE_FIELDS = K.TEAMMATE_FIELDS_
+ROBOT_FIELDS = K.ROBOT_FIELDS_
 _POS = 4.0  # bound of team-frame coordinates (m); the world's walls are inside 3.2 x 2.2
 
 
@@ -55,122 +56,54 @@ def belief_layout(team_size: int, comm_in: int = 0) -> Layout:
     return Layout(blocks)
 
 
-#: The ball source one-hot (own vision, teammate, memory) by ``Source`` value.
-_SOURCE_ONE_HOT = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
-_TWO_PI = 2 * math.pi  # rad, one turn
-#: A robot slot's velocity fields (vx, vy, has velocity) when its model has no velocity estimate.
-_NO_VELOCITY = (0.0, 0.0, 0.0)
 #: The belief blocks in the order they lie in a row, contiguous (``BeliefEncoder`` relies on it).
 _BELIEF_BLOCKS = ("pose", "pose_quality", "ball_belief", "ball_relative", "ball_occluder", "robots", "teammates")
 
 
 class BeliefEncoder:
-    """Writes belief rows (everything after the game blocks) from a robot's world model.
+    """Writes the belief rows (everything after the game blocks) of a batch of world models.
+
+    One compiled call (:func:`cmdash_team.world_model.kernels.write_belief_rows`) writes every
+    robot's row straight from the world models' arrays.
 
     Args:
         layout: The belief layout the rows follow.
-        team_sign: +1 for a team attacking +x (red), -1 for blue (its coordinates are rotated).
-        team_size: Robots per team (teammate slots are indexed by teammate id, skipping self).
+        world_models: World models sharing one ``WorldArrays``, in the order of its rows (and of
+            the rows written). A red robot's rows are in field coordinates; a blue robot's are
+            rotated by 180 degrees (the team frame).
     """
 
-    def __init__(self, layout: Layout, team_sign: float, team_size: int) -> None:
+    def __init__(self, layout: Layout, world_models: Sequence[WorldModel]) -> None:
         self.layout = layout
-        self.sign = float(team_sign)
-        self.team_size = team_size
         sl = layout.slices
-        # The belief blocks are contiguous, from "pose" to "teammates": they are built as one flat
-        # list of plain floats and written with one assignment (many small numpy writes, or
-        # arithmetic on numpy scalars, cost more than the numbers).
         #: The part of a row the encoder writes: the belief blocks, from "pose" to "teammates".
         self.span = slice(sl["pose"].start, sl["teammates"].stop)
         stops = [sl[name].stop for name in _BELIEF_BLOCKS]
         if [sl[name].start for name in _BELIEF_BLOCKS[1:]] != stops[:-1]:
             raise ValueError(f"the belief blocks {_BELIEF_BLOCKS} must follow each other in the layout")
-        self._n_mates = (sl["teammates"].stop - sl["teammates"].start) // TEAMMATE_FIELDS
-        # Zeros for the blocks of what a robot does not know (no ball, no occluder, empty slots).
-        self._no_ball = [0.0] * (sl["ball_relative"].stop - sl["ball_belief"].start)
-        self._no_occluder = [0.0] * (sl["ball_occluder"].stop - sl["ball_occluder"].start)
-        self._robot_pad = [0.0] * (sl["robots"].stop - sl["robots"].start)
-        self._mate_zeros = [0.0] * (self._n_mates * TEAMMATE_FIELDS)
-        # Sender -> (its latest message, the team-frame fields that depend on the message alone),
-        # so a teammate's pose is turned once per message, not once per frame.
-        self._mate_fields: dict[int, tuple] = {}
+        sizes = {"pose": 4, "pose_quality": 3, "ball_belief": 10, "ball_relative": 2, "ball_occluder": 3,
+                 "robots": MAX_ROBOT_SLOTS * ROBOT_FIELDS}
+        if any(sl[name].stop - sl[name].start != size for name, size in sizes.items()):
+            raise ValueError(f"the belief blocks must have the sizes {sizes}")
+        self._mate_slots = (sl["teammates"].stop - sl["teammates"].start) // TEAMMATE_FIELDS
+        self._arrays = world_models[0]._arrays
+        if [(wm._arrays, wm._row) for wm in world_models] != [(self._arrays, k) for k in range(len(self._arrays))]:
+            raise ValueError("the world models must be the rows of one WorldArrays, in order")
+        self._robot_ids = np.array([wm.robot_id for wm in world_models], np.int64)
+        self._teams = np.array([wm.team for wm in world_models], np.int64)
+        self._signs = np.array([1.0 if wm.team == TEAM_RED else -1.0 for wm in world_models])
 
-    def write(self, row: np.ndarray, wm: WorldModel, robot_id: int, pose_std: tuple[float, float]) -> None:
-        """Fill ``row``'s belief blocks from ``wm`` (the game blocks are the env's to write)."""
-        row[self.span] = self.values(wm, robot_id, pose_std)
+    def write(self, rows: np.ndarray, covariances: np.ndarray) -> None:
+        """Fill each world model's row of ``rows`` (``(n, layout.size)``, float64) with its belief blocks.
 
-    def values(self, wm: WorldModel, robot_id: int, pose_std: tuple[float, float]) -> list[float]:
-        """The belief blocks of ``wm`` as one list of floats, in layout order from "pose" to "teammates"."""
-        sg = self.sign
-        x, y, th = wm.pose_values
-        sxy, sth = pose_std
-        # "M if M < v else v" is min(v, M), NaN included, without the call.
-        v = [sg * x, sg * y, sg * math.cos(th), sg * math.sin(th), wm.pose_confidence,
-             MAX_STD if MAX_STD < sxy else sxy, MAX_STD if MAX_STD < sth else sth]
-
-        best = wm.best_ball_values()
-        if best is None:
-            v += self._no_ball
-        else:
-            bx, by, bvx, bvy, age, std, source, _ = best
-            dx, dy = bx - x, by - y
-            v += (1.0, sg * bx, sg * by, sg * bvx, sg * bvy, MAX_AGE if MAX_AGE < age else age,
-                  MAX_STD if MAX_STD < std else std)
-            v += _SOURCE_ONE_HOT[source]
-            v += (math.hypot(dx, dy), math.remainder(math.atan2(dy, dx) - th, _TWO_PI))
-        blocker = wm.ball_occluded_by()
-        v += self._no_occluder if blocker is None else (1.0, sg * blocker.x, sg * blocker.y)
-
-        models = wm.robots
-        n_robot_values = len(v)
-        if models:
-            own_team = wm.team
-            if len(models) > 1:
-                # Nearest first; the index breaks distance ties in list order, as a stable sort does.
-                order = sorted([((m.x - x) ** 2 + (m.y - y) ** 2, i) for i, m in enumerate(models)])
-                models = [models[i] for _, i in order[:MAX_ROBOT_SLOTS]]
-            for m in models:
-                mv = m.velocity_estimate() if m.in_view else None  # RobotModel.velocity, as floats
-                team = m.team
-                age = m.age
-                v += (1.0, sg * m.x, sg * m.y)
-                v += _NO_VELOCITY if mv is None else (sg * mv[0], sg * mv[1], 1.0)
-                v += (1.0 if team == own_team else 0.0, 1.0 if team != own_team and team != TEAM_UNKNOWN else 0.0,
-                      MAX_AGE if MAX_AGE < age else age)
-        v += self._robot_pad[len(v) - n_robot_values :]
-
-        mates = wm.teammate_messages()  # what teammates() holds, without building its records
-        if mates and self._n_mates:
-            block = self._mate_zeros.copy()
-            balls = wm.teammate_ball_positions()
-            for msg, age in mates:
-                sender = msg.sender
-                slot = sender if sender < robot_id else sender - 1
-                if not 0 <= slot < self._n_mates:
-                    continue
-                head, tail = self._message_fields(msg)
-                ball = balls.get(sender)
-                k = slot * TEAMMATE_FIELDS
-                block[k : k + TEAMMATE_FIELDS] = (
-                    *head, MAX_AGE if MAX_AGE < age else age, *tail,
-                    *((0.0, 0.0, 0.0) if ball is None else (1.0, sg * ball[0], sg * ball[1])))
-            v += block
-        else:
-            v += self._mate_zeros
-        return v
-
-    def _message_fields(self, msg: TeamMessage) -> tuple[tuple, tuple]:
-        """A teammate's fields before and after its age: (heard, x, y, cos, sin, confidence), (role, intent)."""
-        known = self._mate_fields.get(msg.sender)
-        if known is not None and known[0] is msg:
-            return known[1]
-        sg = self.sign
-        px, py, pth = map(float, msg.pose)
-        fields = ((1.0, sg * px, sg * py, sg * math.cos(pth), sg * math.sin(pth), msg.pose_confidence),
-                  (float(msg.role), float(msg.intent)))
-        self._mate_fields[msg.sender] = (msg, fields)
-        return fields
+        Args:
+            rows: The rows; the game blocks are the env's to write.
+            covariances: ``(n, 3, 3)`` the pose estimates' covariances (their diagonals give the stds).
+        """
+        a = self._arrays
+        K.write_belief_rows(rows, self.span.start, self._mate_slots, self._robot_ids, self._teams, self._signs,
+                            np.ascontiguousarray(covariances, np.float64), a.frames, a.params, a.models, a.counts,
+                            a.balls, a.mates)
 
 
 # -- the typed view ----------------------------------------------------------------------------------

@@ -16,7 +16,6 @@ spots (the rules say where, not which side); before a kick-off, the team's forma
 from __future__ import annotations
 
 import math
-import struct
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
@@ -29,7 +28,7 @@ from cmdash_team.layout import Layout
 from cmdash_team.localization import BatchParticleFilter, LocalizationConfig, PoseEstimates
 from cmdash_team.messaging import MessageConfig, TeamMessage, decode, encode
 from cmdash_team.vision.percepts import Percepts
-from cmdash_team.world_model import WorldModel, WorldModelConfig
+from cmdash_team.world_model import WorldArrays, WorldModel, WorldModelConfig, update_world_models
 
 
 @dataclass(frozen=True)
@@ -127,13 +126,13 @@ class TeamStacks:
         self.layout = layout
         self.field = field
         m = len(self.robots)
+        # One set of state arrays for all the world models, so one kernel call per frame updates them.
+        self.world_arrays = WorldArrays([cfg.world_model for cfg in self.configs])
         self.world_models = [
-            WorldModel(int(self.team[r]), int(r % team_size), cfg.world_model) for r, cfg in zip(self.robots, self.configs)
+            WorldModel(int(self.team[r]), int(r % team_size), cfg.world_model, arrays=self.world_arrays, row=k)
+            for k, (r, cfg) in enumerate(zip(self.robots, self.configs, strict=True))
         ]
-        self.encoders = [BeliefEncoder(layout, 1.0 if self.team[r] == 0 else -1.0, team_size) for r in self.robots]
-        span = self.encoders[0].span
-        self._belief_format = f"={span.stop - span.start}d"  # native doubles, as numpy's float64
-        self._belief_bytes = bytearray(struct.calcsize(self._belief_format) * m)
+        self.encoder = BeliefEncoder(layout, self.world_models)
         self.filter = BatchParticleFilter(m, localization, rng=np.random.default_rng(0), field=field)
         self.estimates: PoseEstimates = self.filter.reset()
         self._was_penalized = [False] * m
@@ -190,25 +189,24 @@ class TeamStacks:
             if out:
                 odo[k] = 0.0
                 frames[k] = None
-        self.estimates = est = self.filter.update(odo, frames)
-        # Plain floats per robot: the world model works in Python floats.
-        for wm, frame, pose, conf, inbox in zip(self.world_models, frames, est.pose.tolist(),
-                                                est.confidence.tolist(), inboxes, strict=True):
-            if frame is not None:
-                wm.update(time, pose, conf, frame, inbox)
+        self.estimates = self.filter.update(odo, frames)
+        self.update_world_models(time, frames, inboxes)
+
+    def update_world_models(self, time: float, percepts: Sequence[Percepts | None],
+                            inboxes: Sequence[Sequence[TeamMessage]]) -> None:
+        """Fold this frame into every world model (one kernel call), with the latest pose estimates.
+
+        Args:
+            time: Game time (s).
+            percepts: This frame's percepts per robot (``None``: the robot skips the frame).
+            inboxes: Decoded team messages delivered to each robot this frame.
+        """
+        est = self.estimates
+        update_world_models(self.world_models, time, est.pose.tolist(), est.confidence.tolist(), percepts, inboxes)
 
     def write_beliefs(self, rows: np.ndarray) -> None:
-        """Write each robot's belief blocks into ``rows`` (``(len, layout.size)``)."""
-        # The covariances' diagonals as floats in one call (numpy scalar indexing costs per item).
-        variances = np.diagonal(self.estimates.covariance, axis1=1, axis2=2).tolist()
-        # Each robot's values are packed as doubles into one buffer and all rows written with one
-        # assignment: struct converts Python floats about twice as fast as numpy's list conversion.
-        fmt, buf = self._belief_format, self._belief_bytes
-        step = len(buf) // len(self)
-        for k, (enc, wm, (vx, vy, vth)) in enumerate(zip(self.encoders, self.world_models, variances, strict=True)):
-            pose_std = (math.sqrt(max(vx + vy, 0.0) / 2), math.sqrt(max(vth, 0.0)))
-            struct.pack_into(fmt, buf, k * step, *enc.values(wm, wm.robot_id, pose_std))
-        rows[:, self.encoders[0].span] = np.frombuffer(buf).reshape(len(self), -1)
+        """Write each robot's belief blocks into ``rows`` (``(len, layout.size)``), in one compiled call."""
+        self.encoder.write(rows, self.estimates.covariance)
 
     def message(self, k: int, comm: Sequence[float] = (), role: int = 0, intent: int = 0) -> bytes:
         """Robot ``k``'s team message, encoded, announcing ``role`` and ``intent``."""

@@ -114,8 +114,7 @@ def stack_stages(steps: int, policy: str, vision: str = "pixels") -> tuple[float
         timer.wrap(u._camera, "observe", "cameras and vision")
     if u._stacks is not None:
         timer.wrap(u._stacks.filter, "update", "localization")
-        for wm in u._stacks.world_models:
-            timer.wrap(wm, "update", "world model")
+        timer.wrap(u._stacks, "update_world_models", "world model")
         timer.wrap(u._stacks, "write_beliefs", "belief encoding")
     timer.wrap(u, "_radio_frame", "radio")
     timer.wrap(drivers, "act", "behaviours (policy)")

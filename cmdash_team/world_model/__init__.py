@@ -10,20 +10,22 @@ estimate hierarchy.
 from cmdash_team.world_model.ball import BallModel, roll
 from cmdash_team.world_model.config import ROBOT_MODEL_MODES, WorldModelConfig
 from cmdash_team.world_model.estimates import Estimate, Source, TeammateInfo
-from cmdash_team.world_model.robot_models import RobotModel, RobotTracker
+from cmdash_team.world_model.robot_models import RobotModel
+from cmdash_team.world_model.store import WorldArrays
 from cmdash_team.world_model.view import ViewWedge
-from cmdash_team.world_model.world_model import WorldModel
+from cmdash_team.world_model.world_model import WorldModel, update_world_models
 
 __all__ = [
     "ROBOT_MODEL_MODES",
     "BallModel",
     "Estimate",
     "RobotModel",
-    "RobotTracker",
     "Source",
     "TeammateInfo",
     "ViewWedge",
+    "WorldArrays",
     "WorldModel",
     "WorldModelConfig",
     "roll",
+    "update_world_models",
 ]

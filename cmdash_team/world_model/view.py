@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import math
 
+from cmdash_team.world_model.kernels import in_wedge
+
 
 class ViewWedge:
     """The ground region the camera sees this frame, for "is this model in view" tests.
 
     The apex is the point the head pans about (ahead of the body centre) and the yaw is the pose
-    heading plus the head pan. One instance is reused every frame (:meth:`set`), so the per-frame
-    test allocates nothing.
+    heading plus the head pan. One instance is reused every frame (:meth:`set`). The world model's
+    kernels test the same wedge with :func:`~cmdash_team.world_model.kernels.in_wedge`.
 
     Args:
         half_angle: Half the horizontal angle of the wedge (rad), below pi / 2.
@@ -32,10 +34,5 @@ class ViewWedge:
 
     def contains(self, px: float, py: float, range_min: float, range_max: float) -> bool:
         """Whether field point ``(px, py)`` lies in the wedge between the two distances (m)."""
-        dx, dy = px - self.x, py - self.y
-        ahead = dx * self.cos + dy * self.sin
-        if ahead <= 0.0:
-            return False
-        side = dy * self.cos - dx * self.sin
-        d2 = dx * dx + dy * dy
-        return abs(side) <= ahead * self.tan_half and range_min * range_min <= d2 <= range_max * range_max
+        return in_wedge(self.x, self.y, self.cos, self.sin, self.tan_half, float(px), float(py), float(range_min),
+                        float(range_max))

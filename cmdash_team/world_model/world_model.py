@@ -15,11 +15,14 @@ import numpy as np
 
 from cmdash_team.messaging.message import BallReport, RobotReport, TeamMessage
 from cmdash_team.vision.percepts import TEAM_BLUE, TEAM_RED, TEAM_UNKNOWN, Percepts
-from cmdash_team.world_model.ball import BallModel, roll
+from cmdash_team.world_model import kernels as K
+from cmdash_team.world_model.ball import BallModel
 from cmdash_team.world_model.config import WorldModelConfig
 from cmdash_team.world_model.estimates import Estimate, Source, TeammateInfo
-from cmdash_team.world_model.robot_models import RobotModel, RobotTracker
-from cmdash_team.world_model.view import ViewWedge
+from cmdash_team.world_model.robot_models import RobotModel
+from cmdash_team.world_model.store import WorldArrays
+
+_NO_DETECTIONS = np.zeros((0, 3))
 
 
 class WorldModel:
@@ -29,25 +32,33 @@ class WorldModel:
         team: The robot's own team, ``TEAM_RED`` (0) or ``TEAM_BLUE`` (1); decides who is an opponent.
         robot_id: The robot's index within its team (its own messages are ignored if echoed back).
         config: Parameters; ``WorldModelConfig()`` if omitted.
+        arrays: State arrays shared by a batch of world models (see :func:`update_world_models`),
+            whose row ``row`` this world model uses (made with ``config``); its own if omitted.
+        row: This world model's row in ``arrays``.
     """
 
-    def __init__(self, team: int, robot_id: int = 0, config: WorldModelConfig | None = None) -> None:
+    def __init__(self, team: int, robot_id: int = 0, config: WorldModelConfig | None = None, *,
+                 arrays: WorldArrays | None = None, row: int = 0) -> None:
         if team not in (TEAM_RED, TEAM_BLUE):
             raise ValueError(f"team must be TEAM_RED (0) or TEAM_BLUE (1), got {team!r}")
         self.team = team
         self.robot_id = robot_id
         self.config = cfg = config if config is not None else WorldModelConfig()
-        self._tracker = RobotTracker(cfg)
-        self._ball = BallModel(cfg)
-        self._view = ViewWedge(cfg.fov_horizontal / 2 - cfg.fov_margin)
-        self._detections: list[tuple[float, float, int]] = []
+        if arrays is None:
+            arrays, row = WorldArrays([cfg]), 0
+        elif arrays.configs[row] != cfg:
+            raise ValueError("the world model's config must be the one its row of the arrays was made with")
+        self._arrays, self._row = arrays, row
+        self._ball = BallModel(arrays, row)
+        self._min_samples = float(cfg.min_velocity_samples)
         self.reset()
 
     def reset(self) -> None:
         """Forget everything (a new episode)."""
-        self._tracker.reset()
-        self._ball.reset()
+        self._arrays.reset(self._row)
+        self._views: dict[int, RobotModel] = {}
         self._messages: dict[int, TeamMessage] = {}
+        self._mate_rows: dict[int, int] = {}  # sender -> its row of the message table
         self._time = 0.0
         self._pose = (0.0, 0.0, 0.0)
         self._confidence = 0.0
@@ -57,6 +68,8 @@ class WorldModel:
         self._rows: list[tuple] = []
         self._mate_balls_frame = -1
         self._mate_balls: list[tuple] = []
+        self._values_frame = -1
+        self._values: list[list[float]] = []
 
     # -- per frame ----------------------------------------------------------------------------------
     def update(self, time: float, pose_estimate: Sequence[float] | np.ndarray, pose_confidence: float,
@@ -73,7 +86,10 @@ class WorldModel:
         Raises:
             ValueError: ``time`` went backwards, or the pose is not finite.
         """
-        cfg = self.config
+        update_world_models([self], time, [pose_estimate], [pose_confidence], [percepts], [teammate_messages])
+
+    def _checked(self, time: float, pose_estimate: Sequence[float] | np.ndarray) -> tuple[float, float, float, float]:
+        """``(time, x, y, theta)`` as floats, or ``ValueError`` for time going backwards or a non-finite pose."""
         time = float(time)
         if self._started and time < self._time:
             raise ValueError(f"world model time went backwards ({time} < {self._time}); call reset() first")
@@ -83,52 +99,40 @@ class WorldModel:
         px, py, pth = float(px), float(py), float(pth)
         if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(pth)):
             raise ValueError(f"pose estimate must be finite, got {(px, py, pth)}")
+        return time, px, py, pth
+
+    def _begin_frame(self, time: float, pose: tuple[float, float, float], pose_confidence: float,
+                     teammate_messages: Iterable[TeamMessage]) -> float:
+        """Take a checked frame's time and pose and the new messages; returns the clamped confidence."""
         self._started = True
         self._frame_id += 1
         self._time = time
-        self._pose = (px, py, pth)
+        self._pose = pose
         self._confidence = conf = min(1.0, max(0.0, float(pose_confidence)))
-        f = cfg.view_apex_forward
-        self._view.set(px + f * math.cos(pth), py + f * math.sin(pth), pth + percepts.head_pan)
-
-        # Robots: project the detections into the field frame with the own pose estimate.
-        det = self._detections
-        det.clear()
-        if len(percepts.robots):
-            off = cfg.robot_distance_offset
-            for d, b, t in percepts.robots.tolist():
-                a = pth + b
-                d += off
-                det.append((px + d * math.cos(a), py + d * math.sin(a), int(t)))
-        self._tracker.update(time, det, self._view)
-
-        # Ball: predict to now, then fuse the sighting, or count the frames it should have been seen.
-        ball = self._ball
-        ball.predict(time)
-        ball.seen = False
-        if percepts.ball is not None:
-            d, b = percepts.ball
-            a = pth + b
-            sigma = cfg.ball_meas_sigma + cfg.ball_meas_sigma_per_m * d
-            # The pose's uncertainty enters each measurement, so the filter's std carries it.
-            pose_sigma = self._pose_sigma(conf)
-            ball.measure(px + d * math.cos(a), py + d * math.sin(a), sigma * sigma + pose_sigma * pose_sigma)
-        elif ball.valid:
-            if ball.age > cfg.ball_memory_timeout:
-                ball.valid = False
-            elif (self._view.contains(ball.x, ball.y, cfg.view_range_min, cfg.ball_view_range)
-                  and self.ball_occluded_by() is None):
-                # Negative information: it should be visible and is not, so the memory is wrong.
-                ball.missed_in_view += 1
-                if ball.missed_in_view >= cfg.ball_lost_frames:
-                    ball.valid = False
-
         for msg in teammate_messages:
             if msg.sender == self.robot_id:
                 continue
             old = self._messages.get(msg.sender)
             if old is None or msg.time >= old.time:  # a late, older message must not replace a newer one
                 self._messages[msg.sender] = msg
+                self._store_message(msg)
+        return conf
+
+    def _store_message(self, msg: TeamMessage) -> None:
+        """Write a teammate's latest message into its row of the message table (kept in first-heard order)."""
+        a, k = self._arrays, self._row
+        i = self._mate_rows.get(msg.sender)
+        if i is None:
+            i = self._mate_rows[msg.sender] = int(a.counts[k, K.C_MATES])
+            a.counts[k, K.C_MATES] = i + 1
+        x, y, th = msg.pose
+        rep = msg.ball
+        if rep is None:
+            ball = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        else:
+            (bx, by), (bvx, bvy) = rep.position, rep.velocity
+            ball = (1.0, bx, by, bvx, bvy, rep.age, rep.std)
+        a.mate_row(k, i)[:] = (msg.sender, msg.time, x, y, th, msg.pose_confidence, msg.role, msg.intent, *ball)
 
     # -- state --------------------------------------------------------------------------------------
     @property
@@ -158,8 +162,35 @@ class WorldModel:
 
     @property
     def robots(self) -> list[RobotModel]:
-        """The own robot models (section 4.1), as a new list."""
-        return list(self._tracker.models)
+        """The own robot models (section 4.1), as a new list (the same view object for a model every call)."""
+        views, live, out = self._views, {}, []
+        for r in self.robot_values():
+            mid = int(r[K.V_ID])
+            view = views.get(mid)
+            if view is None:
+                view = RobotModel(self._arrays, self._row, mid)
+            live[mid] = view
+            out.append(view)
+        self._views = live
+        return out
+
+    def robot_values(self) -> list[list[float]]:
+        """The own robot models as plain-float rows (columns ``kernels.V_*``), in model order.
+
+        For per-frame readers (the belief encoder, :meth:`to_message`): position, velocity (only
+        for models in view, as ``RobotModel.velocity``), team, age and id. Computed once per frame.
+        """
+        if self._values_frame != self._frame_id:
+            a, k = self._arrays, self._row
+            self._values = K.model_values(a.models[k], a.counts[k, K.C_COUNT], self._min_samples).tolist()
+            self._values_frame = self._frame_id
+        return self._values
+
+    def _model_view(self, model_id: int) -> RobotModel:
+        view = self._views.get(model_id)
+        if view is None:
+            view = self._views[model_id] = RobotModel(self._arrays, self._row, model_id)
+        return view
 
     @property
     def ball(self) -> BallModel:
@@ -177,30 +208,17 @@ class WorldModel:
             return None
         return Estimate(b.position, b.velocity, b.age, b.uncertainty, b.source)
 
+    def _mate_ball_array(self) -> np.ndarray:
+        a, k = self._arrays, self._row
+        return K.mate_balls(a.params[k], a.mates[k], a.counts[k, K.C_MATES], self._time)
+
     def _mate_ball_rows(self) -> list[tuple]:
         # Teammates' ball reports as (x, y, vx, vy, age, sigma, sender) plain-float rows, rolled
-        # forward once per update() and cached: both the best-ball query and the belief encoder
-        # read them every frame, and Estimates are only built for callers that ask for them.
-        if self._mate_balls_frame == self._frame_id:
-            return self._mate_balls
-        cfg, now = self.config, self._time
-        limit, deceleration, growth = cfg.teammate_max_age, cfg.ball_deceleration, cfg.report_sigma_growth
-        out = []
-        for msg in self._messages.values():
-            rep = msg.ball
-            if rep is None:
-                continue
-            dt = now - msg.time
-            dt = dt if dt > 0.0 else 0.0  # max(0.0, dt) without the call
-            age = dt + rep.age
-            if age > limit:
-                continue
-            (x, y), (vx, vy) = rep.position, rep.velocity
-            x, y, vx, vy = roll(x, y, vx, vy, dt, deceleration)
-            # The sender's filter std already holds its pose uncertainty (update() puts it in).
-            out.append((x, y, vx, vy, age, rep.std + growth * dt, msg.sender))
-        self._mate_balls_frame, self._mate_balls = self._frame_id, out
-        return out
+        # forward once per update() and cached (the kernel that writes belief rows makes the same).
+        if self._mate_balls_frame != self._frame_id:
+            self._mate_balls = [(*r[:K.MB_SENDER], int(r[K.MB_SENDER])) for r in self._mate_ball_array().tolist()]
+            self._mate_balls_frame = self._frame_id
+        return self._mate_balls
 
     def teammate_ball_estimates(self) -> list[Estimate]:
         """Teammates' ball reports younger than ``teammate_max_age``, rolled forward to now."""
@@ -221,20 +239,11 @@ class WorldModel:
 
         For per-frame readers (the belief encoder) that would only unpack the :class:`Estimate`.
         """
-        b = self._ball
-        own = None
-        if b.valid:
-            own_age = b.age
-            own = (b.x, b.y, b.vx, b.vy, own_age, b.uncertainty, b.source, -1)
-            if own[6] == Source.VISION:
-                return own
-        best = None
-        for r in self._mate_ball_rows():
-            if best is None or r[5] < best[5]:  # the first of equally uncertain reports, as min() picks
-                best = r
-        if best is not None and (own is None or best[4] < own_age):
-            return (*best[:6], Source.TEAMMATE, best[6])
-        return own
+        a, k = self._arrays, self._row
+        best = K.best_ball(a.params[k], a.balls[k], self._mate_ball_array()).tolist()
+        if best[K.BB_SOURCE] < 0:
+            return None
+        return (*best[: K.BB_SOURCE], Source(int(best[K.BB_SOURCE])), int(best[K.BB_SENDER]))
 
     def best_ball(self) -> Estimate | None:
         """The most informative ball estimate, or ``None`` if nobody knows where the ball is.
@@ -255,19 +264,20 @@ class WorldModel:
         not seen this frame, and a model seen no earlier than the ball's last sighting lies within
         one modelled radius of the last-seen ball position. The nearest such model is returned.
         """
-        b = self._ball
-        if b.seen or b.last_seen == -math.inf:
+        j = self._occluder_index()
+        return None if j < 0 else self._model_view(int(self._arrays.models[self._row, j, K.M_ID]))
+
+    def _occluder_index(self) -> int:
+        a, k = self._arrays, self._row
+        return K.ball_occluder(a.params[k], a.balls[k], a.models[k], a.counts[k, K.C_COUNT])
+
+    def ball_occluder_position(self) -> tuple[float, float] | None:
+        """``(x, y)`` of :meth:`ball_occluded_by`'s model as plain floats (m), or ``None``."""
+        j = self._occluder_index()
+        if j < 0:
             return None
-        r2 = self.config.modelled_radius ** 2
-        sx, sy = b.last_seen_x, b.last_seen_y
-        best, best_d2 = None, r2
-        for m in self._tracker.models:
-            if m.last_seen < b.last_seen:
-                continue
-            d2 = (m.x - sx) ** 2 + (m.y - sy) ** 2
-            if d2 <= best_d2:
-                best, best_d2 = m, d2
-        return best
+        x, y = self._arrays.models[self._row, j, K.M_X : K.M_Y + 1].tolist()
+        return x, y
 
     # -- the hierarchy: robots ----------------------------------------------------------------------
     def teammates(self, max_age: float | None = None) -> dict[int, TeammateInfo]:
@@ -320,12 +330,12 @@ class WorldModel:
         growth, base = cfg.robot_sigma_growth, cfg.robot_sigma + self._pose_sigma(self._confidence)
         recent = cfg.vision_recent_age
         vision, memory = [], []
-        for m in self._tracker.models:
-            age = m.age
+        for r in self.robot_values():
+            x, y, age, team, m = r[K.V_X], r[K.V_Y], r[K.V_AGE], int(r[K.V_TEAM]), self._model_view(int(r[K.V_ID]))
             if age <= recent:
-                vision.append((m.x, m.y, age, base + growth * age, Source.VISION, m.team, -1, m, None))
+                vision.append((x, y, age, base + growth * age, Source.VISION, team, -1, m, None))
             else:
-                memory.append((m.x, m.y, age, base + growth * age, Source.MEMORY, m.team, -1, m, None))
+                memory.append((x, y, age, base + growth * age, Source.MEMORY, team, -1, m, None))
         if not include_reports:
             rows = vision + memory
         else:
@@ -426,26 +436,28 @@ class WorldModel:
                 first, fastest first, so the message cap never drops them (section 6 of the report:
                 telling teammates about moving opponents). ``None`` sends the freshest models.
         """
-        b = self._ball
+        b = self._arrays.balls[self._row].tolist()
         ball = None
-        if b.valid:
-            ball = BallReport((b.x, b.y), (b.vx, b.vy), b.age, b.uncertainty)
-        # Velocities only for models in view, as the report shows them.
-        rows = [(m, m.velocity_estimate() if m.in_view else None) for m in self._tracker.models]
+        if b[K.B_VALID] != 0.0:
+            ball = BallReport((b[K.B_X], b[K.B_Y]), (b[K.B_VX], b[K.B_VY]), b[K.B_TIME] - b[K.B_LAST_SEEN],
+                              math.sqrt(b[K.B_PP]))
+        # Velocities only for models in view, as the report shows them: (x, y, team, age, velocity).
+        rows = [(r[K.V_X], r[K.V_Y], int(r[K.V_TEAM]), r[K.V_AGE],
+                 (r[K.V_VX], r[K.V_VY]) if r[K.V_HAS_VELOCITY] else None) for r in self.robot_values()]
         if moving_opponent_speed is None:
-            rows.sort(key=lambda r: r[0].age)
+            rows.sort(key=lambda r: r[3])
         else:
             opp = self.opponent_team
 
             def speed(r: tuple) -> float:
-                m, v = r
-                return math.hypot(*v) if v is not None and m.team == opp else 0.0
+                v = r[4]
+                return math.hypot(*v) if v is not None and r[2] == opp else 0.0
 
             moving = [r for r in rows if speed(r) >= moving_opponent_speed]
             moving.sort(key=lambda r: -speed(r))
-            rest = sorted((r for r in rows if speed(r) < moving_opponent_speed), key=lambda r: r[0].age)
+            rest = sorted((r for r in rows if speed(r) < moving_opponent_speed), key=lambda r: r[3])
             rows = moving + rest
-        robots = [RobotReport((m.x, m.y), v, m.team, m.age) for m, v in rows[:max_robots]]
+        robots = [RobotReport((x, y), v, team, age) for x, y, team, age, v in rows[:max_robots]]
         return TeamMessage(sender=self.robot_id, time=self._time, pose=self._pose, pose_confidence=self._confidence,
                            ball=ball, robots=tuple(robots), role=int(role), intent=int(intent), comm=tuple(comm))
 
@@ -457,3 +469,45 @@ def _near(x: float, y: float, rows: list[tuple], d2: float) -> bool:
         if dx * dx + dy * dy < d2:
             return True
     return False
+
+
+def update_world_models(world_models: Sequence[WorldModel], time: float, poses: Sequence[Sequence[float]],
+                        confidences: Sequence[float], percepts: Sequence[Percepts | None],
+                        inboxes: Sequence[Iterable[TeamMessage]]) -> None:
+    """One camera frame for world models that share one :class:`WorldArrays`, in one kernel call.
+
+    The batch form of :meth:`WorldModel.update` (which calls it with one world model): a world
+    model whose percepts are ``None`` (a penalized robot) skips the frame. Every input is checked
+    before any world model changes.
+
+    Raises:
+        ValueError: ``time`` went backwards for one of them, or a pose is not finite.
+    """
+    arrays = world_models[0]._arrays
+    checked = [None if pc is None else wm._checked(time, pose)
+               for wm, pose, pc in zip(world_models, poses, percepts, strict=True)]
+    n = len(arrays)
+    counts = [0] * n
+    frames, slots, dets = [], [], []
+    for wm, c, conf, pc, inbox in zip(world_models, checked, confidences, percepts, inboxes, strict=True):
+        if c is None:
+            continue
+        t, px, py, pth = c
+        conf = wm._begin_frame(t, (px, py, pth), conf, inbox)
+        k = wm._row
+        ball = pc.ball
+        if ball is None:
+            frames.append((t, px, py, pth, conf, pc.head_pan, 0.0, 0.0, 0.0))
+        else:
+            frames.append((t, px, py, pth, conf, pc.head_pan, 1.0, ball[0], ball[1]))
+        slots.append(k)
+        if len(pc.robots):
+            dets.append(pc.robots)
+            counts[k] = len(pc.robots)
+    if not slots:
+        return
+    det_start = np.zeros(n + 1, np.int64)
+    np.cumsum(counts, out=det_start[1:])
+    detections = np.concatenate(dets).astype(np.float64, copy=False) if dets else _NO_DETECTIONS
+    arrays.update(np.array(slots, np.int64), np.array(frames, np.float64), detections, det_start)
+

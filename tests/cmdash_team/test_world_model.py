@@ -573,3 +573,43 @@ def test_stack_config_rejects_bad_values(bad):
 
     with pytest.raises(ValueError):
         StackConfig(**bad)
+
+
+def test_compiled_float_helpers_equal_cpythons_functions_bit_for_bit():
+    # The kernels carry CPython's own hypot and remainder, and Python's x ** 2 (the C library's
+    # pow, not always x * x), so compiled and Python code give the same floats.
+    from cmdash_team.world_model.kernels import py_hypot, py_remainder, py_square
+
+    rng = np.random.default_rng(7)
+    for scale in (1e-3, 1.0, 1e3):
+        xs, ys = (rng.normal(size=3000) * scale).tolist(), (rng.normal(size=3000) * scale).tolist()
+        assert all(py_hypot(x, y) == math.hypot(x, y) for x, y in zip(xs, ys, strict=True))
+        assert all(py_square(x, 2.0) == x ** 2 for x in xs)
+    angles = rng.uniform(-20.0, 20.0, 3000).tolist()
+    assert all(py_remainder(a, 2 * math.pi) == math.remainder(a, 2 * math.pi) for a in angles)
+    assert py_hypot(0.0, -0.0) == 0.0
+    assert py_remainder(3 * math.pi, 2 * math.pi) == math.remainder(3 * math.pi, 2 * math.pi)  # a tie: to even
+
+
+@pytest.mark.parametrize("mode", ["tracking", "simple"])
+def test_a_batch_of_world_models_in_shared_arrays_equals_each_updated_alone(mode):
+    from cmdash_team.world_model import WorldArrays, update_world_models
+
+    cfgs = [WorldModelConfig(robot_model_mode=mode), WorldModelConfig(robot_model_mode=mode, history_capacity=12)]
+    arrays = WorldArrays(cfgs)
+    batch = [WorldModel(TEAM_RED, k, c, arrays=arrays, row=k) for k, c in enumerate(cfgs)]
+    alone = [WorldModel(TEAM_RED, k, c) for k, c in enumerate(cfgs)]
+    rng = np.random.default_rng(3)
+    for k in range(60):
+        t = k * DT
+        poses = [(0.1 * math.sin(t), 0.0, 0.2 * t), (-0.5, 0.3, -0.1 * t)]
+        seen = [percepts(p, [(1.0 + 0.1 * j + 0.2 * t, 0.1 * j, j % 2) for j in range(int(rng.integers(0, 25)))],
+                         ball=(1.0, 0.2 * t) if k % 7 else None, rng=rng, sd=0.01, sb=0.01) for p in poses]
+        seen[1] = None if k % 5 == 0 else seen[1]
+        update_world_models(batch, t, poses, [0.9, 0.5], seen, [(), ()])
+        for wm, p, s in zip(alone, poses, seen, strict=True):
+            if s is not None:
+                wm.update(t, p, 0.9 if wm.robot_id == 0 else 0.5, s)
+    for a, b in zip(batch, alone, strict=True):
+        assert a.robot_values() == b.robot_values() and len(a.robots) > 16
+        assert a.to_message() == b.to_message() and a.ball.valid

@@ -1,0 +1,134 @@
+"""The state of a batch of world models in arrays, one row per world model.
+
+A :class:`WorldArrays` holds, for every world model of a batch (one robot's, or all robots' of a
+match), its robot-model table with position histories, its ball filter, its counters and the
+parameters taken from its configuration, laid out as the compiled kernels
+(:mod:`cmdash_team.world_model.kernels`) read them. One kernel call per frame then updates every
+world model of the batch.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from cmdash_team.world_model import kernels as K
+from cmdash_team.world_model.config import WorldModelConfig
+
+#: Robot models a table holds before it grows (count; it doubles when a frame could overflow it).
+INITIAL_MODEL_CAPACITY = 16
+#: Teammates' messages a table holds before it grows (count of senders).
+INITIAL_MATE_CAPACITY = 4
+
+
+def config_params(cfg: WorldModelConfig) -> np.ndarray:
+    """``(N_PARAMS,)`` the parameters the kernels read, from one configuration."""
+    p = np.zeros(K.N_PARAMS)
+    p[K.P_TTL] = cfg.ttl_frames
+    p[K.P_TIMEOUT] = cfg.model_timeout
+    p[K.P_MATCH2] = cfg.match_distance ** 2
+    p[K.P_TOL] = cfg.match_distance_tolerance
+    p[K.P_GAIN] = cfg.position_gain
+    p[K.P_OFFSET] = cfg.robot_distance_offset
+    p[K.P_HISTORY] = cfg.history_capacity
+    p[K.P_GAP] = cfg.history_reset_gap
+    p[K.P_MIN_SAMPLES] = cfg.min_velocity_samples
+    p[K.P_APEX] = cfg.view_apex_forward
+    p[K.P_TAN_HALF] = math.tan(cfg.fov_horizontal / 2 - cfg.fov_margin)
+    p[K.P_RANGE_MIN] = cfg.view_range_min
+    p[K.P_RANGE] = cfg.view_range
+    p[K.P_BALL_RANGE] = cfg.ball_view_range
+    p[K.P_BALL_LOST] = cfg.ball_lost_frames
+    p[K.P_BALL_TIMEOUT] = cfg.ball_memory_timeout
+    p[K.P_DECELERATION] = cfg.ball_deceleration
+    p[K.P_Q] = cfg.ball_accel_noise ** 2
+    p[K.P_MEAS_SIGMA] = cfg.ball_meas_sigma
+    p[K.P_MEAS_SIGMA_PER_M] = cfg.ball_meas_sigma_per_m
+    p[K.P_INITIAL_VV] = cfg.ball_initial_speed_sigma ** 2
+    p[K.P_GATE2] = cfg.ball_gate_sigma ** 2
+    p[K.P_POSE_SIGMA] = cfg.pose_sigma_at_zero_confidence
+    p[K.P_RADIUS2] = cfg.modelled_radius ** 2
+    p[K.P_SIMPLE] = 1.0 if cfg.robot_model_mode == "simple" else 0.0
+    p[K.P_TWO] = 2.0
+    p[K.P_RECENT] = cfg.vision_recent_age
+    p[K.P_MATE_MAX_AGE] = cfg.teammate_max_age
+    p[K.P_REPORT_GROWTH] = cfg.report_sigma_growth
+    return p
+
+
+class WorldArrays:
+    """The state arrays of ``len(configs)`` world models, one row per world model.
+
+    Attributes:
+        params: ``(n, N_PARAMS)`` each row's parameters (:func:`config_params`).
+        models: ``(n, capacity, N_MODEL_FIELDS)`` robot-model tables; a row's first
+            ``counts[k, C_COUNT]`` models are live, in creation order.
+        hist: ``(n, capacity, history, 3)`` each model's history ring buffer of ``t, x, y``.
+        counts: ``(n, N_COUNTERS)`` live models, frames run, the next model id and teammates heard.
+        balls: ``(n, N_BALL_FIELDS)`` ball filters.
+        frames: ``(n, N_FRAME_FIELDS)`` each row's latest frame (time, pose, confidence, percepts).
+        mates: ``(n, senders, N_MESSAGE_FIELDS)`` each teammate's latest message, in the order
+            the senders were first heard (``counts[k, C_MATES]`` of them).
+    """
+
+    def __init__(self, configs: Sequence[WorldModelConfig]) -> None:
+        n = len(configs)
+        self.configs = list(configs)
+        self.params = np.array([config_params(c) for c in configs]).reshape(n, K.N_PARAMS)
+        self._history = max(c.history_capacity for c in configs)
+        self.models = np.zeros((n, INITIAL_MODEL_CAPACITY, K.N_MODEL_FIELDS))
+        self.hist = np.zeros((n, INITIAL_MODEL_CAPACITY, self._history, 3))
+        self.counts = np.zeros((n, K.N_COUNTERS), np.int64)
+        self.balls = np.zeros((n, K.N_BALL_FIELDS))
+        self.frames = np.zeros((n, K.N_FRAME_FIELDS))
+        self.mates = np.zeros((n, INITIAL_MATE_CAPACITY, K.N_MESSAGE_FIELDS))
+        for k in range(n):
+            self.reset(k)
+
+    def __len__(self) -> int:
+        return len(self.counts)
+
+    def reset(self, k: int) -> None:
+        """Forget row ``k``'s robot models, ball, frame and messages."""
+        self.counts[k] = 0
+        self.frames[k] = 0.0
+        b = self.balls[k]
+        b[:] = 0.0
+        b[K.B_LAST_SEEN] = -math.inf
+
+    def make_room(self, extra: int) -> None:
+        """Grow the model tables so every row can take ``extra`` more models."""
+        cap = self.models.shape[1]
+        need = int(self.counts[:, K.C_COUNT].max()) + extra
+        if need <= cap:
+            return
+        while cap < need:
+            cap *= 2
+        n = len(self)
+        models = np.zeros((n, cap, K.N_MODEL_FIELDS))
+        hist = np.zeros((n, cap, self._history, 3))
+        old = self.models.shape[1]
+        models[:, :old] = self.models
+        hist[:, :old] = self.hist
+        self.models, self.hist = models, hist
+
+    def mate_row(self, k: int, i: int) -> np.ndarray:
+        """Row ``k``'s message row ``i`` (the table grows to hold it)."""
+        cap = self.mates.shape[1]
+        if i >= cap:
+            mates = np.zeros((len(self), max(2 * cap, i + 1), K.N_MESSAGE_FIELDS))
+            mates[:, :cap] = self.mates
+            self.mates = mates
+        return self.mates[k, i]
+
+    def update(self, slots: np.ndarray, frames: np.ndarray, detections: np.ndarray, det_start: np.ndarray) -> None:
+        """Run one frame for rows ``slots``, whose frames are the rows of ``frames`` in that order.
+
+        See :func:`~cmdash_team.world_model.kernels.update_world_models` for the detections.
+        """
+        self.make_room(int(np.diff(det_start).max()))
+        self.frames[slots] = frames
+        K.update_world_models(slots, self.params, self.frames, detections, det_start, self.models, self.hist,
+                              self.counts, self.balls)
