@@ -53,6 +53,9 @@ N_PARAMS = 29
 # -- per-frame input columns -------------------------------------------------------------------------
 F_TIME, F_X, F_Y, F_THETA, F_CONFIDENCE, F_PAN, F_HAS_BALL, F_BALL_DISTANCE, F_BALL_BEARING = range(9)
 N_FRAME_FIELDS = 9
+# An input row of update_world_models: the state row, its detections' range, then its frame.
+I_SLOT, I_DET_START, I_DET_STOP, I_FRAME = range(4)
+N_INPUT_FIELDS = I_FRAME + N_FRAME_FIELDS
 
 TEAM_UNKNOWN_ = -1  # the percept code for an undecided team colour (cmdash_team.vision.percepts)
 TEAM_RED_ = 0
@@ -576,22 +579,31 @@ def _update_one(p: np.ndarray, f: np.ndarray, det_in: np.ndarray, models: np.nda
 
 
 @njit(cache=True)
-def update_world_models(slots: np.ndarray, params: np.ndarray, frames: np.ndarray, detections: np.ndarray,
-                        det_start: np.ndarray, models: np.ndarray, hist: np.ndarray, counts: np.ndarray,
-                        balls: np.ndarray) -> None:  # pragma: no cover - compiled
-    """One camera frame for the world models ``slots`` of a batch (the rows of the state arrays).
+def update_world_models(inputs: np.ndarray, detections: np.ndarray, params: np.ndarray, frames: np.ndarray,
+                        models: np.ndarray, hist: np.ndarray, counts: np.ndarray,
+                        balls: np.ndarray) -> int:  # pragma: no cover - compiled
+    """One camera frame for some world models of a batch (rows of the state arrays).
 
     Args:
-        slots: Rows to update.
-        params: ``(n, N_PARAMS)`` each row's parameters.
-        frames: ``(n, N_FRAME_FIELDS)`` each row's frame: time, pose, confidence, head pan, ball percept.
-        detections: ``(D, 3)`` robot percepts ``distance, bearing, team`` of all rows, row after row.
-        det_start: ``(n + 1,)`` where each row's detections start in ``detections``.
-        models, hist, counts, balls: The state (see :class:`~cmdash_team.world_model.store.WorldArrays`).
+        inputs: ``(m, N_INPUT_FIELDS)`` one row per world model to update: its row in the state
+            arrays, where its robot percepts start and stop in ``detections``, and its frame
+            (``N_FRAME_FIELDS`` values from ``I_FRAME``: time, pose, confidence, head pan, ball percept).
+        detections: ``(D, 3)`` robot percepts ``distance, bearing, team`` of all of them.
+        params, frames, models, hist, counts, balls: The state (see
+            :class:`~cmdash_team.world_model.store.WorldArrays`); ``frames`` takes each input's frame.
+
+    Returns:
+        -1 when done, or the input at which it stopped untouched because that row's model table
+        could not hold all its detections (grow the tables and call again from there).
     """
-    for k in slots:
-        _update_one(params[k], frames[k], detections[det_start[k]:det_start[k + 1]], models[k], hist[k], counts[k],
-                    balls[k])
+    cap = models.shape[1]
+    for s in range(inputs.shape[0]):
+        k, start, stop = int(inputs[s, I_SLOT]), int(inputs[s, I_DET_START]), int(inputs[s, I_DET_STOP])
+        if counts[k, C_COUNT] + (stop - start) > cap:
+            return s
+        frames[k] = inputs[s, I_FRAME:]
+        _update_one(params[k], frames[k], detections[start:stop], models[k], hist[k], counts[k], balls[k])
+    return -1
 
 
 # -- the hierarchy: ball -----------------------------------------------------------------------------
@@ -709,9 +721,14 @@ def _write_robots(row: np.ndarray, o: int, sg: float, f: np.ndarray, p: np.ndarr
     # Nearest first; the index breaks distance ties in model order, as a stable sort does.
     x, y, two = f[F_X], f[F_Y], p[P_TWO]
     d2 = np.empty(count)
+    order = np.empty(count, np.int64)
     for j in range(count):
-        d2[j] = py_square(models[j, M_X] - x, two) + py_square(models[j, M_Y] - y, two)
-    order = np.argsort(d2, kind="mergesort")
+        d = py_square(models[j, M_X] - x, two) + py_square(models[j, M_Y] - y, two)
+        q = j - 1  # insertion sort: a model moves only past strictly farther ones
+        while q >= 0 and d2[q] > d:
+            d2[q + 1], order[q + 1] = d2[q], order[q]
+            q -= 1
+        d2[q + 1], order[q + 1] = d, j
     for q in range(min(count, MAX_ROBOT_SLOTS_)):
         m = models[order[q]]
         k = o + q * ROBOT_FIELDS_

@@ -123,12 +123,14 @@ class WorldArrays:
             self.mates = mates
         return self.mates[k, i]
 
-    def update(self, slots: np.ndarray, frames: np.ndarray, detections: np.ndarray, det_start: np.ndarray) -> None:
-        """Run one frame for rows ``slots``, whose frames are the rows of ``frames`` in that order.
-
-        See :func:`~cmdash_team.world_model.kernels.update_world_models` for the detections.
-        """
-        self.make_room(int(np.diff(det_start).max()))
-        self.frames[slots] = frames
-        K.update_world_models(slots, self.params, self.frames, detections, det_start, self.models, self.hist,
-                              self.counts, self.balls)
+    def update(self, inputs: np.ndarray, detections: np.ndarray) -> None:
+        """Run one frame for the rows ``inputs`` names (see :func:`.kernels.update_world_models`)."""
+        done = 0
+        while True:
+            stopped = K.update_world_models(inputs[done:], detections, self.params, self.frames, self.models,
+                                            self.hist, self.counts, self.balls)
+            if stopped < 0:
+                return
+            # A row's table could overflow with this frame's detections: grow the tables, go on from it.
+            done += stopped
+            self.make_room(int(inputs[done, K.I_DET_STOP] - inputs[done, K.I_DET_START]))

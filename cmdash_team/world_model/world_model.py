@@ -486,28 +486,21 @@ def update_world_models(world_models: Sequence[WorldModel], time: float, poses: 
     arrays = world_models[0]._arrays
     checked = [None if pc is None else wm._checked(time, pose)
                for wm, pose, pc in zip(world_models, poses, percepts, strict=True)]
-    n = len(arrays)
-    counts = [0] * n
-    frames, slots, dets = [], [], []
+    inputs, dets, start = [], [], 0
     for wm, c, conf, pc, inbox in zip(world_models, checked, confidences, percepts, inboxes, strict=True):
         if c is None:
             continue
         t, px, py, pth = c
         conf = wm._begin_frame(t, (px, py, pth), conf, inbox)
-        k = wm._row
+        stop = start + len(pc.robots)
+        if stop > start:
+            dets.append(pc.robots)
         ball = pc.ball
         if ball is None:
-            frames.append((t, px, py, pth, conf, pc.head_pan, 0.0, 0.0, 0.0))
+            inputs.append((wm._row, start, stop, t, px, py, pth, conf, pc.head_pan, 0.0, 0.0, 0.0))
         else:
-            frames.append((t, px, py, pth, conf, pc.head_pan, 1.0, ball[0], ball[1]))
-        slots.append(k)
-        if len(pc.robots):
-            dets.append(pc.robots)
-            counts[k] = len(pc.robots)
-    if not slots:
-        return
-    det_start = np.zeros(n + 1, np.int64)
-    np.cumsum(counts, out=det_start[1:])
-    detections = np.concatenate(dets).astype(np.float64, copy=False) if dets else _NO_DETECTIONS
-    arrays.update(np.array(slots, np.int64), np.array(frames, np.float64), detections, det_start)
-
+            inputs.append((wm._row, start, stop, t, px, py, pth, conf, pc.head_pan, 1.0, ball[0], ball[1]))
+        start = stop
+    if inputs:
+        arrays.update(np.array(inputs, np.float64),
+                      np.concatenate(dets, dtype=np.float64) if dets else _NO_DETECTIONS)
