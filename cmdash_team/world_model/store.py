@@ -10,6 +10,7 @@ world model of the batch.
 from __future__ import annotations
 
 import math
+import struct
 from collections.abc import Sequence
 
 import numpy as np
@@ -84,6 +85,9 @@ class WorldArrays:
         self.balls = np.zeros((n, K.N_BALL_FIELDS))
         self.frames = np.zeros((n, K.N_FRAME_FIELDS))
         self.mates = np.zeros((n, INITIAL_MATE_CAPACITY, K.N_MESSAGE_FIELDS))
+        self._mates_bytes = memoryview(self.mates).cast("B")
+        self._inputs = np.zeros((n, K.N_INPUT_FIELDS))
+        self._inputs_bytes = memoryview(self._inputs).cast("B")
         for k in range(n):
             self.reset(k)
 
@@ -114,17 +118,26 @@ class WorldArrays:
         hist[:, :old] = self.hist
         self.models, self.hist = models, hist
 
-    def mate_row(self, k: int, i: int) -> np.ndarray:
-        """Row ``k``'s message row ``i`` (the table grows to hold it)."""
+    def write_message(self, k: int, i: int, fields: Sequence[float]) -> None:
+        """Write ``N_MESSAGE_FIELDS`` values into row ``k``'s message row ``i`` (the table grows to hold it)."""
         cap = self.mates.shape[1]
         if i >= cap:
             mates = np.zeros((len(self), max(2 * cap, i + 1), K.N_MESSAGE_FIELDS))
             mates[:, :cap] = self.mates
             self.mates = mates
-        return self.mates[k, i]
+            self._mates_bytes = memoryview(mates).cast("B")
+        # struct writes Python floats into the array's memory about twice as fast as numpy converts them.
+        struct.pack_into(_MESSAGE_FORMAT, self._mates_bytes, (k * self.mates.shape[1] + i) * _MESSAGE_BYTES, *fields)
 
-    def update(self, inputs: np.ndarray, detections: np.ndarray) -> None:
-        """Run one frame for the rows ``inputs`` names (see :func:`.kernels.update_world_models`)."""
+    def update(self, frames: Sequence[Sequence[float]], detections: np.ndarray) -> None:
+        """Run one frame for the rows ``frames`` names: one ``N_INPUT_FIELDS`` sequence per row to update.
+
+        See :func:`.kernels.update_world_models` for the fields and the detections.
+        """
+        buf = self._inputs_bytes
+        for s, f in enumerate(frames):
+            struct.pack_into(_INPUT_FORMAT, buf, s * _INPUT_BYTES, *f)
+        inputs = self._inputs[: len(frames)]
         done = 0
         while True:
             stopped = K.update_world_models(inputs[done:], detections, self.params, self.frames, self.models,
@@ -134,3 +147,9 @@ class WorldArrays:
             # A row's table could overflow with this frame's detections: grow the tables, go on from it.
             done += stopped
             self.make_room(int(inputs[done, K.I_DET_STOP] - inputs[done, K.I_DET_START]))
+
+
+_MESSAGE_FORMAT = f"={K.N_MESSAGE_FIELDS}d"  # native doubles, as numpy's float64
+_MESSAGE_BYTES = struct.calcsize(_MESSAGE_FORMAT)
+_INPUT_FORMAT = f"={K.N_INPUT_FIELDS}d"
+_INPUT_BYTES = struct.calcsize(_INPUT_FORMAT)

@@ -88,27 +88,14 @@ class WorldModel:
         """
         update_world_models([self], time, [pose_estimate], [pose_confidence], [percepts], [teammate_messages])
 
-    def _checked(self, time: float, pose_estimate: Sequence[float] | np.ndarray) -> tuple[float, float, float, float]:
-        """``(time, x, y, theta)`` as floats, or ``ValueError`` for time going backwards or a non-finite pose."""
-        time = float(time)
-        if self._started and time < self._time:
-            raise ValueError(f"world model time went backwards ({time} < {self._time}); call reset() first")
-        if isinstance(pose_estimate, np.ndarray):
-            pose_estimate = pose_estimate.tolist()
-        px, py, pth = pose_estimate
-        px, py, pth = float(px), float(py), float(pth)
-        if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(pth)):
-            raise ValueError(f"pose estimate must be finite, got {(px, py, pth)}")
-        return time, px, py, pth
-
-    def _begin_frame(self, time: float, pose: tuple[float, float, float], pose_confidence: float,
-                     teammate_messages: Iterable[TeamMessage]) -> float:
-        """Take a checked frame's time and pose and the new messages; returns the clamped confidence."""
+    def _begin_frame(self, time: float, pose: tuple[float, float, float], confidence: float,
+                     teammate_messages: Iterable[TeamMessage]) -> None:
+        """Take a checked frame's time, pose and clamped confidence, and the new messages."""
         self._started = True
         self._frame_id += 1
         self._time = time
         self._pose = pose
-        self._confidence = conf = min(1.0, max(0.0, float(pose_confidence)))
+        self._confidence = confidence
         for msg in teammate_messages:
             if msg.sender == self.robot_id:
                 continue
@@ -116,7 +103,6 @@ class WorldModel:
             if old is None or msg.time >= old.time:  # a late, older message must not replace a newer one
                 self._messages[msg.sender] = msg
                 self._store_message(msg)
-        return conf
 
     def _store_message(self, msg: TeamMessage) -> None:
         """Write a teammate's latest message into its row of the message table (kept in first-heard order)."""
@@ -132,7 +118,7 @@ class WorldModel:
         else:
             (bx, by), (bvx, bvy) = rep.position, rep.velocity
             ball = (1.0, bx, by, bvx, bvy, rep.age, rep.std)
-        a.mate_row(k, i)[:] = (msg.sender, msg.time, x, y, th, msg.pose_confidence, msg.role, msg.intent, *ball)
+        a.write_message(k, i, (msg.sender, msg.time, x, y, th, msg.pose_confidence, msg.role, msg.intent, *ball))
 
     # -- state --------------------------------------------------------------------------------------
     @property
@@ -484,23 +470,35 @@ def update_world_models(world_models: Sequence[WorldModel], time: float, poses: 
         ValueError: ``time`` went backwards for one of them, or a pose is not finite.
     """
     arrays = world_models[0]._arrays
-    checked = [None if pc is None else wm._checked(time, pose)
-               for wm, pose, pc in zip(world_models, poses, percepts, strict=True)]
-    inputs, dets, start = [], [], 0
-    for wm, c, conf, pc, inbox in zip(world_models, checked, confidences, percepts, inboxes, strict=True):
-        if c is None:
+    time = float(time)
+    frames, dets, start = [], [], 0
+    for wm, pose, conf, pc in zip(world_models, poses, confidences, percepts, strict=True):
+        if pc is None:
             continue
-        t, px, py, pth = c
-        conf = wm._begin_frame(t, (px, py, pth), conf, inbox)
+        if wm._started and time < wm._time:
+            raise ValueError(f"world model time went backwards ({time} < {wm._time}); call reset() first")
+        px, py, pth = pose.tolist() if isinstance(pose, np.ndarray) else pose
+        px, py, pth = float(px), float(py), float(pth)
+        if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(pth)):
+            raise ValueError(f"pose estimate must be finite, got {(px, py, pth)}")
+        conf = float(conf)
+        conf = conf if conf > 0.0 else 0.0  # max(0.0, conf), NaN to 0, without the call
+        conf = conf if conf < 1.0 else 1.0  # min(1.0, conf)
         stop = start + len(pc.robots)
         if stop > start:
             dets.append(pc.robots)
         ball = pc.ball
         if ball is None:
-            inputs.append((wm._row, start, stop, t, px, py, pth, conf, pc.head_pan, 0.0, 0.0, 0.0))
+            frames.append((wm._row, start, stop, time, px, py, pth, conf, pc.head_pan, 0.0, 0.0, 0.0))
         else:
-            inputs.append((wm._row, start, stop, t, px, py, pth, conf, pc.head_pan, 1.0, ball[0], ball[1]))
+            frames.append((wm._row, start, stop, time, px, py, pth, conf, pc.head_pan, 1.0, ball[0], ball[1]))
         start = stop
-    if inputs:
-        arrays.update(np.array(inputs, np.float64),
-                      np.concatenate(dets, dtype=np.float64) if dets else _NO_DETECTIONS)
+    if not frames:
+        return
+    i = 0
+    for wm, pc, inbox in zip(world_models, percepts, inboxes, strict=True):
+        if pc is not None:
+            f = frames[i]
+            wm._begin_frame(time, (f[4], f[5], f[6]), f[7], inbox)
+            i += 1
+    arrays.update(frames, np.concatenate(dets, dtype=np.float64) if dets else _NO_DETECTIONS)
