@@ -196,7 +196,7 @@ def fit_line(m: np.ndarray,
     return True, (m[M_SX] - bx * st) / n, bx, (m[M_SY] - by * st) / n, by
 
 
-#: Columns of :func:`model_values`' rows.
+#: Columns of :func:`model_values`' rows (readers may unpack a row in this order).
 V_X, V_Y, V_HAS_VELOCITY, V_VX, V_VY, V_TEAM, V_AGE, V_ID = range(8)
 N_VALUE_FIELDS = 8
 

@@ -428,8 +428,8 @@ class WorldModel:
             ball = BallReport((b[K.B_X], b[K.B_Y]), (b[K.B_VX], b[K.B_VY]), b[K.B_TIME] - b[K.B_LAST_SEEN],
                               math.sqrt(b[K.B_PP]))
         # Velocities only for models in view, as the report shows them: (x, y, team, age, velocity).
-        rows = [(r[K.V_X], r[K.V_Y], int(r[K.V_TEAM]), r[K.V_AGE],
-                 (r[K.V_VX], r[K.V_VY]) if r[K.V_HAS_VELOCITY] else None) for r in self.robot_values()]
+        rows = [(x, y, int(team), age, (vx, vy) if has_velocity else None)
+                for x, y, has_velocity, vx, vy, team, age, _ in self.robot_values()]  # the V_* columns in order
         if moving_opponent_speed is None:
             rows.sort(key=lambda r: r[3])
         else:
