@@ -365,17 +365,32 @@ def _fit_order(p: np.ndarray, models: np.ndarray, count: int, frame: float,
 
 
 @njit(cache=True)
-def _keep(models: np.ndarray, hist: np.ndarray, counts: np.ndarray,
-          keep: np.ndarray) -> None:  # pragma: no cover - compiled
-    """Drop the models whose ``keep`` is False, keeping the others' order."""
-    w = 0
-    for j in range(counts[C_COUNT]):
-        if keep[j]:
-            if w != j:
-                models[w] = models[j]
-                hist[w] = hist[j]
-            w += 1
-    counts[C_COUNT] = w
+def _move(models: np.ndarray, hist: np.ndarray, src: int, dst: int) -> None:  # pragma: no cover - compiled
+    """Copy model ``src`` (and its history) to slot ``dst``: compacting a table in place, keeping the order."""
+    if src != dst:
+        models[dst] = models[src]
+        hist[dst] = hist[src]
+
+
+@njit(cache=True)
+def _match_detection(p: np.ndarray, models: np.ndarray, hist: np.ndarray, counts: np.ndarray, time: float,
+                     frame: float, dx: float, dy: float, dteam: int) -> None:  # pragma: no cover - compiled
+    """Fold one detection into its best model, or start a new model with it."""
+    j = _best_match(p, models, counts[C_COUNT], frame, dx, dy, dteam)[0]
+    if j < 0:
+        _new_model(p, models, hist, counts, time, dx, dy, dteam)
+        return
+    m = models[j]
+    g = p[P_GAIN]
+    m[M_X] += g * (dx - m[M_X])
+    m[M_Y] += g * (dy - m[M_Y])
+    if time - m[M_LAST_SEEN] > p[P_GAP]:
+        _clear_history(m)
+    _add_sample(m, hist[j], int(p[P_HISTORY]), time, dx, dy)
+    m[M_LAST_SEEN] = time
+    m[M_TTL] = p[P_TTL]
+    m[M_FRAME] = frame
+    _count_colour(m, dteam)
 
 
 @njit(cache=True)
@@ -387,48 +402,31 @@ def _update_tracking(p: np.ndarray, models: np.ndarray, hist: np.ndarray, counts
         # Detections that fit their best model best go first (colour, then distance), so a stray
         # detection (a false positive near a tracked robot) cannot take the model from the
         # detection that belongs to it and push the real robot into a duplicate model.
-        order = _fit_order(p, models, counts[C_COUNT], frame, det)
+        for i in _fit_order(p, models, counts[C_COUNT], frame, det):
+            _match_detection(p, models, hist, counts, time, frame, det[i, 0], det[i, 1], int(det[i, 2]))
     else:
-        order = np.arange(nd)
-    g, ttl, gap, cap = p[P_GAIN], p[P_TTL], p[P_GAP], int(p[P_HISTORY])
-    for i in order:
-        dx, dy, dteam = det[i, 0], det[i, 1], int(det[i, 2])
-        j = _best_match(p, models, counts[C_COUNT], frame, dx, dy, dteam)[0]
-        if j < 0:
-            _new_model(p, models, hist, counts, time, dx, dy, dteam)
-            continue
-        m = models[j]
-        m[M_X] += g * (dx - m[M_X])
-        m[M_Y] += g * (dy - m[M_Y])
-        if time - m[M_LAST_SEEN] > gap:
-            _clear_history(m)
-        _add_sample(m, hist[j], cap, time, dx, dy)
-        m[M_LAST_SEEN] = time
-        m[M_TTL] = ttl
-        m[M_FRAME] = frame
-        _count_colour(m, dteam)
-    # Age the models and expire those out of lives or time.
+        for i in range(nd):
+            _match_detection(p, models, hist, counts, time, frame, det[i, 0], det[i, 1], int(det[i, 2]))
+    # Age the models and expire those out of lives or time (compacting the table as it goes).
     ax, ay, c, s, tan_half = view
     rmin, rmax, timeout = p[P_RANGE_MIN], p[P_RANGE], p[P_TIMEOUT]
-    count = counts[C_COUNT]
-    keep = np.ones(count, np.bool_)
-    dead = False
-    for j in range(count):
+    w = 0
+    for j in range(counts[C_COUNT]):
         m = models[j]
         if m[M_FRAME] == frame:
             m[M_IN_VIEW] = 1.0
             m[M_AGE] = 0.0
-            continue
-        m[M_AGE] = time - m[M_LAST_SEEN]
-        inside = in_wedge(ax, ay, c, s, tan_half, m[M_X], m[M_Y], rmin, rmax)
-        m[M_IN_VIEW] = 1.0 if inside else 0.0
-        if inside:
-            m[M_TTL] -= 1.0
-        if m[M_TTL] <= 0.0 or m[M_AGE] > timeout:
-            keep[j] = False
-            dead = True
-    if dead:
-        _keep(models, hist, counts, keep)
+        else:
+            m[M_AGE] = time - m[M_LAST_SEEN]
+            inside = in_wedge(ax, ay, c, s, tan_half, m[M_X], m[M_Y], rmin, rmax)
+            m[M_IN_VIEW] = 1.0 if inside else 0.0
+            if inside:
+                m[M_TTL] -= 1.0
+            if m[M_TTL] <= 0.0 or m[M_AGE] > timeout:
+                continue
+        _move(models, hist, j, w)
+        w += 1
+    counts[C_COUNT] = w
 
 
 @njit(cache=True)
@@ -437,28 +435,25 @@ def _update_simple(p: np.ndarray, models: np.ndarray, hist: np.ndarray, counts: 
     ax, ay, c, s, tan_half = view
     match2, rmin, rmax, two = p[P_MATCH2], p[P_RANGE_MIN], p[P_RANGE], p[P_TWO]
     nd = det.shape[0]
-    count = counts[C_COUNT]
-    keep = np.ones(count, np.bool_)
-    for j in range(count):
+    w = 0
+    for j in range(counts[C_COUNT]):
         m = models[j]
         # In view: cleared. Also any model a detection lands on (a detection beyond the nominal
         # range, say), since the detection replaces it; otherwise it would become a duplicate.
         if in_wedge(ax, ay, c, s, tan_half, m[M_X], m[M_Y], rmin, rmax):
-            keep[j] = False
             continue
+        replaced = False
         for i in range(nd):
             if py_square(m[M_X] - det[i, 0], two) + py_square(m[M_Y] - det[i, 1], two) < match2:
-                keep[j] = False
+                replaced = True
                 break
-    _keep(models, hist, counts, keep)
-    count = counts[C_COUNT]
-    keep = np.ones(count, np.bool_)
-    for j in range(count):
-        m = models[j]
         m[M_IN_VIEW] = 0.0
         m[M_AGE] = time - m[M_LAST_SEEN]
-        keep[j] = m[M_AGE] <= p[P_TIMEOUT]
-    _keep(models, hist, counts, keep)
+        if replaced or m[M_AGE] > p[P_TIMEOUT]:
+            continue
+        _move(models, hist, j, w)
+        w += 1
+    counts[C_COUNT] = w
     for i in range(nd):
         _new_model(p, models, hist, counts, time, det[i, 0], det[i, 1], int(det[i, 2]))
 
@@ -536,7 +531,7 @@ def ball_occluder(p: np.ndarray, b: np.ndarray, models: np.ndarray,
 
 # -- one frame -----------------------------------------------------------------------------------------
 @njit(cache=True)
-def _update_one(p: np.ndarray, f: np.ndarray, det_in: np.ndarray, models: np.ndarray, hist: np.ndarray,
+def _update_one(p: np.ndarray, f: np.ndarray, det: np.ndarray, models: np.ndarray, hist: np.ndarray,
                 counts: np.ndarray, b: np.ndarray) -> None:  # pragma: no cover - compiled
     time, px, py, pth, conf = f[F_TIME], f[F_X], f[F_Y], f[F_THETA], f[F_CONFIDENCE]
     counts[C_FRAME] += 1
@@ -544,14 +539,12 @@ def _update_one(p: np.ndarray, f: np.ndarray, det_in: np.ndarray, models: np.nda
     yaw = pth + f[F_PAN]
     view = (px + apex * math.cos(pth), py + apex * math.sin(pth), math.cos(yaw), math.sin(yaw), p[P_TAN_HALF])
 
-    # Robots: project the detections into the field frame with the own pose estimate.
-    nd = det_in.shape[0]
-    det = np.empty((nd, 3))
+    # Robots: project the detections into the field frame with the own pose estimate (in place).
     off = p[P_OFFSET]
-    for i in range(nd):
-        a = pth + det_in[i, 1]
-        d = det_in[i, 0] + off
-        det[i, 0], det[i, 1], det[i, 2] = px + d * math.cos(a), py + d * math.sin(a), det_in[i, 2]
+    for i in range(det.shape[0]):
+        a = pth + det[i, 1]
+        d = det[i, 0] + off
+        det[i, 0], det[i, 1] = px + d * math.cos(a), py + d * math.sin(a)
     if p[P_SIMPLE] != 0.0:
         _update_simple(p, models, hist, counts, time, det, view)
     else:
@@ -588,7 +581,8 @@ def update_world_models(inputs: np.ndarray, detections: np.ndarray, params: np.n
         inputs: ``(m, N_INPUT_FIELDS)`` one row per world model to update: its row in the state
             arrays, where its robot percepts start and stop in ``detections``, and its frame
             (``N_FRAME_FIELDS`` values from ``I_FRAME``: time, pose, confidence, head pan, ball percept).
-        detections: ``(D, 3)`` robot percepts ``distance, bearing, team`` of all of them.
+        detections: ``(D, 3)`` robot percepts ``distance, bearing, team`` of all of them; a scratch
+            copy: each is overwritten with its field-frame ``x, y, team``.
         params, frames, models, hist, counts, balls: The state (see
             :class:`~cmdash_team.world_model.store.WorldArrays`); ``frames`` takes each input's frame.
 

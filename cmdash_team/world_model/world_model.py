@@ -501,4 +501,5 @@ def update_world_models(world_models: Sequence[WorldModel], time: float, poses: 
             f = frames[i]
             wm._begin_frame(time, (f[4], f[5], f[6]), f[7], inbox)
             i += 1
+    # np.concatenate copies even one array: the kernel projects the detections in place.
     arrays.update(frames, np.concatenate(dets, dtype=np.float64) if dets else _NO_DETECTIONS)
