@@ -68,36 +68,46 @@ def _fmod_positive(x: float, y: float) -> float:
 
 
 @numba.njit(cache=True)
-def _line_loglik(particles, trig, pts, codes, levels, grid_par, ll_out):  # pragma: no cover - compiled
+def _line_loglik(soa, pts, grid_codes, grid_levels, grid_par, cells, ll_out):  # pragma: no cover - compiled
     """``ll_out[i]`` = sum over the line points ``pts`` of particle ``i``'s grid log-likelihood.
 
-    A cell's value is ``levels[codes[ix, iy]]`` (the grid's distinct values and a small index per
-    cell, a quarter of the float64 grid's memory, so fewer lookups miss the cache). Points are
-    the outer loop so the particles' independent sums run side by side; each particle's sum
-    still adds its points in order.
+    ``soa`` is ``(4, N)``: the particles' x, y and their headings' cosine and sine, one row each,
+    so the inner loop over particles reads contiguous memory. A cell's value is
+    ``levels[codes[ix, iy]]`` (the grid's distinct values and a small index per cell, a quarter
+    of the float64 grid's memory, so fewer lookups miss the cache). Points are the outer loop so
+    the particles' independent sums run side by side; each particle's sum still adds its points
+    in order. For each point the cells of all particles are computed first (``cells``, ``(N,)``
+    flat indices into ``codes``), a loop the compiler vectorizes, and then read.
     """
     n = ll_out.shape[0]
-    x_last, y_last = float(codes.shape[0] - 1), float(codes.shape[1] - 1)
+    n_y = grid_codes.shape[1]
+    flat = grid_codes.reshape(grid_codes.size)
+    stride = np.uint64(n_y)
+    x_last, y_last = float(grid_codes.shape[0] - 1), float(n_y - 1)
+    x0, y0, inv_res = grid_par[0], grid_par[1], grid_par[2]
     for i in range(n):
         ll_out[i] = 0.0
     for r in range(pts.shape[0]):
         px, py = pts[r, 0], pts[r, 1]
         for i in range(n):
-            x, y, c, s = particles[i, 0], particles[i, 1], trig[i, 0], trig[i, 1]
+            x, y, c, s = soa[0, i], soa[1, i], soa[2, i], soa[3, i]
             fx = x + c * px - s * py
             fy = y + s * px + c * py
-            ll_out[i] += levels[codes[_cell(fx, grid_par[0], grid_par[2], x_last), _cell(fy, grid_par[1], grid_par[2], y_last)]]
+            cells[i] = _cell(fx, x0, inv_res, x_last) * stride + _cell(fy, y0, inv_res, y_last)
+        for i in range(n):
+            ll_out[i] += grid_levels[flat[cells[i]]]
 
 
 @numba.njit(cache=True, inline="always")
-def _cell(v: float, origin: float, inv_res: float, last: float) -> int:
+def _cell(v: float, origin: float, inv_res: float, last: float) -> np.uint64:
     """Grid cell of coordinate ``v``: ``floor((v - origin) * inv_res)`` clamped to ``0 .. last``.
 
     Clamping in floating point first and then truncating gives the same index as flooring and
     then clamping for every finite ``v`` (below 0 both give 0, from ``last`` up both give
-    ``last``, in between truncation is the floor), without a floor instruction per lookup.
+    ``last``, in between truncation is the floor), without a floor instruction per lookup. The
+    index is unsigned, so reading an array with it needs no negative-index wraparound.
     """
-    return int(min(max((v - origin) * inv_res, 0.0), last))
+    return np.uint64(min(max((v - origin) * inv_res, 0.0), last))
 
 
 @numba.njit(cache=True)
@@ -144,6 +154,8 @@ def phase_a(
     (read before the motion step, valid for every robot after it).
     """
     n_b, n = weights.shape
+    soa = np.empty((4, n))
+    cells = np.empty(n, dtype=np.uint64)
     for b in range(n_b):
         dx0, dy0, dth0 = odom[b, 0], odom[b, 1], odom[b, 2]
         trans = math.hypot(dx0, dy0)
@@ -160,14 +172,13 @@ def phase_a(
                 c, s = trig[b, i, 0], trig[b, i, 1]
             else:
                 c, s = math.cos(th), math.sin(th)
-            x = particles[b, i, 0] + (c * dx - s * dy)
-            y = particles[b, i, 1] + (s * dx + c * dy)
-            particles[b, i, 0] = min(max(x, -carpet[0]), carpet[0])
-            particles[b, i, 1] = min(max(y, -carpet[1]), carpet[1])
+            x = min(max(particles[b, i, 0] + (c * dx - s * dy), -carpet[0]), carpet[0])
+            y = min(max(particles[b, i, 1] + (s * dx + c * dy), -carpet[1]), carpet[1])
             th = _wrap(th + dth)
-            particles[b, i, 2] = th
-            trig[b, i, 0] = math.cos(th)
-            trig[b, i, 1] = math.sin(th)
+            c, s = math.cos(th), math.sin(th)
+            particles[b, i, 0], particles[b, i, 1], particles[b, i, 2] = x, y, th
+            trig[b, i, 0], trig[b, i, 1] = c, s
+            soa[0, i], soa[1, i], soa[2, i], soa[3, i] = x, y, c, s
         trig_ok[b] = True
         m0, m1 = lm_off[b], lm_off[b + 1]
         q0, q1 = pt_off[b], pt_off[b + 1]
@@ -176,7 +187,7 @@ def phase_a(
         ess_out[b] = 0.0
         if n_lm == 0 and q1 == q0:
             continue
-        _line_loglik(particles[b], trig[b], pts[q0:q1], grid_codes, grid_levels, grid_par, ll_out[b])
+        _line_loglik(soa, pts[q0:q1], grid_codes, grid_levels, grid_par, cells, ll_out[b])
         p = 0.0
         mx = -np.inf
         for i in range(n):
