@@ -34,11 +34,15 @@ from cmdash_team.localization.motion_model import apply_motion
 from cmdash_team.localization.resampling import low_variance_indices
 from cmdash_team.localization.resetting import poses_around, poses_from_landmarks, uniform_poses
 from cmdash_team.localization.sensor_model import (
+    NO_LANDMARKS,
+    NO_LINE_POINTS,
     Observations,
     build_line_grid,
     landmark_loglik,
     line_loglik,
     pack_observations,
+    pack_rows,
+    percept_rows,
 )
 
 RngLike = np.random.Generator | np.random.SeedSequence | int | Sequence[np.random.Generator] | None
@@ -163,11 +167,17 @@ class BatchParticleFilter:
         self._particles = np.zeros((b, n, 3))
         self._weights = np.full((b, n), 1.0 / n)
         self._noise = np.zeros((b, n, 3))
+        self._noise_rows = list(self._noise)  # robot b's (N, 3) view, filled by its Generator
         self._ll = np.zeros((b, n))
         self._p = np.zeros(b)
         self._ess = np.zeros(b)
         self._inject = np.zeros((b, n, 3))
         self._scratch = np.zeros((n, 5))
+        # The compiled path's packed percepts (see kernels.pack_frame); the landmark rows grow as needed.
+        self._lm_rows = np.zeros((4 * b, 3))
+        self._lm_off = np.zeros(b + 1, dtype=np.int64)
+        self._pt_rows = np.zeros((b * cfg.max_line_points, 2))
+        self._pt_off = np.zeros(b + 1, dtype=np.int64)
         # Cosine and sine of each particle's heading, kept by the numba kernels (see kernels.py);
         # _trig_ok[b] is cleared whenever robot b's particles are set outside them.
         self._trig = np.zeros((b, n, 2))
@@ -179,17 +189,15 @@ class BatchParticleFilter:
         self._cov = np.zeros((b, 3, 3))
         self._resultant = np.zeros(b)
         self._conf_par = np.array([cfg.confidence_pos_scale, cfg.reset_threshold])
-        self._conf_terms = np.zeros((b, 2))
+        ess_limit = math.inf if cfg.resample_ess_fraction >= 1.0 else cfg.resample_ess_fraction * n
+        self._decide_par = np.array([cfg.reset_likelihood_smoothing, cfg.reset_threshold, ess_limit])
+        self._conf_exponent = np.zeros(b)
+        self._conf_factor = np.zeros(b)
         self._quality = np.zeros(b)
         self._w_slow = np.zeros(b)
         self._w_fast = np.zeros(b)
         self._avg_started = np.zeros(b, dtype=np.bool_)
-        self._kernels = None
-        if cfg.backend == "numba":
-            # Imported lazily so numpy-only users never pay numba's import and compile time.
-            from cmdash_team.localization import kernels
-
-            self._kernels = kernels
+        self._kernels = self._load_kernels()
         self._rngs: list[np.random.Generator] = []
         self.reset(rng, initial_poses)
 
@@ -198,14 +206,23 @@ class BatchParticleFilter:
         # pickled or deep-copied filter continues bit for bit like the original.
         state = self.__dict__.copy()
         state["_kernels"] = None
+        del state["_noise_rows"]  # views of _noise would come back as copies
         return state
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
-        if self.config.backend == "numba":
-            from cmdash_team.localization import kernels
+        self._noise_rows = list(self._noise)
+        self._kernels = self._load_kernels()
 
-            self._kernels = kernels
+    def _load_kernels(self) -> object | None:
+        """The compiled kernels' module, ready for this batch, or ``None`` on the numpy backend."""
+        if self.config.backend != "numba":
+            return None
+        # Imported lazily so numpy-only users never pay numba's import and compile time.
+        from cmdash_team.localization import kernels
+
+        kernels.prepare_pack_frame(self.n_robots)
+        return kernels
 
     # -- state ------------------------------------------------------------------------------------
     @property
@@ -336,11 +353,16 @@ class BatchParticleFilter:
                 unknown landmark id, ...). Nothing in the filter, including its random streams,
                 changes when this is raised.
         """
-        odom = self._check_odometry(odometry)
-        obs = pack_observations(percepts, self.n_robots, self._n_ids, self.config.max_line_points)
+        if self._kernels is not None:
+            odom, (lm, lm_off, pts, pt_off) = self._pack_compiled(odometry, percepts)
+        else:
+            odom = self._check_odometry(odometry)
+            obs = pack_observations(percepts, self.n_robots, self._n_ids, self.config.max_line_points)
+            lm, lm_off, pts, pt_off = obs.landmarks, obs.lm_offsets, obs.line_points, obs.line_offsets
         # Validation is complete: from here on the state changes.
-        for b, rng in enumerate(self._rngs):
-            rng.standard_normal(out=self._noise[b])
+        cfg = self.config
+        for rng, noise in zip(self._rngs, self._noise_rows, strict=True):
+            rng.standard_normal(out=noise)
         if self._kernels is not None:
             self._kernels.phase_a(
                 self._particles,
@@ -348,12 +370,12 @@ class BatchParticleFilter:
                 odom,
                 self._noise,
                 self._motion_par,
-                obs.landmarks,
-                obs.lm_offsets,
+                lm,
+                lm_off,
                 self._positions,
                 self._lm_par,
-                obs.line_points,
-                obs.line_offsets,
+                pts,
+                pt_off,
                 self._grid.codes,
                 self._grid.levels,
                 self._grid_par,
@@ -363,10 +385,16 @@ class BatchParticleFilter:
                 self._ll,
                 self._p,
                 self._ess,
+                self._decide_par,
+                cfg.method == "sensor_resetting",
+                self._quality,
+                self._n_inject,
+                self._resample,
             )
         else:
             self._phase_a_numpy(odom, obs)
-        self._decide(obs)
+            self._decide_numpy(obs)
+        self._draw(lm, lm_off)
         if self._kernels is not None:
             self._kernels.phase_b_and_estimate(
                 self._particles,
@@ -383,25 +411,74 @@ class BatchParticleFilter:
                 self._mean,
                 self._cov,
                 self._resultant,
-                self._conf_terms,
+                self._conf_exponent,
+                self._conf_factor,
             )
         else:
             self._phase_b_numpy()
             self._estimate_numpy()
         return self._estimates(self._n_inject.copy())
 
-    def _check_odometry(self, odometry: np.ndarray) -> np.ndarray:
+    def _pack_compiled(
+        self, odometry: np.ndarray, percepts: Sequence[object | None]
+    ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+        """The frame's odometry and packed percepts, checked by ``kernels.pack_frame``.
+
+        The percepts are the fields of :class:`Observations` (``landmarks, lm_offsets,
+        line_points, line_offsets``), except that the row arrays are buffers that may hold more
+        rows than the frame's: the offsets say which rows are.
+
+        The percepts' arrays go to the kernel as they are when they are plain float64 arrays (the
+        usual case, which numba's argument check confirms); otherwise ``percept_rows`` checks
+        their shapes and copies them. When the kernel finds a bad value, the numpy checks run to
+        name it (odometry first, as on the numpy path).
+        """
+        odom = self._odometry_array(odometry)
+        k, max_pts = self._kernels, int(self.config.max_line_points)
+        bufs = (self._lm_rows, self._lm_off, self._pt_rows, self._pt_off)
+        try:
+            lm_rows = tuple([NO_LANDMARKS if p is None else p.landmarks for p in percepts])
+            pt_rows = tuple([NO_LINE_POINTS if p is None else p.line_points for p in percepts])
+            status = k.pack_frame(odom, lm_rows, pt_rows, self._n_ids, max_pts, *bufs)
+        # Not Percepts, not a sequence, not plain rows (ValueError: numba cannot type an empty list), not B of them.
+        except (AttributeError, TypeError, ValueError):
+            try:
+                lm_rows, pt_rows = percept_rows(percepts, self.n_robots)
+            except ValueError:
+                self._check_odometry(odometry)
+                raise
+            status = k.pack_frame(odom, lm_rows, pt_rows, self._n_ids, max_pts, *bufs)
+        if status == k.NO_ROOM:
+            self._lm_rows = np.zeros((sum(len(lm) for lm in lm_rows), 3))
+            bufs = (self._lm_rows, *bufs[1:])
+            status = k.pack_frame(odom, lm_rows, pt_rows, self._n_ids, max_pts, *bufs)
+        if status != k.PACKED:
+            # These raise the error naming the robot (and, were they ever to accept the frame,
+            # pack it as the numpy path does).
+            self._check_odometry(odometry)
+            lm_rows, pt_rows = percept_rows(percepts, self.n_robots)
+            obs = pack_rows(lm_rows, pt_rows, self._n_ids, max_pts)
+            return odom, (obs.landmarks, obs.lm_offsets, obs.line_points, obs.line_offsets)
+        return odom, (self._lm_rows, self._lm_off, self._pt_rows, self._pt_off)
+
+    def _odometry_array(self, odometry: np.ndarray) -> np.ndarray:
+        """``odometry`` as a C-contiguous float64 ``(B, 3)`` array (values not checked)."""
         try:
             odom = np.asarray(odometry, dtype=np.float64)
         except (TypeError, ValueError) as exc:
             raise ValueError(f"odometry is not numeric: {exc}") from None
         if odom.shape != (self.n_robots, 3):
             raise ValueError(f"odometry must have shape ({self.n_robots}, 3), got {odom.shape}")
+        return np.ascontiguousarray(odom)
+
+    def _check_odometry(self, odometry: np.ndarray) -> np.ndarray:
+        """``odometry`` as by :meth:`_odometry_array`, checked to be finite."""
+        odom = self._odometry_array(odometry)
         # A sum is finite only if every term is; only then is the exact per-robot test skipped.
         if not math.isfinite(odom.sum()) and not np.all(np.isfinite(odom)):
             bad = np.flatnonzero(~np.isfinite(odom).all(axis=1)).tolist()
             raise ValueError(f"odometry of robots {bad} contains NaN or infinity")
-        return np.ascontiguousarray(odom)
+        return odom
 
     def _phase_a_numpy(self, odom: np.ndarray, obs: Observations) -> None:
         """Reference path of ``kernels.phase_a``: motion, clamp, likelihood, reweighting."""
@@ -428,46 +505,57 @@ class BatchParticleFilter:
         w[has_obs] = new_w[has_obs]
         self._ess[has_obs] = 1.0 / np.sum(w[has_obs] ** 2, axis=1)
 
-    def _decide(self, obs: Observations) -> None:
-        """Per robot: how many particles to replace, whether to resample; draw what that needs.
+    def _decide_numpy(self, obs: Observations) -> None:
+        """Reference path of ``kernels._decide``: update the running likelihood, count, choose to resample.
 
         Eight robots' worth of scalars: plain floats in one loop cost less than numpy's masked
         updates, and give the same numbers (the same IEEE operations in the same order).
         """
         cfg, n = self.config, self.n_particles
-        a, threshold, method = cfg.reset_likelihood_smoothing, cfg.reset_threshold, cfg.method
-        ess_limit = None if cfg.resample_ess_fraction >= 1.0 else cfg.resample_ess_fraction * n
+        a, threshold, ess_limit = self._decide_par.tolist()
+        resetting = cfg.method == "sensor_resetting"
         lm_off, pt_off = obs.lm_offsets.tolist(), obs.line_offsets.tolist()
         quality, p, ess = self._quality.tolist(), self._p.tolist(), self._ess.tolist()
         n_inject = [0] * self.n_robots
         resample = [False] * self.n_robots
-        for b, rng in enumerate(self._rngs):
+        for b in range(self.n_robots):
             has_lm = lm_off[b + 1] > lm_off[b]
-            if not (has_lm or pt_off[b + 1] > pt_off[b]):
-                continue
             if has_lm:
                 quality[b] = q = (1.0 - a) * quality[b] + a * p[b]
-                if method == "sensor_resetting":
-                    if q < threshold:
-                        n_inject[b] = round(n * (1.0 - q / threshold))  # round half to even, as np.rint
-                elif method == "augmented":
-                    n_inject[b] = self._augmented_injections(b, p[b], rng)
-            k = n_inject[b]
-            if not (k > 0 or ess_limit is None or ess[b] < ess_limit):
-                continue
-            resample[b] = True
-            self._offsets[b] = rng.random()
-            if k == 0:
-                continue
-            if method == "sensor_resetting":
-                self._inject[b, :k] = poses_from_landmarks(
-                    obs.robot_landmarks(b), k, rng, self._positions, cfg, self.field
-                )
-            else:
-                self._inject[b, :k] = uniform_poses(k, rng, self.field)
+                if resetting and q < threshold:
+                    n_inject[b] = round(n * (1.0 - q / threshold))  # round half to even, as np.rint
+            resample[b] = (has_lm or pt_off[b + 1] > pt_off[b]) and (n_inject[b] > 0 or ess[b] < ess_limit)
         self._quality[:] = quality
         self._n_inject[:] = n_inject
         self._resample[:] = resample
+
+    def _draw(self, landmarks: np.ndarray, lm_offsets: np.ndarray) -> None:
+        """The frame's random draws after the decisions: Augmented MCL's injections, then per robot
+        that resamples its resampling offset and the poses it injects.
+
+        Args:
+            landmarks: The frame's packed landmark rows (see :class:`Observations`).
+            lm_offsets: Their ``(B + 1,)`` offsets per robot.
+        """
+        cfg = self.config
+        if cfg.method == "augmented":
+            off, p = lm_offsets.tolist(), self._p.tolist()
+            for b, rng in enumerate(self._rngs):
+                if off[b + 1] > off[b]:
+                    k = self._n_inject[b] = self._augmented_injections(b, p[b], rng)
+                    if k > 0:
+                        self._resample[b] = True
+        for b in np.flatnonzero(self._resample).tolist():
+            rng = self._rngs[b]
+            self._offsets[b] = rng.random()
+            k = int(self._n_inject[b])
+            if k == 0:
+                continue
+            if cfg.method == "sensor_resetting":
+                rows = landmarks[lm_offsets[b] : lm_offsets[b + 1]]
+                self._inject[b, :k] = poses_from_landmarks(rows, k, rng, self._positions, cfg, self.field)
+            else:
+                self._inject[b, :k] = uniform_poses(k, rng, self.field)
 
     def _augmented_injections(self, b: int, p: float, rng: np.random.Generator) -> int:
         """Augmented MCL on a landmark frame: update robot ``b``'s averages, count the injections."""
@@ -510,7 +598,7 @@ class BatchParticleFilter:
         if self._kernels is not None:
             self._kernels.estimate(
                 self._particles, self._weights, self._trig, self._trig_ok, self._quality, self._conf_par,
-                self._mean, self._cov, self._resultant, self._conf_terms,
+                self._mean, self._cov, self._resultant, self._conf_exponent, self._conf_factor,
             )
         else:
             self._estimate_numpy()
@@ -529,11 +617,12 @@ class BatchParticleFilter:
     def _confidence(self) -> np.ndarray:
         """``(B,)`` confidence: ``exp(-spread / scale) * resultant * min(1, likelihood / P)`` in [0, 1].
 
-        The exponent and the last factor are ``_conf_terms``, computed with the estimate.
+        The exponent and the last factor are ``_conf_exponent`` and ``_conf_factor``, computed with
+        the estimate.
         """
-        conf = np.exp(self._conf_terms[:, 0])
+        conf = np.exp(self._conf_exponent)
         conf *= self._resultant
-        conf *= self._conf_terms[:, 1]
+        conf *= self._conf_factor
         return conf.clip(0.0, 1.0, out=conf)
 
     def _estimate_numpy(self) -> None:
@@ -557,8 +646,8 @@ class BatchParticleFilter:
         self._cov[:] = np.einsum("bn,bni,bnj->bij", w, e, e)
         cfg = self.config
         spread = np.sqrt(np.maximum(self._cov[:, 0, 0] + self._cov[:, 1, 1], 0.0))
-        self._conf_terms[:, 0] = -spread / cfg.confidence_pos_scale
-        self._conf_terms[:, 1] = np.minimum(1.0, self._quality / cfg.reset_threshold)
+        self._conf_exponent[:] = -spread / cfg.confidence_pos_scale
+        self._conf_factor[:] = np.minimum(1.0, self._quality / cfg.reset_threshold)
 
 
 class ParticleFilter:

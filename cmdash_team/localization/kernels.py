@@ -144,14 +144,21 @@ def phase_a(
     ll_out,
     p_out,
     ess_out,
+    decide_par,
+    resetting,
+    quality,
+    n_inject,
+    resample,
 ):  # pragma: no cover - compiled
-    """Motion, clamp, likelihood and reweighting for every robot (see ``filter._phase_a_numpy``).
+    """Motion, clamp, likelihood, reweighting and the decisions for every robot.
 
-    ``motion`` = (trans, rot_to_trans, rot, trans_to_rot, trans_floor, rot_floor);
-    ``lm_par`` = (rel_std, floor, bearing_std, log_eps, log1m_eps); ``grid_par`` = (x0, y0, inv_res);
-    ``grid_codes``, ``grid_levels`` = the line grid's ``codes`` and ``levels`` (see
-    ``sensor_model.LineGrid``); ``carpet`` = (half_length, half_width); ``trig``, ``trig_ok`` as in the module docstring
-    (read before the motion step, valid for every robot after it).
+    The first four are ``filter._phase_a_numpy``, the decisions ``filter._decide_numpy``
+    (see :func:`_decide`). ``motion`` = (trans, rot_to_trans, rot, trans_to_rot, trans_floor,
+    rot_floor); ``lm_par`` = (rel_std, floor, bearing_std, log_eps, log1m_eps); ``grid_par`` =
+    (x0, y0, inv_res); ``grid_codes``, ``grid_levels`` = the line grid's ``codes`` and ``levels``
+    (see ``sensor_model.LineGrid``); ``carpet`` = (half_length, half_width); ``trig``,
+    ``trig_ok`` as in the module docstring (read before the motion step, valid for every robot
+    after it).
     """
     n_b, n = weights.shape
     soa = np.empty((4, n))
@@ -223,6 +230,29 @@ def phase_a(
         for i in range(n):
             sq += weights[b, i] * weights[b, i]
         ess_out[b] = 1.0 / sq
+    _decide(lm_off, pt_off, p_out, ess_out, decide_par, resetting, n, quality, n_inject, resample)
+
+
+@numba.njit(cache=True)
+def _decide(lm_off, pt_off, p, ess, decide_par, resetting, n, quality, n_inject, resample):  # pragma: no cover
+    """Per robot: update the likelihood's running mean, count the injections, decide to resample.
+
+    ``decide_par`` = (smoothing, reset_threshold, ess_limit), ``ess_limit`` infinite when every
+    frame with observations resamples; ``resetting`` says whether sensor resetting injects. A
+    robot without observations keeps its quality and neither injects nor resamples. Augmented
+    MCL's injections, which need random draws, are counted afterwards in Python.
+    """
+    a, threshold, ess_limit = decide_par[0], decide_par[1], decide_par[2]
+    for b in range(len(p)):
+        k = 0
+        has_lm = lm_off[b + 1] > lm_off[b]
+        if has_lm:
+            q = (1.0 - a) * quality[b] + a * p[b]
+            quality[b] = q
+            if resetting and q < threshold:
+                k = round(n * (1.0 - q / threshold))  # round half to even, as Python's round
+        n_inject[b] = k
+        resample[b] = (has_lm or pt_off[b + 1] > pt_off[b]) and (k > 0 or ess[b] < ess_limit)
 
 
 @numba.njit(cache=True)
@@ -271,24 +301,26 @@ def phase_b(particles, weights, trig, scratch, resample, offsets, n_inject, inje
 @numba.njit(cache=True)
 def phase_b_and_estimate(
     particles, weights, trig, scratch, resample, offsets, n_inject, inject,
-    trig_ok, quality, conf_par, mean_out, cov_out, resultant_out, conf_terms_out,
+    trig_ok, quality, conf_par, mean_out, cov_out, resultant_out, exponent_out, factor_out,
 ):  # pragma: no cover - compiled
     """:func:`phase_b` then :func:`estimate`, in one call from Python (the frame's last kernel)."""
     phase_b(particles, weights, trig, scratch, resample, offsets, n_inject, inject)
-    estimate(particles, weights, trig, trig_ok, quality, conf_par, mean_out, cov_out, resultant_out, conf_terms_out)
+    estimate(particles, weights, trig, trig_ok, quality, conf_par, mean_out, cov_out, resultant_out, exponent_out,
+             factor_out)
 
 
 @numba.njit(cache=True)
 def estimate(
-    particles, weights, trig, trig_ok, quality, conf_par, mean_out, cov_out, resultant_out, conf_terms_out
+    particles, weights, trig, trig_ok, quality, conf_par, mean_out, cov_out, resultant_out, exponent_out, factor_out
 ):  # pragma: no cover - compiled
     """Weighted mean (circular in theta), covariance, heading resultant length and confidence terms per robot.
 
     Headings' cosines and sines come from ``trig`` where ``trig_ok`` says they are current, and
     are computed (and stored there) where not. ``conf_par`` = (pos_scale, reset_threshold);
-    ``conf_terms_out[b]`` = ``(-spread / pos_scale, min(1, quality[b] / reset_threshold))``, the
-    exponent and last factor of ``filter.BatchParticleFilter._confidence`` (the exponential
-    itself stays in numpy, whose ``exp`` differs from libm's in the last bit).
+    ``exponent_out[b]`` = ``-spread / pos_scale`` and ``factor_out[b]`` =
+    ``min(1, quality[b] / reset_threshold)`` are the exponent and last factor of
+    ``filter.BatchParticleFilter._confidence`` (the exponential itself stays in numpy, whose
+    ``exp`` differs from libm's in the last bit).
     """
     n_b, n = weights.shape
     for b in range(n_b):
@@ -325,5 +357,84 @@ def estimate(
         cov_out[b, 2, 0] = cov_out[b, 0, 2]
         cov_out[b, 2, 1] = cov_out[b, 1, 2]
         spread = math.sqrt(max(cov_out[b, 0, 0] + cov_out[b, 1, 1], 0.0))
-        conf_terms_out[b, 0] = -spread / conf_par[0]
-        conf_terms_out[b, 1] = min(1.0, quality[b] / conf_par[1])
+        exponent_out[b] = -spread / conf_par[0]
+        factor_out[b] = min(1.0, quality[b] / conf_par[1])
+
+
+#: :func:`pack_frame`'s results: packed; a bad value or shape somewhere; ``lm_out`` too short.
+PACKED, BAD_VALUE, NO_ROOM = 0, 1, 2
+
+_PLAIN_ROWS = numba.types.Array(numba.types.float64, 2, "C")
+_OFFSETS = numba.types.Array(numba.types.int64, 1, "C")
+
+
+def prepare_pack_frame(n_robots: int) -> None:
+    """Compile :func:`pack_frame` for B = ``n_robots`` robots' rows, and let it compile nothing else.
+
+    It is compiled for rows that are plain float64 arrays (C-contiguous, aligned, writeable), so
+    numba's own argument check does what a Python check per array would cost: called with
+    anything else (another dtype or layout, a list, a wrong number of robots) it raises
+    ``TypeError`` at once instead of compiling a specialization for it (or failing to, seconds
+    later, for a tuple of mixed array types).
+    """
+    rows = numba.types.UniTuple(_PLAIN_ROWS, int(n_robots))
+    sig = (_PLAIN_ROWS, rows, rows, numba.types.int64, numba.types.int64, _PLAIN_ROWS, _OFFSETS, _PLAIN_ROWS,
+           _OFFSETS)
+    if sig in pack_frame.overloads:
+        return
+    pack_frame.disable_compile(False)
+    try:
+        pack_frame.compile(sig)
+    finally:
+        pack_frame.disable_compile(True)
+
+
+@numba.njit(cache=True)
+def pack_frame(odom, lm_rows, pt_rows, n_ids, max_pts, lm_out, lm_off, pt_out, pt_off):  # pragma: no cover
+    """Check a frame's values and pack its percepts for :func:`phase_a`; returns :data:`PACKED` or why not.
+
+    The compiled twin of ``sensor_model.pack_rows`` plus the odometry's finiteness check:
+    ``odom`` ``(B, 3)`` must be finite; ``lm_rows``/``pt_rows`` are B arrays each, of widths 3
+    and 2. Landmark rows need a finite bearing, a distance >= 0 and an integral id in
+    ``0 .. n_ids - 1``; every robot's line points are subsampled with the stride
+    ``ceil(P / max_pts)`` and the kept ones must be finite. Rows are written to ``lm_out`` and
+    ``pt_out`` (at least ``B * max_pts`` rows) with their CSR offsets ``lm_off``, ``pt_off``
+    (``(B + 1,)``); :data:`NO_ROOM` when ``lm_out`` has fewer rows than the frame's landmarks.
+    Unless :data:`PACKED` is returned, the outputs are meaningless. See
+    :func:`prepare_pack_frame` for the argument types.
+    """
+    for b in range(odom.shape[0]):
+        for j in range(3):
+            if not math.isfinite(odom[b, j]):
+                return BAD_VALUE
+    for b in range(len(lm_rows)):
+        if lm_rows[b].shape[1] != 3 or pt_rows[b].shape[1] != 2:
+            return BAD_VALUE
+    n_lm = n_pt = 0
+    lm_off[0] = pt_off[0] = 0
+    for b in range(len(lm_rows)):
+        lm = lm_rows[b]
+        for r in range(lm.shape[0]):
+            k, d, bearing = lm[r, 0], lm[r, 1], lm[r, 2]
+            if not (0.0 <= k < n_ids and math.floor(k) == k and d >= 0.0 and math.isfinite(d)
+                    and math.isfinite(bearing)):
+                return BAD_VALUE
+            if n_lm == lm_out.shape[0]:
+                return NO_ROOM
+            lm_out[n_lm, 0], lm_out[n_lm, 1], lm_out[n_lm, 2] = k, d, bearing
+            n_lm += 1
+        lm_off[b + 1] = n_lm
+        pt = pt_rows[b]
+        k_pts, step = pt.shape[0], 1
+        if max_pts == 0:
+            k_pts = 0
+        elif k_pts > max_pts:
+            step = -(-k_pts // max_pts)
+        for r in range(0, k_pts, step):
+            x, y = pt[r, 0], pt[r, 1]
+            if not (math.isfinite(x) and math.isfinite(y)):
+                return BAD_VALUE
+            pt_out[n_pt, 0], pt_out[n_pt, 1] = x, y
+            n_pt += 1
+        pt_off[b + 1] = n_pt
+    return PACKED

@@ -139,10 +139,6 @@ class Observations:
         """``(B,)`` line points per robot."""
         return self.line_offsets[1:] - self.line_offsets[:-1]
 
-    def robot_landmarks(self, b: int) -> np.ndarray:
-        """Landmark rows of robot ``b``."""
-        return self.landmarks[self.lm_offsets[b] : self.lm_offsets[b + 1]]
-
     def padded(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Dense copies for vectorized numpy: ``(lm (B, M, 3), lm_mask, pts (B, P, 2), pts_mask)``."""
         lm, lm_mask = _pad(self.landmarks, self.lm_offsets)
@@ -165,17 +161,28 @@ def _pad(rows: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]
 
 
 _FLOAT64 = np.dtype(np.float64)
+#: numpy flag bits (``ndarray.flags.num``) of a C-contiguous, aligned, writeable array: the one
+#: array type the compiled packing kernel is built for, so a frame's rows never make it recompile.
+_PLAIN_FLAGS = 0x0001 | 0x0100 | 0x0400
+#: The rows of a robot without a camera frame (shared, empty, so never written).
+NO_LANDMARKS = np.zeros((0, 3))
+NO_LINE_POINTS = np.zeros((0, 2))
 
 
 def _is_rows(value: object, width: int) -> bool:
-    """Whether ``value`` is already a native float64 ``(N, width)`` array, usable as it is."""
+    """Whether ``value`` is already a plain float64 ``(N, width)`` array, usable as it is.
+
+    Plain: native byte order, C-contiguous, aligned and writeable (see ``_PLAIN_FLAGS``).
+    """
     # dtype equality, not identity: equal dtypes are often distinct objects (a pickled array's is).
-    return type(value) is np.ndarray and value.dtype == _FLOAT64 and value.ndim == 2 and value.shape[1] == width
+    return (type(value) is np.ndarray and value.dtype == _FLOAT64 and value.ndim == 2
+            and value.shape[1] == width and value.flags.num & _PLAIN_FLAGS == _PLAIN_FLAGS)
 
 
 def _as_rows(value: object, width: int, what: str, b: int) -> np.ndarray:
+    """``value`` as a new plain float64 ``(N, width)`` array; ValueError naming robot ``b`` if it is none."""
     try:
-        a = np.asarray(value, dtype=np.float64)
+        a = np.array(value, dtype=np.float64, order="C")
     except (TypeError, ValueError) as exc:
         raise ValueError(f"robot {b}: {what} percepts are not numeric: {exc}") from None
     if a.ndim != 2 or a.shape[1] != width:
@@ -193,21 +200,23 @@ def _check_landmark_rows(a: np.ndarray, n_ids: int, b: int) -> None:
         raise ValueError(f"robot {b}: landmark distances must be >= 0, got {a[:, 1].tolist()}")
 
 
-def pack_observations(
-    percepts: Sequence[object | None], n_robots: int, n_ids: int, max_line_points: int
-) -> Observations:
-    """Validate a frame's percepts and pack them for the filter.
+def percept_rows(
+    percepts: Sequence[object | None], n_robots: int
+) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
+    """Each robot's landmark rows and line points as plain float64 arrays (checked in shape only).
 
     Args:
         percepts: One entry per robot: a :class:`~cmdash_team.vision.percepts.Percepts` (or any
             object with ``landmarks`` and ``line_points``), or ``None`` when the robot has no frame.
         n_robots: Expected number of entries (B).
-        n_ids: Number of landmarks in the map; ids must lie in ``0..n_ids - 1``.
-        max_line_points: Line points kept per robot, subsampled evenly along the list.
+
+    Returns:
+        ``(landmarks, line_points)``: B ``(M_b, 3)`` and B ``(P_b, 2)`` arrays, empty for ``None``.
+        Arrays that are already plain float64 are passed through, others are copied.
 
     Raises:
-        ValueError: Wrong number of entries, wrong shapes, non-finite values, unknown landmark ids
-            or negative distances, naming the robot.
+        ValueError: Wrong number of entries, an entry without the two attributes, non-numeric
+            values or wrong shapes, naming the robot.
     """
     if isinstance(percepts, (str, bytes)) or not hasattr(percepts, "__len__"):
         raise ValueError(
@@ -217,35 +226,70 @@ def pack_observations(
         raise ValueError(f"expected percepts for {n_robots} robots, got {len(percepts)}")
     lms: list[np.ndarray] = []
     pts: list[np.ndarray] = []
+    for b, p in enumerate(percepts):
+        if p is None:
+            lms.append(NO_LANDMARKS)
+            pts.append(NO_LINE_POINTS)
+            continue
+        try:
+            lm, pt = p.landmarks, p.line_points
+        except AttributeError:
+            raise ValueError(f"robot {b}: expected Percepts or None, got {type(p).__name__}") from None
+        lms.append(lm if _is_rows(lm, 3) else _as_rows(lm, 3, "landmark", b))
+        pts.append(pt if _is_rows(pt, 2) else _as_rows(pt, 2, "line_points", b))
+    return tuple(lms), tuple(pts)
+
+
+def pack_observations(
+    percepts: Sequence[object | None], n_robots: int, n_ids: int, max_line_points: int
+) -> Observations:
+    """Validate a frame's percepts and pack them for the filter.
+
+    Args:
+        percepts: One entry per robot, as in :func:`percept_rows`.
+        n_robots: Expected number of entries (B).
+        n_ids: Number of landmarks in the map; ids must lie in ``0..n_ids - 1``.
+        max_line_points: Line points kept per robot, subsampled evenly along the list.
+
+    Raises:
+        ValueError: Wrong number of entries, wrong shapes, non-finite values, unknown landmark ids
+            or negative distances, naming the robot.
+    """
+    lm_rows, pt_rows = percept_rows(percepts, n_robots)
+    return pack_rows(lm_rows, pt_rows, n_ids, max_line_points)
+
+
+def pack_rows(
+    lm_rows: Sequence[np.ndarray], pt_rows: Sequence[np.ndarray], n_ids: int, max_line_points: int
+) -> Observations:
+    """Validate the values of :func:`percept_rows`' arrays and pack them (see :func:`pack_observations`).
+
+    ``kernels.pack_frame`` is the compiled twin (same checks, same subsampling); the filter falls
+    back on this function to name the problem when that kernel finds one.
+    """
+    lms: list[np.ndarray] = []
+    pts: list[np.ndarray] = []
     # Offsets are counted in Python ints and converted to an array once, which is cheaper than
     # reading and writing numpy items robot by robot; empty arrays are not concatenated.
     lm_off, pt_off = [0], [0]
     n_lm = n_pt = 0
-    for b, p in enumerate(percepts):
-        if p is not None:
-            try:
-                lm, pt = p.landmarks, p.line_points
-            except AttributeError:
-                raise ValueError(f"robot {b}: expected Percepts or None, got {type(p).__name__}") from None
-            if not _is_rows(lm, 3):
-                lm = _as_rows(lm, 3, "landmark", b)
-            if not _is_rows(pt, 2):
-                pt = _as_rows(pt, 2, "line_points", b)
+    for lm, pt in zip(lm_rows, pt_rows, strict=True):
+        k = len(pt)
+        if k > max_line_points:
+            # Even subsampling keeps the points' spread along the lines (which is what
+            # constrains the pose) at a fixed cost; a stride needs no random draws.
+            pt = pt[:: -(-k // max_line_points)] if max_line_points else pt[:0]
             k = len(pt)
-            if k > max_line_points:
-                # Even subsampling keeps the points' spread along the lines (which is what
-                # constrains the pose) at a fixed cost; a stride needs no random draws.
-                pt = pt[:: -(-k // max_line_points)] if max_line_points else pt[:0]
-                k = len(pt)
-            if k:
-                pts.append(pt)
-                n_pt += k
-            k = len(lm)
-            if k:
-                lms.append(lm)
-                n_lm += k
+        if k:
+            pts.append(pt)
+            n_pt += k
+        k = len(lm)
+        if k:
+            lms.append(lm)
+            n_lm += k
         lm_off.append(n_lm)
         pt_off.append(n_pt)
+    n_robots = len(lm_off) - 1
     lm_all = np.concatenate(lms) if lms else np.zeros((0, 3))
     pt_all = np.concatenate(pts) if pts else np.zeros((0, 2))
     # One check over the whole frame is cheap; only on failure look for the robot to blame. A sum

@@ -13,6 +13,7 @@ import pytest
 from cmdash_team.field import FIELD, N_LANDMARKS
 from cmdash_team.geometry import wrap_angle
 from cmdash_team.localization import (
+    BACKENDS,
     METHODS,
     BatchParticleFilter,
     LocalizationConfig,
@@ -258,8 +259,10 @@ def test_poses_from_one_and_two_landmarks():
         "type",
     ],
 )
-def test_bad_observations_raise_and_leave_state_unchanged(bad):
-    pf = BatchParticleFilter(2, LocalizationConfig(), rng=1)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_bad_observations_raise_and_leave_state_unchanged(bad, backend):
+    cfg = LocalizationConfig(backend=backend)
+    pf = BatchParticleFilter(2, cfg, rng=1)
     pose = np.array([0.5, 0.2, 0.1])
     good = synthetic_percepts(pose, np.random.default_rng(0))
     odom = np.zeros((2, 3))
@@ -291,7 +294,7 @@ def test_bad_observations_raise_and_leave_state_unchanged(bad):
         percepts = percepts[:1]
     elif bad == "type":
         percepts[0] = "beacon"
-    twin = BatchParticleFilter(2, LocalizationConfig(), rng=1)
+    twin = BatchParticleFilter(2, cfg, rng=1)
     before = _state(pf)
     with pytest.raises(ValueError):
         pf.update(odom, percepts)
@@ -306,16 +309,114 @@ def test_bad_observations_raise_and_leave_state_unchanged(bad):
     )
 
 
-def test_error_names_the_robot():
-    pf = BatchParticleFilter(3, rng=0)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_error_names_the_robot(backend):
+    cfg = LocalizationConfig(backend=backend)
+    pf = BatchParticleFilter(3, cfg, rng=0)
     bad = Percepts(landmarks=np.array([[42.0, 1.0, 0.0]]))
     with pytest.raises(ValueError, match=r"robot 2: unknown landmark id"):
         pf.update(np.zeros((3, 3)), [None, None, bad])
-    single = ParticleFilter(rng=0)
+    with pytest.raises(ValueError, match=r"robot 1: line_points percepts contain NaN"):
+        pf.update(np.zeros((3, 3)), [None, Percepts(line_points=np.array([[1.0, 0.0], [np.nan, 0.0]])), None])
+    with pytest.raises(ValueError, match=r"robot 0: landmark percepts must have shape"):
+        pf.update(np.zeros((3, 3)), [Percepts(landmarks=np.zeros((1, 4))), None, None])
+    # A bad odometry is named first, whatever else is wrong with the frame.
+    with pytest.raises(ValueError, match=r"odometry of robots \[1\]"):
+        pf.update(np.array([[0.0] * 3, [np.inf] * 3, [0.0] * 3]), [None, "beacon", bad])
+    single = ParticleFilter(cfg, rng=0)
     with pytest.raises(ValueError, match="NaN"):
         single.update([0.0, np.nan, 0.0], None)
     with pytest.raises(ValueError, match="shape"):
         single.update([0.0, 0.0], None)
+
+
+def _percepts_as(p: Percepts | None, kind: str) -> Percepts | None:
+    """``p`` with its landmark and line-point arrays in another form holding the same numbers."""
+    if p is None:
+        return None
+    convert = {
+        "lists": lambda a: a.tolist() if len(a) else a,  # an empty list has no second dimension
+        "read_only": lambda a: _read_only(a),
+        "strided": lambda a: np.repeat(a, 2, axis=0)[::2],
+        "fortran": np.asfortranarray,
+        "big_endian": lambda a: a.astype(">f8"),
+    }[kind]
+    return Percepts(landmarks=convert(p.landmarks), line_points=convert(p.line_points))
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a = a.copy()
+    a.setflags(write=False)
+    return a
+
+
+@pytest.mark.parametrize("kind", ["lists", "read_only", "strided", "fortran", "big_endian"])
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_percept_arrays_in_any_form_give_the_same_frames(walk, kind, backend):
+    _, odom, perc = walk
+    cfg = LocalizationConfig(backend=backend)
+    plain, other = BatchParticleFilter(4, cfg, rng=5), BatchParticleFilter(4, cfg, rng=5)
+    for t in range(25):
+        frame = list(perc[t])
+        frame[t % 4] = None
+        # Twenty copies of one detection: more landmark rows than the packing buffer first holds.
+        if frame[1] is not None and len(frame[1].landmarks):
+            frame[1] = Percepts(landmarks=np.repeat(frame[1].landmarks[:1], 20, axis=0),
+                                line_points=frame[1].line_points)
+        a = plain.update(odom[t], frame)
+        b = other.update(odom[t], [_percepts_as(p, kind) for p in frame])
+        np.testing.assert_array_equal(a.pose, b.pose)
+        np.testing.assert_array_equal(a.covariance, b.covariance)
+    np.testing.assert_array_equal(plain.particles, other.particles)
+
+
+def test_plain_percepts_go_to_the_compiled_packing_as_they_are(walk, monkeypatch):
+    pytest.importorskip("numba")
+    from cmdash_team.localization import filter as filter_module
+
+    _, odom, perc = walk
+    pf = BatchParticleFilter(4, LocalizationConfig(backend="numba"), rng=5)
+
+    def no_copies(*args):
+        raise AssertionError("plain percepts were copied")
+
+    monkeypatch.setattr(filter_module, "percept_rows", no_copies)
+    for t in range(5):
+        pf.update(odom[t], [None, *perc[t][1:]])
+
+
+def test_packing_kernel_checks_and_subsamples():
+    pytest.importorskip("numba")
+    from cmdash_team.localization import kernels
+
+    rng = np.random.default_rng(6)
+    kernels.prepare_pack_frame(3)
+    for max_pts in (0, 5, 12):
+        lms = tuple(np.column_stack([rng.integers(0, N_LANDMARKS, k), rng.uniform(0, 5, k), rng.uniform(-3, 3, k)])
+                    for k in (0, 3, 1))
+        pts = tuple(rng.uniform(-2, 2, (k, 2)) for k in (40, 0, 7))
+        lm_out, pt_out = np.zeros((4, 3)), np.zeros((3 * max_pts, 2))
+        lm_off, pt_off = np.zeros(4, dtype=np.int64), np.zeros(4, dtype=np.int64)
+        args = (np.zeros((3, 3)), lms, pts, N_LANDMARKS, max_pts)
+        assert kernels.pack_frame(*args, lm_out, lm_off, pt_out, pt_off) == kernels.PACKED
+        np.testing.assert_array_equal(lm_off, [0, 0, 3, 4])
+        np.testing.assert_array_equal(lm_out, np.concatenate(lms))
+        # Robot 0's 40 points: every ceil(40 / max_pts)-th one; robot 2's 7 all fit unless max_pts < 7.
+        kept = [p[:: math.ceil(len(p) / max_pts)] if max_pts and len(p) > max_pts else p[: len(p) if max_pts else 0]
+                for p in pts]
+        np.testing.assert_array_equal(pt_off, np.cumsum([0] + [len(k) for k in kept]))
+        np.testing.assert_array_equal(pt_out[: pt_off[-1]], np.concatenate(kept))
+        assert kernels.pack_frame(*args, np.zeros((3, 3)), lm_off, pt_out, pt_off) == kernels.NO_ROOM
+    bad_odom = np.zeros((3, 3))
+    bad_odom[2, 1] = np.nan
+    assert kernels.pack_frame(bad_odom, *args[1:], lm_out, lm_off, pt_out, pt_off) == kernels.BAD_VALUE
+    for row in ([N_LANDMARKS, 1.0, 0.0], [0.5, 1.0, 0.0], [-1.0, 1.0, 0.0], [0.0, -1.0, 0.0], [0.0, 1.0, np.inf]):
+        bad = (lms[0], np.array([row]), lms[2])
+        status = kernels.pack_frame(args[0], bad, pts, N_LANDMARKS, 5, lm_out, lm_off, pt_out, pt_off)
+        assert status == kernels.BAD_VALUE
+    with pytest.raises(TypeError):  # compiled for plain float64 rows only
+        kernels.pack_frame(args[0], lms, tuple(p.astype(np.float32) for p in pts), N_LANDMARKS, 5,
+                           lm_out, lm_off, pt_out, pt_off)
 
 
 # -- determinism and batching -------------------------------------------------------------------------
