@@ -545,10 +545,11 @@ class BatchParticleFilter:
                     k = self._n_inject[b] = self._augmented_injections(b, p[b], rng)
                     if k > 0:
                         self._resample[b] = True
-        for b in np.flatnonzero(self._resample).tolist():
+        for b, (resample, k) in enumerate(zip(self._resample.tolist(), self._n_inject.tolist(), strict=True)):
+            if not resample:
+                continue
             rng = self._rngs[b]
             self._offsets[b] = rng.random()
-            k = int(self._n_inject[b])
             if k == 0:
                 continue
             if cfg.method == "sensor_resetting":
@@ -623,7 +624,9 @@ class BatchParticleFilter:
         conf = np.exp(self._conf_exponent)
         conf *= self._resultant
         conf *= self._conf_factor
-        return conf.clip(0.0, 1.0, out=conf)
+        # Only the upper bound needs enforcing: each factor is +0 or more (an exponential, a
+        # length, a ratio of sums of non-negative terms), so the product is too.
+        return np.minimum(conf, 1.0, out=conf)
 
     def _estimate_numpy(self) -> None:
         """Reference path of ``kernels.estimate`` (mean, covariance, resultant, confidence terms)."""

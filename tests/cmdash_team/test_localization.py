@@ -473,6 +473,22 @@ def test_numba_matches_numpy_reference(walk, method):
         np.testing.assert_array_equal(ef.n_injected, er.n_injected)
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_resampling_on_every_frame_with_observations(walk, backend):
+    _, odom, perc = walk
+    cfg = LocalizationConfig(backend=backend, resample_ess_fraction=1.0, method="mcl")
+    pf = BatchParticleFilter(4, cfg, rng=4)
+    for t in range(30):
+        frame = list(perc[t])
+        frame[t % 4] = None
+        before = pf.weights.copy()
+        pf.update(odom[t], frame)
+        for b, p in enumerate(frame):
+            seen = p is not None and (len(p.landmarks) or len(p.line_points))
+            # Resampled clouds carry equal weights; a robot without a frame keeps its own.
+            np.testing.assert_array_equal(pf.weights[b], 1.0 / cfg.n_particles if seen else before[b])
+
+
 def test_pickle_and_deepcopy_continue_identically(walk):
     _, odom, perc = walk
     pf = BatchParticleFilter(4, rng=2)
