@@ -178,6 +178,7 @@ class BatchParticleFilter:
         self._lm_off = np.zeros(b + 1, dtype=np.int64)
         self._pt_rows = np.zeros((b * cfg.max_line_points, 2))
         self._pt_off = np.zeros(b + 1, dtype=np.int64)
+        self._plain_rows = True  # whether the last frame's percepts were plain arrays (see _pack_compiled)
         # Cosine and sine of each particle's heading, kept by the numba kernels (see kernels.py);
         # _trig_ok[b] is cleared whenever robot b's particles are set outside them.
         self._trig = np.zeros((b, n, 2))
@@ -430,24 +431,33 @@ class BatchParticleFilter:
 
         The percepts' arrays go to the kernel as they are when they are plain float64 arrays (the
         usual case, which numba's argument check confirms); otherwise ``percept_rows`` checks
-        their shapes and copies them. When the kernel finds a bad value, the numpy checks run to
-        name it (odometry first, as on the numpy path).
+        their shapes and copies them. As numba takes long to reject arguments, after a frame that
+        was not plain the next ones go through ``percept_rows`` until one turns out plain again.
+        When the kernel finds a bad value, the numpy checks run to name it (odometry first, as on
+        the numpy path).
         """
         odom = self._odometry_array(odometry)
         k, max_pts = self._kernels, int(self.config.max_line_points)
         bufs = (self._lm_rows, self._lm_off, self._pt_rows, self._pt_off)
-        try:
-            lm_rows = tuple([NO_LANDMARKS if p is None else p.landmarks for p in percepts])
-            pt_rows = tuple([NO_LINE_POINTS if p is None else p.line_points for p in percepts])
-            status = k.pack_frame(odom, lm_rows, pt_rows, self._n_ids, max_pts, *bufs)
-        # Not Percepts, not a sequence, not plain rows (ValueError: numba cannot type an empty list), not B of them.
-        except (AttributeError, TypeError, ValueError):
+        status = None
+        if self._plain_rows:
+            try:
+                lm_rows = tuple([NO_LANDMARKS if p is None else p.landmarks for p in percepts])
+                pt_rows = tuple([NO_LINE_POINTS if p is None else p.line_points for p in percepts])
+                status = k.pack_frame(odom, lm_rows, pt_rows, self._n_ids, max_pts, *bufs)
+            # Not Percepts, not a sequence, not plain rows (numba cannot type an empty list: ValueError),
+            # not B of them.
+            except (AttributeError, TypeError, ValueError):
+                self._plain_rows = False
+        if status is None:
             try:
                 lm_rows, pt_rows = percept_rows(percepts, self.n_robots)
             except ValueError:
                 self._check_odometry(odometry)
                 raise
             status = k.pack_frame(odom, lm_rows, pt_rows, self._n_ids, max_pts, *bufs)
+            self._plain_rows = all(p is None or (p.landmarks is lm and p.line_points is pt)
+                                   for p, lm, pt in zip(percepts, lm_rows, pt_rows, strict=True))
         if status == k.NO_ROOM:
             self._lm_rows = np.zeros((sum(len(lm) for lm in lm_rows), 3))
             bufs = (self._lm_rows, *bufs[1:])

@@ -29,6 +29,7 @@ from cmdash_team.localization.sensor_model import (
     landmark_loglik,
     line_loglik,
     pack_observations,
+    percept_rows,
 )
 from cmdash_team.localization.synthetic import synthetic_percepts
 from cmdash_team.vision.percepts import Percepts
@@ -376,13 +377,22 @@ def test_plain_percepts_go_to_the_compiled_packing_as_they_are(walk, monkeypatch
 
     _, odom, perc = walk
     pf = BatchParticleFilter(4, LocalizationConfig(backend="numba"), rng=5)
+    copied = []
 
-    def no_copies(*args):
-        raise AssertionError("plain percepts were copied")
+    def counting_percept_rows(*args):
+        copied.append(len(copied))
+        return percept_rows(*args)
 
-    monkeypatch.setattr(filter_module, "percept_rows", no_copies)
+    monkeypatch.setattr(filter_module, "percept_rows", counting_percept_rows)
     for t in range(5):
         pf.update(odom[t], [None, *perc[t][1:]])
+    assert copied == []
+    # A frame of lists goes through percept_rows, and so does the next (plain) one; from then on
+    # plain frames go to the kernel as they are again.
+    pf.update(odom[5], [_percepts_as(p, "lists") for p in perc[5]])
+    for t in range(6, 10):
+        pf.update(odom[t], perc[t])
+    assert copied == [0, 1]
 
 
 def test_packing_kernel_checks_and_subsamples():
