@@ -173,22 +173,45 @@ def pixel_range(us, vs):  # pragma: no cover - compiled
     return np.int64(u_lo), np.int64(u_hi), np.int64(v_lo), np.int64(v_hi)
 
 
+@njit(cache=True)
+def lines_clear_of(segs, params, xmin, xmax, ymin, ymax):  # pragma: no cover - compiled
+    """Whether no field line can whiten a ground point in the box ``[xmin, xmax] x [ymin, ymax]``
+    by the kernel's tests: the box misses every segment's grown bounding box (``segs[:, 4:8]``,
+    where the kernel's exact early reject turns each point away), and the centre circle's ring
+    (radius ``P_CIRCLE_R`` +- ``P_HALF_LINE``) lies more than ``GROUND_SLACK`` (far above the
+    rounding of a point's distance) outside or inside all of it."""
+    for k in range(segs.shape[0]):
+        if not (xmax < segs[k, 4] or xmin > segs[k, 5] or ymax < segs[k, 6] or ymin > segs[k, 7]):
+            return False
+    near_x = max(max(xmin, -xmax), 0.0)
+    near_y = max(max(ymin, -ymax), 0.0)
+    far_x = max(abs(xmin), abs(xmax))
+    far_y = max(abs(ymin), abs(ymax))
+    ring_in = params[P_CIRCLE_R] - params[P_HALF_LINE] - GROUND_SLACK
+    ring_out = params[P_CIRCLE_R] + params[P_HALF_LINE] + GROUND_SLACK
+    return (math.sqrt(near_x * near_x + near_y * near_y) > ring_out
+            or math.sqrt(far_x * far_x + far_y * far_y) < ring_in)
+
+
 @njit(cache=True, error_model="numpy")
-def plain_carpet_squares(i, origins, rots, params, cell_busy, a_sq, b_sq, ntx, nty, tile_n,
+def plain_carpet_squares(i, origins, rots, params, segs, cell_busy, a_sq, b_sq, ntx, nty, tile_n,
                          ground):  # pragma: no cover - compiled
     """Set to ``PLAIN_TILE`` the object counts ``tile_n`` (``ntx x nty`` tiles of camera ``i``)
-    of the tiles of the squares of ``SQUARE`` x ``SQUARE`` tiles in which every pixel is sure to
-    be plain green carpet, so that the kernel need not trace them (one lookup per pixel).
+    of the tiles that list no object in the squares of ``SQUARE`` x ``SQUARE`` tiles in which
+    every pixel is sure to see the ground as plain green carpet, so that the kernel need not
+    trace them (one lookup per pixel).
 
-    A square qualifies when none of its tiles lists an object and the rays through the corners
-    of its pixel range (``TILE * SQUARE`` pixels a side) point down by more
-    than ``DOWN_SLACK`` and meet the ground, ``GROUND_SLACK`` inside the carpet, in carpet cells
-    that list no line (``cell_busy``, a summed-area table). A ray's z component is affine in
-    the pixel, so every ray of the square points down too; rays all pointing down meet the
-    ground in the convex quadrilateral of the corners' ground points, so every pixel's ground
-    point lies in the box of the corners', and its rounding (pixels on the carpet are at most
-    a few metres away, the lens at least ``MIN_LENS_HEIGHT`` up) stays far inside the slack:
-    every pixel gets the kernel's green.
+    A square qualifies when the rays through the corners of its pixel range (``TILE * SQUARE``
+    pixels a side) point down by more than ``DOWN_SLACK`` and meet the ground, ``GROUND_SLACK``
+    inside the carpet, in a box clear of lines: in carpet cells that list no line
+    (``cell_busy``, a summed-area table), or else missing every line (:func:`lines_clear_of`).
+    A ray's z component is affine in the pixel, so every ray of the square points down too;
+    rays all pointing down meet the ground in the convex quadrilateral of the corners' ground
+    points, so every pixel's ground point lies in the box of the corners', and its rounding
+    (pixels on the carpet are at most a few metres away, the lens at least ``MIN_LENS_HEIGHT``
+    up) stays far inside the slack: every pixel of the square that meets no object gets the
+    kernel's green.
+    ``segs``: the line segments (as :func:`render_samples`'s);
     ``a_sq, b_sq``: ``(nsx + 1,)``, ``(nsy + 1,)`` the corners' ray coordinates ``(cx - u) / fx``
     and ``(cy - v) / fy`` (the same for every camera); ``ground``: ``(nsy + 1, nsx + 1, 3)``
     scratch for the corners' ground points and whether their rays point down.
@@ -218,7 +241,10 @@ def plain_carpet_squares(i, origins, rots, params, cell_busy, a_sq, b_sq, ntx, n
                 ground[gy, gx, 1] = oy + t * (rots[i, 1, 0] + rots[i, 1, 1] * a + rots[i, 1, 2] * b)
     for sy in range(nsy):
         ty0 = SQUARE * sy
+        ty1 = min(ty0 + SQUARE, nty)
         for sx in range(nsx):
+            tx0 = SQUARE * sx
+            tx1 = min(tx0 + SQUARE, ntx)
             if not (ground[sy, sx, 2] > 0.0 and ground[sy, sx + 1, 2] > 0.0 and ground[sy + 1, sx, 2] > 0.0
                     and ground[sy + 1, sx + 1, 2] > 0.0):
                 continue
@@ -242,23 +268,12 @@ def plain_carpet_squares(i, origins, rots, params, cell_busy, a_sq, b_sq, ntx, n
             iy1 = min(np.int64((ymax + chw) * cell_sy), ncy - 1)
             busy = (cell_busy[iy1 + 1, ix1 + 1] - cell_busy[iy0, ix1 + 1] - cell_busy[iy1 + 1, ix0]
                     + cell_busy[iy0, ix0])
-            if busy != 0:
+            if busy != 0 and not lines_clear_of(segs, params, xmin, xmax, ymin, ymax):
                 continue
-            # Whether a tile lists an object (counts are never negative): a square wholly
-            # inside the tiles is read with constant bounds, which the compiler unrolls.
-            tx0 = SQUARE * sx
-            listed = np.int64(0)
-            if ty0 + SQUARE <= nty and tx0 + SQUARE <= ntx:
-                for dy in range(SQUARE):
-                    for dx in range(SQUARE):
-                        listed |= tile_n[(ty0 + dy) * ntx + tx0 + dx]
-            else:
-                for ty in range(ty0, min(ty0 + SQUARE, nty)):
-                    for tx in range(tx0, min(tx0 + SQUARE, ntx)):
-                        listed |= tile_n[ty * ntx + tx]
-            if listed == 0:
-                for ty in range(ty0, min(ty0 + SQUARE, nty)):
-                    for tx in range(tx0, min(tx0 + SQUARE, ntx)):
+            # Its tiles that list no object are plain (counts are never negative).
+            for ty in range(ty0, ty1):
+                for tx in range(tx0, tx1):
+                    if tile_n[ty * ntx + tx] == 0:
                         tile_n[ty * ntx + tx] = PLAIN_TILE
 
 
@@ -449,7 +464,7 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
                     t = ty * ntx + tx
                     tile_obj[t, tile_n[t]] = obj
                     tile_n[t] += 1
-        plain_carpet_squares(i, origins, rots, params, cell_busy, a_sq, b_sq, ntx, nty, tile_n, square_ground)
+        plain_carpet_squares(i, origins, rots, params, segs, cell_busy, a_sq, b_sq, ntx, nty, tile_n, square_ground)
         for p in range(npx):
             ui = us[i, p]
             if ui < 0:

@@ -379,3 +379,31 @@ def test_numba_equals_numpy_on_close_ups(seed):
     fast = imager.render_images(scene, backend="numba").copy()
     np.testing.assert_array_equal(fast, imager.render_images(scene, backend="numpy"))
     assert len(np.unique(fast)) >= 4
+
+
+def test_boxes_cleared_of_lines_hold_no_white_point():
+    """``lines_clear_of`` (which lets the kernel skip plain-carpet squares near lines) clears only
+    ground boxes in which no point is within half a line width of a segment or of the circle, and
+    clears most boxes away from the lines."""
+    from envs.soccer.imaging import static_scene
+    from envs.soccer.imaging_kernels import lines_clear_of
+
+    st = static_scene()
+    hlw, rc = FIELD.line_width / 2, FIELD.centre_circle_radius
+    rng = np.random.default_rng(0)
+    n_clear = 0
+    for _ in range(3000):
+        x0, y0 = rng.uniform((-3.2, -2.2), (3.2, 2.2))
+        w, h = rng.uniform(0.001, 0.4, 2)
+        if not lines_clear_of(st.segs, st.params, x0, x0 + w, y0, y0 + h):
+            continue
+        n_clear += 1
+        # The box's edges and inside, densely: nowhere white.
+        gx, gy = np.meshgrid(np.linspace(x0, x0 + w, 41), np.linspace(y0, y0 + h, 41))
+        p = np.column_stack([gx.ravel(), gy.ravel()])
+        assert (np.abs(np.hypot(p[:, 0], p[:, 1]) - rc) > hlw).all()
+        for sx0, sy0, sx1, sy1 in st.segs[:, :4]:
+            ex, ey = sx1 - sx0, sy1 - sy0
+            tt = np.clip(((p[:, 0] - sx0) * ex + (p[:, 1] - sy0) * ey) / (ex * ex + ey * ey), 0.0, 1.0)
+            assert ((p[:, 0] - (sx0 + tt * ex)) ** 2 + (p[:, 1] - (sy0 + tt * ey)) ** 2 > hlw * hlw).all()
+    assert n_clear > 1000
