@@ -213,8 +213,9 @@ def plain_carpet_squares(i, origins, rots, params, segs, cell_busy, a_sq, b_sq, 
     kernel's green.
     ``segs``: the line segments (as :func:`render_samples`'s);
     ``a_sq, b_sq``: ``(nsx + 1,)``, ``(nsy + 1,)`` the corners' ray coordinates ``(cx - u) / fx``
-    and ``(cy - v) / fy`` (the same for every camera); ``ground``: ``(nsy + 1, nsx + 1, 3)``
-    scratch for the corners' ground points and whether their rays point down.
+    and ``(cy - v) / fy`` (the same for every camera); ``ground``: ``(3, nsy + 1, nsx + 1)``
+    scratch for the corners' ground points and whether their rays point down (``x, y, down``
+    planes).
     """
     chl = params[P_CARPET_HL]
     chw = params[P_CARPET_HW]
@@ -227,40 +228,40 @@ def plain_carpet_squares(i, origins, rots, params, segs, cell_busy, a_sq, b_sq, 
     oz = origins[i, 2]
     if not oz >= MIN_LENS_HEIGHT:
         return
-    nsy = ground.shape[0] - 1
-    nsx = ground.shape[1] - 1
+    nsy = ground.shape[1] - 1
+    nsx = ground.shape[2] - 1
+    r00, r01, r02 = rots[i, 0, 0], rots[i, 0, 1], rots[i, 0, 2]
+    r10, r11, r12 = rots[i, 1, 0], rots[i, 1, 1], rots[i, 1, 2]
+    r20, r21, r22 = rots[i, 2, 0], rots[i, 2, 1], rots[i, 2, 2]
+    # Without branches, so that the compiler runs a row of corners in vector lanes (the ground
+    # points of rays that do not point down are computed but never read).
     for gy in range(nsy + 1):
         b = b_sq[gy]
         for gx in range(nsx + 1):
             a = a_sq[gx]
-            dz = rots[i, 2, 0] + rots[i, 2, 1] * a + rots[i, 2, 2] * b
-            ground[gy, gx, 2] = 1.0 if dz < -DOWN_SLACK else 0.0
-            if dz < -DOWN_SLACK:
-                t = -oz / dz
-                ground[gy, gx, 0] = ox + t * (rots[i, 0, 0] + rots[i, 0, 1] * a + rots[i, 0, 2] * b)
-                ground[gy, gx, 1] = oy + t * (rots[i, 1, 0] + rots[i, 1, 1] * a + rots[i, 1, 2] * b)
+            dz = r20 + r21 * a + r22 * b
+            t = -oz / dz
+            ground[0, gy, gx] = ox + t * (r00 + r01 * a + r02 * b)
+            ground[1, gy, gx] = oy + t * (r10 + r11 * a + r12 * b)
+            ground[2, gy, gx] = 1.0 if dz < -DOWN_SLACK else 0.0
     for sy in range(nsy):
-        ty0 = SQUARE * sy
-        ty1 = min(ty0 + SQUARE, nty)
         for sx in range(nsx):
-            tx0 = SQUARE * sx
-            tx1 = min(tx0 + SQUARE, ntx)
-            if not (ground[sy, sx, 2] > 0.0 and ground[sy, sx + 1, 2] > 0.0 and ground[sy + 1, sx, 2] > 0.0
-                    and ground[sy + 1, sx + 1, 2] > 0.0):
-                continue
-            x00 = ground[sy, sx, 0]
-            x01 = ground[sy, sx + 1, 0]
-            x10 = ground[sy + 1, sx, 0]
-            x11 = ground[sy + 1, sx + 1, 0]
-            y00 = ground[sy, sx, 1]
-            y01 = ground[sy, sx + 1, 1]
-            y10 = ground[sy + 1, sx, 1]
-            y11 = ground[sy + 1, sx + 1, 1]
+            # The tests combined without branching until the last (NaN fails every comparison).
+            down = ((ground[2, sy, sx] > 0.0) & (ground[2, sy, sx + 1] > 0.0) & (ground[2, sy + 1, sx] > 0.0)
+                    & (ground[2, sy + 1, sx + 1] > 0.0))
+            x00 = ground[0, sy, sx]
+            x01 = ground[0, sy, sx + 1]
+            x10 = ground[0, sy + 1, sx]
+            x11 = ground[0, sy + 1, sx + 1]
+            y00 = ground[1, sy, sx]
+            y01 = ground[1, sy, sx + 1]
+            y10 = ground[1, sy + 1, sx]
+            y11 = ground[1, sy + 1, sx + 1]
             xmin = min(min(x00, x01), min(x10, x11)) - GROUND_SLACK
             xmax = max(max(x00, x01), max(x10, x11)) + GROUND_SLACK
             ymin = min(min(y00, y01), min(y10, y11)) - GROUND_SLACK
             ymax = max(max(y00, y01), max(y10, y11)) + GROUND_SLACK
-            if not (-chl <= xmin and xmax <= chl and -chw <= ymin and ymax <= chw):
+            if not (down & (-chl <= xmin) & (xmax <= chl) & (-chw <= ymin) & (ymax <= chw)):
                 continue
             ix0 = min(np.int64((xmin + chl) * cell_sx), ncx - 1)
             ix1 = min(np.int64((xmax + chl) * cell_sx), ncx - 1)
@@ -270,10 +271,13 @@ def plain_carpet_squares(i, origins, rots, params, segs, cell_busy, a_sq, b_sq, 
                     + cell_busy[iy0, ix0])
             if busy != 0 and not lines_clear_of(segs, params, xmin, xmax, ymin, ymax):
                 continue
-            # Its tiles that list no object are plain (counts are never negative).
-            for ty in range(ty0, ty1):
-                for tx in range(tx0, tx1):
-                    if tile_n[ty * ntx + tx] == 0:
+            # Its tiles that list no object are plain (counts are never negative); constant
+            # trip counts, which the compiler unrolls.
+            for dy in range(SQUARE):
+                ty = SQUARE * sy + dy
+                for dx in range(SQUARE):
+                    tx = SQUARE * sx + dx
+                    if ty < nty and tx < ntx and tile_n[ty * ntx + tx] == 0:
                         tile_n[ty * ntx + tx] = PLAIN_TILE
 
 
@@ -384,7 +388,7 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
     tile_obj = np.empty((ntx * nty, n_obj), dtype=np.int64)
     nsx = (ntx + SQUARE - 1) // SQUARE
     nsy = (nty + SQUARE - 1) // SQUARE
-    square_ground = np.empty((nsy + 1, nsx + 1, 3))
+    square_ground = np.empty((3, nsy + 1, nsx + 1))
     f_ulo = float(u_lo)
     f_uhi = float(u_hi)
     f_vlo = float(v_lo)
