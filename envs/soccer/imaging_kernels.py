@@ -385,7 +385,9 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
     ntx = (u_hi - u_lo) // TILE + 1
     nty = (v_hi - v_lo) // TILE + 1
     tile_n = np.empty(ntx * nty, dtype=np.int64)
-    tile_obj = np.empty((ntx * nty, n_obj), dtype=np.int64)
+    # Entry q of every tile side by side: the first entries, which most pixels read, share cache
+    # lines (a tile's row of all n_obj entries would spread them over much more memory).
+    tile_obj = np.empty((n_obj, ntx * nty), dtype=np.int64)
     nsx = (ntx + SQUARE - 1) // SQUARE
     nsy = (nty + SQUARE - 1) // SQUARE
     square_ground = np.empty((3, nsy + 1, nsx + 1))
@@ -466,7 +468,7 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
             for ty in range(ty0, ty1 + 1):
                 for tx in range(tx0, tx1 + 1):
                     t = ty * ntx + tx
-                    tile_obj[t, tile_n[t]] = obj
+                    tile_obj[tile_n[t], t] = obj
                     tile_n[t] += 1
         plain_carpet_squares(i, origins, rots, params, segs, cell_busy, a_sq, b_sq, ntx, nty, tile_n, square_ground)
         for p in range(npx):
@@ -494,7 +496,7 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
                 best = -oz / dz
                 ground = True
             for q in range(nt):
-                obj = tile_obj[tile, q]
+                obj = tile_obj[q, tile]
                 if not inbox(bboxes, i, obj, u, v):
                     continue
                 if obj == 0:
@@ -615,7 +617,7 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
                     colour = C_GREEN
                     shadow = False
                     for q in range(nt):
-                        obj = tile_obj[tile, q]
+                        obj = tile_obj[q, tile]
                         j = obj - o_rob
                         if j < 0 or not inbox(bboxes, i, obj, u, v):
                             continue
