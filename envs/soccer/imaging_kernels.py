@@ -38,7 +38,7 @@ C_GREEN, C_WHITE, C_ORANGE, C_RED, C_BLUE, C_BLACK = 1, 2, 3, 7, 8, 9
 TILE_SHIFT = 3
 #: Side (pixels) of the square image tiles that list the objects a pixel may see.
 TILE = 1 << TILE_SHIFT
-#: Object count given to the tiles of plain-carpet squares (:func:`plain_carpet_squares`); the
+#: Object count given to the object-free tiles of plain-carpet squares (:func:`plain_carpet_squares`); the
 #: kernel tests for a negative count, after which the compiler knows the count is not negative.
 PLAIN_TILE = -1
 #: Side (tiles) of the squares of pixels checked at once for seeing nothing but plain carpet
