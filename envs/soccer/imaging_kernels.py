@@ -38,7 +38,7 @@ C_GREEN, C_WHITE, C_ORANGE, C_RED, C_BLUE, C_BLACK = 1, 2, 3, 7, 8, 9
 TILE_SHIFT = 3
 #: Side (pixels) of the square image tiles that list the objects a pixel may see.
 TILE = 1 << TILE_SHIFT
-#: Object count given to the tiles of plain-carpet squares (:func:`plain_carpet_squares`); the
+#: Object count given to the object-free tiles of plain-carpet squares (:func:`plain_carpet_squares`); the
 #: kernel tests for a negative count, after which the compiler knows the count is not negative.
 PLAIN_TILE = -1
 #: Side (tiles) of the squares of pixels checked at once for seeing nothing but plain carpet
@@ -173,25 +173,49 @@ def pixel_range(us, vs):  # pragma: no cover - compiled
     return np.int64(u_lo), np.int64(u_hi), np.int64(v_lo), np.int64(v_hi)
 
 
+@njit(cache=True)
+def lines_clear_of(segs, params, xmin, xmax, ymin, ymax):  # pragma: no cover - compiled
+    """Whether no field line can whiten a ground point in the box ``[xmin, xmax] x [ymin, ymax]``
+    by the kernel's tests: the box misses every segment's grown bounding box (``segs[:, 4:8]``,
+    where the kernel's exact early reject turns each point away), and the centre circle's ring
+    (radius ``P_CIRCLE_R`` +- ``P_HALF_LINE``) lies more than ``GROUND_SLACK`` (far above the
+    rounding of a point's distance) outside or inside all of it."""
+    for k in range(segs.shape[0]):
+        if not (xmax < segs[k, 4] or xmin > segs[k, 5] or ymax < segs[k, 6] or ymin > segs[k, 7]):
+            return False
+    near_x = max(max(xmin, -xmax), 0.0)
+    near_y = max(max(ymin, -ymax), 0.0)
+    far_x = max(abs(xmin), abs(xmax))
+    far_y = max(abs(ymin), abs(ymax))
+    ring_in = params[P_CIRCLE_R] - params[P_HALF_LINE] - GROUND_SLACK
+    ring_out = params[P_CIRCLE_R] + params[P_HALF_LINE] + GROUND_SLACK
+    return (math.sqrt(near_x * near_x + near_y * near_y) > ring_out
+            or math.sqrt(far_x * far_x + far_y * far_y) < ring_in)
+
+
 @njit(cache=True, error_model="numpy")
-def plain_carpet_squares(i, origins, rots, params, cell_busy, a_sq, b_sq, ntx, nty, tile_n,
+def plain_carpet_squares(i, origins, rots, params, segs, cell_busy, a_sq, b_sq, ntx, nty, tile_n,
                          ground):  # pragma: no cover - compiled
     """Set to ``PLAIN_TILE`` the object counts ``tile_n`` (``ntx x nty`` tiles of camera ``i``)
-    of the tiles of the squares of ``SQUARE`` x ``SQUARE`` tiles in which every pixel is sure to
-    be plain green carpet, so that the kernel need not trace them (one lookup per pixel).
+    of the tiles that list no object in the squares of ``SQUARE`` x ``SQUARE`` tiles in which
+    every pixel is sure to see the ground as plain green carpet, so that the kernel need not
+    trace them (one lookup per pixel).
 
-    A square qualifies when none of its tiles lists an object and the rays through the corners
-    of its pixel range (``TILE * SQUARE`` pixels a side) point down by more
-    than ``DOWN_SLACK`` and meet the ground, ``GROUND_SLACK`` inside the carpet, in carpet cells
-    that list no line (``cell_busy``, a summed-area table). A ray's z component is affine in
-    the pixel, so every ray of the square points down too; rays all pointing down meet the
-    ground in the convex quadrilateral of the corners' ground points, so every pixel's ground
-    point lies in the box of the corners', and its rounding (pixels on the carpet are at most
-    a few metres away, the lens at least ``MIN_LENS_HEIGHT`` up) stays far inside the slack:
-    every pixel gets the kernel's green.
+    A square qualifies when the rays through the corners of its pixel range (``TILE * SQUARE``
+    pixels a side) point down by more than ``DOWN_SLACK`` and meet the ground, ``GROUND_SLACK``
+    inside the carpet, in a box clear of lines: in carpet cells that list no line
+    (``cell_busy``, a summed-area table), or else missing every line (:func:`lines_clear_of`).
+    A ray's z component is affine in the pixel, so every ray of the square points down too;
+    rays all pointing down meet the ground in the convex quadrilateral of the corners' ground
+    points, so every pixel's ground point lies in the box of the corners', and its rounding
+    (pixels on the carpet are at most a few metres away, the lens at least ``MIN_LENS_HEIGHT``
+    up) stays far inside the slack: every pixel of the square that meets no object gets the
+    kernel's green.
+    ``segs``: the line segments (as :func:`render_samples`'s);
     ``a_sq, b_sq``: ``(nsx + 1,)``, ``(nsy + 1,)`` the corners' ray coordinates ``(cx - u) / fx``
-    and ``(cy - v) / fy`` (the same for every camera); ``ground``: ``(nsy + 1, nsx + 1, 3)``
-    scratch for the corners' ground points and whether their rays point down.
+    and ``(cy - v) / fy`` (the same for every camera); ``ground``: ``(3, nsy + 1, nsx + 1)``
+    scratch for the corners' ground points and whether their rays point down (``x, y, down``
+    planes).
     """
     chl = params[P_CARPET_HL]
     chw = params[P_CARPET_HW]
@@ -204,37 +228,40 @@ def plain_carpet_squares(i, origins, rots, params, cell_busy, a_sq, b_sq, ntx, n
     oz = origins[i, 2]
     if not oz >= MIN_LENS_HEIGHT:
         return
-    nsy = ground.shape[0] - 1
-    nsx = ground.shape[1] - 1
+    nsy = ground.shape[1] - 1
+    nsx = ground.shape[2] - 1
+    r00, r01, r02 = rots[i, 0, 0], rots[i, 0, 1], rots[i, 0, 2]
+    r10, r11, r12 = rots[i, 1, 0], rots[i, 1, 1], rots[i, 1, 2]
+    r20, r21, r22 = rots[i, 2, 0], rots[i, 2, 1], rots[i, 2, 2]
+    # Without branches, so that the compiler runs a row of corners in vector lanes (the ground
+    # points of rays that do not point down are computed but never read).
     for gy in range(nsy + 1):
         b = b_sq[gy]
         for gx in range(nsx + 1):
             a = a_sq[gx]
-            dz = rots[i, 2, 0] + rots[i, 2, 1] * a + rots[i, 2, 2] * b
-            ground[gy, gx, 2] = 1.0 if dz < -DOWN_SLACK else 0.0
-            if dz < -DOWN_SLACK:
-                t = -oz / dz
-                ground[gy, gx, 0] = ox + t * (rots[i, 0, 0] + rots[i, 0, 1] * a + rots[i, 0, 2] * b)
-                ground[gy, gx, 1] = oy + t * (rots[i, 1, 0] + rots[i, 1, 1] * a + rots[i, 1, 2] * b)
+            dz = r20 + r21 * a + r22 * b
+            t = -oz / dz
+            ground[0, gy, gx] = ox + t * (r00 + r01 * a + r02 * b)
+            ground[1, gy, gx] = oy + t * (r10 + r11 * a + r12 * b)
+            ground[2, gy, gx] = 1.0 if dz < -DOWN_SLACK else 0.0
     for sy in range(nsy):
-        ty0 = SQUARE * sy
         for sx in range(nsx):
-            if not (ground[sy, sx, 2] > 0.0 and ground[sy, sx + 1, 2] > 0.0 and ground[sy + 1, sx, 2] > 0.0
-                    and ground[sy + 1, sx + 1, 2] > 0.0):
-                continue
-            x00 = ground[sy, sx, 0]
-            x01 = ground[sy, sx + 1, 0]
-            x10 = ground[sy + 1, sx, 0]
-            x11 = ground[sy + 1, sx + 1, 0]
-            y00 = ground[sy, sx, 1]
-            y01 = ground[sy, sx + 1, 1]
-            y10 = ground[sy + 1, sx, 1]
-            y11 = ground[sy + 1, sx + 1, 1]
+            # The tests combined without branching until the last (NaN fails every comparison).
+            down = ((ground[2, sy, sx] > 0.0) & (ground[2, sy, sx + 1] > 0.0) & (ground[2, sy + 1, sx] > 0.0)
+                    & (ground[2, sy + 1, sx + 1] > 0.0))
+            x00 = ground[0, sy, sx]
+            x01 = ground[0, sy, sx + 1]
+            x10 = ground[0, sy + 1, sx]
+            x11 = ground[0, sy + 1, sx + 1]
+            y00 = ground[1, sy, sx]
+            y01 = ground[1, sy, sx + 1]
+            y10 = ground[1, sy + 1, sx]
+            y11 = ground[1, sy + 1, sx + 1]
             xmin = min(min(x00, x01), min(x10, x11)) - GROUND_SLACK
             xmax = max(max(x00, x01), max(x10, x11)) + GROUND_SLACK
             ymin = min(min(y00, y01), min(y10, y11)) - GROUND_SLACK
             ymax = max(max(y00, y01), max(y10, y11)) + GROUND_SLACK
-            if not (-chl <= xmin and xmax <= chl and -chw <= ymin and ymax <= chw):
+            if not (down & (-chl <= xmin) & (xmax <= chl) & (-chw <= ymin) & (ymax <= chw)):
                 continue
             ix0 = min(np.int64((xmin + chl) * cell_sx), ncx - 1)
             ix1 = min(np.int64((xmax + chl) * cell_sx), ncx - 1)
@@ -242,23 +269,15 @@ def plain_carpet_squares(i, origins, rots, params, cell_busy, a_sq, b_sq, ntx, n
             iy1 = min(np.int64((ymax + chw) * cell_sy), ncy - 1)
             busy = (cell_busy[iy1 + 1, ix1 + 1] - cell_busy[iy0, ix1 + 1] - cell_busy[iy1 + 1, ix0]
                     + cell_busy[iy0, ix0])
-            if busy != 0:
+            if busy != 0 and not lines_clear_of(segs, params, xmin, xmax, ymin, ymax):
                 continue
-            # Whether a tile lists an object (counts are never negative): a square wholly
-            # inside the tiles is read with constant bounds, which the compiler unrolls.
-            tx0 = SQUARE * sx
-            listed = np.int64(0)
-            if ty0 + SQUARE <= nty and tx0 + SQUARE <= ntx:
-                for dy in range(SQUARE):
-                    for dx in range(SQUARE):
-                        listed |= tile_n[(ty0 + dy) * ntx + tx0 + dx]
-            else:
-                for ty in range(ty0, min(ty0 + SQUARE, nty)):
-                    for tx in range(tx0, min(tx0 + SQUARE, ntx)):
-                        listed |= tile_n[ty * ntx + tx]
-            if listed == 0:
-                for ty in range(ty0, min(ty0 + SQUARE, nty)):
-                    for tx in range(tx0, min(tx0 + SQUARE, ntx)):
+            # Its tiles that list no object are plain (counts are never negative); constant
+            # trip counts, which the compiler unrolls.
+            for dy in range(SQUARE):
+                ty = SQUARE * sy + dy
+                for dx in range(SQUARE):
+                    tx = SQUARE * sx + dx
+                    if ty < nty and tx < ntx and tile_n[ty * ntx + tx] == 0:
                         tile_n[ty * ntx + tx] = PLAIN_TILE
 
 
@@ -366,10 +385,12 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
     ntx = (u_hi - u_lo) // TILE + 1
     nty = (v_hi - v_lo) // TILE + 1
     tile_n = np.empty(ntx * nty, dtype=np.int64)
-    tile_obj = np.empty((ntx * nty, n_obj), dtype=np.int64)
+    # Entry q of every tile side by side: the first entries, which most pixels read, share cache
+    # lines (a tile's row of all n_obj entries would spread them over much more memory).
+    tile_obj = np.empty((n_obj, ntx * nty), dtype=np.int64)
     nsx = (ntx + SQUARE - 1) // SQUARE
     nsy = (nty + SQUARE - 1) // SQUARE
-    square_ground = np.empty((nsy + 1, nsx + 1, 3))
+    square_ground = np.empty((3, nsy + 1, nsx + 1))
     f_ulo = float(u_lo)
     f_uhi = float(u_hi)
     f_vlo = float(v_lo)
@@ -447,9 +468,9 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
             for ty in range(ty0, ty1 + 1):
                 for tx in range(tx0, tx1 + 1):
                     t = ty * ntx + tx
-                    tile_obj[t, tile_n[t]] = obj
+                    tile_obj[tile_n[t], t] = obj
                     tile_n[t] += 1
-        plain_carpet_squares(i, origins, rots, params, cell_busy, a_sq, b_sq, ntx, nty, tile_n, square_ground)
+        plain_carpet_squares(i, origins, rots, params, segs, cell_busy, a_sq, b_sq, ntx, nty, tile_n, square_ground)
         for p in range(npx):
             ui = us[i, p]
             if ui < 0:
@@ -475,7 +496,7 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
                 best = -oz / dz
                 ground = True
             for q in range(nt):
-                obj = tile_obj[tile, q]
+                obj = tile_obj[q, tile]
                 if not inbox(bboxes, i, obj, u, v):
                     continue
                 if obj == 0:
@@ -596,7 +617,7 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
                     colour = C_GREEN
                     shadow = False
                     for q in range(nt):
-                        obj = tile_obj[tile, q]
+                        obj = tile_obj[q, tile]
                         j = obj - o_rob
                         if j < 0 or not inbox(bboxes, i, obj, u, v):
                             continue
