@@ -32,6 +32,7 @@ Every problem, a wrong type included, raises ``ValueError``: a sender and a rece
 
 from __future__ import annotations
 
+import functools
 import math
 import struct
 from dataclasses import dataclass
@@ -39,6 +40,7 @@ from enum import IntEnum
 from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
 #: Version byte of the current encoding; decode() rejects any other.
 VERSION = 1
@@ -47,6 +49,8 @@ _HEADER = struct.Struct("<BBBBBBBIhhhB")
 _BALL = struct.Struct("<hhhhHH")
 _ROBOT = struct.Struct("<hhhhHbB")
 _COMM = 2  # bytes per comm float ('e')
+# Block sizes as plain ints, for the compiled packer (bytes).
+_HEADER_BYTES, _BALL_BYTES, _ROBOT_BYTES = _HEADER.size, _BALL.size, _ROBOT.size
 
 _FLAG_BALL = 0x01
 _FLAG_VELOCITY = 0x01
@@ -183,8 +187,199 @@ def encoded_size(has_ball: bool, n_robots: int, comm_dim: int) -> int:
 
 
 # -- encoding ------------------------------------------------------------------------------------
-# Field names are templates formatted with an index only when raising: encode() runs for every
-# message a robot sends, and building a name string per value would cost more than the packing.
+# Most messages are made of plain values (int ids, float numbers, tuples), and encode() packs those
+# after checking each kind of value at once (_pack_plain). Anything else -- numpy values, lists,
+# IntEnum roles, and every malformed message -- goes through _checked(), which checks the fields one
+# by one in encoding order, raises naming the first bad one, and otherwise returns the message made
+# of plain values, which _pack_plain() then packs. Field names in _checked() are templates formatted
+# with an index only when raising.
+
+
+def encode(message: TeamMessage, config: MessageConfig = DEFAULT_MESSAGE_CONFIG) -> bytes:
+    """Encode a message into its fixed binary form.
+
+    Args:
+        message: The message to send.
+        config: Limits (size cap, robot count, team size).
+
+    Returns:
+        The encoded bytes, at most ``config.max_bytes`` long.
+
+    Raises:
+        ValueError: A field has the wrong type, is NaN or infinite, is out of range, there are too
+            many robots, or the encoding would exceed the size cap.
+    """
+    data = _pack_plain(message, config)
+    if data is None:
+        data = _pack_plain(_checked(message, config), config)
+        assert data is not None, "a checked message is made of plain, valid values"
+    return data
+
+
+_FLOAT_ONLY = {float}
+_NO_VELOCITY = (0.0, 0.0)  # what a robot report without a velocity sends, with its velocity flag clear
+_MAX_TIME = 0xFFFFFFFF / 1000  # latest encodable message time (s)
+_TWO_PI = 2.0 * math.pi
+#: Values per block in the numbers :func:`_pack_numbers` packs: time, confidence and pose; the
+#: ball's position, velocity, age and std; each robot's position, velocity and age.
+_HEAD_REALS, _BALL_REALS, _ROBOT_REALS = 5, 6, 5
+
+
+def _pack_plain(m: object, config: MessageConfig) -> bytes | None:
+    """The encoding of ``m`` when it is valid and made of plain values, else None.
+
+    Plain values: ``int`` ids and codes, ``float`` numbers, ``tuple`` vectors and sequences, and
+    :class:`TeamMessage`, :class:`BallReport` and :class:`RobotReport` themselves (no subclasses).
+    Every check of :func:`_checked` is made, the numeric ones all at once in :func:`_pack_numbers`,
+    so None only says that something is not plain or not valid.
+    """
+    if type(m) is not TeamMessage:
+        return None
+    sender, pose, ball, robots, role, intent, comm = m.sender, m.pose, m.ball, m.robots, m.role, m.intent, m.comm
+    if not (type(sender) is int and type(role) is int and type(intent) is int and type(pose) is tuple
+            and type(robots) is tuple and type(comm) is tuple and len(pose) == 3 and len(robots) <= config.max_robots
+            and 0 <= sender < config.max_team_size and 0 <= role <= 255 and 0 <= intent <= 255):
+        return None
+    has_ball = ball is not None
+    size = encoded_size(has_ball, len(robots), len(comm))
+    if size > config.max_bytes:
+        return None
+    reals = [m.time, m.pose_confidence, *pose]  # every real number in encoding order (s, m, m/s, rad)
+    codes = [sender, role, intent]  # then the ids, and each robot's team code and velocity flag
+    if has_ball:
+        if type(ball) is not BallReport:
+            return None
+        position, velocity, age, std = ball
+        if type(position) is not tuple or type(velocity) is not tuple or len(position) != 2 or len(velocity) != 2:
+            return None
+        reals += position
+        reals += velocity
+        reals.append(age)
+        reals.append(std)
+    for r in robots:
+        if type(r) is not RobotReport:
+            return None
+        position, velocity, team, age = r
+        if type(position) is not tuple or len(position) != 2 or type(team) is not int:
+            return None
+        reals += position
+        if velocity is None:
+            reals += _NO_VELOCITY
+            codes.append(team)
+            codes.append(0)
+        elif type(velocity) is tuple and len(velocity) == 2:
+            reals += velocity
+            codes.append(team)
+            codes.append(_FLAG_VELOCITY)
+        else:
+            return None
+        reals.append(age)
+    if {*map(type, reals), *map(type, comm)} != _FLOAT_ONLY:
+        return None
+    reals[4] = (reals[4] + math.pi) % _TWO_PI - math.pi  # the heading, wrapped to [-pi, pi)
+    out = bytearray(size)
+    reals += codes
+    if not _pack_numbers(_doubles(len(reals)).pack(*reals), has_ball, len(robots), len(comm), out):
+        return None
+    if comm:
+        for v in comm:
+            if not -1.0 <= v <= 1.0:
+                return None
+        struct.pack_into(f"<{len(comm)}e", out, size - _COMM * len(comm), *comm)
+    return bytes(out)
+
+
+@functools.cache
+def _doubles(n: int) -> struct.Struct:
+    """The ``struct`` of ``n`` doubles in native byte order (what ``np.frombuffer`` reads)."""
+    return struct.Struct(f"={n}d")
+
+
+@njit(cache=True)
+def _put(out, at, code, n_bytes):  # pragma: no cover - compiled
+    """Write integer ``code`` into ``out[at:at + n_bytes]``, little-endian (two's complement if negative)."""
+    for k in range(n_bytes):
+        out[at + k] = (code >> (8 * k)) & 0xFF
+
+
+@njit(cache=True)
+def _fixed_code(value):  # pragma: no cover - compiled
+    """``value``'s int16 thousandths (rounded half to even, as ``round``), or 2**15 when not encodable."""
+    q = np.rint(value * 1000.0)
+    if -_I16 <= q <= _I16:
+        return int(q)
+    return _I16 + 1
+
+
+@njit(cache=True)
+def _saturated_code(value):  # pragma: no cover - compiled
+    """``value``'s uint16 thousandths, saturating at 65535; -1 for a negative or non-finite value."""
+    if not 0.0 <= value < np.inf:
+        return -1
+    return int(min(np.rint(value * 1000.0), float(_U16)))
+
+
+@njit(cache=True)
+def _pack_numbers(data, has_ball, n_robots, n_comm, out):  # pragma: no cover - compiled
+    """Pack a message's header, ball and robots into the bytearray ``out``; False (``out`` half
+    written) if a value is out of range, NaN or infinite.
+
+    ``data`` holds doubles (see :func:`_doubles`): the reals (time, confidence, x, y and the wrapped heading; the ball's
+    position, velocity, age and std; each robot's position, velocity and age), then the ids (sender,
+    role, intent) and each robot's team code and velocity flag. Thousandths are rounded half to
+    even, as Python's ``round``.
+    """
+    values = np.frombuffer(data, np.float64)
+    n_reals = _HEAD_REALS + (_BALL_REALS if has_ball else 0) + _ROBOT_REALS * n_robots
+    time, conf = values[0], values[1]
+    if not (0.0 <= time <= _MAX_TIME and 0.0 <= conf <= 1.0 and abs(values[4]) < np.inf):
+        return False
+    x, y = _fixed_code(values[2]), _fixed_code(values[3])
+    if x > _I16 or y > _I16:
+        return False
+    out[0] = VERSION
+    for k in range(3):  # sender, role, intent
+        out[1 + k] = int(values[n_reals + k])
+    out[4] = _FLAG_BALL if has_ball else 0
+    out[5] = n_robots
+    out[6] = n_comm
+    _put(out, 7, int(np.rint(time * 1000.0)), 4)
+    _put(out, 11, x, 2)
+    _put(out, 13, y, 2)
+    _put(out, 15, int(max(-_ANGLE_MAX, min(_ANGLE_MAX, np.rint(values[4] * _ANGLE_SCALE)))), 2)
+    out[17] = int(np.rint(conf * 255.0))
+    at, v = _HEADER_BYTES, _HEAD_REALS
+    if has_ball:
+        for k in range(4):
+            q = _fixed_code(values[v + k])
+            if q > _I16:
+                return False
+            _put(out, at + 2 * k, q, 2)
+        for k in range(2):
+            q = _saturated_code(values[v + 4 + k])
+            if q < 0:
+                return False
+            _put(out, at + 8 + 2 * k, q, 2)
+        at += _BALL_BYTES
+        v += _BALL_REALS
+    c = n_reals + 3
+    for _ in range(n_robots):
+        for k in range(4):
+            q = _fixed_code(values[v + k])
+            if q > _I16:
+                return False
+            _put(out, at + 2 * k, q, 2)
+        q = _saturated_code(values[v + 4])
+        team = values[c]
+        if q < 0 or not -1.0 <= team <= 1.0:
+            return False
+        _put(out, at + 8, q, 2)
+        _put(out, at + 10, int(team), 1)
+        out[at + 11] = int(values[c + 1])
+        at += _ROBOT_BYTES
+        v += _ROBOT_REALS
+        c += 2
+    return True
 
 
 def _int(value: object, what: str, lo: int, hi: int, i: int = 0) -> int:
@@ -210,53 +405,37 @@ def _real(value: object, what: str, i: int = 0) -> float:
 
 
 def _vector(value: object, n: int, what: str, i: int = 0) -> tuple[float, ...]:
-    if type(value) is not tuple:
-        if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
-            raise ValueError(f"{what.format(i)} must be a sequence of {n} numbers, got {value!r}")
-        value = tuple(value)  # type: ignore[arg-type]
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
+        raise ValueError(f"{what.format(i)} must be a sequence of {n} numbers, got {value!r}")
+    value = tuple(value)  # type: ignore[arg-type]
     if len(value) != n:
         raise ValueError(f"{what.format(i)} must be a sequence of {n} numbers, got {value!r}")
-    for v in value:
-        if type(v) is not float or v - v != 0.0:
-            # Slow path, for ints, numpy scalars and errors; the formatted name has no braces left.
-            return tuple(_real(w, f"{what.format(i)}[{k}]") for k, w in enumerate(value))
+    return tuple(_real(w, f"{what.format(i)}[{k}]") for k, w in enumerate(value))
+
+
+def _check_fixed(value: float, what: str, i: int = 0) -> float:
+    """``value`` if its int16 thousandths are encodable; else raises."""
+    if not -_I16 <= round(value * 1000) <= _I16:
+        raise ValueError(f"{what.format(i)} = {value} is outside the encodable range +-{_I16 / 1000:g}")
     return value
 
 
-def _fixed(value: float, scale: float, what: str, i: int = 0) -> int:
-    q = round(value * scale)
-    if not -_I16 <= q <= _I16:
-        raise ValueError(f"{what.format(i)} = {value} is outside the encodable range +-{_I16 / scale:g}")
-    return q
-
-
-def _saturated(value: object, scale: float, what: str, i: int = 0) -> int:
+def _nonnegative(value: object, what: str, i: int = 0) -> float:
     x = _real(value, what, i)
     if x < 0:
         raise ValueError(f"{what.format(i)} must be >= 0, got {x}")
-    return min(round(x * scale), _U16)
+    return x
 
 
-def encode(message: TeamMessage, config: MessageConfig = DEFAULT_MESSAGE_CONFIG) -> bytes:
-    """Encode a message into its fixed binary form.
-
-    Args:
-        message: The message to send.
-        config: Limits (size cap, robot count, team size).
-
-    Returns:
-        The encoded bytes, at most ``config.max_bytes`` long.
-
-    Raises:
-        ValueError: A field has the wrong type, is NaN or infinite, is out of range, there are too
-            many robots, or the encoding would exceed the size cap.
-    """
+def _checked(message: object, config: MessageConfig) -> TeamMessage:
+    """``message`` made of plain values (see :func:`_pack_plain`), after checking every field in
+    encoding order; raises ``ValueError`` naming the first field that is wrong."""
     if not isinstance(message, TeamMessage):
         raise ValueError(f"expected a TeamMessage, got {type(message).__name__}")
     sender = _int(message.sender, "sender", 0, config.max_team_size - 1)
     time = _real(message.time, "time")
-    if not 0.0 <= time <= 0xFFFFFFFF / 1000:
-        raise ValueError(f"time must be in 0..{0xFFFFFFFF / 1000:g} s, got {time}")
+    if not 0.0 <= time <= _MAX_TIME:
+        raise ValueError(f"time must be in 0..{_MAX_TIME:g} s, got {time}")
     x, y, theta = _vector(message.pose, 3, "pose")
     conf = _real(message.pose_confidence, "pose_confidence")
     if not 0.0 <= conf <= 1.0:
@@ -277,49 +456,34 @@ def encode(message: TeamMessage, config: MessageConfig = DEFAULT_MESSAGE_CONFIG)
     if size > config.max_bytes:
         raise ValueError(f"message needs {size} bytes, over the {config.max_bytes}-byte cap "
                          f"({len(robots)} robots, {len(comm)} comm floats)")
-
-    wrapped = (theta + math.pi) % (2.0 * math.pi) - math.pi
-    out = bytearray(size)
-    _HEADER.pack_into(
-        out, 0, VERSION, sender, role, intent, _FLAG_BALL if message.ball is not None else 0, len(robots),
-        len(comm), round(time * 1000), _fixed(x, 1000, "pose x"), _fixed(y, 1000, "pose y"),
-        max(-_ANGLE_MAX, min(_ANGLE_MAX, round(wrapped * _ANGLE_SCALE))), round(conf * 255),
-    )
-    offset = _HEADER.size
-    b = message.ball
+    pose = (_check_fixed(x, "pose x"), _check_fixed(y, "pose y"), theta)
+    ball = b = message.ball
     if b is not None:
         if not isinstance(b, BallReport):
             raise ValueError(f"ball must be a BallReport or None, got {type(b).__name__}")
         bx, by = _vector(b.position, 2, "ball.position")
         bvx, bvy = _vector(b.velocity, 2, "ball.velocity")
-        _BALL.pack_into(
-            out, offset, _fixed(bx, 1000, "ball x"), _fixed(by, 1000, "ball y"),
-            _fixed(bvx, 1000, "ball vx"), _fixed(bvy, 1000, "ball vy"),
-            _saturated(b.age, 1000, "ball.age"), _saturated(b.std, 1000, "ball.std"),
-        )
-        offset += _BALL.size
+        ball = BallReport((_check_fixed(bx, "ball x"), _check_fixed(by, "ball y")),
+                          (_check_fixed(bvx, "ball vx"), _check_fixed(bvy, "ball vy")),
+                          _nonnegative(b.age, "ball.age"), _nonnegative(b.std, "ball.std"))
+    reports = []
     for i, r in enumerate(robots):
         if not isinstance(r, RobotReport):
             raise ValueError(f"robots[{i}] must be a RobotReport, got {type(r).__name__}")
         rx, ry = _vector(r.position, 2, "robots[{}].position", i)
-        if r.velocity is None:
-            rvx = rvy = flags = 0
-        else:
+        velocity = None
+        if r.velocity is not None:
             vx, vy = _vector(r.velocity, 2, "robots[{}].velocity", i)
-            rvx, rvy = _fixed(vx, 1000, "robots[{}] vx", i), _fixed(vy, 1000, "robots[{}] vy", i)
-            flags = _FLAG_VELOCITY
-        _ROBOT.pack_into(
-            out, offset, _fixed(rx, 1000, "robots[{}] x", i), _fixed(ry, 1000, "robots[{}] y", i), rvx, rvy,
-            _saturated(r.age, 1000, "robots[{}].age", i), _int(r.team, "robots[{}].team", -1, 1, i), flags,
-        )
-        offset += _ROBOT.size
-    if comm:
-        values = [_real(v, "comm[{}]", i) for i, v in enumerate(comm)]
-        for i, v in enumerate(values):
-            if not -1.0 <= v <= 1.0:
-                raise ValueError(f"comm[{i}] must be in [-1, 1], got {v}")
-        struct.pack_into(f"<{len(values)}e", out, offset, *values)
-    return bytes(out)
+            velocity = (_check_fixed(vx, "robots[{}] vx", i), _check_fixed(vy, "robots[{}] vy", i))
+        position = (_check_fixed(rx, "robots[{}] x", i), _check_fixed(ry, "robots[{}] y", i))
+        age = _nonnegative(r.age, "robots[{}].age", i)
+        reports.append(RobotReport(position, velocity, _int(r.team, "robots[{}].team", -1, 1, i), age))
+    values = [_real(v, "comm[{}]", i) for i, v in enumerate(comm)]
+    for i, v in enumerate(values):
+        if not -1.0 <= v <= 1.0:
+            raise ValueError(f"comm[{i}] must be in [-1, 1], got {v}")
+    return TeamMessage(sender=sender, time=time, pose=pose, pose_confidence=conf, ball=ball, robots=tuple(reports),
+                       role=role, intent=intent, comm=tuple(values))
 
 
 # -- decoding ------------------------------------------------------------------------------------

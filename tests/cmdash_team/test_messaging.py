@@ -245,3 +245,25 @@ def test_message_config_is_validated():
         MessageConfig(max_bytes=10)
     with pytest.raises(ValueError, match="max_team_size"):
         MessageConfig(max_team_size=0)
+
+
+def test_fixed_point_codes_are_rounded_half_to_even_like_round():
+    rng = np.random.default_rng(0)
+    ties = (rng.integers(-32767, 32767, 300) + 0.5) / 1000  # halfway between two codes (as near as floats get)
+    values = np.concatenate([ties, rng.uniform(-32.7, 32.7, 300), rng.uniform(-0.01, 0.01, 300)]).tolist()
+    ages = np.abs(values).tolist()
+    for k in range(0, len(values), 4):
+        x, y, vx, vy = (values + values[:4])[k:k + 4]
+        m = replace(full_message(1), pose=(x, y, 0.0), ball=BallReport((vx, vy), (y, x), ages[k], ages[k - 1]),
+                    robots=(RobotReport((vy, vx), (x, vy), 0, ages[k - 2]),))
+        got = struct.unpack_from("<hh", encode(m), 11) + struct.unpack_from("<hhhhHH", encode(m), 18) + \
+            struct.unpack_from("<hhhhH", encode(m), 30)
+        want = (x, y, vx, vy, y, x, ages[k], ages[k - 1], vy, vx, x, vy, ages[k - 2])
+        assert got == tuple(min(round(v * 1000), 65535) for v in want)
+
+
+@pytest.mark.parametrize("age", [1e6, 1e300, 1.7e308])
+def test_ages_saturate_however_old(age):
+    d = decode(encode(replace(full_message(1), ball=BallReport((0.0, 0.0), (0.0, 0.0), age, age),
+                              robots=(RobotReport((0.0, 0.0), None, 1, age),))))
+    assert d.ball.age == d.ball.std == d.robots[0].age == 65.535
