@@ -38,6 +38,10 @@ _OFF_POS = _LAYOUT.fields[pbatch.BodyFields.POSITION][0]
 _OFF_VEL = _LAYOUT.fields[pbatch.BodyFields.VELOCITY][0]
 _OFF_ANGVEL = _LAYOUT.fields[pbatch.BodyFields.ANGULAR_VELOCITY][0]
 
+# The setters of pymunk.Body's public velocity and angular_velocity properties.
+_SET_VELOCITY = pymunk.Body.velocity.fset
+_SET_TURN_RATE = pymunk.Body.angular_velocity.fset
+
 # Collision types, so the ball can be told apart in contact queries.
 _CT_ROBOT, _CT_BALL, _CT_WALL = 1, 2, 3
 
@@ -254,12 +258,15 @@ class World:
         """Set the control bodies' velocities and turn rates to the walk commands.
 
         Through pymunk's properties, one body at a time: measured in the running env at ~15 us a
-        frame, against ~24 us for a bulk read and write of every body. (Calling Chipmunk's setters
-        directly would save ~7 us more, but only through pymunk's private API.)
+        frame, against ~24 us for a bulk read and write of every body. The properties' setters are
+        called directly, which skips the Python-level ``__setattr__`` pymunk adds for type checkers:
+        ~5 us instead of ~8.6 us for eight robots outside the env. (Calling Chipmunk's setters
+        would save more, but only through pymunk's private API.)
         """
+        set_velocity, set_turn_rate = _SET_VELOCITY, _SET_TURN_RATE
         for control, (vx, vy, omega) in zip(self.controls, walk_world.tolist(), strict=True):
-            control.velocity = (vx, vy)
-            control.angular_velocity = omega
+            set_velocity(control, (vx, vy))
+            set_turn_rate(control, omega)
 
     def ball_in_robot_frames(self) -> np.ndarray:
         """``(n, 2)`` the ball's position in each robot's frame (x ahead, y to the left), a new array."""
@@ -275,7 +282,7 @@ class World:
         new = min(new, self.config.ball_max_speed)
         k = new / speed
         self.ball_velocity *= k
-        self.ball_body.velocity = (vx * k, vy * k)
+        _SET_VELOCITY(self.ball_body, (vx * k, vy * k))
 
     def read_state(self) -> None:
         """Refresh the state arrays from pymunk in one bulk read, and check them for NaN."""
