@@ -38,9 +38,11 @@ _OFF_POS = _LAYOUT.fields[pbatch.BodyFields.POSITION][0]
 _OFF_VEL = _LAYOUT.fields[pbatch.BodyFields.VELOCITY][0]
 _OFF_ANGVEL = _LAYOUT.fields[pbatch.BodyFields.ANGULAR_VELOCITY][0]
 
-# The setters of pymunk.Body's public velocity and angular_velocity properties.
+# The setters of the public properties written every frame (pymunk.Body's velocity and
+# angular_velocity, a joint's max_force), called without pymunk's Python-level __setattr__ hook.
 _SET_VELOCITY = pymunk.Body.velocity.fset
 _SET_TURN_RATE = pymunk.Body.angular_velocity.fset
+_SET_MAX_FORCE = pymunk.Constraint.max_force.fset
 
 # Collision types, so the ball can be told apart in contact queries.
 _CT_ROBOT, _CT_BALL, _CT_WALL = 1, 2, 3
@@ -242,9 +244,10 @@ class World:
         """
         cfg = self.config
         # Only touch a joint when its force changed noticeably: each pymunk attribute write costs.
+        force = self._force
         for i in _drive_force_changes(walk_world, self.robot.max_forward, cfg.robot_stand_force,
-                                      cfg.robot_drive_force, self._force):
-            self.pivots[i].max_force = float(self._force[i])
+                                      cfg.robot_drive_force, force):
+            _SET_MAX_FORCE(self.pivots[i], float(force[i]))
         space = self.space
         self._drive_controls(walk_world)
         for _ in range(self.config.substeps):
