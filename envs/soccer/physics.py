@@ -38,8 +38,9 @@ _OFF_POS = _LAYOUT.fields[pbatch.BodyFields.POSITION][0]
 _OFF_VEL = _LAYOUT.fields[pbatch.BodyFields.VELOCITY][0]
 _OFF_ANGVEL = _LAYOUT.fields[pbatch.BodyFields.ANGULAR_VELOCITY][0]
 
-# The setters of the public properties written every frame (pymunk.Body's velocity and
+# The setters of the public properties written every frame (pymunk.Body's position, velocity and
 # angular_velocity, a joint's max_force), called without pymunk's Python-level __setattr__ hook.
+_SET_POSITION = pymunk.Body.position.fset
 _SET_VELOCITY = pymunk.Body.velocity.fset
 _SET_TURN_RATE = pymunk.Body.angular_velocity.fset
 _SET_MAX_FORCE = pymunk.Constraint.max_force.fset
@@ -227,13 +228,14 @@ class World:
 
     def _snap_held_ball(self) -> None:
         i = self.holder
-        x, y, th = self.poses[i]
+        x, y, th = self.poses[i].tolist()
         d = self.robot.chin_offset
         bx, by = x + d * math.cos(th), y + d * math.sin(th)
-        self.ball_body.position = (bx, by)
-        self.ball_body.velocity = (float(self.velocities[i, 0]), float(self.velocities[i, 1]))
+        vx, vy = self.velocities[i, :2].tolist()
+        _SET_POSITION(self.ball_body, (bx, by))
+        _SET_VELOCITY(self.ball_body, (vx, vy))
         self.ball[:] = (bx, by)
-        self.ball_velocity[:] = self.velocities[i, :2]
+        self.ball_velocity[:] = (vx, vy)
 
     # -- stepping ---------------------------------------------------------------------------------
     def step(self, walk_world: np.ndarray) -> None:
