@@ -414,8 +414,8 @@ def _vector(value: object, n: int, what: str, i: int = 0) -> tuple[float, ...]:
 
 
 def _check_fixed(value: float, what: str, i: int = 0) -> float:
-    """``value`` if its int16 thousandths are encodable; else raises."""
-    if not -_I16 <= round(value * 1000) <= _I16:
+    """``value`` (finite) if its int16 thousandths are encodable; else raises."""
+    if not abs(value * 1000) < math.inf or not -_I16 <= round(value * 1000) <= _I16:
         raise ValueError(f"{what.format(i)} = {value} is outside the encodable range +-{_I16 / 1000:g}")
     return value
 

@@ -170,6 +170,7 @@ def test_messages_beyond_the_size_cap_raise():
     ({"pose": (0.0, float("nan"), 0.0)}, r"pose\[1\] must be finite"),
     ({"pose": (0.0, 0.0)}, "pose must be a sequence of 3"),
     ({"pose": (40.0, 0.0, 0.0)}, "pose x"),
+    ({"pose": (0.0, 1e306, 0.0)}, "pose y = 1e"),  # its thousandths overflow to infinity
     ({"pose_confidence": 1.5}, "pose_confidence"),
     ({"pose_confidence": float("inf")}, "pose_confidence"),
     ({"role": 256}, "role"),
