@@ -49,8 +49,13 @@ _HEADER = struct.Struct("<BBBBBBBIhhhB")
 _BALL = struct.Struct("<hhhhHH")
 _ROBOT = struct.Struct("<hhhhHbB")
 _COMM = 2  # bytes per comm float ('e')
-# Block sizes as plain ints, for the compiled packer (bytes).
+# Block sizes and byte offsets inside blocks, as plain ints for the compiled packer (bytes): the
+# header's time, pose (x, y, theta) and confidence; a ball's or robot's age, after its four int16s.
 _HEADER_BYTES, _BALL_BYTES, _ROBOT_BYTES = _HEADER.size, _BALL.size, _ROBOT.size
+_AT_TIME = struct.calcsize("<BBBBBBB")
+_AT_POSE = _AT_TIME + struct.calcsize("<I")
+_AT_CONF = _AT_POSE + struct.calcsize("<hhh")
+_AT_AGE = struct.calcsize("<hhhh")
 
 _FLAG_BALL = 0x01
 _FLAG_VELOCITY = 0x01
@@ -324,10 +329,10 @@ def _pack_numbers(data, has_ball, n_robots, n_comm, out):  # pragma: no cover - 
     """Pack a message's header, ball and robots into the bytearray ``out``; False (``out`` half
     written) if a value is out of range, NaN or infinite.
 
-    ``data`` holds doubles (see :func:`_doubles`): the reals (time, confidence, x, y and the wrapped heading; the ball's
-    position, velocity, age and std; each robot's position, velocity and age), then the ids (sender,
-    role, intent) and each robot's team code and velocity flag. Thousandths are rounded half to
-    even, as Python's ``round``.
+    ``data`` holds doubles (see :func:`_doubles`): the reals (time, confidence, x, y and the wrapped
+    heading; the ball's position, velocity, age and std; each robot's position, velocity and age),
+    then the ids (sender, role, intent) and each robot's team code and velocity flag. Thousandths
+    are rounded half to even, as Python's ``round``.
     """
     values = np.frombuffer(data, np.float64)
     n_reals = _HEAD_REALS + (_BALL_REALS if has_ball else 0) + _ROBOT_REALS * n_robots
@@ -343,11 +348,11 @@ def _pack_numbers(data, has_ball, n_robots, n_comm, out):  # pragma: no cover - 
     out[4] = _FLAG_BALL if has_ball else 0
     out[5] = n_robots
     out[6] = n_comm
-    _put(out, 7, int(np.rint(time * 1000.0)), 4)
-    _put(out, 11, x, 2)
-    _put(out, 13, y, 2)
-    _put(out, 15, int(max(-_ANGLE_MAX, min(_ANGLE_MAX, np.rint(values[4] * _ANGLE_SCALE)))), 2)
-    out[17] = int(np.rint(conf * 255.0))
+    _put(out, _AT_TIME, int(np.rint(time * 1000.0)), 4)
+    _put(out, _AT_POSE, x, 2)
+    _put(out, _AT_POSE + 2, y, 2)
+    _put(out, _AT_POSE + 4, int(max(-_ANGLE_MAX, min(_ANGLE_MAX, np.rint(values[4] * _ANGLE_SCALE)))), 2)
+    out[_AT_CONF] = int(np.rint(conf * 255.0))
     at, v = _HEADER_BYTES, _HEAD_REALS
     if has_ball:
         for k in range(4):
@@ -359,7 +364,7 @@ def _pack_numbers(data, has_ball, n_robots, n_comm, out):  # pragma: no cover - 
             q = _saturated_code(values[v + 4 + k])
             if q < 0:
                 return False
-            _put(out, at + 8 + 2 * k, q, 2)
+            _put(out, at + _AT_AGE + 2 * k, q, 2)
         at += _BALL_BYTES
         v += _BALL_REALS
     c = n_reals + 3
@@ -373,9 +378,9 @@ def _pack_numbers(data, has_ball, n_robots, n_comm, out):  # pragma: no cover - 
         team = values[c]
         if q < 0 or not -1.0 <= team <= 1.0:
             return False
-        _put(out, at + 8, q, 2)
-        _put(out, at + 10, int(team), 1)
-        out[at + 11] = int(values[c + 1])
+        _put(out, at + _AT_AGE, q, 2)
+        _put(out, at + _AT_AGE + 2, int(team), 1)
+        out[at + _AT_AGE + 3] = int(values[c + 1])
         at += _ROBOT_BYTES
         v += _ROBOT_REALS
         c += 2
