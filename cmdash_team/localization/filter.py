@@ -430,7 +430,8 @@ class BatchParticleFilter:
         rows than the frame's: the offsets say which rows are.
 
         The percepts' arrays go to the kernel as they are when they are plain float64 arrays (the
-        usual case, which numba's argument check confirms); otherwise ``percept_rows`` checks
+        usual case, which numba's argument check confirms), strided ones as contiguous copies;
+        otherwise ``percept_rows`` checks
         their shapes and copies them. As numba takes long to reject arguments, after a frame that
         was not plain the next ones go through ``percept_rows`` until one turns out plain again.
         When the kernel finds a bad value, the numpy checks run to name it (odometry first, as on
@@ -442,8 +443,12 @@ class BatchParticleFilter:
         status = None
         if self._plain_rows:
             try:
-                lm_rows = tuple([NO_LANDMARKS if p is None else p.landmarks for p in percepts])
-                pt_rows = tuple([NO_LINE_POINTS if p is None else p.line_points for p in percepts])
+                # Contiguous copies of strided rows (e.g. views of a wider array, as the pixel
+                # vision's landmark rows are) keep them off numba's slow rejection; a contiguous
+                # array comes back as it is.
+                contiguous = np.ascontiguousarray
+                lm_rows = tuple([NO_LANDMARKS if p is None else contiguous(p.landmarks) for p in percepts])
+                pt_rows = tuple([NO_LINE_POINTS if p is None else contiguous(p.line_points) for p in percepts])
                 status = k.pack_frame(odom, lm_rows, pt_rows, self._n_ids, max_pts, *bufs)
             # Not Percepts, not a sequence, not plain rows (numba cannot type an empty list: ValueError),
             # not B of them.

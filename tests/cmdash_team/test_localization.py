@@ -386,10 +386,13 @@ def test_plain_percepts_go_to_the_compiled_packing_as_they_are(walk, monkeypatch
     monkeypatch.setattr(filter_module, "percept_rows", counting_percept_rows)
     for t in range(5):
         pf.update(odom[t], [None, *perc[t][1:]])
+    # Strided rows (views of wider arrays, as the pixel vision's landmarks are) are made
+    # contiguous on the way, without percept_rows.
+    pf.update(odom[5], [_percepts_as(p, "strided") for p in perc[5]])
     assert copied == []
-    # A frame of lists goes through percept_rows, and so does the next (plain) one; from then on
+    # A read-only frame goes through percept_rows, and so does the next (plain) one; from then on
     # plain frames go to the kernel as they are again.
-    pf.update(odom[5], [_percepts_as(p, "lists") for p in perc[5]])
+    pf.update(odom[5], [_percepts_as(p, "read_only") for p in perc[5]])
     for t in range(6, 10):
         pf.update(odom[t], perc[t])
     assert copied == [0, 1]
