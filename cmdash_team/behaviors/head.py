@@ -67,7 +67,7 @@ class HeadControl:
         if not f.ball_valid:
             self.scan(f, cmd, dt)
             return
-        m.tick(dt)
+        m.state_time += dt  # m.tick(dt), written out: the head follows the ball in nearly every frame
         self.since_glance += dt
         if m.state == GLANCE:
             if m.elapsed(c.glance_time):
@@ -76,7 +76,8 @@ class HeadControl:
             else:
                 cmd.head_pan = self.glance_pan
                 return
-        m.goto(TRACK)
+        if m.state != TRACK:
+            m.goto(TRACK)
         interval = c.glance_interval if f.confidence >= c.low_confidence else c.glance_interval_lost
         if (f.ball_seen and self.since_glance >= interval and math.hypot(f.bvx, f.bvy) < c.stable_speed
                 and f.ball_distance > c.glance_min_ball_distance):
@@ -86,7 +87,8 @@ class HeadControl:
                 m.goto(GLANCE)
                 cmd.head_pan = pan
                 return
-        cmd.head_pan = clip(f.ball_bearing, -self.limit, self.limit)
+        pan, limit = f.ball_bearing, self.limit
+        cmd.head_pan = -limit if pan < -limit else (limit if pan > limit else pan)  # clip(), written out
 
     def _landmark_pan(self, f: Frame) -> float | None:
         """Pan of the reachable landmark nearest in bearing to the ball, or ``None``."""

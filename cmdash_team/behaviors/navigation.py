@@ -126,7 +126,7 @@ class Navigator:
         if field_player:
             tx, ty = self.area.field_waypoint(f.x, f.y, tx, ty)
         self.target = (tx, ty)
-        m.tick(dt)
+        m.state_time += dt  # m.tick(dt), written out: the navigator runs in nearly every frame
         if m.state == GO_TO_POINT:
             # The path is only looked at once the other conditions hold (it is the costly test).
             if avoid and m.elapsed(c.avoid_enter_time) and abs(f.bearing_to(tx, ty)) < c.facing_tolerance:
@@ -169,8 +169,12 @@ class Navigator:
             # Close: walk omnidirectionally and turn to the final heading (or keep facing).
             angle = wrap(heading - f.theta) if heading is not None else 0.0
             if d > c.arrive_distance:
-                cmd.forward = clip(c.distance_gain * lx, -r.max_backward, r.max_forward)
-                cmd.sideways = clip(c.distance_gain * ly, -r.max_sideways, r.max_sideways)
+                # clip() written out (here and below): Go To Point runs in nearly every frame.
+                fwd, side = c.distance_gain * lx, c.distance_gain * ly
+                cmd.forward = -r.max_backward if fwd < -r.max_backward else (r.max_forward if fwd > r.max_forward
+                                                                            else fwd)
+                cmd.sideways = -r.max_sideways if side < -r.max_sideways else (r.max_sideways if side > r.max_sideways
+                                                                              else side)
             else:
                 cmd.forward = cmd.sideways = 0.0
         else:
@@ -180,8 +184,11 @@ class Navigator:
             scale = scale if scale > 0.0 else 0.0
             speed = c.distance_gain * d
             cmd.forward = (speed if speed < r.max_forward else r.max_forward) * scale
-            cmd.sideways = clip(c.distance_gain * ly, -r.max_sideways, r.max_sideways) * c.far_sideways_factor * scale
-        cmd.turn = clip(c.turn_gain * angle, -r.max_turn, r.max_turn)
+            side = c.distance_gain * ly
+            side = -r.max_sideways if side < -r.max_sideways else (r.max_sideways if side > r.max_sideways else side)
+            cmd.sideways = side * c.far_sideways_factor * scale
+        turn = c.turn_gain * angle
+        cmd.turn = -r.max_turn if turn < -r.max_turn else (r.max_turn if turn > r.max_turn else turn)
 
     def _avoid(self, f: Frame, cmd: Command, tx: float, ty: float) -> None:
         """The Avoid action: full-speed sideways, forward only as far as the gap allows."""

@@ -163,7 +163,7 @@ class Player:
         cmd.clear()
         state = "penalized" if f.penalized else f.game_state
         g = mem.game
-        g.tick(self.dt)
+        g.state_time += self.dt  # g.tick(self.dt), written out: it runs every frame
         if state != g.state:
             g.goto(state)
             # Everything below was planned for the old situation (a placed robot, a new kick-off).
