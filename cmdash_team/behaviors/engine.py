@@ -159,6 +159,10 @@ def wrap(a: float) -> float:
     return math.remainder(a, _TWO_PI)
 
 
+# A frame's robot models: all of them, the opponents (and unknown), the teammates seen.
+_Models = tuple[list[tuple[float, float]], list[tuple[float, float]], list[tuple[float, float]]]
+
+
 class Mate(NamedTuple):
     """A teammate's latest report, as floats (team frame).
 
@@ -221,7 +225,11 @@ class Frame:
     __slots__ = (
         "_bounds",
         "_mates",
+        "_mates_seen",
         "_mates_src",
+        "_models_src",
+        "_opponents",
+        "_robots",
         "_use_comm",
         "ball_age",
         "ball_bearing",
@@ -240,12 +248,9 @@ class Frame:
         "hold_time",
         "holding",
         "kicking",
-        "mates_seen",
         "occluder",
-        "opponents",
         "own_kickoff",
         "penalized",
-        "robots",
         "sin",
         "theta",
         "x",
@@ -266,14 +271,13 @@ class Frame:
         others = [p for p, r in zip(robots, belief.robots, strict=True) if not r.teammate]
         self._set(belief.game_state, belief.penalized, belief.own_kickoff, x, y, th, belief.confidence,
                   b.valid, b.source, bx, by, bvx, bvy, b.age, b.distance, b.bearing,
-                  None if occ is None else tuple(occ.tolist()), robots, others, seen,
+                  None if occ is None else tuple(occ.tolist()), (robots, others, seen),
                   mates, belief.holding, belief.kicking, belief.hold_time, belief.head_pan, use_comm, bounds)
 
     def _set(self, game_state: str, penalized: bool, own_kickoff: bool, x: float, y: float, theta: float,
              confidence: float, ball_valid: bool, source: Source | None, bx: float, by: float, bvx: float, bvy: float,
              ball_age: float, ball_distance: float, ball_bearing: float, occluder: tuple[float, float] | None,
-             robots: list[tuple[float, float]], opponents: list[tuple[float, float]],
-             mates_seen: list[tuple[float, float]], mates: list[Mate] | Callable[[], list[Mate]], holding: bool,
+             models: _Models | Callable[[], _Models], mates: list[Mate] | Callable[[], list[Mate]], holding: bool,
              kicking: bool, hold_time: float, head_pan: float, use_comm: bool, bounds: tuple[float, float]) -> None:
         self.game_state, self.penalized, self.own_kickoff = game_state, penalized, own_kickoff
         self.x, self.y, self.theta = x, y, theta
@@ -294,10 +298,38 @@ class Frame:
             self.ball_age = self.ball_distance = math.inf
             self.ball_bearing = 0.0
         self.occluder = occluder
-        self.robots, self.opponents, self.mates_seen = robots, opponents, mates_seen
+        # Robot models too: about half of the frames (walking with no path check, set, penalized) never read them.
+        self._robots = self._opponents = self._mates_seen = None
+        self._models_src = models
         # Teammates are built on first use: only role assignment and passing read them.
         self._mates, self._mates_src, self._use_comm, self._bounds = None, mates, use_comm, bounds
         self.holding, self.kicking, self.hold_time, self.head_pan = holding, kicking, hold_time, head_pan
+
+    def _read_models(self) -> None:
+        """Fill the three robot-model lists from their source (the lists, or the reader's function)."""
+        src = self._models_src
+        self._robots, self._opponents, self._mates_seen = src() if callable(src) else src
+
+    @property
+    def robots(self) -> list[tuple[float, float]]:
+        """``(x, y)`` of every robot model."""
+        if self._robots is None:
+            self._read_models()
+        return self._robots
+
+    @property
+    def opponents(self) -> list[tuple[float, float]]:
+        """``(x, y)`` of the models that are not known teammates (opponents and unknown)."""
+        if self._robots is None:
+            self._read_models()
+        return self._opponents
+
+    @property
+    def mates_seen(self) -> list[tuple[float, float]]:
+        """``(x, y)`` of the models known to be teammates."""
+        if self._robots is None:
+            self._read_models()
+        return self._mates_seen
 
     @property
     def teammates(self) -> list[Mate]:
@@ -365,14 +397,17 @@ class BeliefReader:
         source = None
         if s0 > 0.0 or s1 > 0.0 or s2 > 0.0:
             source = _SOURCES[0 if s0 >= s1 and s0 >= s2 else (1 if s1 >= s2 else 2)]
-        # One plain loop over the slots (a comprehension per list costs several times more).
-        robots, opponents, seen = [], [], []
-        for i in self.robots:
-            if v[i] > 0.5:
-                pt = (v[i + 1], v[i + 2])
-                robots.append(pt)
-                (seen if v[i + 6] > 0.5 else opponents).append(pt)
-        slots = self.mates
+        robot_slots, slots = self.robots, self.mates
+
+        def models() -> _Models:
+            # One plain loop over the slots (a comprehension per list costs several times more).
+            robots, opponents, seen = [], [], []
+            for i in robot_slots:
+                if v[i] > 0.5:
+                    pt = (v[i + 1], v[i + 2])
+                    robots.append(pt)
+                    (seen if v[i + 6] > 0.5 else opponents).append(pt)
+            return robots, opponents, seen
 
         def mates() -> list[Mate]:
             heard = []
@@ -386,7 +421,7 @@ class BeliefReader:
         f = Frame.__new__(Frame)
         f._set(GAME_STATES[states.index(max(states))], pen > 0.5, kick_off > 0.5, x, y, math.atan2(s, c), conf,
                valid > 0.5, source, bx, by, bvx, bvy, age, distance, bearing, (ox, oy) if occ > 0.5 else None,
-               robots, opponents, seen, mates, hold > 0.5, kicking > 0.5, hold_time, pan, use_comm, bounds)
+               models, mates, hold > 0.5, kicking > 0.5, hold_time, pan, use_comm, bounds)
         return f
 
 

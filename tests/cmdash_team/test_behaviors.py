@@ -73,8 +73,13 @@ def test_command_writes_fractions_of_the_walk_limits():
     assert c.write(np.zeros(7, np.float32), ERS7)[0] == pytest.approx(-1.0)
 
 
+# Every field a behaviour may read: the public slots, and the lazily built lists.
+FRAME_FIELDS = [n for n in Frame.__slots__ if not n.startswith("_")] + ["teammates", "robots", "opponents",
+                                                                         "mates_seen"]
+
+
 def _frame_values(f: Frame) -> dict:
-    return {n: getattr(f, n) for n in [n for n in Frame.__slots__ if not n.startswith("_")] + ["teammates"]}
+    return {n: getattr(f, n) for n in FRAME_FIELDS}
 
 
 def test_belief_reader_reads_any_float_dtype_alike_and_keeps_its_own_copy():

@@ -156,11 +156,12 @@ def test_belief_reader_gives_the_same_frame_as_decode_belief():
     p = policies.make("cmdash")
     _bind(env, p, env.possible_agents)
     obs, *_ = env.step({a: np.zeros(7, np.float32) for a in env.agents})
+    fields = [n for n in Frame.__slots__ if not n.startswith("_")] + ["teammates", "robots", "opponents", "mates_seen"]
     compared = 0
     for _ in range(45):
         for a, o in obs.items():
             slow, fast = Frame(decode_belief(env.layout(a), o)), reader[a].frame(o)
-            for name in [n for n in Frame.__slots__ if not n.startswith("_")] + ["teammates"]:
+            for name in fields:
                 x, y = getattr(slow, name), getattr(fast, name)
                 assert x == pytest.approx(y, abs=1e-6) if isinstance(x, float) else x == y, (a, name, x, y)
             compared += bool(fast.teammates) and bool(fast.robots) and fast.ball_valid
