@@ -26,7 +26,7 @@ from operator import itemgetter
 
 from cmdash_team.behaviors.areas import OwnArea
 from cmdash_team.behaviors.config import RoleConfig
-from cmdash_team.behaviors.engine import Frame, clip
+from cmdash_team.behaviors.engine import Frame
 from cmdash_team.field import FieldSpec
 from cmdash_team.formation import DEFENDING
 from cmdash_team.messaging import Role
@@ -90,9 +90,14 @@ class RoleSpots:
         bx, by = ball if ball is not None else (0.0, 0.0)
         dx, dy = bx - gx, by
         d = math.hypot(dx, dy) or 1.0
-        reach = clip(d * c.defender_fraction, c.defender_distance, d)
-        x = clip(gx + reach * dx / d, *c.defender_x_range)
-        y = clip(dy * (x - gx) / max(dx, 1e-3), -c.defender_y_limit, c.defender_y_limit)
+        # clip() written out (here and in supporter()): the spots are worked out in most frames.
+        reach = d * c.defender_fraction
+        reach = c.defender_distance if reach < c.defender_distance else (d if reach > d else reach)
+        lo, hi = c.defender_x_range
+        x = gx + reach * dx / d
+        x = lo if x < lo else (hi if x > hi else x)
+        y, lim = dy * (x - gx) / max(dx, 1e-3), c.defender_y_limit
+        y = -lim if y < -lim else (lim if y > lim else y)
         if k:
             y += c.second_defender_offset if y <= 0.0 else -c.second_defender_offset
         return self.area.field_target(x, y)
@@ -107,8 +112,11 @@ class RoleSpots:
             self.supporter_side = 1.0
         side = self.supporter_side if k == 0 else -self.supporter_side
         limit = self.side_limit
-        x = clip(bx - c.supporter_back, *c.supporter_x_range)
-        y = clip(by + side * c.supporter_side, -limit, limit)
+        lo, hi = c.supporter_x_range
+        x = bx - c.supporter_back
+        x = lo if x < lo else (hi if x > hi else x)
+        y = by + side * c.supporter_side
+        y = -limit if y < -limit else (limit if y > limit else y)
         return self.area.field_target(x, y)
 
     def spot(self, role: Role, ball: tuple[float, float] | None, k: int = 0) -> tuple[float, float]:
@@ -150,6 +158,8 @@ class RoleAssigner:
         self._since = math.inf
         self._home = {i: (float(DEFENDING[i][0]), float(DEFENDING[i][1]))
                       for i in range(min(team_size, len(DEFENDING)))}
+        # What eta() reads, looked up once: it runs for every contender at every assignment.
+        self._eta_constants = (robot.max_forward, robot.max_turn, config.behind_penalty, config.confidence_penalty)
 
     def reset(self) -> None:
         """Back to the role by index."""
@@ -169,16 +179,16 @@ class RoleAssigner:
 
     def eta(self, x: float, y: float, theta: float | None, confidence: float, bx: float, by: float) -> float:
         """Estimated time for a robot at ``(x, y, theta)`` to reach the ball at ``(bx, by)`` (s)."""
-        c, r = self.config, self.robot
+        speed, turn_rate, behind_penalty, confidence_penalty = self._eta_constants
         dx, dy = bx - x, by - y
-        t = math.hypot(dx, dy) / r.max_forward
+        t = math.hypot(dx, dy) / speed
         if theta is not None:
             # wrap() and clip() written out: eta runs for every contender at every assignment.
-            t += abs(math.remainder(math.atan2(dy, dx) - theta, _TWO_PI)) / r.max_turn
+            t += abs(math.remainder(math.atan2(dy, dx) - theta, _TWO_PI)) / turn_rate
         if x > bx:
-            t += c.behind_penalty
+            t += behind_penalty
         trust = 0.0 if confidence < 0.0 else (1.0 if confidence > 1.0 else confidence)
-        return t + (1.0 - trust) * c.confidence_penalty
+        return t + (1.0 - trust) * confidence_penalty
 
     def assign(self, f: Frame, spots: RoleSpots, dt: float | None = None) -> Role:
         """Choose the role from the belief (and the teammates' reports in it).
