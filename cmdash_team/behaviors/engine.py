@@ -385,7 +385,9 @@ class BeliefReader:
                                   p, p + 1, p + 2, p + 3, sl["pose_quality"].start,
                                   b, b + 1, b + 2, b + 3, b + 4, b + 5, b + 7, b + 8, b + 9, r, r + 1, o, o + 1, o + 2)
         self.robots = range(sl["robots"].start, sl["robots"].stop, ROBOT_FIELDS)
-        self.mates = range(sl["teammates"].start, sl["teammates"].stop, TEAMMATE_FIELDS)
+        # Per teammate slot: its index, the offset of its "heard" flag, and a getter of the fields after it.
+        self.mates = [(k, i, itemgetter(*range(i + 1, i + TEAMMATE_FIELDS)))
+                      for k, i in enumerate(range(sl["teammates"].start, sl["teammates"].stop, TEAMMATE_FIELDS))]
 
     def frame(self, vector: np.ndarray, use_comm: bool = True,
               bounds: tuple[float, float] = (math.inf, math.inf)) -> Frame:
@@ -411,12 +413,12 @@ class BeliefReader:
 
         def mates() -> list[Mate]:
             heard = []
-            for k, i in enumerate(slots):
+            for k, i, fields in slots:
                 if v[i] > 0.5:
+                    tx, ty, c, s, conf, age, role, _, has_ball, bx, by = fields(v)
                     # tuple.__new__ makes the record without the NamedTuple's Python-level __new__.
-                    heard.append(_new_tuple(Mate, (k, v[i + 1], v[i + 2], math.atan2(v[i + 4], v[i + 3]), v[i + 5],
-                                                   v[i + 6], round(v[i + 7]),
-                                                   (v[i + 10], v[i + 11]) if v[i + 9] > 0.5 else None)))
+                    heard.append(_new_tuple(Mate, (k, tx, ty, math.atan2(s, c), conf, age, round(role),
+                                                   (bx, by) if has_ball > 0.5 else None)))
             return heard
         f = Frame.__new__(Frame)
         f._set(GAME_STATES[states.index(max(states))], pen > 0.5, kick_off > 0.5, x, y, math.atan2(s, c), conf,
