@@ -478,11 +478,18 @@ def _append_marks(marks, xy, n, rows):  # pragma: no cover - compiled
     marks = _room(marks, n, k)
     xy = _room(xy, n, k)
     for j in range(k):
-        marks[n + j, 0] = rows[j, 0]
-        marks[n + j, 3] = rows[j, 0]
-        xy[n + j, 0] = rows[j, 1]
-        xy[n + j, 1] = rows[j, 2]
+        _put_mark(marks, xy, n + j, rows[j, 0], rows[j, 1], rows[j, 2])
     return marks, xy, n + k
+
+
+@njit(cache=True)
+def _put_mark(marks, xy, j, code, x, y):  # pragma: no cover - compiled
+    """Row ``j`` of the outputs (which have room for it): ``code, -, -, code`` in ``marks`` and
+    ``x, y`` in ``xy``."""
+    marks[j, 0] = code
+    marks[j, 3] = code
+    xy[j, 0] = x
+    xy[j, 1] = y
 
 
 @njit(cache=True)
@@ -493,12 +500,11 @@ def _collect(i, found, counts, out):  # pragma: no cover - compiled
     (the landmarks); ``lines`` rows ``x, y``. Returns the grown output."""
     seen, bx, by, robots, landmarks, points = found
     marks, xy, n_marks, lines, n_lines = out
-    if seen:
-        ball = np.empty((1, 3))
-        ball[0, 0] = 0.0
-        ball[0, 1] = bx
-        ball[0, 2] = by
-        marks, xy, n_marks = _append_marks(marks, xy, n_marks, ball)
+    if seen:  # the ball's row, written without building a one-row array
+        marks = _room(marks, n_marks, 1)
+        xy = _room(xy, n_marks, 1)
+        _put_mark(marks, xy, n_marks, 0.0, bx, by)
+        n_marks += 1
     marks, xy, n_marks = _append_marks(marks, xy, n_marks, robots)
     marks, xy, n_marks = _append_marks(marks, xy, n_marks, landmarks)
     lines, n_lines = _append(lines, n_lines, points)
@@ -558,9 +564,10 @@ def _detect_frames(images, active, pans, tilts, rolls, pitches, lens, fx, fy, cx
     robot_lim = RobotLimits(*robot_values)
     object_lim = ObjectLimits(*object_values)
     n, rows, cols = images.shape
-    valid = np.zeros((n, rows, cols), dtype=np.bool_)
-    axes = np.zeros((n, 9))
-    rots = np.zeros((n, 3, 3))
+    # Filled for the active frames, the only ones read.
+    valid = np.empty((n, rows, cols), dtype=np.bool_)
+    axes = np.empty((n, 9))
+    rots = np.empty((n, 3, 3))
     counts = np.zeros((n, 4), dtype=np.int64)
     out = _outputs(n)
     top = np.uint8(0)
