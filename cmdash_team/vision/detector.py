@@ -236,7 +236,7 @@ class VisionDetector:
         if on_grid:
             image = reduced  # not read
         top, counts, marks, xy, lines = _detect_frame(
-            reduced, grid.valid, grid.axes, image, on_grid,
+            reduced, grid.us, grid.axes, image, on_grid,
             (view.rotation, view.position, *view.intrinsics), *self._kernel_config(), cleared)
         _check_classes(top)
         self._last = (view, grid, None, cleared, cleared if on_grid else image.copy(), self.robot_detector.config)
@@ -391,15 +391,18 @@ def _percepts(counts: np.ndarray, marks: np.ndarray, xy: np.ndarray, lines: np.n
 
 
 @njit(cache=True)
-def _cleared(reduced, valid, out):  # pragma: no cover - compiled
-    """Copy scan-grid samples to ``out`` with those outside the camera image set to 0 (UNKNOWN);
-    return the largest class value of the input (inside or outside)."""
+def _cleared(reduced, us, valid, out):  # pragma: no cover - compiled
+    """Copy scan-grid samples to ``out`` with those outside the camera image (pixel column ``us``
+    -1) set to 0 (UNKNOWN), writing the grid's valid mask (``us >= 0``) into ``valid`` in the same
+    pass; return the largest class value of the input (inside or outside)."""
     best = np.uint8(0)
     for r in range(reduced.shape[0]):
         for c in range(reduced.shape[1]):
             v = reduced[r, c]
             best = max(best, v)
-            out[r, c] = v * np.uint8(valid[r, c])  # branch-free (measured faster)
+            inside = us[r, c] >= 0
+            valid[r, c] = inside
+            out[r, c] = v * np.uint8(inside)  # branch-free (measured faster)
     return best
 
 
@@ -529,16 +532,18 @@ def _trimmed(top, counts, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _detect_frame(reduced, valid, axes, image, on_grid, cam, robot_values, object_values, beacon_table, goal_table,
+def _detect_frame(reduced, us, axes, image, on_grid, cam, robot_values, object_values, beacon_table, goal_table,
                   line_stride, line_max_distance, line_max_points, cleared):  # pragma: no cover - compiled
-    """One frame: the samples cleared outside the image into ``cleared``, then :func:`_detect_in`.
+    """One frame on the grid of pixel columns ``us`` and ``axes``: the samples cleared outside the
+    image into ``cleared``, then :func:`_detect_in`.
     Returns ``(top, counts, marks, xy, lines)`` as :func:`_detect_frames` does for one frame (the
     limits as :meth:`VisionDetector._kernel_config` gives them)."""
     robot_lim = RobotLimits(*robot_values)
     object_lim = ObjectLimits(*object_values)
     counts = np.zeros((1, 4), dtype=np.int64)
     out = _outputs(1)
-    top = _cleared(reduced, valid, cleared)
+    valid = np.empty(reduced.shape, dtype=np.bool_)
+    top = _cleared(reduced, us, valid, cleared)
     if top >= N_COLOURS:
         return _trimmed(top, counts, out)
     found = _detect_in(cleared, valid, axes, image, on_grid, cam, robot_lim, object_lim, beacon_table, goal_table,
@@ -574,8 +579,8 @@ def _detect_frames(images, active, pans, tilts, rolls, pitches, lens, fx, fy, cx
     for i in range(n):
         if active[i]:
             view_rotation_into(pans[i], tilts[i], rolls[i], pitches[i], rots, i)
-            view_grid(rots[i], fx, fy, cx, cy, width, height, step, offered_rots[i], offered_us[i], axes[i], valid[i])
-            top = max(top, _cleared(images[i], valid[i], cleared[i]))
+            us = view_grid(rots[i], fx, fy, cx, cy, width, height, step, offered_rots[i], offered_us[i], axes[i])
+            top = max(top, _cleared(images[i], us, valid[i], cleared[i]))
             if top >= N_COLOURS:
                 return _trimmed(top, counts, out)
     scratch = _scratch((rows, cols))

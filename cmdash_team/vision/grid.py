@@ -214,28 +214,24 @@ def _axes_vector(cx, cy, rows, cols, step, along, down, out):  # pragma: no cove
 
 
 @njit(cache=True)
-def view_grid(rot, fx, fy, cx, cy, width, height, step, offered_rot, offered_us, axes,
-              valid):  # pragma: no cover - compiled
+def view_grid(rot, fx, fy, cx, cy, width, height, step, offered_rot, offered_us, axes):  # pragma: no cover - compiled
     """The scan grid of one camera rotation for compiled callers: its :attr:`ScanGrid.axes` into
-    ``axes`` and its :attr:`ScanGrid.valid` mask into ``valid`` (``(rows, cols)``), as
-    :meth:`ScanGrid.for_view` makes them. The pixels ``offered_us`` (``grid_pixels``' columns,
-    ``(rows, cols)``) of a camera whose rotation ``offered_rot`` has exactly this rotation's
-    vertical entries (:attr:`ScanGrid.vertical`) are this grid's, and are read instead of computed."""
-    rows, cols = valid.shape
+    ``axes``; returns its pixel columns ``(rows, cols)`` (:attr:`ScanGrid.us`, -1 outside the
+    image, so its :attr:`ScanGrid.valid` mask is ``us >= 0``), as :meth:`ScanGrid.for_view` makes
+    them. The pixels ``offered_us`` (``grid_pixels``' columns, ``(rows, cols)``) of a camera whose
+    rotation ``offered_rot`` has exactly this rotation's vertical entries
+    (:attr:`ScanGrid.vertical`) are this grid's, and are returned instead of computed."""
+    rows, cols = offered_us.shape
     along = np.empty((1, 2))
     down = np.empty((1, 2))
     axes_kernel(rot.reshape(1, 3, 3), fx, fy, along, down)
     _axes_vector(cx, cy, rows, cols, step, along[0], down[0], axes)
     if offered_rot[2, 1] == rot[2, 1] and offered_rot[2, 2] == rot[2, 2]:
-        us = offered_us
-    else:
-        us3 = np.empty((1, rows, cols), dtype=np.int32)
-        vs3 = np.empty((1, rows, cols), dtype=np.int32)
-        grid_pixels_kernel(along, down, cx, cy, step, width, height, us3, vs3)
-        us = us3[0]
-    for r in range(rows):
-        for c in range(cols):
-            valid[r, c] = us[r, c] >= 0
+        return offered_us
+    us3 = np.empty((1, rows, cols), dtype=np.int32)
+    vs3 = np.empty((1, rows, cols), dtype=np.int32)
+    grid_pixels_kernel(along, down, cx, cy, step, width, height, us3, vs3)
+    return us3[0]
 
 
 @dataclass(frozen=True)
