@@ -236,7 +236,7 @@ class VisionDetector:
         if on_grid:
             image = reduced  # not read
         top, counts, marks, xy, lines = _detect_frame(
-            reduced, grid.valid, grid.axes, image, on_grid,
+            reduced, grid.us, grid.axes, image, on_grid,
             (view.rotation, view.position, *view.intrinsics), *self._kernel_config(), cleared)
         _check_classes(top)
         self._last = (view, grid, None, cleared, cleared if on_grid else image.copy(), self.robot_detector.config)
@@ -391,15 +391,18 @@ def _percepts(counts: np.ndarray, marks: np.ndarray, xy: np.ndarray, lines: np.n
 
 
 @njit(cache=True)
-def _cleared(reduced, valid, out):  # pragma: no cover - compiled
-    """Copy scan-grid samples to ``out`` with those outside the camera image set to 0 (UNKNOWN);
-    return the largest class value of the input (inside or outside)."""
+def _cleared(reduced, us, valid, out):  # pragma: no cover - compiled
+    """Copy scan-grid samples to ``out`` with those outside the camera image (pixel column ``us``
+    -1) set to 0 (UNKNOWN), writing the grid's valid mask (``us >= 0``) into ``valid`` in the same
+    pass; return the largest class value of the input (inside or outside)."""
     best = np.uint8(0)
     for r in range(reduced.shape[0]):
         for c in range(reduced.shape[1]):
             v = reduced[r, c]
             best = max(best, v)
-            out[r, c] = v * np.uint8(valid[r, c])  # branch-free (measured faster)
+            inside = us[r, c] >= 0
+            valid[r, c] = inside
+            out[r, c] = v * np.uint8(inside)  # branch-free (measured faster)
     return best
 
 
@@ -478,11 +481,18 @@ def _append_marks(marks, xy, n, rows):  # pragma: no cover - compiled
     marks = _room(marks, n, k)
     xy = _room(xy, n, k)
     for j in range(k):
-        marks[n + j, 0] = rows[j, 0]
-        marks[n + j, 3] = rows[j, 0]
-        xy[n + j, 0] = rows[j, 1]
-        xy[n + j, 1] = rows[j, 2]
+        _put_mark(marks, xy, n + j, rows[j, 0], rows[j, 1], rows[j, 2])
     return marks, xy, n + k
+
+
+@njit(cache=True)
+def _put_mark(marks, xy, j, code, x, y):  # pragma: no cover - compiled
+    """Row ``j`` of the outputs (which have room for it): ``code, -, -, code`` in ``marks`` and
+    ``x, y`` in ``xy``."""
+    marks[j, 0] = code
+    marks[j, 3] = code
+    xy[j, 0] = x
+    xy[j, 1] = y
 
 
 @njit(cache=True)
@@ -493,12 +503,11 @@ def _collect(i, found, counts, out):  # pragma: no cover - compiled
     (the landmarks); ``lines`` rows ``x, y``. Returns the grown output."""
     seen, bx, by, robots, landmarks, points = found
     marks, xy, n_marks, lines, n_lines = out
-    if seen:
-        ball = np.empty((1, 3))
-        ball[0, 0] = 0.0
-        ball[0, 1] = bx
-        ball[0, 2] = by
-        marks, xy, n_marks = _append_marks(marks, xy, n_marks, ball)
+    if seen:  # the ball's row, written without building a one-row array
+        marks = _room(marks, n_marks, 1)
+        xy = _room(xy, n_marks, 1)
+        _put_mark(marks, xy, n_marks, 0.0, bx, by)
+        n_marks += 1
     marks, xy, n_marks = _append_marks(marks, xy, n_marks, robots)
     marks, xy, n_marks = _append_marks(marks, xy, n_marks, landmarks)
     lines, n_lines = _append(lines, n_lines, points)
@@ -523,16 +532,18 @@ def _trimmed(top, counts, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _detect_frame(reduced, valid, axes, image, on_grid, cam, robot_values, object_values, beacon_table, goal_table,
+def _detect_frame(reduced, us, axes, image, on_grid, cam, robot_values, object_values, beacon_table, goal_table,
                   line_stride, line_max_distance, line_max_points, cleared):  # pragma: no cover - compiled
-    """One frame: the samples cleared outside the image into ``cleared``, then :func:`_detect_in`.
+    """One frame on the grid of pixel columns ``us`` and ``axes``: the samples cleared outside the
+    image into ``cleared``, then :func:`_detect_in`.
     Returns ``(top, counts, marks, xy, lines)`` as :func:`_detect_frames` does for one frame (the
     limits as :meth:`VisionDetector._kernel_config` gives them)."""
     robot_lim = RobotLimits(*robot_values)
     object_lim = ObjectLimits(*object_values)
     counts = np.zeros((1, 4), dtype=np.int64)
     out = _outputs(1)
-    top = _cleared(reduced, valid, cleared)
+    valid = np.empty(reduced.shape, dtype=np.bool_)
+    top = _cleared(reduced, us, valid, cleared)
     if top >= N_COLOURS:
         return _trimmed(top, counts, out)
     found = _detect_in(cleared, valid, axes, image, on_grid, cam, robot_lim, object_lim, beacon_table, goal_table,
@@ -558,17 +569,18 @@ def _detect_frames(images, active, pans, tilts, rolls, pitches, lens, fx, fy, cx
     robot_lim = RobotLimits(*robot_values)
     object_lim = ObjectLimits(*object_values)
     n, rows, cols = images.shape
-    valid = np.zeros((n, rows, cols), dtype=np.bool_)
-    axes = np.zeros((n, 9))
-    rots = np.zeros((n, 3, 3))
+    # Filled for the active frames, the only ones read.
+    valid = np.empty((n, rows, cols), dtype=np.bool_)
+    axes = np.empty((n, 9))
+    rots = np.empty((n, 3, 3))
     counts = np.zeros((n, 4), dtype=np.int64)
     out = _outputs(n)
     top = np.uint8(0)
     for i in range(n):
         if active[i]:
             view_rotation_into(pans[i], tilts[i], rolls[i], pitches[i], rots, i)
-            view_grid(rots[i], fx, fy, cx, cy, width, height, step, offered_rots[i], offered_us[i], axes[i], valid[i])
-            top = max(top, _cleared(images[i], valid[i], cleared[i]))
+            us = view_grid(rots[i], fx, fy, cx, cy, width, height, step, offered_rots[i], offered_us[i], axes[i])
+            top = max(top, _cleared(images[i], us, valid[i], cleared[i]))
             if top >= N_COLOURS:
                 return _trimmed(top, counts, out)
     scratch = _scratch((rows, cols))
