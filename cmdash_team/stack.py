@@ -26,7 +26,7 @@ from cmdash_team.checks import check_thresholds
 from cmdash_team.field import FIELD, FieldSpec
 from cmdash_team.layout import Layout
 from cmdash_team.localization import BatchParticleFilter, LocalizationConfig, PoseEstimates
-from cmdash_team.messaging import MessageConfig, TeamMessage, decode, encode
+from cmdash_team.messaging import MessageConfig, TeamMessage, decode
 from cmdash_team.vision.percepts import Percepts
 from cmdash_team.world_model import WorldArrays, WorldModel, WorldModelConfig, update_world_models
 
@@ -211,10 +211,8 @@ class TeamStacks:
     def message(self, k: int, comm: Sequence[float] = (), role: int = 0, intent: int = 0) -> bytes:
         """Robot ``k``'s team message, encoded, announcing ``role`` and ``intent``."""
         cfg = self.configs[k]
-        msg = self.world_models[k].to_message(role, intent, comm=tuple(float(c) for c in comm),
-                                              max_robots=cfg.max_reported_robots,
-                                              moving_opponent_speed=cfg.moving_opponent_speed)
-        return encode(msg, cfg.message)
+        return self.world_models[k].message_bytes(role, intent, tuple(float(c) for c in comm) if len(comm) else (),
+                                                  cfg.max_reported_robots, cfg.moving_opponent_speed, cfg.message)
 
 
 def decode_inbox(payloads: Sequence[tuple[int, bytes]], config: MessageConfig) -> list[TeamMessage]:

@@ -235,23 +235,19 @@ def _pack_plain(m: object, config: MessageConfig) -> bytes | None:
 
     Plain values: ``int`` ids and codes, ``float`` numbers, ``tuple`` vectors and sequences, and
     :class:`TeamMessage`, :class:`BallReport` and :class:`RobotReport` themselves (no subclasses).
-    Every check of :func:`_checked` is made, the numeric ones all at once in :func:`_pack_numbers`,
-    so None only says that something is not plain or not valid.
+    Every check of :func:`_checked` is made, the ranges and sizes in :func:`encode_values` (the
+    numeric ones all at once in :func:`_pack_numbers`), so None only says that something is not
+    plain or not valid.
     """
     if type(m) is not TeamMessage:
         return None
     sender, pose, ball, robots, role, intent, comm = m.sender, m.pose, m.ball, m.robots, m.role, m.intent, m.comm
     if not (type(sender) is int and type(role) is int and type(intent) is int and type(pose) is tuple
-            and type(robots) is tuple and type(comm) is tuple and len(pose) == 3 and len(robots) <= config.max_robots
-            and 0 <= sender < config.max_team_size and 0 <= role <= 255 and 0 <= intent <= 255):
-        return None
-    has_ball = ball is not None
-    size = encoded_size(has_ball, len(robots), len(comm))
-    if size > config.max_bytes:
+            and type(robots) is tuple and type(comm) is tuple and len(pose) == 3):
         return None
     reals = [m.time, m.pose_confidence, *pose]  # every real number in encoding order (s, m, m/s, rad)
     codes = [sender, role, intent]  # then the ids, and each robot's team code and velocity flag
-    if has_ball:
+    if ball is not None:
         if type(ball) is not BallReport:
             return None
         position, velocity, age, std = ball
@@ -279,12 +275,32 @@ def _pack_plain(m: object, config: MessageConfig) -> bytes | None:
         else:
             return None
         reals.append(age)
-    if {*map(type, reals), *map(type, comm)} != _FLOAT_ONLY:
+    return encode_values(reals, codes, len(robots), comm, config)
+
+
+def encode_values(reals: list, codes: list, n_robots: int, comm: tuple, config: MessageConfig) -> bytes | None:
+    """The encoding of a message given as its numbers in encoding order, or None if one is not valid.
+
+    For senders that hold their estimates as numbers (a world model) and for :func:`_pack_plain`:
+    ``reals`` are the message's floats -- time, pose confidence, pose ``(x, y, theta)``, the ball's
+    position, velocity, age and std if it has one, each robot's position, velocity (0, 0 without
+    one) and age -- and ``codes`` its ints: sender, role, intent, then each robot's team code and
+    velocity flag. ``reals`` is used up. None (a value of the wrong type or out of range, too many
+    robots, too many bytes) says to build the :class:`TeamMessage` and :func:`encode` it, which
+    names what is wrong.
+    """
+    sender, role, intent = codes[0], codes[1], codes[2]
+    if not (n_robots <= config.max_robots and 0 <= sender < config.max_team_size and 0 <= role <= 255
+            and 0 <= intent <= 255):
+        return None
+    has_ball = len(reals) > _HEAD_REALS + _ROBOT_REALS * n_robots
+    size = encoded_size(has_ball, n_robots, len(comm))
+    if size > config.max_bytes or {*map(type, reals), *map(type, comm)} != _FLOAT_ONLY:
         return None
     reals[4] = (reals[4] + math.pi) % _TWO_PI - math.pi  # the heading, wrapped to [-pi, pi)
     out = bytearray(size)
     reals += codes
-    if not _pack_numbers(_doubles(len(reals)).pack(*reals), has_ball, len(robots), len(comm), out):
+    if not _pack_numbers(_doubles(len(reals)).pack(*reals), has_ball, n_robots, len(comm), out):
         return None
     if comm:
         for v in comm:

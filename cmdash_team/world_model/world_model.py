@@ -13,7 +13,7 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-from cmdash_team.messaging.message import BallReport, RobotReport, TeamMessage
+from cmdash_team.messaging.message import BallReport, MessageConfig, RobotReport, TeamMessage, encode, encode_values
 from cmdash_team.vision.percepts import TEAM_BLUE, TEAM_RED, TEAM_UNKNOWN, Percepts
 from cmdash_team.world_model import kernels as K
 from cmdash_team.world_model.ball import BallModel
@@ -422,11 +422,51 @@ class WorldModel:
                 first, fastest first, so the message cap never drops them (section 6 of the report:
                 telling teammates about moving opponents). ``None`` sends the freshest models.
         """
+        ball = self._ball_values()
+        robots = [RobotReport((x, y), v, team, age) for x, y, team, age, v in self._reported_rows(
+            max_robots, moving_opponent_speed)]
+        return TeamMessage(sender=self.robot_id, time=self._time, pose=self._pose, pose_confidence=self._confidence,
+                           ball=None if ball is None else BallReport(ball[0:2], ball[2:4], ball[4], ball[5]),
+                           robots=tuple(robots), role=int(role), intent=int(intent), comm=tuple(comm))
+
+    def message_bytes(self, role: int, intent: int, comm: tuple[float, ...], max_robots: int,
+                      moving_opponent_speed: float | None, config: MessageConfig) -> bytes:
+        """``encode(self.to_message(role, intent, comm, max_robots, moving_opponent_speed), config)``,
+        packed from the numbers without building the message (what a stack sends every few frames).
+
+        Raises:
+            ValueError: As :func:`encode`, for a message that cannot be encoded.
+        """
+        reals = [self._time, self._confidence, *self._pose]  # encode_values' order
+        ball = self._ball_values()
+        if ball is not None:
+            reals += ball
+        codes = [self.robot_id, int(role), int(intent)]
+        rows = self._reported_rows(max_robots, moving_opponent_speed)
+        for x, y, team, age, v in rows:
+            if v is None:
+                reals += (x, y, 0.0, 0.0, age)
+                codes += (team, 0)
+            else:
+                reals += (x, y, v[0], v[1], age)
+                codes += (team, 1)
+        data = encode_values(reals, codes, len(rows), comm, config)
+        if data is None:  # not encodable: encode() says why
+            data = encode(self.to_message(role, intent, comm, max_robots, moving_opponent_speed), config)
+        return data
+
+    def _ball_values(self) -> tuple[float, float, float, float, float, float] | None:
+        """The own ball estimate a message reports, ``(x, y, vx, vy, age, std)`` (m, m/s, s, m), or None."""
         b = self._arrays.balls[self._row].tolist()
-        ball = None
-        if b[K.B_VALID] != 0.0:
-            ball = BallReport((b[K.B_X], b[K.B_Y]), (b[K.B_VX], b[K.B_VY]), b[K.B_TIME] - b[K.B_LAST_SEEN],
-                              math.sqrt(b[K.B_PP]))
+        if b[K.B_VALID] == 0.0:
+            return None
+        return b[K.B_X], b[K.B_Y], b[K.B_VX], b[K.B_VY], b[K.B_TIME] - b[K.B_LAST_SEEN], math.sqrt(b[K.B_PP])
+
+    def _reported_rows(self, max_robots: int, moving_opponent_speed: float | None) -> list[tuple]:
+        """The robot models a message reports, as ``(x, y, team, age, velocity or None)``, in order.
+
+        See :meth:`to_message` for which models and in which order.
+        """
         # Velocities only for models in view, as the report shows them: (x, y, team, age, velocity).
         rows = [(x, y, int(team), age, (vx, vy) if has_velocity else None)
                 for x, y, has_velocity, vx, vy, team, age, _ in self.robot_values()]  # the V_* columns in order
@@ -443,9 +483,7 @@ class WorldModel:
             moving.sort(key=lambda r: -speed(r))
             rest = sorted((r for r in rows if speed(r) < moving_opponent_speed), key=lambda r: r[3])
             rows = moving + rest
-        robots = [RobotReport((x, y), v, team, age) for x, y, team, age, v in rows[:max_robots]]
-        return TeamMessage(sender=self.robot_id, time=self._time, pose=self._pose, pose_confidence=self._confidence,
-                           ball=ball, robots=tuple(robots), role=int(role), intent=int(intent), comm=tuple(comm))
+        return rows[:max_robots]
 
 
 def _near(x: float, y: float, rows: list[tuple], d2: float) -> bool:

@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cmdash_team.geometry import point_to_polar, to_robot_frame
-from cmdash_team.messaging import BallReport, RobotReport, TeamMessage, decode, encode
+from cmdash_team.messaging import BallReport, MessageConfig, RobotReport, TeamMessage, decode, encode
 from cmdash_team.vision.percepts import TEAM_BLUE, TEAM_RED, TEAM_UNKNOWN, Percepts
 from cmdash_team.world_model import Source, ViewWedge, WorldModel, WorldModelConfig, roll
 
@@ -541,6 +541,30 @@ def test_message_from_the_world_model_round_trips_into_a_teammate():
     reported = [e for e in b.robot_estimates() if e.team == TEAM_RED]
     assert len(reported) == 1 and reported[0].velocity is not None
     np.testing.assert_allclose(reported[0].velocity, (0.0, 0.2), atol=0.01)
+
+
+@pytest.mark.parametrize("moving", [None, 0.2])
+def test_message_bytes_are_the_encoded_message(moving):
+    """What a stack sends (packed from the numbers) is the encoding of :meth:`to_message`, byte for byte."""
+    a = WorldModel(TEAM_RED, robot_id=2)
+    for k in range(15):
+        seen = [(0.6, 0.5, TEAM_RED), (0.7, -0.5, TEAM_BLUE), (1.0, -0.3 + 0.4 * k * DT, TEAM_BLUE)]
+        a.update(k * DT, (0.1, -0.2, 3.0), 0.7, percepts((0.1, -0.2, 3.0), seen, ball=(0.7, 0.1) if k < 9 else None))
+    cfg = MessageConfig()
+    for role, intent, comm, cap in ((2, 1, (), 4), (0, 7, (0.5, -1.0, 1.0), 2), (3, 3, (0.25,), 0)):
+        expected = encode(a.to_message(role, intent, comm, cap, moving), cfg)
+        assert a.message_bytes(role, intent, comm, cap, moving, cfg) == expected
+
+
+def test_message_bytes_that_cannot_be_encoded_raise_as_encode():
+    a = WorldModel(TEAM_RED, robot_id=3)
+    a.update(0.0, ORIGIN, 1.0, percepts(ORIGIN, [(0.8, 0.4, TEAM_BLUE)], ball=(0.7, 0.1)))
+    with pytest.raises(ValueError, match=r"comm\[1\] must be in \[-1, 1\], got 1.5"):
+        a.message_bytes(0, 0, (0.5, 1.5), 4, None, MessageConfig())
+    with pytest.raises(ValueError, match="sender must be in 0..1, got 3"):
+        a.message_bytes(0, 0, (), 4, None, MessageConfig(max_team_size=2, max_robots=4))
+    with pytest.raises(ValueError, match="at most 0 robots"):
+        a.message_bytes(0, 0, (), 4, None, MessageConfig(max_robots=0))
 
 
 def test_bench_runs_on_a_small_scene():
