@@ -32,7 +32,6 @@ Every problem, a wrong type included, raises ``ValueError``: a sender and a rece
 
 from __future__ import annotations
 
-import functools
 import math
 import struct
 from dataclasses import dataclass
@@ -281,26 +280,34 @@ def _pack_plain(m: object, config: MessageConfig) -> bytes | None:
 def encode_values(reals: list, codes: list, n_robots: int, comm: tuple, config: MessageConfig) -> bytes | None:
     """The encoding of a message given as its numbers in encoding order, or None if one is not valid.
 
-    For senders that hold their estimates as numbers (a world model) and for :func:`_pack_plain`:
     ``reals`` are the message's floats -- time, pose confidence, pose ``(x, y, theta)``, the ball's
     position, velocity, age and std if it has one, each robot's position, velocity (0, 0 without
     one) and age -- and ``codes`` its ints: sender, role, intent, then each robot's team code and
-    velocity flag. ``reals`` is used up. None (a value of the wrong type or out of range, too many
+    velocity flag (1 with a velocity). None (a value of the wrong type or out of range, too many
     robots, too many bytes) says to build the :class:`TeamMessage` and :func:`encode` it, which
     names what is wrong.
     """
-    sender, role, intent = codes[0], codes[1], codes[2]
+    if {*map(type, reals), *map(type, comm)} != _FLOAT_ONLY:
+        return None
+    return encode_array(np.array(reals + codes), n_robots, comm, config)
+
+
+def encode_array(numbers: np.ndarray, n_robots: int, comm: tuple, config: MessageConfig) -> bytes | None:
+    """:func:`encode_values` for its ``reals + codes`` in one float64 array (changed: the heading is
+    wrapped in place), which a compiled sender fills; None if a value is not valid.
+    """
+    n_reals = len(numbers) - 3 - 2 * n_robots
+    sender, role, intent = numbers[n_reals:n_reals + 3].tolist()
     if not (n_robots <= config.max_robots and 0 <= sender < config.max_team_size and 0 <= role <= 255
-            and 0 <= intent <= 255):
+            and 0 <= intent <= 255) or {*map(type, comm)} - _FLOAT_ONLY:
         return None
-    has_ball = len(reals) > _HEAD_REALS + _ROBOT_REALS * n_robots
+    has_ball = n_reals > _HEAD_REALS + _ROBOT_REALS * n_robots
     size = encoded_size(has_ball, n_robots, len(comm))
-    if size > config.max_bytes or {*map(type, reals), *map(type, comm)} != _FLOAT_ONLY:
+    if size > config.max_bytes:
         return None
-    reals[4] = (reals[4] + math.pi) % _TWO_PI - math.pi  # the heading, wrapped to [-pi, pi)
+    numbers[4] = (numbers[4].item() + math.pi) % _TWO_PI - math.pi  # the heading, wrapped to [-pi, pi)
     out = bytearray(size)
-    reals += codes
-    if not _pack_numbers(_doubles(len(reals)).pack(*reals), has_ball, n_robots, len(comm), out):
+    if not _pack_numbers(numbers, has_ball, n_robots, len(comm), out):
         return None
     if comm:
         for v in comm:
@@ -308,12 +315,6 @@ def encode_values(reals: list, codes: list, n_robots: int, comm: tuple, config: 
                 return None
         struct.pack_into(f"<{len(comm)}e", out, size - _COMM * len(comm), *comm)
     return bytes(out)
-
-
-@functools.cache
-def _doubles(n: int) -> struct.Struct:
-    """The ``struct`` of ``n`` doubles in native byte order (what ``np.frombuffer`` reads)."""
-    return struct.Struct(f"={n}d")
 
 
 @njit(cache=True)
@@ -341,16 +342,15 @@ def _saturated_code(value):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _pack_numbers(data, has_ball, n_robots, n_comm, out):  # pragma: no cover - compiled
+def _pack_numbers(values, has_ball, n_robots, n_comm, out):  # pragma: no cover - compiled
     """Pack a message's header, ball and robots into the bytearray ``out``; False (``out`` half
     written) if a value is out of range, NaN or infinite.
 
-    ``data`` holds doubles (see :func:`_doubles`): the reals (time, confidence, x, y and the wrapped
+    ``values`` (float64) holds the reals (time, confidence, x, y and the wrapped
     heading; the ball's position, velocity, age and std; each robot's position, velocity and age),
     then the ids (sender, role, intent) and each robot's team code and velocity flag. Thousandths
     are rounded half to even, as Python's ``round``.
     """
-    values = np.frombuffer(data, np.float64)
     n_reals = _HEAD_REALS + (_BALL_REALS if has_ball else 0) + _ROBOT_REALS * n_robots
     time, conf = values[0], values[1]
     if not (0.0 <= time <= _MAX_TIME and 0.0 <= conf <= 1.0 and abs(values[4]) < np.inf):

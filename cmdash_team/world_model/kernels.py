@@ -222,6 +222,40 @@ def model_values(models: np.ndarray, count: int,
 
 
 @njit(cache=True)
+def message_numbers(models: np.ndarray, count: int, min_samples: float, ball: np.ndarray, max_robots: int,
+                    head: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    """A team message's numbers in ``messaging.encode_array``'s order, from one world model's rows.
+
+    ``head`` is ``(time, confidence, x, y, theta, sender, role, intent)``. The ball (its position,
+    velocity, age and std) when ``ball`` is valid, then the ``max_robots`` freshest of the first
+    ``count`` models (stable order by age, as ``WorldModel.to_message``): position, velocity (only
+    in view, else 0) and age; then the ids, and each robot's team and velocity flag.
+    """
+    values = model_values(models, count, min_samples)
+    order = np.argsort(values[:, V_AGE], kind="mergesort")[:max_robots]
+    n = len(order)
+    has_ball = ball[B_VALID] != 0.0
+    n_reals = 5 + (6 if has_ball else 0) + 5 * n
+    out = np.empty(n_reals + 3 + 2 * n)
+    out[:5] = head[:5]
+    at = 5
+    if has_ball:
+        out[at], out[at + 1], out[at + 2], out[at + 3] = ball[B_X], ball[B_Y], ball[B_VX], ball[B_VY]
+        out[at + 4], out[at + 5] = ball[B_TIME] - ball[B_LAST_SEEN], math.sqrt(ball[B_PP])
+        at += 6
+    for j in order:
+        out[at], out[at + 1], out[at + 2] = values[j, V_X], values[j, V_Y], values[j, V_VX]
+        out[at + 3], out[at + 4] = values[j, V_VY], values[j, V_AGE]
+        at += 5
+    out[at:at + 3] = head[5:8]
+    at += 3
+    for j in order:
+        out[at], out[at + 1] = values[j, V_TEAM], values[j, V_HAS_VELOCITY]
+        at += 2
+    return out
+
+
+@njit(cache=True)
 def _clear_history(m: np.ndarray) -> None:  # pragma: no cover - compiled
     m[M_HEAD] = m[M_N] = 0.0
     m[M_T0] = m[M_ST] = m[M_SX] = m[M_SY] = m[M_STT] = m[M_STX] = m[M_STY] = 0.0

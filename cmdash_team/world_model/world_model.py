@@ -13,7 +13,7 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-from cmdash_team.messaging.message import BallReport, MessageConfig, RobotReport, TeamMessage, encode, encode_values
+from cmdash_team.messaging.message import BallReport, MessageConfig, RobotReport, TeamMessage, encode, encode_array
 from cmdash_team.vision.percepts import TEAM_BLUE, TEAM_RED, TEAM_UNKNOWN, Percepts
 from cmdash_team.world_model import kernels as K
 from cmdash_team.world_model.ball import BallModel
@@ -432,26 +432,20 @@ class WorldModel:
     def message_bytes(self, role: int, intent: int, comm: tuple[float, ...], max_robots: int,
                       moving_opponent_speed: float | None, config: MessageConfig) -> bytes:
         """``encode(self.to_message(role, intent, comm, max_robots, moving_opponent_speed), config)``,
-        packed from the numbers without building the message (what a stack sends every few frames).
+        packed from the world model's rows in one compiled call without building the message (what
+        a stack sends every few frames; with ``moving_opponent_speed`` set, through the message).
 
         Raises:
             ValueError: As :func:`encode`, for a message that cannot be encoded.
         """
-        reals = [self._time, self._confidence, *self._pose]  # encode_values' order
-        ball = self._ball_values()
-        if ball is not None:
-            reals += ball
-        codes = [self.robot_id, int(role), int(intent)]
-        rows = self._reported_rows(max_robots, moving_opponent_speed)
-        for x, y, team, age, v in rows:
-            if v is None:
-                reals += (x, y, 0.0, 0.0, age)
-                codes += (team, 0)
-            else:
-                reals += (x, y, v[0], v[1], age)
-                codes += (team, 1)
-        data = encode_values(reals, codes, len(rows), comm, config)
-        if data is None:  # not encodable: encode() says why
+        data = None
+        if moving_opponent_speed is None and max_robots >= 0:
+            a, k = self._arrays, self._row
+            count = int(a.counts[k, K.C_COUNT])
+            head = np.array((self._time, self._confidence, *self._pose, self.robot_id, int(role), int(intent)))
+            numbers = K.message_numbers(a.models[k], count, self._min_samples, a.balls[k], max_robots, head)
+            data = encode_array(numbers, min(count, max_robots), comm, config)
+        if data is None:  # moving opponents first, or not encodable: encode() says why
             data = encode(self.to_message(role, intent, comm, max_robots, moving_opponent_speed), config)
         return data
 
