@@ -224,7 +224,7 @@ _FLOAT_ONLY = {float}
 _NO_VELOCITY = (0.0, 0.0)  # what a robot report without a velocity sends, with its velocity flag clear
 _MAX_TIME = 0xFFFFFFFF / 1000  # latest encodable message time (s)
 _TWO_PI = 2.0 * math.pi
-#: Values per block in the numbers :func:`_pack_numbers` packs: time, confidence and pose; the
+#: Values per block in the numbers :func:`pack_numbers` packs: time, confidence and pose; the
 #: ball's position, velocity, age and std; each robot's position, velocity and age.
 _HEAD_REALS, _BALL_REALS, _ROBOT_REALS = 5, 6, 5
 
@@ -235,7 +235,7 @@ def _pack_plain(m: object, config: MessageConfig) -> bytes | None:
     Plain values: ``int`` ids and codes, ``float`` numbers, ``tuple`` vectors and sequences, and
     :class:`TeamMessage`, :class:`BallReport` and :class:`RobotReport` themselves (no subclasses).
     Every check of :func:`_checked` is made, the ranges and sizes in :func:`encode_values` (the
-    numeric ones all at once in :func:`_pack_numbers`), so None only says that something is not
+    numeric ones all at once in :func:`pack_numbers`), so None only says that something is not
     plain or not valid.
     """
     if type(m) is not TeamMessage:
@@ -293,27 +293,43 @@ def encode_values(reals: list, codes: list, n_robots: int, comm: tuple, config: 
 
 
 def encode_array(numbers: np.ndarray, n_robots: int, comm: tuple, config: MessageConfig) -> bytes | None:
-    """:func:`encode_values` for its ``reals + codes`` in one float64 array (changed: the heading is
-    wrapped in place), which a compiled sender fills; None if a value is not valid.
-    """
+    """:func:`encode_values` for its ``reals + codes`` in one float64 array; None if a value is not valid."""
     n_reals = len(numbers) - 3 - 2 * n_robots
     sender, role, intent = numbers[n_reals:n_reals + 3].tolist()
+    has_ball = n_reals > _HEAD_REALS + _ROBOT_REALS * n_robots
+    out = message_buffer(sender, role, intent, has_ball, n_robots, comm, config)
+    if out is None:
+        return None
+    numbers[4] = wrapped_heading(numbers[4].item())
+    if not pack_numbers(numbers, has_ball, n_robots, len(comm), out):
+        return None
+    return finish_message(out, comm)
+
+
+def message_buffer(sender: float, role: float, intent: float, has_ball: bool, n_robots: int, comm: tuple,
+                   config: MessageConfig) -> bytearray | None:
+    """The zeroed buffer that a message with these ids and contents is packed into (see
+    :func:`pack_numbers`), or None if its ids, robot count, comm types or size cannot be encoded."""
     if not (n_robots <= config.max_robots and 0 <= sender < config.max_team_size and 0 <= role <= 255
             and 0 <= intent <= 255) or {*map(type, comm)} - _FLOAT_ONLY:
         return None
-    has_ball = n_reals > _HEAD_REALS + _ROBOT_REALS * n_robots
     size = encoded_size(has_ball, n_robots, len(comm))
-    if size > config.max_bytes:
-        return None
-    numbers[4] = (numbers[4].item() + math.pi) % _TWO_PI - math.pi  # the heading, wrapped to [-pi, pi)
-    out = bytearray(size)
-    if not _pack_numbers(numbers, has_ball, n_robots, len(comm), out):
-        return None
+    return bytearray(size) if size <= config.max_bytes else None
+
+
+def wrapped_heading(theta: float) -> float:
+    """``theta`` wrapped to [-pi, pi), as a message carries it (rad)."""
+    return (theta + math.pi) % _TWO_PI - math.pi
+
+
+def finish_message(out: bytearray, comm: tuple) -> bytes | None:
+    """The message whose header, ball and robots :func:`pack_numbers` put into ``out``, with the comm
+    vector at its end; None if a comm value is outside [-1, 1]."""
     if comm:
         for v in comm:
             if not -1.0 <= v <= 1.0:
                 return None
-        struct.pack_into(f"<{len(comm)}e", out, size - _COMM * len(comm), *comm)
+        struct.pack_into(f"<{len(comm)}e", out, len(out) - _COMM * len(comm), *comm)
     return bytes(out)
 
 
@@ -342,7 +358,7 @@ def _saturated_code(value):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _pack_numbers(values, has_ball, n_robots, n_comm, out):  # pragma: no cover - compiled
+def pack_numbers(values, has_ball, n_robots, n_comm, out):  # pragma: no cover - compiled
     """Pack a message's header, ball and robots into the bytearray ``out``; False (``out`` half
     written) if a value is out of range, NaN or infinite.
 

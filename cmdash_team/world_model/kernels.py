@@ -22,6 +22,8 @@ import math
 import numpy as np
 from numba import njit
 
+from cmdash_team.messaging.message import pack_numbers
+
 # -- robot-model table columns -----------------------------------------------------------------------
 M_X, M_Y, M_TTL, M_LAST_SEEN, M_CREATED, M_AGE, M_IN_VIEW, M_RED, M_BLUE, M_TEAM, M_FRAME, M_ID = range(12)
 # History bookkeeping: ring head and length, time origin and the running sums of the fit.
@@ -222,12 +224,14 @@ def model_values(models: np.ndarray, count: int,
 
 
 @njit(cache=True)
-def message_numbers(models: np.ndarray, count: int, min_samples: float, ball: np.ndarray, max_robots: int,
-                    head: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
-    """A team message's numbers in ``messaging.encode_array``'s order, from one world model's rows.
+def pack_message(models: np.ndarray, count: int, min_samples: float, ball: np.ndarray, max_robots: int,
+                 head: np.ndarray, n_comm: int, out: bytearray) -> bool:  # pragma: no cover - compiled
+    """Pack a team message from one world model's rows into ``out`` (``messaging.pack_numbers``);
+    False if a value is not encodable.
 
-    ``head`` is ``(time, confidence, x, y, theta, sender, role, intent)``. The ball (its position,
-    velocity, age and std) when ``ball`` is valid, then the ``max_robots`` freshest of the first
+    ``head`` is ``(time, confidence, x, y, wrapped theta, sender, role, intent)``; the numbers
+    packed are in ``messaging.encode_array``'s order: the head's reals, the ball (its
+    position, velocity, age and std) when ``ball`` is valid, then the ``max_robots`` freshest of the first
     ``count`` models (stable order by age, as ``WorldModel.to_message``): position, velocity (only
     in view, else 0) and age; then the ids, and each robot's team and velocity flag.
     """
@@ -236,23 +240,23 @@ def message_numbers(models: np.ndarray, count: int, min_samples: float, ball: np
     n = len(order)
     has_ball = ball[B_VALID] != 0.0
     n_reals = 5 + (6 if has_ball else 0) + 5 * n
-    out = np.empty(n_reals + 3 + 2 * n)
-    out[:5] = head[:5]
+    numbers = np.empty(n_reals + 3 + 2 * n)
+    numbers[:5] = head[:5]
     at = 5
     if has_ball:
-        out[at], out[at + 1], out[at + 2], out[at + 3] = ball[B_X], ball[B_Y], ball[B_VX], ball[B_VY]
-        out[at + 4], out[at + 5] = ball[B_TIME] - ball[B_LAST_SEEN], math.sqrt(ball[B_PP])
+        numbers[at], numbers[at + 1], numbers[at + 2], numbers[at + 3] = ball[B_X], ball[B_Y], ball[B_VX], ball[B_VY]
+        numbers[at + 4], numbers[at + 5] = ball[B_TIME] - ball[B_LAST_SEEN], math.sqrt(ball[B_PP])
         at += 6
     for j in order:
-        out[at], out[at + 1], out[at + 2] = values[j, V_X], values[j, V_Y], values[j, V_VX]
-        out[at + 3], out[at + 4] = values[j, V_VY], values[j, V_AGE]
+        numbers[at], numbers[at + 1], numbers[at + 2] = values[j, V_X], values[j, V_Y], values[j, V_VX]
+        numbers[at + 3], numbers[at + 4] = values[j, V_VY], values[j, V_AGE]
         at += 5
-    out[at:at + 3] = head[5:8]
+    numbers[at:at + 3] = head[5:8]
     at += 3
     for j in order:
-        out[at], out[at + 1] = values[j, V_TEAM], values[j, V_HAS_VELOCITY]
+        numbers[at], numbers[at + 1] = values[j, V_TEAM], values[j, V_HAS_VELOCITY]
         at += 2
-    return out
+    return pack_numbers(numbers, has_ball, n, n_comm, out)
 
 
 @njit(cache=True)

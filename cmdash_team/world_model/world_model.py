@@ -13,7 +13,16 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-from cmdash_team.messaging.message import BallReport, MessageConfig, RobotReport, TeamMessage, encode, encode_array
+from cmdash_team.messaging.message import (
+    BallReport,
+    MessageConfig,
+    RobotReport,
+    TeamMessage,
+    encode,
+    finish_message,
+    message_buffer,
+    wrapped_heading,
+)
 from cmdash_team.vision.percepts import TEAM_BLUE, TEAM_RED, TEAM_UNKNOWN, Percepts
 from cmdash_team.world_model import kernels as K
 from cmdash_team.world_model.ball import BallModel
@@ -438,13 +447,19 @@ class WorldModel:
         Raises:
             ValueError: As :func:`encode`, for a message that cannot be encoded.
         """
-        data = None
+        data, role, intent = None, int(role), int(intent)
         if moving_opponent_speed is None and max_robots >= 0:
             a, k = self._arrays, self._row
             count = int(a.counts[k, K.C_COUNT])
-            head = np.array((self._time, self._confidence, *self._pose, self.robot_id, int(role), int(intent)))
-            numbers = K.message_numbers(a.models[k], count, self._min_samples, a.balls[k], max_robots, head)
-            data = encode_array(numbers, min(count, max_robots), comm, config)
+            has_ball = a.balls[k, K.B_VALID] != 0.0
+            out = message_buffer(self.robot_id, role, intent, has_ball, min(count, max_robots), comm, config)
+            if out is not None:
+                x, y, theta = self._pose
+                head = np.array((self._time, self._confidence, x, y, wrapped_heading(theta), self.robot_id, role,
+                                 intent))
+                if K.pack_message(a.models[k], count, self._min_samples, a.balls[k], max_robots, head, len(comm),
+                                  out):
+                    data = finish_message(out, comm)
         if data is None:  # moving opponents first, or not encodable: encode() says why
             data = encode(self.to_message(role, intent, comm, max_robots, moving_opponent_speed), config)
         return data

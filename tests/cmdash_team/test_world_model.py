@@ -561,9 +561,9 @@ def test_message_bytes_that_cannot_be_encoded_raise_as_encode():
     a.update(0.0, ORIGIN, 1.0, percepts(ORIGIN, [(0.8, 0.4, TEAM_BLUE)], ball=(0.7, 0.1)))
     with pytest.raises(ValueError, match=r"comm\[1\] must be in \[-1, 1\], got 1.5"):
         a.message_bytes(0, 0, (0.5, 1.5), 4, None, MessageConfig())
-    with pytest.raises(ValueError, match="sender must be in 0..1, got 3"):
+    with pytest.raises(ValueError, match=r"sender must be in 0\.\.1, got 3"):
         a.message_bytes(0, 0, (), 4, None, MessageConfig(max_team_size=2, max_robots=4))
-    with pytest.raises(ValueError, match="at most 0 robots"):
+    with pytest.raises(ValueError, match=r"at most 0 robots"):
         a.message_bytes(0, 0, (), 4, None, MessageConfig(max_robots=0))
 
 
