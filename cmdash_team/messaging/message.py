@@ -234,7 +234,7 @@ def _pack_plain(m: object, config: MessageConfig) -> bytes | None:
 
     Plain values: ``int`` ids and codes, ``float`` numbers, ``tuple`` vectors and sequences, and
     :class:`TeamMessage`, :class:`BallReport` and :class:`RobotReport` themselves (no subclasses).
-    Every check of :func:`_checked` is made, the ranges and sizes in :func:`encode_values` (the
+    Every check of :func:`_checked` is made, the ranges and sizes in :func:`message_buffer` (the
     numeric ones all at once in :func:`pack_numbers`), so None only says that something is not
     plain or not valid.
     """
@@ -274,39 +274,16 @@ def _pack_plain(m: object, config: MessageConfig) -> bytes | None:
         else:
             return None
         reals.append(age)
-    return encode_values(reals, codes, len(robots), comm, config)
-
-
-def encode_values(reals: list, codes: list, n_robots: int, comm: tuple, config: MessageConfig) -> bytes | None:
-    """The encoding of a message given as its numbers in encoding order, or None if one is not valid.
-
-    ``reals`` are the message's floats -- time, pose confidence, pose ``(x, y, theta)``, the ball's
-    position, velocity, age and std if it has one, each robot's position, velocity (0, 0 without
-    one) and age -- and ``codes`` its ints: sender, role, intent, then each robot's team code and
-    velocity flag (1 with a velocity). None (a value of the wrong type or out of range, too many
-    robots, too many bytes) says to build the :class:`TeamMessage` and :func:`encode` it, which
-    names what is wrong.
-    """
-    if {*map(type, reals), *map(type, comm)} != _FLOAT_ONLY:
+    out = message_buffer(sender, role, intent, ball is not None, len(robots), comm, config)
+    if out is None or {*map(type, reals)} != _FLOAT_ONLY:
         return None
-    return encode_array(np.array(reals + codes), n_robots, comm, config)
-
-
-def encode_array(numbers: np.ndarray, n_robots: int, comm: tuple, config: MessageConfig) -> bytes | None:
-    """:func:`encode_values` for its ``reals + codes`` in one float64 array; None if a value is not valid."""
-    n_reals = len(numbers) - 3 - 2 * n_robots
-    sender, role, intent = numbers[n_reals:n_reals + 3].tolist()
-    has_ball = n_reals > _HEAD_REALS + _ROBOT_REALS * n_robots
-    out = message_buffer(sender, role, intent, has_ball, n_robots, comm, config)
-    if out is None:
-        return None
-    numbers[4] = wrapped_heading(numbers[4].item())
-    if not pack_numbers(numbers, has_ball, n_robots, len(comm), out):
+    reals[4] = wrapped_heading(reals[4])
+    if not pack_numbers(np.array(reals + codes), ball is not None, len(robots), len(comm), out):
         return None
     return finish_message(out, comm)
 
 
-def message_buffer(sender: float, role: float, intent: float, has_ball: bool, n_robots: int, comm: tuple,
+def message_buffer(sender: int, role: int, intent: int, has_ball: bool, n_robots: int, comm: tuple,
                    config: MessageConfig) -> bytearray | None:
     """The zeroed buffer that a message with these ids and contents is packed into (see
     :func:`pack_numbers`), or None if its ids, robot count, comm types or size cannot be encoded."""

@@ -230,7 +230,7 @@ def pack_message(models: np.ndarray, count: int, min_samples: float, ball: np.nd
     False if a value is not encodable.
 
     ``head`` is ``(time, confidence, x, y, wrapped theta, sender, role, intent)``; the numbers
-    packed are in ``messaging.encode_array``'s order: the head's reals, the ball (its
+    packed are in ``messaging.pack_numbers``' order: the head's reals, the ball (its
     position, velocity, age and std) when ``ball`` is valid, then the ``max_robots`` freshest of the first
     ``count`` models (stable order by age, as ``WorldModel.to_message``): position, velocity (only
     in view, else 0) and age; then the ids, and each robot's team and velocity flag.
