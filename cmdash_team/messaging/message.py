@@ -32,7 +32,6 @@ Every problem, a wrong type included, raises ``ValueError``: a sender and a rece
 
 from __future__ import annotations
 
-import functools
 import math
 import struct
 from dataclasses import dataclass
@@ -225,7 +224,7 @@ _FLOAT_ONLY = {float}
 _NO_VELOCITY = (0.0, 0.0)  # what a robot report without a velocity sends, with its velocity flag clear
 _MAX_TIME = 0xFFFFFFFF / 1000  # latest encodable message time (s)
 _TWO_PI = 2.0 * math.pi
-#: Values per block in the numbers :func:`_pack_numbers` packs: time, confidence and pose; the
+#: Values per block in the numbers :func:`pack_numbers` packs: time, confidence and pose; the
 #: ball's position, velocity, age and std; each robot's position, velocity and age.
 _HEAD_REALS, _BALL_REALS, _ROBOT_REALS = 5, 6, 5
 
@@ -235,23 +234,19 @@ def _pack_plain(m: object, config: MessageConfig) -> bytes | None:
 
     Plain values: ``int`` ids and codes, ``float`` numbers, ``tuple`` vectors and sequences, and
     :class:`TeamMessage`, :class:`BallReport` and :class:`RobotReport` themselves (no subclasses).
-    Every check of :func:`_checked` is made, the numeric ones all at once in :func:`_pack_numbers`,
-    so None only says that something is not plain or not valid.
+    Every check of :func:`_checked` is made, the ranges and sizes in :func:`message_buffer` (the
+    numeric ones all at once in :func:`pack_numbers`), so None only says that something is not
+    plain or not valid.
     """
     if type(m) is not TeamMessage:
         return None
     sender, pose, ball, robots, role, intent, comm = m.sender, m.pose, m.ball, m.robots, m.role, m.intent, m.comm
     if not (type(sender) is int and type(role) is int and type(intent) is int and type(pose) is tuple
-            and type(robots) is tuple and type(comm) is tuple and len(pose) == 3 and len(robots) <= config.max_robots
-            and 0 <= sender < config.max_team_size and 0 <= role <= 255 and 0 <= intent <= 255):
-        return None
-    has_ball = ball is not None
-    size = encoded_size(has_ball, len(robots), len(comm))
-    if size > config.max_bytes:
+            and type(robots) is tuple and type(comm) is tuple and len(pose) == 3):
         return None
     reals = [m.time, m.pose_confidence, *pose]  # every real number in encoding order (s, m, m/s, rad)
     codes = [sender, role, intent]  # then the ids, and each robot's team code and velocity flag
-    if has_ball:
+    if ball is not None:
         if type(ball) is not BallReport:
             return None
         position, velocity, age, std = ball
@@ -279,25 +274,40 @@ def _pack_plain(m: object, config: MessageConfig) -> bytes | None:
         else:
             return None
         reals.append(age)
-    if {*map(type, reals), *map(type, comm)} != _FLOAT_ONLY:
+    out = message_buffer(sender, role, intent, ball is not None, len(robots), comm, config)
+    if out is None or {*map(type, reals)} != _FLOAT_ONLY:
         return None
-    reals[4] = (reals[4] + math.pi) % _TWO_PI - math.pi  # the heading, wrapped to [-pi, pi)
-    out = bytearray(size)
-    reals += codes
-    if not _pack_numbers(_doubles(len(reals)).pack(*reals), has_ball, len(robots), len(comm), out):
+    reals[4] = wrapped_heading(reals[4])
+    if not pack_numbers(np.array(reals + codes), ball is not None, len(robots), len(comm), out):
         return None
+    return finish_message(out, comm)
+
+
+def message_buffer(sender: int, role: int, intent: int, has_ball: bool, n_robots: int, comm: tuple,
+                   config: MessageConfig) -> bytearray | None:
+    """The zeroed buffer that a message with these ids and contents is packed into (see
+    :func:`pack_numbers`), or None if its ids, robot count, comm types or size cannot be encoded."""
+    if not (n_robots <= config.max_robots and 0 <= sender < config.max_team_size and 0 <= role <= 255
+            and 0 <= intent <= 255) or {*map(type, comm)} - _FLOAT_ONLY:
+        return None
+    size = encoded_size(has_ball, n_robots, len(comm))
+    return bytearray(size) if size <= config.max_bytes else None
+
+
+def wrapped_heading(theta: float) -> float:
+    """``theta`` wrapped to [-pi, pi), as a message carries it (rad)."""
+    return (theta + math.pi) % _TWO_PI - math.pi
+
+
+def finish_message(out: bytearray, comm: tuple) -> bytes | None:
+    """The message whose header, ball and robots :func:`pack_numbers` put into ``out``, with the comm
+    vector at its end; None if a comm value is outside [-1, 1]."""
     if comm:
         for v in comm:
             if not -1.0 <= v <= 1.0:
                 return None
-        struct.pack_into(f"<{len(comm)}e", out, size - _COMM * len(comm), *comm)
+        struct.pack_into(f"<{len(comm)}e", out, len(out) - _COMM * len(comm), *comm)
     return bytes(out)
-
-
-@functools.cache
-def _doubles(n: int) -> struct.Struct:
-    """The ``struct`` of ``n`` doubles in native byte order (what ``np.frombuffer`` reads)."""
-    return struct.Struct(f"={n}d")
 
 
 @njit(cache=True)
@@ -325,16 +335,15 @@ def _saturated_code(value):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _pack_numbers(data, has_ball, n_robots, n_comm, out):  # pragma: no cover - compiled
+def pack_numbers(values, has_ball, n_robots, n_comm, out):  # pragma: no cover - compiled
     """Pack a message's header, ball and robots into the bytearray ``out``; False (``out`` half
     written) if a value is out of range, NaN or infinite.
 
-    ``data`` holds doubles (see :func:`_doubles`): the reals (time, confidence, x, y and the wrapped
+    ``values`` (float64) holds the reals (time, confidence, x, y and the wrapped
     heading; the ball's position, velocity, age and std; each robot's position, velocity and age),
     then the ids (sender, role, intent) and each robot's team code and velocity flag. Thousandths
     are rounded half to even, as Python's ``round``.
     """
-    values = np.frombuffer(data, np.float64)
     n_reals = _HEAD_REALS + (_BALL_REALS if has_ball else 0) + _ROBOT_REALS * n_robots
     time, conf = values[0], values[1]
     if not (0.0 <= time <= _MAX_TIME and 0.0 <= conf <= 1.0 and abs(values[4]) < np.inf):

@@ -13,7 +13,16 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-from cmdash_team.messaging.message import BallReport, RobotReport, TeamMessage
+from cmdash_team.messaging.message import (
+    BallReport,
+    MessageConfig,
+    RobotReport,
+    TeamMessage,
+    encode,
+    finish_message,
+    message_buffer,
+    wrapped_heading,
+)
 from cmdash_team.vision.percepts import TEAM_BLUE, TEAM_RED, TEAM_UNKNOWN, Percepts
 from cmdash_team.world_model import kernels as K
 from cmdash_team.world_model.ball import BallModel
@@ -422,11 +431,51 @@ class WorldModel:
                 first, fastest first, so the message cap never drops them (section 6 of the report:
                 telling teammates about moving opponents). ``None`` sends the freshest models.
         """
+        ball = self._ball_values()
+        robots = [RobotReport((x, y), v, team, age) for x, y, team, age, v in self._reported_rows(
+            max_robots, moving_opponent_speed)]
+        return TeamMessage(sender=self.robot_id, time=self._time, pose=self._pose, pose_confidence=self._confidence,
+                           ball=None if ball is None else BallReport(ball[0:2], ball[2:4], ball[4], ball[5]),
+                           robots=tuple(robots), role=int(role), intent=int(intent), comm=tuple(comm))
+
+    def message_bytes(self, role: int, intent: int, comm: tuple[float, ...], max_robots: int,
+                      moving_opponent_speed: float | None, config: MessageConfig) -> bytes:
+        """``encode(self.to_message(role, intent, comm, max_robots, moving_opponent_speed), config)``,
+        packed from the world model's rows in one compiled call without building the message (what
+        a stack sends every few frames; with ``moving_opponent_speed`` set, through the message).
+
+        Raises:
+            ValueError: As :func:`encode`, for a message that cannot be encoded.
+        """
+        data, role, intent = None, int(role), int(intent)
+        if moving_opponent_speed is None and max_robots >= 0:
+            a, k = self._arrays, self._row
+            count = int(a.counts[k, K.C_COUNT])
+            has_ball = a.balls[k, K.B_VALID] != 0.0
+            out = message_buffer(self.robot_id, role, intent, has_ball, min(count, max_robots), comm, config)
+            if out is not None:
+                x, y, theta = self._pose
+                head = np.array((self._time, self._confidence, x, y, wrapped_heading(theta), self.robot_id, role,
+                                 intent))
+                if K.pack_message(a.models[k], count, self._min_samples, a.balls[k], max_robots, head, len(comm),
+                                  out):
+                    data = finish_message(out, comm)
+        if data is None:  # moving opponents first, or not encodable: encode() says why
+            data = encode(self.to_message(role, intent, comm, max_robots, moving_opponent_speed), config)
+        return data
+
+    def _ball_values(self) -> tuple[float, float, float, float, float, float] | None:
+        """The own ball estimate a message reports, ``(x, y, vx, vy, age, std)`` (m, m/s, s, m), or None."""
         b = self._arrays.balls[self._row].tolist()
-        ball = None
-        if b[K.B_VALID] != 0.0:
-            ball = BallReport((b[K.B_X], b[K.B_Y]), (b[K.B_VX], b[K.B_VY]), b[K.B_TIME] - b[K.B_LAST_SEEN],
-                              math.sqrt(b[K.B_PP]))
+        if b[K.B_VALID] == 0.0:
+            return None
+        return b[K.B_X], b[K.B_Y], b[K.B_VX], b[K.B_VY], b[K.B_TIME] - b[K.B_LAST_SEEN], math.sqrt(b[K.B_PP])
+
+    def _reported_rows(self, max_robots: int, moving_opponent_speed: float | None) -> list[tuple]:
+        """The robot models a message reports, as ``(x, y, team, age, velocity or None)``, in order.
+
+        See :meth:`to_message` for which models and in which order.
+        """
         # Velocities only for models in view, as the report shows them: (x, y, team, age, velocity).
         rows = [(x, y, int(team), age, (vx, vy) if has_velocity else None)
                 for x, y, has_velocity, vx, vy, team, age, _ in self.robot_values()]  # the V_* columns in order
@@ -443,9 +492,7 @@ class WorldModel:
             moving.sort(key=lambda r: -speed(r))
             rest = sorted((r for r in rows if speed(r) < moving_opponent_speed), key=lambda r: r[3])
             rows = moving + rest
-        robots = [RobotReport((x, y), v, team, age) for x, y, team, age, v in rows[:max_robots]]
-        return TeamMessage(sender=self.robot_id, time=self._time, pose=self._pose, pose_confidence=self._confidence,
-                           ball=ball, robots=tuple(robots), role=int(role), intent=int(intent), comm=tuple(comm))
+        return rows[:max_robots]
 
 
 def _near(x: float, y: float, rows: list[tuple], d2: float) -> bool:
