@@ -26,7 +26,7 @@ from cmdash_team.checks import check_thresholds
 from cmdash_team.field import FIELD, FieldSpec
 from cmdash_team.layout import Layout
 from cmdash_team.localization import BatchParticleFilter, LocalizationConfig, PoseEstimates
-from cmdash_team.messaging import MessageConfig, TeamMessage, decode
+from cmdash_team.messaging import MessageConfig, TeamMessage
 from cmdash_team.vision.percepts import Percepts
 from cmdash_team.world_model import WorldArrays, WorldModel, WorldModelConfig, update_world_models
 
@@ -213,11 +213,6 @@ class TeamStacks:
         cfg = self.configs[k]
         return self.world_models[k].message_bytes(role, intent, tuple(float(c) for c in comm) if len(comm) else (),
                                                   cfg.max_reported_robots, cfg.moving_opponent_speed, cfg.message)
-
-
-def decode_inbox(payloads: Sequence[tuple[int, bytes]], config: MessageConfig) -> list[TeamMessage]:
-    """Decode delivered payloads, skipping none: a malformed payload raises ``ValueError``."""
-    return [decode(p, config) for _, p in payloads]
 
 
 def with_simple_world_model(config: StackConfig) -> StackConfig:
