@@ -431,12 +431,12 @@ class WorldModel:
                 first, fastest first, so the message cap never drops them (section 6 of the report:
                 telling teammates about moving opponents). ``None`` sends the freshest models.
         """
-        ball = self._ball_values()
+        b = self._ball
+        ball = BallReport((b.x, b.y), (b.vx, b.vy), b.age, b.uncertainty) if b.valid else None
         robots = [RobotReport((x, y), v, team, age) for x, y, team, age, v in self._reported_rows(
             max_robots, moving_opponent_speed)]
         return TeamMessage(sender=self.robot_id, time=self._time, pose=self._pose, pose_confidence=self._confidence,
-                           ball=None if ball is None else BallReport(ball[0:2], ball[2:4], ball[4], ball[5]),
-                           robots=tuple(robots), role=int(role), intent=int(intent), comm=tuple(comm))
+                           ball=ball, robots=tuple(robots), role=int(role), intent=int(intent), comm=tuple(comm))
 
     def message_bytes(self, role: int, intent: int, comm: tuple[float, ...], max_robots: int,
                       moving_opponent_speed: float | None, config: MessageConfig) -> bytes:
@@ -463,13 +463,6 @@ class WorldModel:
         if data is None:  # moving opponents first, or not encodable: encode() says why
             data = encode(self.to_message(role, intent, comm, max_robots, moving_opponent_speed), config)
         return data
-
-    def _ball_values(self) -> tuple[float, float, float, float, float, float] | None:
-        """The own ball estimate a message reports, ``(x, y, vx, vy, age, std)`` (m, m/s, s, m), or None."""
-        b = self._arrays.balls[self._row].tolist()
-        if b[K.B_VALID] == 0.0:
-            return None
-        return b[K.B_X], b[K.B_Y], b[K.B_VX], b[K.B_VY], b[K.B_TIME] - b[K.B_LAST_SEEN], math.sqrt(b[K.B_PP])
 
     def _reported_rows(self, max_robots: int, moving_opponent_speed: float | None) -> list[tuple]:
         """The robot models a message reports, as ``(x, y, team, age, velocity or None)``, in order.
