@@ -433,7 +433,8 @@ class BatchParticleFilter:
         usual case, which numba's argument check confirms), strided ones as contiguous copies;
         otherwise ``percept_rows`` checks
         their shapes and copies them. As numba takes long to reject arguments, after a frame that
-        was not plain the next ones go through ``percept_rows`` until one turns out plain again.
+        was not plain the next ones go through ``percept_rows`` until one that the fast path takes
+        (plain or strided) comes again.
         When the kernel finds a bad value, the numpy checks run to name it (odometry first, as on
         the numpy path).
         """
@@ -461,8 +462,8 @@ class BatchParticleFilter:
                 self._check_odometry(odometry)
                 raise
             status = k.pack_frame(odom, lm_rows, pt_rows, self._n_ids, max_pts, *bufs)
-            self._plain_rows = all(p is None or (p.landmarks is lm and p.line_points is pt)
-                                   for p, lm, pt in zip(percepts, lm_rows, pt_rows, strict=True))
+            self._plain_rows = all(p is None or (_compiled_takes(p.landmarks) and _compiled_takes(p.line_points))
+                                   for p in percepts)
         if status == k.NO_ROOM:
             self._lm_rows = np.zeros((sum(len(lm) for lm in lm_rows), 3))
             bufs = (self._lm_rows, *bufs[1:])
@@ -725,3 +726,10 @@ class ParticleFilter:
             likelihood=float(e.likelihood[0]),
             n_injected=int(e.n_injected[0]),
         )
+
+
+def _compiled_takes(rows: object) -> bool:
+    """Whether the fast path of ``_pack_compiled`` takes ``rows`` as they come or as a contiguous
+    copy: a 2-D, aligned, writeable, native float64 array, strided or not."""
+    return (type(rows) is np.ndarray and rows.dtype == np.float64 and rows.ndim == 2
+            and rows.flags.aligned and rows.flags.writeable)

@@ -396,6 +396,11 @@ def test_plain_percepts_go_to_the_compiled_packing_as_they_are(walk, monkeypatch
     for t in range(6, 10):
         pf.update(odom[t], perc[t])
     assert copied == [0, 1]
+    # After a read-only frame, strided frames are back on the kernel path after one frame too.
+    pf.update(odom[10], [_percepts_as(p, "read_only") for p in perc[10]])
+    for t in range(11, 15):
+        pf.update(odom[t], [_percepts_as(p, "strided") for p in perc[t]])
+    assert copied == [0, 1, 2, 3]
 
 
 def test_packing_kernel_checks_and_subsamples():
