@@ -15,8 +15,9 @@ that the behaviours read, extracted once per frame so the machines do scalar mat
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from operator import itemgetter
+import struct
+from collections.abc import Callable, Sequence
+from itertools import pairwise
 from typing import NamedTuple
 
 import numpy as np
@@ -362,10 +363,11 @@ class Frame:
 class BeliefReader:
     """Builds :class:`Frame` objects straight from belief observation vectors.
 
-    Equivalent to ``Frame(decode_belief(layout, vector))`` but several times cheaper: it snapshots
-    the vector's bytes once and reads only the floats it needs from them, all scalars by their
-    offsets in ``layout`` with one ``itemgetter`` call and the robot slots in one plain loop, instead
-    of building a dict of arrays and the typed records.
+    Equivalent to ``Frame(decode_belief(layout, vector))`` but several times cheaper: it copies the
+    vector's bytes once and unpacks only the floats it needs from them, with :class:`struct.Struct`
+    formats that skip the others as padding: the scalars in one call per frame, and on first use the
+    robot slots (read through a float view of the bytes) and each teammate slot in one call each,
+    instead of building a dict of arrays and the typed records.
 
     Args:
         layout: The belief layout (:func:`cmdash_team.belief.belief_layout`).
@@ -376,33 +378,48 @@ class BeliefReader:
         missing = [n for n in ("game_state", "pose", "ball_belief", "robots", "teammates") if n not in sl]
         if missing:
             raise ValueError(f"not a belief layout: no blocks {missing}")
-        self.states = itemgetter(*range(sl["game_state"].start, sl["game_state"].stop))
+        self.n_states = sl["game_state"].stop - sl["game_state"].start
         p, b, r, o = (sl[n].start for n in ("pose", "ball_belief", "ball_relative", "ball_occluder"))
-        # The order of the unpacking in frame(): flags and times, pose, ball (valid, x, y, vx, vy,
-        # age, source one-hot), ball distance and bearing, occluder (flag, x, y).
-        self.scalars = itemgetter(*(sl[n].start for n in ("penalized", "own_kickoff", "holding", "kicking",
-                                                          "hold_time", "head_pan")),
-                                  p, p + 1, p + 2, p + 3, sl["pose_quality"].start,
-                                  b, b + 1, b + 2, b + 3, b + 4, b + 5, b + 7, b + 8, b + 9, r, r + 1, o, o + 1, o + 2)
+        # The order of the unpacking in frame(), which is their order in the vector: game state
+        # one-hot, flags, head pan and hold time, pose, ball (valid, x, y, vx, vy, age, source
+        # one-hot), ball distance and bearing, occluder (flag, x, y).
+        scalars = [*range(sl["game_state"].start, sl["game_state"].stop),
+                   *(sl[n].start for n in ("penalized", "own_kickoff", "head_pan", "holding", "kicking", "hold_time")),
+                   p, p + 1, p + 2, p + 3, sl["pose_quality"].start,
+                   b, b + 1, b + 2, b + 3, b + 4, b + 5, b + 7, b + 8, b + 9, r, r + 1, o, o + 1, o + 2]
         self.robots = range(sl["robots"].start, sl["robots"].stop, ROBOT_FIELDS)
-        # Per teammate slot: its index, the offset of its "heard" flag, and a getter of the fields after it.
-        self.mates = [(k, i, itemgetter(*range(i + 1, i + TEAMMATE_FIELDS)))
-                      for k, i in enumerate(range(sl["teammates"].start, sl["teammates"].stop, TEAMMATE_FIELDS))]
+        # A teammate slot's fields as mates() unpacks them: all but the intent (heard, x, y, cos,
+        # sin, confidence, age, role, ball valid, ball x, ball y).
+        mate_fields = (0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 11)
+        mates = range(sl["teammates"].start, sl["teammates"].stop, TEAMMATE_FIELDS)
+        # Per item code (native float32 "f", and float64 "d" for anything else): the unpackers of the
+        # scalars and of one teammate slot, and per teammate slot its index and byte offset.
+        self.unpack = {code: (_unpacker(scalars, code), _unpacker(mate_fields, code),
+                              [(k, i * struct.calcsize(code)) for k, i in enumerate(mates)])
+                       for code in "fd"}
 
     def frame(self, vector: np.ndarray, use_comm: bool = True,
               bounds: tuple[float, float] = (math.inf, math.inf)) -> Frame:
         """The :class:`Frame` of one belief observation."""
-        v = _snapshot(vector)
-        states = self.states(v)
-        (pen, kick_off, hold, kicking, hold_time, pan, x, y, c, s, conf, valid, bx, by, bvx, bvy, age, s0, s1, s2,
-         distance, bearing, occ, ox, oy) = self.scalars(v)
+        # A copy of the bytes: a frame's lazily read slots stay independent of later writes to the vector.
+        dtype = vector.dtype
+        code = "f" if dtype is _F32 or dtype == _F32 else "d"
+        raw = (vector if code == "f" else np.asarray(vector, np.float64)).tobytes()  # float64: exact for all
+        scalars, mate_fields, mate_slots = self.unpack[code]
+        values = scalars(raw)
+        n = self.n_states
+        states = values[:n]
+        (pen, kick_off, pan, hold, kicking, hold_time, x, y, c, s, conf, valid, bx, by, bvx, bvy, age, s0, s1, s2,
+         distance, bearing, occ, ox, oy) = values[n:]
         source = None
         if s0 > 0.0 or s1 > 0.0 or s2 > 0.0:
             source = _SOURCES[0 if s0 >= s1 and s0 >= s2 else (1 if s1 >= s2 else 2)]
-        robot_slots, slots = self.robots, self.mates
+        robot_slots = self.robots
 
         def models() -> _Models:
-            # One plain loop over the slots (a comprehension per list costs several times more).
+            # One plain loop over the slots (a comprehension per list costs several times more), on a
+            # float view of the bytes (cheaper here than unpacking all the slots' fields).
+            v = memoryview(raw).cast(code)
             robots, opponents, seen = [], [], []
             for i in robot_slots:
                 if v[i] > 0.5:
@@ -413,9 +430,9 @@ class BeliefReader:
 
         def mates() -> list[Mate]:
             heard = []
-            for k, i, fields in slots:
-                if v[i] > 0.5:
-                    tx, ty, c, s, conf, age, role, _, has_ball, bx, by = fields(v)
+            for k, at in mate_slots:
+                is_heard, tx, ty, c, s, conf, age, role, has_ball, bx, by = mate_fields(raw, at)
+                if is_heard > 0.5:
                     # tuple.__new__ makes the record without the NamedTuple's Python-level __new__.
                     heard.append(_new_tuple(Mate, (k, tx, ty, math.atan2(s, c), conf, age, round(role),
                                                    (bx, by) if has_ball > 0.5 else None)))
@@ -427,14 +444,23 @@ class BeliefReader:
         return f
 
 
-def _snapshot(vector: np.ndarray) -> memoryview:
-    """A read-only copy of a 1-D observation whose items are Python floats with the vector's values.
+def _unpacker(offsets: Sequence[int], code: str) -> Callable[..., tuple[float, ...]]:
+    """``unpack_from`` of a :class:`struct.Struct` that reads the items at ``offsets`` of a vector's bytes.
 
-    Copying the bytes and indexing them costs a fraction of ``tolist()``, which makes a float of
-    every entry; the copy keeps a frame's lazily read teammates independent of later writes to the
-    vector. Anything but native float32 is read as float64 (exact for every float32 and float64).
+    The items between the offsets are skipped as padding; an ``unpack_from(buffer, at)`` call reads
+    them counted from the byte offset ``at`` and returns Python floats with the items' values.
+
+    Args:
+        offsets: Item indices, in increasing order.
+        code: The :mod:`struct` code of one item: ``"f"`` (float32) or ``"d"`` (float64).
     """
-    dtype = vector.dtype
-    if dtype is not _F32 and dtype != _F32:
-        return memoryview(np.asarray(vector, dtype=np.float64).tobytes()).cast("d")
-    return memoryview(vector.tobytes()).cast("f")
+    if any(b <= a for a, b in pairwise(offsets)):
+        raise ValueError(f"the belief blocks are out of their order in the layout (item offsets {list(offsets)})")
+    size = struct.calcsize(code)
+    parts, at = ["="], 0
+    for i in offsets:
+        if i > at:
+            parts.append(f"{(i - at) * size}x")
+        parts.append(code)
+        at = i + 1
+    return struct.Struct("".join(parts)).unpack_from

@@ -55,6 +55,18 @@ def other_roles(count: int) -> tuple[Role, ...]:
     return (DEFENDER,) if count == 1 else _OTHERS[:count]
 
 
+# The most field players besides the attacker that share the other roles (a team of five).
+_MAX_OTHERS = len(_OTHERS)
+# Per count of those players: their roles, and per role whether its spot is the supporter's and
+# which of the role's spots it takes (the k-th defender).
+_OTHER_ROLE_SPOTS = {n: (roles, tuple((role == SUPPORTER, roles[:k].count(role)) for k, role in enumerate(roles)))
+                     for n, roles in ((n, other_roles(n)) for n in range(_MAX_OTHERS + 1))}
+# Per count n: every assignment of players to targets (perm[j] = the player at target j), with the
+# cells [i * n + j] of the walking distances it adds up, in target order.
+_ASSIGNMENTS = {n: tuple((perm, tuple(i * n + j for j, i in enumerate(perm))) for perm in permutations(range(n)))
+                for n in range(_MAX_OTHERS + 1)}
+
+
 class RoleSpots:
     """Where each role stands for a given ball (team frame, m).
 
@@ -153,7 +165,7 @@ class RoleAssigner:
         self.index = index
         self.team_size = team_size
         self.role = self._static_role()
-        self.etas: dict[int, float] = {}
+        self._players: list[tuple[float, int, float, float]] = []
         self.last_attacker: int | None = None
         self._since = math.inf
         self._home = {i: (float(DEFENDING[i][0]), float(DEFENDING[i][1]))
@@ -164,9 +176,14 @@ class RoleAssigner:
     def reset(self) -> None:
         """Back to the role by index."""
         self.role = self._static_role()
-        self.etas = {}
+        self._players = []
         self.last_attacker = None
         self._since = math.inf
+
+    @property
+    def etas(self) -> dict[int, float]:
+        """The last time-to-ball estimates, ``{team index: seconds}`` (see the class attributes)."""
+        return {p[1]: p[0] for p in self._players}
 
     def _static_role(self) -> Role:
         if self.team_size == 1:
@@ -211,8 +228,7 @@ class RoleAssigner:
         if self.index == 0:
             self.role = GOALIE
             return self.role
-        players = self._contenders(f)
-        self.etas = {p[1]: p[0] for p in players}
+        players = self._players = self._contenders(f)
         # The least (eta, index): indices are unique, so the whole tuples order as their first two items.
         attacker = min(players)[1]
         self.last_attacker = attacker
@@ -279,16 +295,18 @@ class RoleAssigner:
         rest = [p for p in players if p[1] != attacker and p[1] < UNIDENTIFIED]
         rest.sort(key=_INDEX)
         del rest[self.team_size - 2:]
-        roles = other_roles(len(rest))
-        targets = [spots.spot(role, ball, roles[:k].count(role)) for k, role in enumerate(roles)]
-        # Walking distance of player i to target j, once; each assignment adds them up in target order.
+        n = len(rest)
+        roles, kinds = _OTHER_ROLE_SPOTS[n]
+        targets = [spots.supporter(ball, k) if supporter else spots.defender(ball, k) for supporter, k in kinds]
+        # Walking distance of player i to target j, once, at [i * n + j]; each assignment adds its
+        # players' distances up in target order.
         hypot = math.hypot
-        walk = [[hypot(px - tx, py - ty) for tx, ty in targets] for _, _, px, py in rest]
+        walk = [hypot(px - tx, py - ty) for _, _, px, py in rest for tx, ty in targets]
         best, best_cost = None, math.inf
-        for perm in permutations(range(len(rest))):
+        for perm, cells in _ASSIGNMENTS[n]:
             cost = 0.0
-            for j, i in enumerate(perm):
-                cost += walk[i][j]
+            for cell in cells:
+                cost += walk[cell]
             if cost < best_cost - 1e-9:
                 best, best_cost = perm, cost
         for j, i in enumerate(best or ()):
