@@ -8,7 +8,6 @@ targets are kept inside its area (shrunk by an inset), so it never wanders off.
 
 from __future__ import annotations
 
-from cmdash_team.behaviors.engine import clip
 from cmdash_team.field import FieldSpec
 
 
@@ -68,7 +67,10 @@ class OwnArea:
     def goalie_target(self, x: float, y: float) -> tuple[float, float]:
         """``(x, y)`` clamped into the goalie's area shrunk by the inset."""
         i = self.inset
-        return clip(x, self.goal_x + i, self.front_x - i), clip(y, -self.half_width + i, self.half_width - i)
+        lo, hi = self.goal_x + i, self.front_x - i
+        x = lo if x < lo else (hi if x > hi else x)  # clip(), written out: the goalie's spot needs it every frame
+        lo, hi = -self.half_width + i, self.half_width - i
+        return x, (lo if y < lo else (hi if y > hi else y))
 
     def goalie_clear_target(self, x: float, y: float) -> tuple[float, float]:
         """A ball the goalie may walk onto: itself if within ``clear_margin`` of the area, else clamped in."""

@@ -272,14 +272,16 @@ class Frame:
         others = [p for p, r in zip(robots, belief.robots, strict=True) if not r.teammate]
         self._set(belief.game_state, belief.penalized, belief.own_kickoff, x, y, th, belief.confidence,
                   b.valid, b.source, bx, by, bvx, bvy, b.age, b.distance, b.bearing,
-                  None if occ is None else tuple(occ.tolist()), (robots, others, seen),
-                  mates, belief.holding, belief.kicking, belief.hold_time, belief.head_pan, use_comm, bounds)
+                  None if occ is None else tuple(occ.tolist()), belief.holding, belief.kicking, belief.hold_time,
+                  belief.head_pan, use_comm, bounds)
+        self._models_src, self._mates_src = (robots, others, seen), mates
 
     def _set(self, game_state: str, penalized: bool, own_kickoff: bool, x: float, y: float, theta: float,
              confidence: float, ball_valid: bool, source: Source | None, bx: float, by: float, bvx: float, bvy: float,
              ball_age: float, ball_distance: float, ball_bearing: float, occluder: tuple[float, float] | None,
-             models: _Models | Callable[[], _Models], mates: list[Mate] | Callable[[], list[Mate]], holding: bool,
-             kicking: bool, hold_time: float, head_pan: float, use_comm: bool, bounds: tuple[float, float]) -> None:
+             holding: bool, kicking: bool, hold_time: float, head_pan: float, use_comm: bool,
+             bounds: tuple[float, float]) -> None:
+        """Set the scalars; the robot models and teammates are read on first use (see :meth:`_read_models`)."""
         self.game_state, self.penalized, self.own_kickoff = game_state, penalized, own_kickoff
         self.x, self.y, self.theta = x, y, theta
         self.cos, self.sin = math.cos(theta), math.sin(theta)
@@ -300,16 +302,18 @@ class Frame:
             self.ball_bearing = 0.0
         self.occluder = occluder
         # Robot models too: about half of the frames (walking with no path check, set, penalized) never read them.
-        self._robots = self._opponents = self._mates_seen = None
-        self._models_src = models
+        self._robots = None
         # Teammates are built on first use: only role assignment and passing read them.
-        self._mates, self._mates_src, self._use_comm, self._bounds = None, mates, use_comm, bounds
+        self._mates, self._use_comm, self._bounds = None, use_comm, bounds
         self.holding, self.kicking, self.hold_time, self.head_pan = holding, kicking, hold_time, head_pan
 
     def _read_models(self) -> None:
-        """Fill the three robot-model lists from their source (the lists, or the reader's function)."""
-        src = self._models_src
-        self._robots, self._opponents, self._mates_seen = src() if callable(src) else src
+        """Fill the three robot-model lists (the ones taken from the Belief)."""
+        self._robots, self._opponents, self._mates_seen = self._models_src
+
+    def _heard(self) -> list[Mate]:
+        """A new list of the teammates' reports, before the plausibility check (the Belief's)."""
+        return list(self._mates_src)
 
     @property
     def robots(self) -> list[tuple[float, float]]:
@@ -340,8 +344,7 @@ class Frame:
             if not self._use_comm:
                 mates = []
             else:
-                src = self._mates_src
-                mates = src() if callable(src) else list(src)  # a reader's list is new, a Belief's is copied
+                mates = self._heard()
                 lim_x, lim_y = self._bounds
                 for k, m in enumerate(mates):
                     ball = m.ball
@@ -405,8 +408,7 @@ class BeliefReader:
         dtype = vector.dtype
         code = "f" if dtype is _F32 or dtype == _F32 else "d"
         raw = (vector if code == "f" else np.asarray(vector, np.float64)).tobytes()  # float64: exact for all
-        scalars, mate_fields, mate_slots = self.unpack[code]
-        values = scalars(raw)
+        values = self.unpack[code][0](raw)
         n = self.n_states
         states = values[:n]
         (pen, kick_off, pan, hold, kicking, hold_time, x, y, c, s, conf, valid, bx, by, bvx, bvy, age, s0, s1, s2,
@@ -414,34 +416,49 @@ class BeliefReader:
         source = None
         if s0 > 0.0 or s1 > 0.0 or s2 > 0.0:
             source = _SOURCES[0 if s0 >= s1 and s0 >= s2 else (1 if s1 >= s2 else 2)]
-        robot_slots = self.robots
-
-        def models() -> _Models:
-            # One plain loop over the slots (a comprehension per list costs several times more), on a
-            # float view of the bytes (cheaper here than unpacking all the slots' fields).
-            v = memoryview(raw).cast(code)
-            robots, opponents, seen = [], [], []
-            for i in robot_slots:
-                if v[i] > 0.5:
-                    pt = (v[i + 1], v[i + 2])
-                    robots.append(pt)
-                    (seen if v[i + 6] > 0.5 else opponents).append(pt)
-            return robots, opponents, seen
-
-        def mates() -> list[Mate]:
-            heard = []
-            for k, at in mate_slots:
-                is_heard, tx, ty, c, s, conf, age, role, has_ball, bx, by = mate_fields(raw, at)
-                if is_heard > 0.5:
-                    # tuple.__new__ makes the record without the NamedTuple's Python-level __new__.
-                    heard.append(_new_tuple(Mate, (k, tx, ty, math.atan2(s, c), conf, age, round(role),
-                                                   (bx, by) if has_ball > 0.5 else None)))
-            return heard
-        f = Frame.__new__(Frame)
+        f = _VectorFrame.__new__(_VectorFrame)
         f._set(GAME_STATES[states.index(max(states))], pen > 0.5, kick_off > 0.5, x, y, math.atan2(s, c), conf,
                valid > 0.5, source, bx, by, bvx, bvy, age, distance, bearing, (ox, oy) if occ > 0.5 else None,
-               models, mates, hold > 0.5, kicking > 0.5, hold_time, pan, use_comm, bounds)
+               hold > 0.5, kicking > 0.5, hold_time, pan, use_comm, bounds)
+        f._reader, f._raw, f._code = self, raw, code
         return f
+
+    def models(self, raw: bytes, code: str) -> _Models:
+        """The robot-model lists (all, opponents and unknown, teammates) of a vector's bytes."""
+        # One plain loop over the slots (a comprehension per list costs several times more), on a
+        # float view of the bytes (cheaper here than unpacking all the slots' fields).
+        v = memoryview(raw).cast(code)
+        robots, opponents, seen = [], [], []
+        for i in self.robots:
+            if v[i] > 0.5:
+                pt = (v[i + 1], v[i + 2])
+                robots.append(pt)
+                (seen if v[i + 6] > 0.5 else opponents).append(pt)
+        return robots, opponents, seen
+
+    def mates(self, raw: bytes, code: str) -> list[Mate]:
+        """The teammates heard from, as :class:`Mate` records, of a vector's bytes."""
+        _, fields, slots = self.unpack[code]
+        heard = []
+        for k, at in slots:
+            is_heard, tx, ty, c, s, conf, age, role, has_ball, bx, by = fields(raw, at)
+            if is_heard > 0.5:
+                # tuple.__new__ makes the record without the NamedTuple's Python-level __new__.
+                heard.append(_new_tuple(Mate, (k, tx, ty, math.atan2(s, c), conf, age, round(role),
+                                               (bx, by) if has_ball > 0.5 else None)))
+        return heard
+
+
+class _VectorFrame(Frame):
+    """A :class:`Frame` read by a :class:`BeliefReader`: the slots are unpacked from its bytes on first use."""
+
+    __slots__ = ("_code", "_raw", "_reader")
+
+    def _read_models(self) -> None:
+        self._robots, self._opponents, self._mates_seen = self._reader.models(self._raw, self._code)
+
+    def _heard(self) -> list[Mate]:
+        return self._reader.mates(self._raw, self._code)
 
 
 def _unpacker(offsets: Sequence[int], code: str) -> Callable[..., tuple[float, ...]]:

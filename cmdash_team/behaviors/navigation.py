@@ -16,9 +16,11 @@ import math
 
 from cmdash_team.behaviors.areas import OwnArea
 from cmdash_team.behaviors.config import NavigationConfig
-from cmdash_team.behaviors.engine import Command, Frame, StateMachine, clip, wrap
+from cmdash_team.behaviors.engine import Command, Frame, StateMachine, clip
 from cmdash_team.field import FieldSpec
 from cmdash_team.robot import RobotSpec
+
+_TWO_PI = 2.0 * math.pi  # rad
 
 GO_TO_POINT = "go_to_point"
 AVOID = "avoid"
@@ -163,13 +165,15 @@ class Navigator:
     def go_to_point(self, f: Frame, cmd: Command, tx: float, ty: float, heading: float | None = None) -> None:
         """The Go To Point action: walk to ``(tx, ty)``, no avoidance, no state."""
         c, r = self.config, self.robot
-        lx, ly = f.local(tx, ty)
+        # f.local() and wrap() written out: Go To Point runs in nearly every frame.
+        dx, dy, cos, sin = tx - f.x, ty - f.y, f.cos, f.sin
+        lx, ly = cos * dx + sin * dy, -sin * dx + cos * dy
         d = math.hypot(lx, ly)
         if d < c.heading_blend_distance:
             # Close: walk omnidirectionally and turn to the final heading (or keep facing).
-            angle = wrap(heading - f.theta) if heading is not None else 0.0
+            angle = math.remainder(heading - f.theta, _TWO_PI) if heading is not None else 0.0
             if d > c.arrive_distance:
-                # clip() written out (here and below): Go To Point runs in nearly every frame.
+                # clip() written out, here and below.
                 fwd, side = c.distance_gain * lx, c.distance_gain * ly
                 cmd.forward = -r.max_backward if fwd < -r.max_backward else (r.max_forward if fwd > r.max_forward
                                                                             else fwd)

@@ -93,7 +93,7 @@ class RoleSpots:
         dx, dy = ball[0] - gx, ball[1]
         d = math.hypot(dx, dy) or 1.0
         r = self.config.goalie_radius
-        return self.area.goalie_target(gx + r * max(dx, 0.0) / d, r * dy / d)
+        return self.area.goalie_target(gx + r * (0.0 if 0.0 > dx else dx) / d, r * dy / d)  # max(dx, 0.0)
 
     def defender(self, ball: tuple[float, float] | None, k: int = 0) -> tuple[float, float]:
         """Between the ball and the own goal, farther out the farther the ball is."""
@@ -108,7 +108,7 @@ class RoleSpots:
         lo, hi = c.defender_x_range
         x = gx + reach * dx / d
         x = lo if x < lo else (hi if x > hi else x)
-        y, lim = dy * (x - gx) / max(dx, 1e-3), c.defender_y_limit
+        y, lim = dy * (x - gx) / (1e-3 if 1e-3 > dx else dx), c.defender_y_limit  # max(dx, 1e-3)
         y = -lim if y < -lim else (lim if y > lim else y)
         if k:
             y += c.second_defender_offset if y <= 0.0 else -c.second_defender_offset
