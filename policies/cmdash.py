@@ -22,12 +22,13 @@ robots this policy drives; the behaviour itself is the same as ``cmdash``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
 from gymnasium import spaces
 
-from cmdash_team.behaviors import BehaviorConfig, BeliefReader, Player, RobotMemory
+from cmdash_team.behaviors import BehaviorConfig, BeliefReader, Frame, Player, RobotMemory
 from cmdash_team.belief import TEAMMATE_FIELDS, decode_belief
 from cmdash_team.layout import Layout
 from cmdash_team.messaging import Intent, Role
@@ -71,8 +72,9 @@ class CMDashPolicy(BasePolicy):
         self.memory: dict[str, RobotMemory] = {}
         self._team_size: dict[str, int] = {}
         self._readers: dict[str, BeliefReader] = {}
-        # Per agent, what act() needs: its reader, its memory and its comm floats (built on first use).
-        self._robots: dict[str, tuple[BeliefReader, RobotMemory, int]] = {}
+        # Per agent, what act() needs (built on first use): its reader's frame(), its memory, its comm
+        # floats, and the frame()'s last two arguments (Player.read's, looked up once).
+        self._robots: dict[str, tuple[Callable[..., Frame], RobotMemory, int, bool, tuple[float, float]]] = {}
 
     @classmethod
     def default_config(cls) -> BehaviorConfig:
@@ -121,22 +123,24 @@ class CMDashPolicy(BasePolicy):
             mem = self.memory[agent] = self.player.new_memory(_agent_index(agent), self._team_size[agent])
         return mem
 
-    def _robot(self, agent: str) -> tuple[BeliefReader, RobotMemory, int]:
+    def _robot(self, agent: str) -> tuple[Callable[..., Frame], RobotMemory, int, bool, tuple[float, float]]:
         robot = self._robots.get(agent)
         if robot is None:
             comm_dim = self._space(agent).shape[0] - 7
-            robot = self._robots[agent] = (self._readers[agent], self._memory(agent), comm_dim)
+            robot = self._robots[agent] = (self._readers[agent].frame, self._memory(agent), comm_dim,
+                                           self.player.config.use_comm, self.player.ball_bounds)
         return robot
 
     def act(self, agent: str, observation: np.ndarray) -> np.ndarray:
         robot = self._robots.get(agent)
-        reader, mem, comm_dim = self._robot(agent) if robot is None else robot
-        player = self.player
-        if self.fast_decode:
-            frame = player.read(reader, observation if type(observation) is np.ndarray else np.asarray(observation))
+        read, mem, comm_dim, use_comm, bounds = self._robot(agent) if robot is None else robot
+        if not self.fast_decode:
+            frame = self.player.frame(decode_belief(self.layouts[agent], observation))
+        elif type(observation) is np.ndarray:
+            frame = read(observation, use_comm, bounds)  # player.read(), written out
         else:
-            frame = player.frame(decode_belief(self.layouts[agent], observation))
-        return player.act(frame, mem, None, None, comm_dim)
+            frame = read(np.asarray(observation), use_comm, bounds)
+        return self.player.act(frame, mem, None, None, comm_dim)
 
     def announcement(self, agent: str) -> tuple[Role, Intent]:
         """The role and intent ``agent`` would put in its team message (``NONE`` before it acted)."""

@@ -121,6 +121,10 @@ class Player:
 
     Args:
         config: The behaviour configuration (the ablations switch parts off in it).
+
+    Attributes:
+        ball_bounds: ``(|x|, |y|)`` limits of a plausible ball (m): the carpet grown by
+            ``ball_bounds_margin`` (the ``bounds`` of the frames it builds).
     """
 
     def __init__(self, config: BehaviorConfig | None = None) -> None:
@@ -129,7 +133,7 @@ class Player:
         self.dt = self.robot.frame_dt
         fld = self.config.field
         m = self.config.ball_bounds_margin
-        self._bounds = (fld.carpet_half_length + m, fld.carpet_half_width + m)
+        self.ball_bounds = (fld.carpet_half_length + m, fld.carpet_half_width + m)
         # The opponent goal's centre, the aim of a ball not yet held (FieldSpec computes it on access).
         self._goal_centre = (fld.half_length, 0.0)
 
@@ -139,11 +143,11 @@ class Player:
 
     def frame(self, belief: Belief) -> Frame:
         """The per-frame view of ``belief`` that the behaviours read."""
-        return Frame(belief, self.config.use_comm, self._bounds)
+        return Frame(belief, self.config.use_comm, self.ball_bounds)
 
     def read(self, reader: BeliefReader, vector: np.ndarray) -> Frame:
         """The per-frame view of a belief observation vector, without decoding it into records."""
-        return reader.frame(vector, self.config.use_comm, self._bounds)
+        return reader.frame(vector, self.config.use_comm, self.ball_bounds)
 
     def act(self, belief: Belief | Frame, mem: RobotMemory, out: np.ndarray | None = None,
             play: Callable[[Frame, RobotMemory, Command], None] | None = None, comm_dim: int = 0) -> np.ndarray:
