@@ -381,10 +381,11 @@ class BeliefReader:
         missing = [n for n in ("game_state", "pose", "ball_belief", "robots", "teammates") if n not in sl]
         if missing:
             raise ValueError(f"not a belief layout: no blocks {missing}")
-        self.n_states = sl["game_state"].stop - sl["game_state"].start
+        if sl["game_state"].stop - sl["game_state"].start != len(GAME_STATES):
+            raise ValueError(f"not a belief layout: the game_state block is not a one-hot of {GAME_STATES}")
         p, b, r, o = (sl[n].start for n in ("pose", "ball_belief", "ball_relative", "ball_occluder"))
         # The order of the unpacking in frame(), which is their order in the vector: game state
-        # one-hot, flags, head pan and hold time, pose, ball (valid, x, y, vx, vy, age, source
+        # one-hot (of the five GAME_STATES), flags, head pan and hold time, pose, ball (valid, x, y, vx, vy, age, source
         # one-hot), ball distance and bearing, occluder (flag, x, y).
         scalars = [*range(sl["game_state"].start, sl["game_state"].stop),
                    *(sl[n].start for n in ("penalized", "own_kickoff", "head_pan", "holding", "kicking", "hold_time")),
@@ -408,11 +409,9 @@ class BeliefReader:
         dtype = vector.dtype
         code = "f" if dtype is _F32 or dtype == _F32 else "d"
         raw = (vector if code == "f" else np.asarray(vector, np.float64)).tobytes()  # float64: exact for all
-        values = self.unpack[code][0](raw)
-        n = self.n_states
-        states = values[:n]
-        (pen, kick_off, pan, hold, kicking, hold_time, x, y, c, s, conf, valid, bx, by, bvx, bvy, age, s0, s1, s2,
-         distance, bearing, occ, ox, oy) = values[n:]
+        (g0, g1, g2, g3, g4, pen, kick_off, pan, hold, kicking, hold_time, x, y, c, s, conf, valid, bx, by, bvx, bvy,
+         age, s0, s1, s2, distance, bearing, occ, ox, oy) = self.unpack[code][0](raw)
+        states = (g0, g1, g2, g3, g4)
         source = None
         if s0 > 0.0 or s1 > 0.0 or s2 > 0.0:
             source = _SOURCES[0 if s0 >= s1 and s0 >= s2 else (1 if s1 >= s2 else 2)]
