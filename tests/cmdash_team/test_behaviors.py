@@ -99,6 +99,18 @@ def test_belief_reader_reads_any_float_dtype_alike_and_keeps_its_own_copy():
     assert _frame_values(g) == want
 
 
+
+def test_belief_reader_unpacker_reads_the_items_at_the_offsets_and_rejects_an_unordered_layout():
+    import struct
+
+    from cmdash_team.behaviors.engine import _unpacker
+
+    raw = struct.pack("=5d", 0.5, 1.5, 2.5, 3.5, 4.5)
+    assert _unpacker([1, 3], "d")(raw) == (1.5, 3.5)
+    assert _unpacker([0, 1], "d")(raw, 3 * 8) == (3.5, 4.5)  # counted from a byte offset
+    with pytest.raises(ValueError, match="out of their order"):
+        _unpacker([3, 1], "d")
+
 # -- navigation (report 5.1) -----------------------------------------------------------------------
 @pytest.mark.parametrize(("segment", "hits"), [
     ((0.0, 0.0, 1.0, 0.5), False),     # wholly in front of the box
