@@ -168,6 +168,8 @@ class RoleAssigner:
         self._players: list[tuple[float, int, float, float]] = []
         self.last_attacker: int | None = None
         self._since = math.inf
+        # The other field players' team indices (the goalie never takes a field role).
+        self._field_mates = tuple(i for i in range(1, team_size) if i != index)
         self._home = {i: (float(DEFENDING[i][0]), float(DEFENDING[i][1]))
                       for i in range(min(team_size, len(DEFENDING)))}
         # What eta() reads, looked up once: it runs for every contender at every assignment.
@@ -251,7 +253,8 @@ class RoleAssigner:
         e = eta(f.x, f.y, f.theta, f.confidence, bx, by) if valid else c.unknown_time
         players = [(e - bonus if me == last else e, me, f.x, f.y)]
         heard: dict[int, tuple[float, float]] = {}
-        max_age = c.teammate_max_age
+        max_age, unknown_time = c.teammate_max_age, c.unknown_time
+        append = players.append
         for slot, tx, ty, tth, confidence, age, _, mate_ball in f.teammates:
             tid = slot if slot < me else slot + 1  # teammate_id(), written out
             if tid == 0 or age > max_age:
@@ -262,15 +265,16 @@ class RoleAssigner:
             elif valid:
                 e = eta(tx, ty, tth, confidence, bx, by) + c.no_ball_penalty
             else:
-                e = c.unknown_time
+                e = unknown_time
             e += age
-            players.append((e - bonus if tid == last else e, tid, tx, ty))
-        for tid in range(1, self.team_size):
-            if tid == me or tid in heard:
-                continue
-            hx, hy = self._home.get(tid, (0.0, 0.0))
-            e = eta(hx, hy, None, 1.0, bx, by) + c.unheard_penalty if valid else c.unknown_time
-            players.append((e - bonus if tid == last else e, tid, hx, hy))
+            append((e - bonus if tid == last else e, tid, tx, ty))
+        if len(heard) < len(self._field_mates):  # a field player was not heard from
+            for tid in self._field_mates:
+                if tid in heard:
+                    continue
+                hx, hy = self._home.get(tid, (0.0, 0.0))
+                e = eta(hx, hy, None, 1.0, bx, by) + c.unheard_penalty if valid else unknown_time
+                append((e - bonus if tid == last else e, tid, hx, hy))
         if valid and f.mates_seen:
             # Teammates the camera sees that no report explains: silent teammates, wherever they are.
             r2 = c.seen_teammate_radius ** 2
