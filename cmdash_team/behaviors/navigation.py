@@ -130,8 +130,10 @@ class Navigator:
         self.target = (tx, ty)
         m.state_time += dt  # m.tick(dt), written out: the navigator runs in nearly every frame
         if m.state == GO_TO_POINT:
-            # The path is only looked at once the other conditions hold (it is the costly test).
-            if avoid and m.elapsed(c.avoid_enter_time) and abs(f.bearing_to(tx, ty)) < c.facing_tolerance:
+            # The path is only looked at once the other conditions hold (it is the costly test);
+            # f.bearing_to(tx, ty), written out.
+            if (avoid and m.elapsed(c.avoid_enter_time)
+                    and abs(math.remainder(math.atan2(ty - f.y, tx - f.x) - f.theta, _TWO_PI)) < c.facing_tolerance):
                 blocker = self.blocking(f, tx, ty)
                 if blocker is not None:
                     self.side = self.choose_side(f, tx, ty, blocker[0], blocker[1], field_player)

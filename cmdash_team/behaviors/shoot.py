@@ -113,7 +113,7 @@ class Shooter:
                 legal region); the charge only starts when that point is the ball itself.
         """
         c, m, r = self.config, self.machine, self.robot
-        m.tick(dt)
+        m.state_time += dt  # m.tick(dt), written out: the attacker runs the shooter in nearly every frame
         self.kicked = False
 
         # Transitions that hold in every state: the ball arrived under the chin, or left it.
