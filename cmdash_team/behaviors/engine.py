@@ -385,8 +385,8 @@ class BeliefReader:
             raise ValueError(f"not a belief layout: the game_state block is not a one-hot of {GAME_STATES}")
         p, b, r, o = (sl[n].start for n in ("pose", "ball_belief", "ball_relative", "ball_occluder"))
         # The order of the unpacking in frame(), which is their order in the vector: game state
-        # one-hot (of the five GAME_STATES), flags, head pan and hold time, pose, ball (valid, x, y, vx, vy, age, source
-        # one-hot), ball distance and bearing, occluder (flag, x, y).
+        # one-hot (of the five GAME_STATES), flags, head pan and hold time, pose, ball (valid, x, y,
+        # vx, vy, age, source one-hot), ball distance and bearing, occluder (flag, x, y).
         scalars = [*range(sl["game_state"].start, sl["game_state"].stop),
                    *(sl[n].start for n in ("penalized", "own_kickoff", "head_pan", "holding", "kicking", "hold_time")),
                    p, p + 1, p + 2, p + 3, sl["pose_quality"].start,
