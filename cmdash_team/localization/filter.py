@@ -166,7 +166,7 @@ class BatchParticleFilter:
         # Preallocated state and per-frame buffers: a frame allocates only small temporaries.
         self._particles = np.zeros((b, n, 3))
         self._weights = np.full((b, n), 1.0 / n)
-        self._noise = np.zeros((b, n, 3))
+        self._noise = np.zeros((b, n, 3))  # the numpy path's motion noise (the kernels draw their own)
         self._noise_rows = list(self._noise)  # robot b's (N, 3) view, filled by its Generator
         self._ll = np.zeros((b, n))
         self._p = np.zeros(b)
@@ -200,6 +200,7 @@ class BatchParticleFilter:
         self._avg_started = np.zeros(b, dtype=np.bool_)
         self._kernels = self._load_kernels()
         self._rngs: list[np.random.Generator] = []
+        self._bit_generators = np.zeros((0, 4), dtype=np.uintp)  # the kernels' view of _rngs (see _set_generators)
         self.reset(rng, initial_poses)
 
     def __getstate__(self) -> dict:
@@ -208,12 +209,14 @@ class BatchParticleFilter:
         state = self.__dict__.copy()
         state["_kernels"] = None
         del state["_noise_rows"]  # views of _noise would come back as copies
+        del state["_bit_generators"]  # addresses of the original's Generators, not of the copies'
         return state
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
         self._noise_rows = list(self._noise)
         self._kernels = self._load_kernels()
+        self._set_generators(self._rngs)
 
     def _load_kernels(self) -> object | None:
         """The compiled kernels' module, ready for this batch, or ``None`` on the numpy backend."""
@@ -261,7 +264,7 @@ class BatchParticleFilter:
             The estimates of the new clouds.
         """
         if rng is not None or not self._rngs:
-            self._rngs = make_generators(rng, self.n_robots)
+            self._set_generators(make_generators(rng, self.n_robots))
         entries = self._check_initial_poses(initial_poses)
         for b, pose in enumerate(entries):
             self._init_robot(b, pose, None, None)
@@ -288,6 +291,12 @@ class BatchParticleFilter:
             if v is not None and not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
         self._init_robot(int(robot), self._check_pose_entry(pose, int(robot)), std_xy, std_theta)
+
+    def _set_generators(self, generators: list[np.random.Generator]) -> None:
+        """Use ``generators`` (one per robot) from now on, in Python and in the kernels."""
+        self._rngs = generators
+        if self._kernels is not None:
+            self._bit_generators = self._kernels.bit_generator_table(generators)
 
     def _check_pose_entry(self, pose: PoseLike | None, b: int) -> np.ndarray | None:
         if pose is None:
@@ -362,14 +371,12 @@ class BatchParticleFilter:
             lm, lm_off, pts, pt_off = obs.landmarks, obs.lm_offsets, obs.line_points, obs.line_offsets
         # Validation is complete: from here on the state changes.
         cfg = self.config
-        for rng, noise in zip(self._rngs, self._noise_rows, strict=True):
-            rng.standard_normal(out=noise)
         if self._kernels is not None:
             self._kernels.phase_a(
                 self._particles,
                 self._weights,
                 odom,
-                self._noise,
+                self._bit_generators,
                 self._motion_par,
                 lm,
                 lm_off,
@@ -497,8 +504,10 @@ class BatchParticleFilter:
         return odom
 
     def _phase_a_numpy(self, odom: np.ndarray, obs: Observations) -> None:
-        """Reference path of ``kernels.phase_a``: motion, clamp, likelihood, reweighting."""
+        """Reference path of ``kernels.phase_a``: motion noise, motion, clamp, likelihood, reweighting."""
         parts, w = self._particles, self._weights
+        for rng, noise in zip(self._rngs, self._noise_rows, strict=True):
+            rng.standard_normal(out=noise)
         apply_motion(parts, odom, self._noise, self.config)
         np.clip(parts[:, :, 0], -self._carpet[0], self._carpet[0], out=parts[:, :, 0])
         np.clip(parts[:, :, 1], -self._carpet[1], self._carpet[1], out=parts[:, :, 1])

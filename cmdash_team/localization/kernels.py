@@ -1,7 +1,7 @@
 """Compiled (numba) twins of the per-frame hot loops in ``filter.py``.
 
-They consume the same random draws as the numpy path (drawn outside, from each robot's
-Generator) and perform the same arithmetic in the same order, so both paths give the same
+They consume the same random draws as the numpy path (from each robot's Generator, in the
+same order) and perform the same arithmetic in the same order, so both paths give the same
 particles up to the last bits of summation order; a test compares them. numba pays off here
 because a frame for 8 robots x 100 particles is thousands of tiny array operations in numpy,
 each with microseconds of dispatch overhead, while the loop itself is a few microseconds.
@@ -12,14 +12,26 @@ cosine and sine are then computed once per frame (after the motion step, and for
 poses) instead of three times (motion, line points, estimate); they are the same
 ``math.cos``/``math.sin`` of the same heading, so nothing changes but the time. Code that moves
 particles outside these kernels must clear ``trig_ok`` for that robot.
+
+The motion noise is drawn inside :func:`phase_a`, from each robot's own Generator, by numba's
+implementation of ``Generator.standard_normal`` (the same ziggurat as numpy's C code, calling the
+same bit generator through its C function pointers, so the streams are numpy's bit for bit). The
+kernel reaches a robot's bit generator through the addresses in :func:`bit_generator_table`:
+numba can take a Generator as an argument, but its unboxing costs microseconds per Generator
+(three ``ctypes.cast`` calls), more than the draws themselves.
 """
 
 from __future__ import annotations
 
+import ctypes
 import math
+from collections.abc import Sequence
 
 import numba
 import numpy as np
+from numba.core import cgutils, types
+from numba.core.extending import intrinsic
+from numba.np.random.distributions import random_standard_normal
 
 _TWO_PI = 2.0 * math.pi
 
@@ -65,6 +77,41 @@ def _fmod_positive(x: float, y: float) -> float:
             x -= z
         z *= 0.5
     return x
+
+
+#: The bit generator's fields that :func:`bit_generator_table` stores, in its columns' order.
+_BIT_GENERATOR_FIELDS = ("state_address", "next_uint64", "next_uint32", "next_double")
+_BIT_GENERATOR = types.NumPyRandomBitGeneratorType("bit_generator")
+
+
+def bit_generator_table(generators: Sequence[np.random.Generator]) -> np.ndarray:
+    """``(B, 4)`` addresses of each Generator's bit generator: its state, and its ``next_uint64``,
+    ``next_uint32`` and ``next_double`` C functions (see :func:`_bit_generator`).
+
+    The addresses stay valid while the Generators live (the filter keeps them); a copied or
+    unpickled filter has new Generators and needs a new table.
+    """
+    table = np.zeros((len(generators), len(_BIT_GENERATOR_FIELDS)), dtype=np.uintp)
+    for b, g in enumerate(generators):
+        c = g.bit_generator.ctypes
+        table[b, 0] = c.state_address
+        for j, name in enumerate(_BIT_GENERATOR_FIELDS[1:], start=1):
+            table[b, j] = ctypes.cast(getattr(c, name), ctypes.c_void_p).value
+    return table
+
+
+@intrinsic
+def _bit_generator(typingctx, state, next_uint64, next_uint32, next_double):  # pragma: no cover - compiled
+    """numba's bit generator value (what unboxing a Generator's ``bit_generator`` gives) built from
+    a row of :func:`bit_generator_table`, for numba's ``random_standard_normal`` and ``next_double``."""
+    sig = _BIT_GENERATOR(types.uintp, types.uintp, types.uintp, types.uintp)
+
+    def codegen(context, builder, signature, args):
+        bitgen = cgutils.create_struct_proxy(_BIT_GENERATOR)(context, builder)  # zero-filled: no Python parent
+        bitgen.state, bitgen.fnptr_next_uint64, bitgen.fnptr_next_uint32, bitgen.fnptr_next_double = args
+        return bitgen._getvalue()
+
+    return sig, codegen
 
 
 @numba.njit(cache=True)
@@ -127,7 +174,7 @@ def phase_a(
     particles,
     weights,
     odom,
-    noise,
+    bit_generators,
     motion,
     lm_rows,
     lm_off,
@@ -153,7 +200,9 @@ def phase_a(
     """Motion, clamp, likelihood, reweighting and the decisions for every robot.
 
     The first four are ``filter._phase_a_numpy``, the decisions ``filter._decide_numpy``
-    (see :func:`_decide`). ``motion`` = (trans, rot_to_trans, rot, trans_to_rot, trans_floor,
+    (see :func:`_decide`). Robot ``b``'s motion noise, one standard-normal triple per particle in
+    the order of ``Generator.standard_normal(out=(N, 3) array)``, comes from its Generator, whose
+    addresses are ``bit_generators[b]`` (see :func:`bit_generator_table`). ``motion`` = (trans, rot_to_trans, rot, trans_to_rot, trans_floor,
     rot_floor); ``lm_par`` = (rel_std, floor, bearing_std, log_eps, log1m_eps); ``grid_par`` =
     (x0, y0, inv_res); ``grid_codes``, ``grid_levels`` = the line grid's ``codes`` and ``levels``
     (see ``sensor_model.LineGrid``); ``carpet`` = (half_length, half_width); ``trig``,
@@ -170,10 +219,11 @@ def phase_a(
         sxy = motion[0] * trans + motion[1] * rot + motion[4]
         sth = motion[2] * rot + motion[3] * trans + motion[5]
         known = trig_ok[b]
+        g = _bit_generator(bit_generators[b, 0], bit_generators[b, 1], bit_generators[b, 2], bit_generators[b, 3])
         for i in range(n):
-            dx = dx0 + sxy * noise[b, i, 0]
-            dy = dy0 + sxy * noise[b, i, 1]
-            dth = dth0 + sth * noise[b, i, 2]
+            dx = dx0 + sxy * random_standard_normal(g)
+            dy = dy0 + sxy * random_standard_normal(g)
+            dth = dth0 + sth * random_standard_normal(g)
             th = particles[b, i, 2]
             if known:
                 c, s = trig[b, i, 0], trig[b, i, 1]
