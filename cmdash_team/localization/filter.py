@@ -190,6 +190,9 @@ class BatchParticleFilter:
         self._cov = np.zeros((b, 3, 3))
         self._resultant = np.zeros(b)
         self._conf_par = np.array([cfg.confidence_pos_scale, cfg.reset_threshold])
+        self._resetting = cfg.method == "sensor_resetting"
+        self._augmented = cfg.method == "augmented"
+        self._alpha = np.array([cfg.alpha_slow, cfg.alpha_fast])  # Augmented MCL's averaging rates (1)
         ess_limit = math.inf if cfg.resample_ess_fraction >= 1.0 else cfg.resample_ess_fraction * n
         self._decide_par = np.array([cfg.reset_likelihood_smoothing, cfg.reset_threshold, ess_limit])
         self._conf_exponent = np.zeros(b)
@@ -370,62 +373,38 @@ class BatchParticleFilter:
             obs = pack_observations(percepts, self.n_robots, self._n_ids, self.config.max_line_points)
             lm, lm_off, pts, pt_off = obs.landmarks, obs.lm_offsets, obs.line_points, obs.line_offsets
         # Validation is complete: from here on the state changes.
-        cfg = self.config
         if self._kernels is not None:
-            self._kernels.phase_a(
-                self._particles,
-                self._weights,
-                odom,
-                self._bit_generators,
-                self._motion_par,
-                lm,
-                lm_off,
-                self._positions,
-                self._lm_par,
-                pts,
-                pt_off,
-                self._grid.codes,
-                self._grid.levels,
-                self._grid_par,
-                self._carpet,
-                self._trig,
-                self._trig_ok,
-                self._ll,
-                self._p,
-                self._ess,
-                self._decide_par,
-                cfg.method == "sensor_resetting",
-                self._quality,
-                self._n_inject,
-                self._resample,
-            )
+            self._frame_compiled(odom, lm, lm_off, pts, pt_off)
         else:
             self._phase_a_numpy(odom, obs)
             self._decide_numpy(obs)
-        self._draw(lm, lm_off)
-        if self._kernels is not None:
-            self._kernels.phase_b_and_estimate(
-                self._particles,
-                self._weights,
-                self._trig,
-                self._scratch,
-                self._resample,
-                self._offsets,
-                self._n_inject,
-                self._inject,
-                self._trig_ok,
-                self._quality,
-                self._conf_par,
-                self._mean,
-                self._cov,
-                self._resultant,
-                self._conf_exponent,
-                self._conf_factor,
-            )
-        else:
+            self._draw_numpy(lm_off)
+            self._draw_poses(lm, lm_off)
             self._phase_b_numpy()
             self._estimate_numpy()
         return self._estimates(self._n_inject.copy())
+
+    def _frame_compiled(
+        self, odom: np.ndarray, lm: np.ndarray, lm_off: np.ndarray, pts: np.ndarray, pt_off: np.ndarray
+    ) -> None:
+        """The frame after validation on the compiled path: ``kernels.frame``, and when a robot
+        injects poses, those poses and then ``kernels.phase_b_and_estimate``."""
+        k, grid = self._kernels, self._grid
+        done = k.frame(
+            self._particles, self._weights, odom, self._bit_generators, self._motion_par, lm, lm_off,
+            self._positions, self._lm_par, pts, pt_off, grid.codes, grid.levels, self._grid_par, self._carpet,
+            self._trig, self._trig_ok, self._ll, self._p, self._ess, self._decide_par, self._resetting,
+            self._quality, self._n_inject, self._resample, self._augmented, self._alpha, self._w_slow, self._w_fast,
+            self._avg_started, self._offsets, self._scratch, self._inject, self._conf_par, self._mean, self._cov,
+            self._resultant, self._conf_exponent, self._conf_factor,
+        )
+        if not done:
+            self._draw_poses(lm, lm_off)
+            k.phase_b_and_estimate(
+                self._particles, self._weights, self._trig, self._scratch, self._resample, self._offsets,
+                self._n_inject, self._inject, self._trig_ok, self._quality, self._conf_par, self._mean, self._cov,
+                self._resultant, self._conf_exponent, self._conf_factor,
+            )
 
     def _pack_compiled(
         self, odometry: np.ndarray, percepts: Sequence[object | None]
@@ -536,9 +515,9 @@ class BatchParticleFilter:
         Eight robots' worth of scalars: plain floats in one loop cost less than numpy's masked
         updates, and give the same numbers (the same IEEE operations in the same order).
         """
-        cfg, n = self.config, self.n_particles
+        n = self.n_particles
         a, threshold, ess_limit = self._decide_par.tolist()
-        resetting = cfg.method == "sensor_resetting"
+        resetting = self._resetting
         lm_off, pt_off = obs.lm_offsets.tolist(), obs.line_offsets.tolist()
         quality, p, ess = self._quality.tolist(), self._p.tolist(), self._ess.tolist()
         n_inject = [0] * self.n_robots
@@ -554,37 +533,45 @@ class BatchParticleFilter:
         self._n_inject[:] = n_inject
         self._resample[:] = resample
 
-    def _draw(self, landmarks: np.ndarray, lm_offsets: np.ndarray) -> None:
-        """The frame's random draws after the decisions: Augmented MCL's injections, then per robot
-        that resamples its resampling offset and the poses it injects.
+    def _draw_numpy(self, lm_offsets: np.ndarray) -> None:
+        """Reference path of ``kernels._draw``: the frame's random draws after the decisions but
+        the injected poses, i.e. Augmented MCL's injection coins, then the resampling offset of
+        every robot that resamples.
 
         Args:
-            landmarks: The frame's packed landmark rows (see :class:`Observations`).
-            lm_offsets: Their ``(B + 1,)`` offsets per robot.
+            lm_offsets: The ``(B + 1,)`` offsets per robot of the frame's landmark rows.
         """
-        cfg = self.config
-        if cfg.method == "augmented":
+        if self._augmented:
             off, p = lm_offsets.tolist(), self._p.tolist()
             for b, rng in enumerate(self._rngs):
                 if off[b + 1] > off[b]:
                     k = self._n_inject[b] = self._augmented_injections(b, p[b], rng)
                     if k > 0:
                         self._resample[b] = True
+        for b in np.flatnonzero(self._resample).tolist():
+            self._offsets[b] = self._rngs[b].random()
+
+    def _draw_poses(self, landmarks: np.ndarray, lm_offsets: np.ndarray) -> None:
+        """The poses injected by each robot that resamples and injects (the frame's last draws).
+
+        Args:
+            landmarks: The frame's packed landmark rows (see :class:`Observations`).
+            lm_offsets: Their ``(B + 1,)`` offsets per robot.
+        """
+        cfg = self.config
         for b, (resample, k) in enumerate(zip(self._resample.tolist(), self._n_inject.tolist(), strict=True)):
-            if not resample:
+            if not resample or k == 0:
                 continue
             rng = self._rngs[b]
-            self._offsets[b] = rng.random()
-            if k == 0:
-                continue
-            if cfg.method == "sensor_resetting":
+            if self._resetting:
                 rows = landmarks[lm_offsets[b] : lm_offsets[b + 1]]
                 self._inject[b, :k] = poses_from_landmarks(rows, k, rng, self._positions, cfg, self.field)
             else:
                 self._inject[b, :k] = uniform_poses(k, rng, self.field)
 
     def _augmented_injections(self, b: int, p: float, rng: np.random.Generator) -> int:
-        """Augmented MCL on a landmark frame: update robot ``b``'s averages, count the injections."""
+        """Augmented MCL on a landmark frame: update robot ``b``'s averages, count the injections
+        (reference path of ``kernels._augmented_injections``)."""
         cfg = self.config
         if not self._avg_started[b]:
             # Starting both averages at the first observation (not at 0, as the textbook does)

@@ -32,6 +32,7 @@ import numpy as np
 from numba.core import cgutils, types
 from numba.core.extending import intrinsic
 from numba.np.random.distributions import random_standard_normal
+from numba.np.random.generator_core import next_double
 
 _TWO_PI = 2.0 * math.pi
 
@@ -202,12 +203,12 @@ def phase_a(
     The first four are ``filter._phase_a_numpy``, the decisions ``filter._decide_numpy``
     (see :func:`_decide`). Robot ``b``'s motion noise, one standard-normal triple per particle in
     the order of ``Generator.standard_normal(out=(N, 3) array)``, comes from its Generator, whose
-    addresses are ``bit_generators[b]`` (see :func:`bit_generator_table`). ``motion`` = (trans, rot_to_trans, rot, trans_to_rot, trans_floor,
-    rot_floor); ``lm_par`` = (rel_std, floor, bearing_std, log_eps, log1m_eps); ``grid_par`` =
-    (x0, y0, inv_res); ``grid_codes``, ``grid_levels`` = the line grid's ``codes`` and ``levels``
-    (see ``sensor_model.LineGrid``); ``carpet`` = (half_length, half_width); ``trig``,
-    ``trig_ok`` as in the module docstring (read before the motion step, valid for every robot
-    after it).
+    addresses are ``bit_generators[b]`` (see :func:`bit_generator_table`). ``motion`` = (trans,
+    rot_to_trans, rot, trans_to_rot, trans_floor, rot_floor); ``lm_par`` = (rel_std, floor,
+    bearing_std, log_eps, log1m_eps); ``grid_par`` = (x0, y0, inv_res); ``grid_codes``,
+    ``grid_levels`` = the line grid's ``codes`` and ``levels`` (see ``sensor_model.LineGrid``);
+    ``carpet`` = (half_length, half_width); ``trig``, ``trig_ok`` as in the module docstring (read
+    before the motion step, valid for every robot after it).
     """
     n_b, n = weights.shape
     soa = np.empty((4, n))
@@ -284,13 +285,82 @@ def phase_a(
 
 
 @numba.njit(cache=True)
+def frame(
+    particles, weights, odom, bit_generators, motion, lm_rows, lm_off, positions, lm_par, pts, pt_off, grid_codes,
+    grid_levels, grid_par, carpet, trig, trig_ok, ll_out, p_out, ess_out, decide_par, resetting, quality, n_inject,
+    resample, augmented, alpha, w_slow, w_fast, avg_started, offsets, scratch, inject, conf_par, mean_out, cov_out,
+    resultant_out, exponent_out, factor_out,
+):  # pragma: no cover - compiled
+    """A whole frame for every robot, unless a robot injects poses; returns whether the frame is done.
+
+    :func:`phase_a`, then the random draws that follow the decisions (:func:`_draw`), then, if no
+    robot injects poses, :func:`phase_b_and_estimate`. If one does (``False`` is returned), its
+    poses are drawn in Python (``filter.BatchParticleFilter._draw_poses``) into ``inject``, and
+    :func:`phase_b_and_estimate` finishes the frame. Arguments as in those functions.
+    """
+    phase_a(particles, weights, odom, bit_generators, motion, lm_rows, lm_off, positions, lm_par, pts, pt_off,
+            grid_codes, grid_levels, grid_par, carpet, trig, trig_ok, ll_out, p_out, ess_out, decide_par, resetting,
+            quality, n_inject, resample)
+    if _draw(bit_generators, lm_off, p_out, augmented, alpha, w_slow, w_fast, avg_started, weights.shape[1], n_inject,
+             resample, offsets):
+        return False
+    phase_b_and_estimate(particles, weights, trig, scratch, resample, offsets, n_inject, inject, trig_ok, quality,
+                         conf_par, mean_out, cov_out, resultant_out, exponent_out, factor_out)
+    return True
+
+
+@numba.njit(cache=True)
+def _draw(bit_generators, lm_off, p, augmented, alpha, w_slow, w_fast, avg_started, n, n_inject, resample,
+          offsets):  # pragma: no cover - compiled
+    """The draws after the decisions (``filter.BatchParticleFilter._draw_numpy``); returns whether a
+    robot that resamples injects poses.
+
+    With ``augmented`` (Augmented MCL), a robot that sees landmarks updates its likelihood
+    averages ``w_slow``, ``w_fast`` (rates ``alpha`` = (slow, fast)) and flips its N injection
+    coins (:func:`_augmented_injections`, N = ``n``); then every robot that resamples draws its offset.
+    """
+    need_poses = False
+    for b in range(len(p)):
+        g = _bit_generator(bit_generators[b, 0], bit_generators[b, 1], bit_generators[b, 2], bit_generators[b, 3])
+        if augmented and lm_off[b + 1] > lm_off[b]:
+            k = _augmented_injections(g, b, p[b], alpha, w_slow, w_fast, avg_started, n)
+            n_inject[b] = k
+            if k > 0:
+                resample[b] = True
+        if resample[b]:
+            offsets[b] = next_double(g)
+            need_poses = need_poses or n_inject[b] > 0
+    return need_poses
+
+
+@numba.njit(cache=True)
+def _augmented_injections(g, b, p, alpha, w_slow, w_fast, avg_started, n):  # pragma: no cover - compiled
+    """Augmented MCL on robot ``b``'s landmark frame (``filter.BatchParticleFilter._augmented_injections``):
+    update its averages with the likelihood ``p``, flip ``n`` coins from its bit generator ``g``,
+    return how many fall below ``max(0, 1 - w_fast / w_slow)``."""
+    if not avg_started[b]:
+        avg_started[b] = True
+        slow = fast = p
+    else:
+        slow = w_slow[b] + alpha[0] * (p - w_slow[b])
+        fast = w_fast[b] + alpha[1] * (p - w_fast[b])
+    w_slow[b], w_fast[b] = slow, fast
+    ratio = 1.0 - fast / slow if slow > 0 else 0.0
+    k = 0
+    for _ in range(n):
+        if next_double(g) < ratio:
+            k += 1
+    return k
+
+
+@numba.njit(cache=True)
 def _decide(lm_off, pt_off, p, ess, decide_par, resetting, n, quality, n_inject, resample):  # pragma: no cover
     """Per robot: update the likelihood's running mean, count the injections, decide to resample.
 
     ``decide_par`` = (smoothing, reset_threshold, ess_limit), ``ess_limit`` infinite when every
     frame with observations resamples; ``resetting`` says whether sensor resetting injects. A
     robot without observations keeps its quality and neither injects nor resamples. Augmented
-    MCL's injections, which need random draws, are counted afterwards in Python.
+    MCL's injections, which need random draws, are counted afterwards (:func:`_draw`).
     """
     a, threshold, ess_limit = decide_par[0], decide_par[1], decide_par[2]
     for b in range(len(p)):

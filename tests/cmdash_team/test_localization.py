@@ -517,6 +517,25 @@ def test_numba_matches_numpy_reference(walk, method):
         np.testing.assert_array_equal(ef.n_injected, er.n_injected)
 
 
+def test_augmented_injections_match_numpy_reference():
+    """Augmented MCL's coins and offsets, drawn in the kernel, are the numpy path's: after a kidnap
+    both inject the same numbers of poses."""
+    pytest.importorskip("numba")
+    world = np.random.default_rng(1)
+    pose = np.array([-0.8, 0.4, 0.3])
+    fast, ref = (ParticleFilter(LocalizationConfig(method="augmented", backend=b), rng=5) for b in BACKENDS)
+    injected = 0
+    for t in range(200):
+        if t == 100:
+            pose = pose + np.array([1.5, 0.0, 0.0])
+        perc = synthetic_percepts(pose, world, 1.4 * math.sin(t / 15.0))
+        ef, er = fast.update(np.zeros(3), perc), ref.update(np.zeros(3), perc)
+        assert ef.n_injected == er.n_injected
+        np.testing.assert_allclose(fast.particles, ref.particles, rtol=0, atol=1e-9)
+        injected += ef.n_injected
+    assert injected > 0
+
+
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_resampling_on_every_frame_with_observations(walk, backend):
     _, odom, perc = walk
