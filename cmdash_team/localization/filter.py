@@ -190,6 +190,7 @@ class BatchParticleFilter:
         self._cov = np.zeros((b, 3, 3))
         self._resultant = np.zeros(b)
         self._conf_par = np.array([cfg.confidence_pos_scale, cfg.reset_threshold])
+        self._ones = np.ones(b)  # the confidence's upper bound, per robot
         self._resetting = cfg.method == "sensor_resetting"
         self._augmented = cfg.method == "augmented"
         self._alpha = np.array([cfg.alpha_slow, cfg.alpha_fast])  # Augmented MCL's averaging rates (1)
@@ -202,6 +203,11 @@ class BatchParticleFilter:
         self._w_fast = np.zeros(b)
         self._avg_started = np.zeros(b, dtype=np.bool_)
         self._kernels = self._load_kernels()
+        if self._kernels is not None:
+            self._frame_par = self._kernels.frame_parameters(
+                self._motion_par, self._lm_par, self._grid_par, self._carpet, self._decide_par, self._conf_par,
+                self._alpha, self._resetting, self._augmented,
+            )
         self._rngs: list[np.random.Generator] = []
         self._bit_generators = np.zeros((0, 4), dtype=np.uintp)  # the kernels' view of _rngs (see _set_generators)
         self.reset(rng, initial_poses)
@@ -391,12 +397,11 @@ class BatchParticleFilter:
         injects poses, those poses and then ``kernels.phase_b_and_estimate``."""
         k, grid = self._kernels, self._grid
         done = k.frame(
-            self._particles, self._weights, odom, self._bit_generators, self._motion_par, lm, lm_off,
-            self._positions, self._lm_par, pts, pt_off, grid.codes, grid.levels, self._grid_par, self._carpet,
-            self._trig, self._trig_ok, self._ll, self._p, self._ess, self._decide_par, self._resetting,
-            self._quality, self._n_inject, self._resample, self._augmented, self._alpha, self._w_slow, self._w_fast,
-            self._avg_started, self._offsets, self._scratch, self._inject, self._conf_par, self._mean, self._cov,
-            self._resultant, self._conf_exponent, self._conf_factor,
+            self._particles, self._weights, odom, self._bit_generators, self._frame_par, lm, lm_off, self._positions,
+            pts, pt_off, grid.codes, grid.levels, self._trig, self._trig_ok, self._ll, self._p, self._ess,
+            self._quality, self._n_inject, self._resample, self._w_slow, self._w_fast, self._avg_started,
+            self._offsets, self._scratch, self._inject, self._mean, self._cov, self._resultant, self._conf_exponent,
+            self._conf_factor,
         )
         if not done:
             self._draw_poses(lm, lm_off)
@@ -619,13 +624,8 @@ class BatchParticleFilter:
 
     def _estimates(self, n_injected: np.ndarray) -> PoseEstimates:
         """The estimates last computed, as new arrays."""
-        return PoseEstimates(
-            pose=self._mean.copy(),
-            covariance=self._cov.copy(),
-            confidence=self._confidence(),
-            likelihood=self._quality.copy(),
-            n_injected=n_injected,
-        )
+        # Positional: a frozen dataclass takes them faster than keywords.
+        return PoseEstimates(self._mean.copy(), self._cov.copy(), self._confidence(), self._quality.copy(), n_injected)
 
     def _confidence(self) -> np.ndarray:
         """``(B,)`` confidence: ``exp(-spread / scale) * resultant * min(1, likelihood / P)`` in [0, 1].
@@ -638,7 +638,7 @@ class BatchParticleFilter:
         conf *= self._conf_factor
         # Only the upper bound needs enforcing: each factor is +0 or more (an exponential, a
         # length, a ratio of sums of non-negative terms), so the product is too.
-        return np.minimum(conf, 1.0, out=conf)
+        return np.minimum(conf, self._ones, out=conf)  # an array of ones: a float 1.0 is converted on every call
 
     def _estimate_numpy(self) -> None:
         """Reference path of ``kernels.estimate`` (mean, covariance, resultant, confidence terms)."""

@@ -284,20 +284,49 @@ def phase_a(
     _decide(lm_off, pt_off, p_out, ess_out, decide_par, resetting, n, quality, n_inject, resample)
 
 
+#: Where each block of :func:`frame`'s ``par`` starts (see :func:`frame_parameters`), and its size.
+_P_MOTION, _P_LM, _P_GRID, _P_CARPET, _P_DECIDE, _P_CONF, _P_ALPHA, _P_RESETTING, _P_AUGMENTED, _P_SIZE = (
+    0, 6, 11, 14, 16, 19, 21, 23, 24, 25
+)
+
+
+def frame_parameters(
+    motion: np.ndarray,
+    lm_par: np.ndarray,
+    grid_par: np.ndarray,
+    carpet: np.ndarray,
+    decide_par: np.ndarray,
+    conf_par: np.ndarray,
+    alpha: np.ndarray,
+    resetting: bool,
+    augmented: bool,
+) -> np.ndarray:
+    """:func:`frame`'s ``par``: a filter's constant parameters (the arrays of :func:`phase_a`,
+    :func:`_draw` and :func:`estimate` and the two method flags) in one array, since each
+    argument of a compiled call costs about 0.1 us to pass."""
+    par = np.concatenate([motion, lm_par, grid_par, carpet, decide_par, conf_par, alpha, [resetting, augmented]])
+    if par.shape != (_P_SIZE,):
+        raise ValueError(f"frame parameters have {par.size} values, expected {_P_SIZE}")
+    return par
+
+
 @numba.njit(cache=True)
 def frame(
-    particles, weights, odom, bit_generators, motion, lm_rows, lm_off, positions, lm_par, pts, pt_off, grid_codes,
-    grid_levels, grid_par, carpet, trig, trig_ok, ll_out, p_out, ess_out, decide_par, resetting, quality, n_inject,
-    resample, augmented, alpha, w_slow, w_fast, avg_started, offsets, scratch, inject, conf_par, mean_out, cov_out,
-    resultant_out, exponent_out, factor_out,
+    particles, weights, odom, bit_generators, par, lm_rows, lm_off, positions, pts, pt_off, grid_codes, grid_levels,
+    trig, trig_ok, ll_out, p_out, ess_out, quality, n_inject, resample, w_slow, w_fast, avg_started, offsets, scratch,
+    inject, mean_out, cov_out, resultant_out, exponent_out, factor_out,
 ):  # pragma: no cover - compiled
     """A whole frame for every robot, unless a robot injects poses; returns whether the frame is done.
 
     :func:`phase_a`, then the random draws that follow the decisions (:func:`_draw`), then, if no
     robot injects poses, :func:`phase_b_and_estimate`. If one does (``False`` is returned), its
     poses are drawn in Python (``filter.BatchParticleFilter._draw_poses``) into ``inject``, and
-    :func:`phase_b_and_estimate` finishes the frame. Arguments as in those functions.
+    :func:`phase_b_and_estimate` finishes the frame. ``par`` is :func:`frame_parameters`; the other
+    arguments are as in those functions.
     """
+    motion, lm_par, grid_par = par[_P_MOTION:_P_LM], par[_P_LM:_P_GRID], par[_P_GRID:_P_CARPET]
+    carpet, decide_par, conf_par = par[_P_CARPET:_P_DECIDE], par[_P_DECIDE:_P_CONF], par[_P_CONF:_P_ALPHA]
+    alpha, resetting, augmented = par[_P_ALPHA:_P_RESETTING], par[_P_RESETTING] != 0.0, par[_P_AUGMENTED] != 0.0
     phase_a(particles, weights, odom, bit_generators, motion, lm_rows, lm_off, positions, lm_par, pts, pt_off,
             grid_codes, grid_levels, grid_par, carpet, trig, trig_ok, ll_out, p_out, ess_out, decide_par, resetting,
             quality, n_inject, resample)
