@@ -24,6 +24,7 @@ numba can take a Generator as an argument, but its unboxing costs microseconds p
 from __future__ import annotations
 
 import ctypes
+import itertools
 import math
 from collections.abc import Sequence
 
@@ -284,9 +285,11 @@ def phase_a(
     _decide(lm_off, pt_off, p_out, ess_out, decide_par, resetting, n, quality, n_inject, resample)
 
 
-#: Where each block of :func:`frame`'s ``par`` starts (see :func:`frame_parameters`), and its size.
+#: The sizes of the blocks of :func:`frame`'s ``par``, in order (see :func:`frame_parameters`),
+#: where each starts, and the total.
+_P_SIZES = (6, 5, 3, 2, 3, 2, 2, 1, 1)
 _P_MOTION, _P_LM, _P_GRID, _P_CARPET, _P_DECIDE, _P_CONF, _P_ALPHA, _P_RESETTING, _P_AUGMENTED, _P_SIZE = (
-    0, 6, 11, 14, 16, 19, 21, 23, 24, 25
+    0, *itertools.accumulate(_P_SIZES)
 )
 
 
@@ -304,10 +307,11 @@ def frame_parameters(
     """:func:`frame`'s ``par``: a filter's constant parameters (the arrays of :func:`phase_a`,
     :func:`_draw` and :func:`estimate` and the two method flags) in one array, since each
     argument of a compiled call costs about 0.1 us to pass."""
-    par = np.concatenate([motion, lm_par, grid_par, carpet, decide_par, conf_par, alpha, [resetting, augmented]])
-    if par.shape != (_P_SIZE,):
-        raise ValueError(f"frame parameters have {par.size} values, expected {_P_SIZE}")
-    return par
+    blocks = (motion, lm_par, grid_par, carpet, decide_par, conf_par, alpha, [resetting], [augmented])
+    sizes = tuple(len(v) for v in blocks)
+    if sizes != _P_SIZES:
+        raise ValueError(f"frame parameter blocks have sizes {sizes}, expected {_P_SIZES}")
+    return np.concatenate(blocks, dtype=np.float64)
 
 
 @numba.njit(cache=True)
