@@ -166,7 +166,7 @@ class BatchParticleFilter:
         # Preallocated state and per-frame buffers: a frame allocates only small temporaries.
         self._particles = np.zeros((b, n, 3))
         self._weights = np.full((b, n), 1.0 / n)
-        self._noise = np.zeros((b, n, 3))
+        self._noise = np.zeros((b, n, 3))  # the numpy path's motion noise (the kernels draw their own)
         self._noise_rows = list(self._noise)  # robot b's (N, 3) view, filled by its Generator
         self._ll = np.zeros((b, n))
         self._p = np.zeros(b)
@@ -190,6 +190,10 @@ class BatchParticleFilter:
         self._cov = np.zeros((b, 3, 3))
         self._resultant = np.zeros(b)
         self._conf_par = np.array([cfg.confidence_pos_scale, cfg.reset_threshold])
+        self._ones = np.ones(b)  # the confidence's upper bound, per robot
+        self._resetting = cfg.method == "sensor_resetting"
+        self._augmented = cfg.method == "augmented"
+        self._alpha = np.array([cfg.alpha_slow, cfg.alpha_fast])  # Augmented MCL's averaging rates (1)
         ess_limit = math.inf if cfg.resample_ess_fraction >= 1.0 else cfg.resample_ess_fraction * n
         self._decide_par = np.array([cfg.reset_likelihood_smoothing, cfg.reset_threshold, ess_limit])
         self._conf_exponent = np.zeros(b)
@@ -199,7 +203,13 @@ class BatchParticleFilter:
         self._w_fast = np.zeros(b)
         self._avg_started = np.zeros(b, dtype=np.bool_)
         self._kernels = self._load_kernels()
+        if self._kernels is not None:
+            self._frame_par = self._kernels.frame_parameters(
+                self._motion_par, self._lm_par, self._grid_par, self._carpet, self._decide_par, self._conf_par,
+                self._alpha, self._resetting, self._augmented,
+            )
         self._rngs: list[np.random.Generator] = []
+        self._bit_generators = np.zeros((0, 4), dtype=np.uintp)  # the kernels' view of _rngs (see _set_generators)
         self.reset(rng, initial_poses)
 
     def __getstate__(self) -> dict:
@@ -208,12 +218,14 @@ class BatchParticleFilter:
         state = self.__dict__.copy()
         state["_kernels"] = None
         del state["_noise_rows"]  # views of _noise would come back as copies
+        del state["_bit_generators"]  # addresses of the original's Generators, not of the copies'
         return state
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
         self._noise_rows = list(self._noise)
         self._kernels = self._load_kernels()
+        self._set_generators(self._rngs)
 
     def _load_kernels(self) -> object | None:
         """The compiled kernels' module, ready for this batch, or ``None`` on the numpy backend."""
@@ -261,7 +273,7 @@ class BatchParticleFilter:
             The estimates of the new clouds.
         """
         if rng is not None or not self._rngs:
-            self._rngs = make_generators(rng, self.n_robots)
+            self._set_generators(make_generators(rng, self.n_robots))
         entries = self._check_initial_poses(initial_poses)
         for b, pose in enumerate(entries):
             self._init_robot(b, pose, None, None)
@@ -288,6 +300,12 @@ class BatchParticleFilter:
             if v is not None and not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
         self._init_robot(int(robot), self._check_pose_entry(pose, int(robot)), std_xy, std_theta)
+
+    def _set_generators(self, generators: list[np.random.Generator]) -> None:
+        """Use ``generators`` (one per robot) from now on, in Python and in the kernels."""
+        self._rngs = generators
+        if self._kernels is not None:
+            self._bit_generators = self._kernels.bit_generator_table(generators)
 
     def _check_pose_entry(self, pose: PoseLike | None, b: int) -> np.ndarray | None:
         if pose is None:
@@ -361,64 +379,37 @@ class BatchParticleFilter:
             obs = pack_observations(percepts, self.n_robots, self._n_ids, self.config.max_line_points)
             lm, lm_off, pts, pt_off = obs.landmarks, obs.lm_offsets, obs.line_points, obs.line_offsets
         # Validation is complete: from here on the state changes.
-        cfg = self.config
-        for rng, noise in zip(self._rngs, self._noise_rows, strict=True):
-            rng.standard_normal(out=noise)
         if self._kernels is not None:
-            self._kernels.phase_a(
-                self._particles,
-                self._weights,
-                odom,
-                self._noise,
-                self._motion_par,
-                lm,
-                lm_off,
-                self._positions,
-                self._lm_par,
-                pts,
-                pt_off,
-                self._grid.codes,
-                self._grid.levels,
-                self._grid_par,
-                self._carpet,
-                self._trig,
-                self._trig_ok,
-                self._ll,
-                self._p,
-                self._ess,
-                self._decide_par,
-                cfg.method == "sensor_resetting",
-                self._quality,
-                self._n_inject,
-                self._resample,
-            )
+            self._frame_compiled(odom, lm, lm_off, pts, pt_off)
         else:
             self._phase_a_numpy(odom, obs)
             self._decide_numpy(obs)
-        self._draw(lm, lm_off)
-        if self._kernels is not None:
-            self._kernels.phase_b_and_estimate(
-                self._particles,
-                self._weights,
-                self._trig,
-                self._scratch,
-                self._resample,
-                self._offsets,
-                self._n_inject,
-                self._inject,
-                self._trig_ok,
-                self._quality,
-                self._conf_par,
-                self._mean,
-                self._cov,
-                self._resultant,
-                self._conf_exponent,
-                self._conf_factor,
-            )
-        else:
+            self._draw_numpy(lm_off)
+            self._draw_poses(lm, lm_off)
             self._phase_b_numpy()
             self._estimate_numpy()
         return self._estimates(self._n_inject.copy())
+
+    def _frame_compiled(
+        self, odom: np.ndarray, lm: np.ndarray, lm_off: np.ndarray, pts: np.ndarray, pt_off: np.ndarray
+    ) -> None:
+        """The frame after validation on the compiled path: ``kernels.frame``, and when a robot
+        injects poses, those poses and then ``kernels.phase_b_and_estimate``."""
+        k, grid = self._kernels, self._grid
+        done = k.frame(
+            self._particles, self._weights, odom, self._bit_generators, self._frame_par, lm, lm_off, self._positions,
+            pts, pt_off, grid.codes, grid.levels, self._trig, self._trig_ok, self._ll, self._p, self._ess,
+            self._quality, self._n_inject, self._resample, self._w_slow, self._w_fast, self._avg_started,
+            self._offsets, self._scratch, self._inject, self._mean, self._cov, self._resultant, self._conf_exponent,
+            self._conf_factor,
+        )
+        if not done:
+            self._draw_poses(lm, lm_off)
+            k.phase_b_and_estimate(
+                self._particles, self._weights, self._trig, self._scratch, self._resample, self._offsets,
+                self._n_inject, self._inject, self._trig_ok, self._quality, self._conf_par, self._mean, self._cov,
+                self._resultant, self._conf_exponent, self._conf_factor,
+            )
 
     def _pack_compiled(
         self, odometry: np.ndarray, percepts: Sequence[object | None]
@@ -497,8 +488,10 @@ class BatchParticleFilter:
         return odom
 
     def _phase_a_numpy(self, odom: np.ndarray, obs: Observations) -> None:
-        """Reference path of ``kernels.phase_a``: motion, clamp, likelihood, reweighting."""
+        """Reference path of ``kernels.phase_a``: motion noise, motion, clamp, likelihood, reweighting."""
         parts, w = self._particles, self._weights
+        for rng, noise in zip(self._rngs, self._noise_rows, strict=True):
+            rng.standard_normal(out=noise)
         apply_motion(parts, odom, self._noise, self.config)
         np.clip(parts[:, :, 0], -self._carpet[0], self._carpet[0], out=parts[:, :, 0])
         np.clip(parts[:, :, 1], -self._carpet[1], self._carpet[1], out=parts[:, :, 1])
@@ -527,9 +520,9 @@ class BatchParticleFilter:
         Eight robots' worth of scalars: plain floats in one loop cost less than numpy's masked
         updates, and give the same numbers (the same IEEE operations in the same order).
         """
-        cfg, n = self.config, self.n_particles
+        n = self.n_particles
         a, threshold, ess_limit = self._decide_par.tolist()
-        resetting = cfg.method == "sensor_resetting"
+        resetting = self._resetting
         lm_off, pt_off = obs.lm_offsets.tolist(), obs.line_offsets.tolist()
         quality, p, ess = self._quality.tolist(), self._p.tolist(), self._ess.tolist()
         n_inject = [0] * self.n_robots
@@ -545,37 +538,45 @@ class BatchParticleFilter:
         self._n_inject[:] = n_inject
         self._resample[:] = resample
 
-    def _draw(self, landmarks: np.ndarray, lm_offsets: np.ndarray) -> None:
-        """The frame's random draws after the decisions: Augmented MCL's injections, then per robot
-        that resamples its resampling offset and the poses it injects.
+    def _draw_numpy(self, lm_offsets: np.ndarray) -> None:
+        """Reference path of ``kernels._draw``: the frame's random draws after the decisions but
+        the injected poses, i.e. Augmented MCL's injection coins, then the resampling offset of
+        every robot that resamples.
 
         Args:
-            landmarks: The frame's packed landmark rows (see :class:`Observations`).
-            lm_offsets: Their ``(B + 1,)`` offsets per robot.
+            lm_offsets: The ``(B + 1,)`` offsets per robot of the frame's landmark rows.
         """
-        cfg = self.config
-        if cfg.method == "augmented":
+        if self._augmented:
             off, p = lm_offsets.tolist(), self._p.tolist()
             for b, rng in enumerate(self._rngs):
                 if off[b + 1] > off[b]:
                     k = self._n_inject[b] = self._augmented_injections(b, p[b], rng)
                     if k > 0:
                         self._resample[b] = True
+        for b in np.flatnonzero(self._resample).tolist():
+            self._offsets[b] = self._rngs[b].random()
+
+    def _draw_poses(self, landmarks: np.ndarray, lm_offsets: np.ndarray) -> None:
+        """The poses injected by each robot that resamples and injects (the frame's last draws).
+
+        Args:
+            landmarks: The frame's packed landmark rows (see :class:`Observations`).
+            lm_offsets: Their ``(B + 1,)`` offsets per robot.
+        """
+        cfg = self.config
         for b, (resample, k) in enumerate(zip(self._resample.tolist(), self._n_inject.tolist(), strict=True)):
-            if not resample:
+            if not resample or k == 0:
                 continue
             rng = self._rngs[b]
-            self._offsets[b] = rng.random()
-            if k == 0:
-                continue
-            if cfg.method == "sensor_resetting":
+            if self._resetting:
                 rows = landmarks[lm_offsets[b] : lm_offsets[b + 1]]
                 self._inject[b, :k] = poses_from_landmarks(rows, k, rng, self._positions, cfg, self.field)
             else:
                 self._inject[b, :k] = uniform_poses(k, rng, self.field)
 
     def _augmented_injections(self, b: int, p: float, rng: np.random.Generator) -> int:
-        """Augmented MCL on a landmark frame: update robot ``b``'s averages, count the injections."""
+        """Augmented MCL on a landmark frame: update robot ``b``'s averages, count the injections
+        (reference path of ``kernels._augmented_injections``)."""
         cfg = self.config
         if not self._avg_started[b]:
             # Starting both averages at the first observation (not at 0, as the textbook does)
@@ -623,13 +624,8 @@ class BatchParticleFilter:
 
     def _estimates(self, n_injected: np.ndarray) -> PoseEstimates:
         """The estimates last computed, as new arrays."""
-        return PoseEstimates(
-            pose=self._mean.copy(),
-            covariance=self._cov.copy(),
-            confidence=self._confidence(),
-            likelihood=self._quality.copy(),
-            n_injected=n_injected,
-        )
+        # Positional: a frozen dataclass takes them faster than keywords.
+        return PoseEstimates(self._mean.copy(), self._cov.copy(), self._confidence(), self._quality.copy(), n_injected)
 
     def _confidence(self) -> np.ndarray:
         """``(B,)`` confidence: ``exp(-spread / scale) * resultant * min(1, likelihood / P)`` in [0, 1].
@@ -642,7 +638,7 @@ class BatchParticleFilter:
         conf *= self._conf_factor
         # Only the upper bound needs enforcing: each factor is +0 or more (an exponential, a
         # length, a ratio of sums of non-negative terms), so the product is too.
-        return np.minimum(conf, 1.0, out=conf)
+        return np.minimum(conf, self._ones, out=conf)  # an array of ones: a float 1.0 is converted on every call
 
     def _estimate_numpy(self) -> None:
         """Reference path of ``kernels.estimate`` (mean, covariance, resultant, confidence terms)."""

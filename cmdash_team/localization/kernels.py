@@ -1,7 +1,7 @@
 """Compiled (numba) twins of the per-frame hot loops in ``filter.py``.
 
-They consume the same random draws as the numpy path (drawn outside, from each robot's
-Generator) and perform the same arithmetic in the same order, so both paths give the same
+They consume the same random draws as the numpy path (from each robot's Generator, in the
+same order) and perform the same arithmetic in the same order, so both paths give the same
 particles up to the last bits of summation order; a test compares them. numba pays off here
 because a frame for 8 robots x 100 particles is thousands of tiny array operations in numpy,
 each with microseconds of dispatch overhead, while the loop itself is a few microseconds.
@@ -12,14 +12,28 @@ cosine and sine are then computed once per frame (after the motion step, and for
 poses) instead of three times (motion, line points, estimate); they are the same
 ``math.cos``/``math.sin`` of the same heading, so nothing changes but the time. Code that moves
 particles outside these kernels must clear ``trig_ok`` for that robot.
+
+The motion noise is drawn inside :func:`phase_a`, from each robot's own Generator, by numba's
+implementation of ``Generator.standard_normal`` (the same ziggurat as numpy's C code, calling the
+same bit generator through its C function pointers, so the streams are numpy's bit for bit). The
+kernel reaches a robot's bit generator through the addresses in :func:`bit_generator_table`:
+numba can take a Generator as an argument, but its unboxing costs microseconds per Generator
+(three ``ctypes.cast`` calls), more than the draws themselves.
 """
 
 from __future__ import annotations
 
+import ctypes
+import itertools
 import math
+from collections.abc import Sequence
 
 import numba
 import numpy as np
+from numba.core import cgutils, types
+from numba.core.extending import intrinsic
+from numba.np.random.distributions import random_standard_normal
+from numba.np.random.generator_core import next_double
 
 _TWO_PI = 2.0 * math.pi
 
@@ -65,6 +79,41 @@ def _fmod_positive(x: float, y: float) -> float:
             x -= z
         z *= 0.5
     return x
+
+
+#: The bit generator's fields that :func:`bit_generator_table` stores, in its columns' order.
+_BIT_GENERATOR_FIELDS = ("state_address", "next_uint64", "next_uint32", "next_double")
+_BIT_GENERATOR = types.NumPyRandomBitGeneratorType("bit_generator")
+
+
+def bit_generator_table(generators: Sequence[np.random.Generator]) -> np.ndarray:
+    """``(B, 4)`` addresses of each Generator's bit generator: its state, and its ``next_uint64``,
+    ``next_uint32`` and ``next_double`` C functions (see :func:`_bit_generator`).
+
+    The addresses stay valid while the Generators live (the filter keeps them); a copied or
+    unpickled filter has new Generators and needs a new table.
+    """
+    table = np.zeros((len(generators), len(_BIT_GENERATOR_FIELDS)), dtype=np.uintp)
+    for b, g in enumerate(generators):
+        c = g.bit_generator.ctypes
+        table[b, 0] = c.state_address
+        for j, name in enumerate(_BIT_GENERATOR_FIELDS[1:], start=1):
+            table[b, j] = ctypes.cast(getattr(c, name), ctypes.c_void_p).value
+    return table
+
+
+@intrinsic
+def _bit_generator(typingctx, state, next_uint64, next_uint32, next_double):  # pragma: no cover - compiled
+    """numba's bit generator value (what unboxing a Generator's ``bit_generator`` gives) built from
+    a row of :func:`bit_generator_table`, for numba's ``random_standard_normal`` and ``next_double``."""
+    sig = _BIT_GENERATOR(types.uintp, types.uintp, types.uintp, types.uintp)
+
+    def codegen(context, builder, signature, args):
+        bitgen = cgutils.create_struct_proxy(_BIT_GENERATOR)(context, builder)  # zero-filled: no Python parent
+        bitgen.state, bitgen.fnptr_next_uint64, bitgen.fnptr_next_uint32, bitgen.fnptr_next_double = args
+        return bitgen._getvalue()
+
+    return sig, codegen
 
 
 @numba.njit(cache=True)
@@ -127,7 +176,7 @@ def phase_a(
     particles,
     weights,
     odom,
-    noise,
+    bit_generators,
     motion,
     lm_rows,
     lm_off,
@@ -153,12 +202,14 @@ def phase_a(
     """Motion, clamp, likelihood, reweighting and the decisions for every robot.
 
     The first four are ``filter._phase_a_numpy``, the decisions ``filter._decide_numpy``
-    (see :func:`_decide`). ``motion`` = (trans, rot_to_trans, rot, trans_to_rot, trans_floor,
-    rot_floor); ``lm_par`` = (rel_std, floor, bearing_std, log_eps, log1m_eps); ``grid_par`` =
-    (x0, y0, inv_res); ``grid_codes``, ``grid_levels`` = the line grid's ``codes`` and ``levels``
-    (see ``sensor_model.LineGrid``); ``carpet`` = (half_length, half_width); ``trig``,
-    ``trig_ok`` as in the module docstring (read before the motion step, valid for every robot
-    after it).
+    (see :func:`_decide`). Robot ``b``'s motion noise, one standard-normal triple per particle in
+    the order of ``Generator.standard_normal(out=(N, 3) array)``, comes from its Generator, whose
+    addresses are ``bit_generators[b]`` (see :func:`bit_generator_table`). ``motion`` = (trans,
+    rot_to_trans, rot, trans_to_rot, trans_floor, rot_floor); ``lm_par`` = (rel_std, floor,
+    bearing_std, log_eps, log1m_eps); ``grid_par`` = (x0, y0, inv_res); ``grid_codes``,
+    ``grid_levels`` = the line grid's ``codes`` and ``levels`` (see ``sensor_model.LineGrid``);
+    ``carpet`` = (half_length, half_width); ``trig``, ``trig_ok`` as in the module docstring (read
+    before the motion step, valid for every robot after it).
     """
     n_b, n = weights.shape
     soa = np.empty((4, n))
@@ -170,10 +221,11 @@ def phase_a(
         sxy = motion[0] * trans + motion[1] * rot + motion[4]
         sth = motion[2] * rot + motion[3] * trans + motion[5]
         known = trig_ok[b]
+        g = _bit_generator(bit_generators[b, 0], bit_generators[b, 1], bit_generators[b, 2], bit_generators[b, 3])
         for i in range(n):
-            dx = dx0 + sxy * noise[b, i, 0]
-            dy = dy0 + sxy * noise[b, i, 1]
-            dth = dth0 + sth * noise[b, i, 2]
+            dx = dx0 + sxy * random_standard_normal(g)
+            dy = dy0 + sxy * random_standard_normal(g)
+            dth = dth0 + sth * random_standard_normal(g)
             th = particles[b, i, 2]
             if known:
                 c, s = trig[b, i, 0], trig[b, i, 1]
@@ -233,6 +285,107 @@ def phase_a(
     _decide(lm_off, pt_off, p_out, ess_out, decide_par, resetting, n, quality, n_inject, resample)
 
 
+#: The sizes of the blocks of :func:`frame`'s ``par``, in order (see :func:`frame_parameters`),
+#: where each starts, and the total.
+_P_SIZES = (6, 5, 3, 2, 3, 2, 2, 1, 1)
+_P_MOTION, _P_LM, _P_GRID, _P_CARPET, _P_DECIDE, _P_CONF, _P_ALPHA, _P_RESETTING, _P_AUGMENTED, _P_SIZE = (
+    0, *itertools.accumulate(_P_SIZES)
+)
+
+
+def frame_parameters(
+    motion: np.ndarray,
+    lm_par: np.ndarray,
+    grid_par: np.ndarray,
+    carpet: np.ndarray,
+    decide_par: np.ndarray,
+    conf_par: np.ndarray,
+    alpha: np.ndarray,
+    resetting: bool,
+    augmented: bool,
+) -> np.ndarray:
+    """:func:`frame`'s ``par``: a filter's constant parameters (the arrays of :func:`phase_a`,
+    :func:`_draw` and :func:`estimate` and the two method flags) in one array, since each
+    argument of a compiled call costs about 0.1 us to pass."""
+    blocks = (motion, lm_par, grid_par, carpet, decide_par, conf_par, alpha, [resetting], [augmented])
+    sizes = tuple(len(v) for v in blocks)
+    if sizes != _P_SIZES:
+        raise ValueError(f"frame parameter blocks have sizes {sizes}, expected {_P_SIZES}")
+    return np.concatenate(blocks, dtype=np.float64)
+
+
+@numba.njit(cache=True)
+def frame(
+    particles, weights, odom, bit_generators, par, lm_rows, lm_off, positions, pts, pt_off, grid_codes, grid_levels,
+    trig, trig_ok, ll_out, p_out, ess_out, quality, n_inject, resample, w_slow, w_fast, avg_started, offsets, scratch,
+    inject, mean_out, cov_out, resultant_out, exponent_out, factor_out,
+):  # pragma: no cover - compiled
+    """A whole frame for every robot, unless a robot injects poses; returns whether the frame is done.
+
+    :func:`phase_a`, then the random draws that follow the decisions (:func:`_draw`), then, if no
+    robot injects poses, :func:`phase_b_and_estimate`. If one does (``False`` is returned), its
+    poses are drawn in Python (``filter.BatchParticleFilter._draw_poses``) into ``inject``, and
+    :func:`phase_b_and_estimate` finishes the frame. ``par`` is :func:`frame_parameters`; the other
+    arguments are as in those functions.
+    """
+    motion, lm_par, grid_par = par[_P_MOTION:_P_LM], par[_P_LM:_P_GRID], par[_P_GRID:_P_CARPET]
+    carpet, decide_par, conf_par = par[_P_CARPET:_P_DECIDE], par[_P_DECIDE:_P_CONF], par[_P_CONF:_P_ALPHA]
+    alpha, resetting, augmented = par[_P_ALPHA:_P_RESETTING], par[_P_RESETTING] != 0.0, par[_P_AUGMENTED] != 0.0
+    phase_a(particles, weights, odom, bit_generators, motion, lm_rows, lm_off, positions, lm_par, pts, pt_off,
+            grid_codes, grid_levels, grid_par, carpet, trig, trig_ok, ll_out, p_out, ess_out, decide_par, resetting,
+            quality, n_inject, resample)
+    if _draw(bit_generators, lm_off, p_out, augmented, alpha, w_slow, w_fast, avg_started, weights.shape[1], n_inject,
+             resample, offsets):
+        return False
+    phase_b_and_estimate(particles, weights, trig, scratch, resample, offsets, n_inject, inject, trig_ok, quality,
+                         conf_par, mean_out, cov_out, resultant_out, exponent_out, factor_out)
+    return True
+
+
+@numba.njit(cache=True)
+def _draw(bit_generators, lm_off, p, augmented, alpha, w_slow, w_fast, avg_started, n, n_inject, resample,
+          offsets):  # pragma: no cover - compiled
+    """The draws after the decisions (``filter.BatchParticleFilter._draw_numpy``); returns whether a
+    robot that resamples injects poses.
+
+    With ``augmented`` (Augmented MCL), a robot that sees landmarks updates its likelihood
+    averages ``w_slow``, ``w_fast`` (rates ``alpha`` = (slow, fast)) and flips its N injection
+    coins (:func:`_augmented_injections`, N = ``n``); then every robot that resamples draws its offset.
+    """
+    need_poses = False
+    for b in range(len(p)):
+        g = _bit_generator(bit_generators[b, 0], bit_generators[b, 1], bit_generators[b, 2], bit_generators[b, 3])
+        if augmented and lm_off[b + 1] > lm_off[b]:
+            k = _augmented_injections(g, b, p[b], alpha, w_slow, w_fast, avg_started, n)
+            n_inject[b] = k
+            if k > 0:
+                resample[b] = True
+        if resample[b]:
+            offsets[b] = next_double(g)
+            need_poses = need_poses or n_inject[b] > 0
+    return need_poses
+
+
+@numba.njit(cache=True)
+def _augmented_injections(g, b, p, alpha, w_slow, w_fast, avg_started, n):  # pragma: no cover - compiled
+    """Augmented MCL on robot ``b``'s landmark frame (``filter.BatchParticleFilter._augmented_injections``):
+    update its averages with the likelihood ``p``, flip ``n`` coins from its bit generator ``g``,
+    return how many fall below ``max(0, 1 - w_fast / w_slow)``."""
+    if not avg_started[b]:
+        avg_started[b] = True
+        slow = fast = p
+    else:
+        slow = w_slow[b] + alpha[0] * (p - w_slow[b])
+        fast = w_fast[b] + alpha[1] * (p - w_fast[b])
+    w_slow[b], w_fast[b] = slow, fast
+    ratio = 1.0 - fast / slow if slow > 0 else 0.0
+    k = 0
+    for _ in range(n):
+        if next_double(g) < ratio:
+            k += 1
+    return k
+
+
 @numba.njit(cache=True)
 def _decide(lm_off, pt_off, p, ess, decide_par, resetting, n, quality, n_inject, resample):  # pragma: no cover
     """Per robot: update the likelihood's running mean, count the injections, decide to resample.
@@ -240,7 +393,7 @@ def _decide(lm_off, pt_off, p, ess, decide_par, resetting, n, quality, n_inject,
     ``decide_par`` = (smoothing, reset_threshold, ess_limit), ``ess_limit`` infinite when every
     frame with observations resamples; ``resetting`` says whether sensor resetting injects. A
     robot without observations keeps its quality and neither injects nor resamples. Augmented
-    MCL's injections, which need random draws, are counted afterwards in Python.
+    MCL's injections, which need random draws, are counted afterwards (:func:`_draw`).
     """
     a, threshold, ess_limit = decide_par[0], decide_par[1], decide_par[2]
     for b in range(len(p)):

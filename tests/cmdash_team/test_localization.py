@@ -163,6 +163,32 @@ def test_resampling_kernel_matches_numpy():
     assert np.allclose(w_nb, 1.0 / n)
 
 
+def test_kernel_draws_are_the_generators_own_bit_for_bit():
+    """Normals drawn in a kernel through ``bit_generator_table`` are ``Generator.standard_normal``'s,
+    ziggurat tail and wedge included, and leave each Generator where numpy's draws leave it."""
+    pytest.importorskip("numba")
+    import numba
+    from numba.np.random.distributions import random_standard_normal
+
+    from cmdash_team.localization import kernels
+
+    @numba.njit
+    def normals(table, out):
+        for b in range(out.shape[0]):
+            g = kernels._bit_generator(table[b, 0], table[b, 1], table[b, 2], table[b, 3])
+            for i in range(out.shape[1]):
+                out[b, i] = random_standard_normal(g)
+
+    gens = [np.random.Generator(bg(7 + b)) for b, bg in enumerate((np.random.PCG64, np.random.Philox))]
+    twins = copy.deepcopy(gens)
+    got = np.zeros((2, 200_000))
+    normals(kernels.bit_generator_table(gens), got)
+    want = np.stack([g.standard_normal(200_000) for g in twins])
+    np.testing.assert_array_equal(got.view(np.int64), want.view(np.int64))
+    assert np.abs(want).max() > 3.65  # beyond the ziggurat's base strip: the tail was drawn
+    assert [g.random() for g in gens] == [g.random() for g in twins]
+
+
 def test_kernel_wrap_is_pythons_modulo_bit_for_bit():
     """The kernels' angle wrap avoids fmod but gives exactly ``(a + pi) % (2 pi) - pi``."""
     pytest.importorskip("numba")
@@ -489,6 +515,25 @@ def test_numba_matches_numpy_reference(walk, method):
         np.testing.assert_allclose(ef.covariance, er.covariance, atol=1e-9)
         np.testing.assert_allclose(ef.confidence, er.confidence, atol=1e-9)
         np.testing.assert_array_equal(ef.n_injected, er.n_injected)
+
+
+def test_augmented_injections_match_numpy_reference():
+    """Augmented MCL's coins and offsets, drawn in the kernel, are the numpy path's: after a kidnap
+    both inject the same numbers of poses."""
+    pytest.importorskip("numba")
+    world = np.random.default_rng(1)
+    pose = np.array([-0.8, 0.4, 0.3])
+    fast, ref = (ParticleFilter(LocalizationConfig(method="augmented", backend=b), rng=5) for b in BACKENDS)
+    injected = 0
+    for t in range(200):
+        if t == 100:
+            pose = pose + np.array([1.5, 0.0, 0.0])
+        perc = synthetic_percepts(pose, world, 1.4 * math.sin(t / 15.0))
+        ef, er = fast.update(np.zeros(3), perc), ref.update(np.zeros(3), perc)
+        assert ef.n_injected == er.n_injected
+        np.testing.assert_allclose(fast.particles, ref.particles, rtol=0, atol=1e-9)
+        injected += ef.n_injected
+    assert injected > 0
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
