@@ -21,6 +21,7 @@ only when asked for.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -361,23 +362,22 @@ def _percepts(counts: np.ndarray, marks: np.ndarray, xy: np.ndarray, lines: np.n
               pans: Sequence[float]) -> GridPercepts:
     """Percepts of the compiled pipeline's output (:func:`_collect`): per frame, its ``counts`` of
     ball, robot, landmark and line rows, and the rows themselves, one frame after another (with
-    the rows, as :class:`GridPercepts`). ``marks`` rows are ``code, -, -, code`` (the team or
-    landmark id), their robot-frame points ``xy`` rows ``x, y``.
+    the rows, as :class:`GridPercepts`). ``marks`` rows are ``code, distance, -, code`` (the team
+    or landmark id), their robot-frame points ``xy`` rows ``x, y``.
 
-    Distances and bearings are taken here with numpy's hypot and arctan2, as the project's
-    polar coordinates are (the compiled arctan2 may differ in the last bit), and written into
-    the middle columns of ``marks``: its columns ``1..3`` are the robot rows ``distance, bearing,
-    team`` and its columns ``0..2`` the landmark rows ``id, distance, bearing``, so every
-    percept's arrays are views of ``marks`` and ``lines``. (numpy's arctan2 takes a different,
-    vectorized path only when its output does not overlap its inputs, so the points are kept
-    apart from ``marks``.)"""
-    x, y = xy[:, 0], xy[:, 1]
-    np.hypot(x, y, out=marks[:, 1])
-    np.arctan2(y, x, out=marks[:, 2])
+    Bearings are taken here with numpy's arctan2, as the project's polar coordinates are (the
+    compiled arctan2 may differ in the last bit), and written into the free column of ``marks``
+    (the kernel's distances are libm's hypot, which numpy's hypot is too): its columns ``1..3``
+    are the robot rows ``distance, bearing, team`` and its columns ``0..2`` the landmark rows
+    ``id, distance, bearing``, so every percept's arrays are views of ``marks`` and ``lines``.
+    (numpy's arctan2 takes a different, vectorized path only when its output does not overlap its
+    inputs, so the points are kept apart from ``marks``.)"""
+    np.arctan2(xy[:, 1], xy[:, 0], out=marks[:, 2])
     robots, landmarks = marks[:, 1:4], marks[:, 0:3]
     out = []
     m = k = 0
-    for (seen, n_robots, n_marks, n_lines), pan in zip(counts.tolist(), pans, strict=True):
+    flat = iter(counts.ravel().tolist())  # four numbers per frame
+    for seen, n_robots, n_marks, n_lines, pan in zip(flat, flat, flat, flat, pans, strict=True):
         ball = None
         if seen:
             ball = (marks.item(m, 1), marks.item(m, 2))
@@ -474,9 +474,8 @@ def _append(buf, n, rows):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def _append_marks(marks, xy, n, rows):  # pragma: no cover - compiled
-    """Rows ``code, x, y`` written after the first ``n`` rows of the outputs: ``code, -, -, code``
-    to ``marks`` (the middle columns are left for the distance and bearing) and ``x, y`` to
-    ``xy`` (bigger copies when they are full). Returns both and their new row count."""
+    """Rows ``code, x, y`` written after the first ``n`` rows of the outputs as :func:`_put_mark`
+    writes them (bigger copies when they are full). Returns both and their new row count."""
     k = rows.shape[0]
     marks = _room(marks, n, k)
     xy = _room(xy, n, k)
@@ -487,9 +486,11 @@ def _append_marks(marks, xy, n, rows):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def _put_mark(marks, xy, j, code, x, y):  # pragma: no cover - compiled
-    """Row ``j`` of the outputs (which have room for it): ``code, -, -, code`` in ``marks`` and
-    ``x, y`` in ``xy``."""
+    """Row ``j`` of the outputs (which have room for it): ``code, distance, -, code`` in ``marks``
+    (the distance ``hypot(x, y)``; the third column is left for the bearing) and ``x, y`` in
+    ``xy``."""
     marks[j, 0] = code
+    marks[j, 1] = math.hypot(x, y)
     marks[j, 3] = code
     xy[j, 0] = x
     xy[j, 1] = y

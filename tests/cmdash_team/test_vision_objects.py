@@ -262,3 +262,25 @@ def test_detector_configs_reject_bad_thresholds(make, bad):
     with pytest.raises(ValueError, match=next(iter(bad))):
         cls(**bad)
     cls()  # the defaults are valid
+
+
+def test_compiled_mark_distances_are_numpys_hypot():
+    """The pipeline's kernel writes each mark's distance with libm's hypot; the project's polar
+    coordinates use numpy's, which must give the same bits (ordinary, tiny, huge and special
+    values)."""
+    from cmdash_team.vision.detector import _put_mark
+
+    rng = np.random.default_rng(0)
+    n = 200_000
+    scale = 10.0 ** rng.uniform(-310, 307, n)
+    x = rng.normal(size=n) * np.where(rng.random(n) < 0.5, scale, 1.0)
+    y = rng.normal(size=n) * np.where(rng.random(n) < 0.5, scale, 1.0)
+    special = np.array([0.0, -0.0, np.inf, -np.inf, np.nan, 5e-324, 1.7e308])
+    x = np.concatenate([x, np.repeat(special, len(special))])
+    y = np.concatenate([y, np.tile(special, len(special))])
+    marks, xy = np.empty((len(x), 4)), np.empty((len(x), 2))
+    for j in range(len(x)):
+        _put_mark(marks, xy, j, 0.0, x[j], y[j])
+    with np.errstate(over="ignore"):  # the largest values' lengths overflow to infinity
+        want = np.hypot(x, y)
+    np.testing.assert_array_equal(marks[:, 1], want)
