@@ -221,11 +221,10 @@ def _remove_lines(img, max_run, out, masks):  # pragma: no cover - compiled
         for j in range(words):
             m = made[r, j]
             made[r, j] = m | green[r, j]
-            if m:
-                base = WORD_BITS * j
-                for b in range(min(WORD_BITS, cols - base)):
-                    if (m >> np.uint64(b)) & np.uint64(1):
-                        out[r, base + b] = 1
+            base = WORD_BITS * j
+            while m:  # the samples made green, lowest bit first
+                out[r, base + lowest_bit(m)] = 1
+                m &= m - np.uint64(1)
     return made
 
 
