@@ -129,15 +129,14 @@ class WorldArrays:
         # struct writes Python floats into the array's memory about twice as fast as numpy converts them.
         struct.pack_into(_MESSAGE_FORMAT, self._mates_bytes, (k * self.mates.shape[1] + i) * _MESSAGE_BYTES, *fields)
 
-    def update(self, frames: Sequence[Sequence[float]], detections: np.ndarray) -> None:
-        """Run one frame for the rows ``frames`` names: one ``N_INPUT_FIELDS`` sequence per row to update.
+    def update(self, inputs: Sequence[float], count: int, detections: np.ndarray) -> None:
+        """Run one frame for ``count`` rows: ``inputs`` holds one ``N_INPUT_FIELDS`` row of values per
+        row to update (which row, its detections and its frame), one after another.
 
         See :func:`.kernels.update_world_models` for the fields and the detections.
         """
-        buf = self._inputs_bytes
-        for s, f in enumerate(frames):
-            struct.pack_into(_INPUT_FORMAT, buf, s * _INPUT_BYTES, *f)
-        inputs = self._inputs[: len(frames)]
+        _input_rows_format(count).pack_into(self._inputs_bytes, 0, *inputs)
+        inputs = self._inputs[:count]
         done = 0
         while True:
             stopped = K.update_world_models(inputs[done:], detections, self.params, self.frames, self.models,
@@ -151,5 +150,12 @@ class WorldArrays:
 
 _MESSAGE_FORMAT = f"={K.N_MESSAGE_FIELDS}d"  # native doubles, as numpy's float64
 _MESSAGE_BYTES = struct.calcsize(_MESSAGE_FORMAT)
-_INPUT_FORMAT = f"={K.N_INPUT_FIELDS}d"
-_INPUT_BYTES = struct.calcsize(_INPUT_FORMAT)
+_INPUT_ROWS_FORMATS: dict[int, struct.Struct] = {}
+
+
+def _input_rows_format(count: int) -> struct.Struct:
+    """The packing of ``count`` input rows (native doubles), made once per count: one call packs a frame."""
+    fmt = _INPUT_ROWS_FORMATS.get(count)
+    if fmt is None:
+        fmt = _INPUT_ROWS_FORMATS[count] = struct.Struct(f"={count * K.N_INPUT_FIELDS}d")
+    return fmt

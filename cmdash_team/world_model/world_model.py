@@ -511,8 +511,10 @@ def update_world_models(world_models: Sequence[WorldModel], time: float, poses: 
     """
     arrays = world_models[0]._arrays
     time = float(time)
-    frames, dets, start = [], [], 0
-    for wm, pose, conf, pc in zip(world_models, poses, confidences, percepts, strict=True):
+    inputs: list[float] = []  # the kernel's input rows, one after another
+    takers = []  # (world model, pose, confidence, messages) of each world model that takes the frame
+    dets, start = [], 0
+    for wm, pose, conf, pc, inbox in zip(world_models, poses, confidences, percepts, inboxes, strict=True):
         if pc is None:
             continue
         if wm._started and time < wm._time:
@@ -524,22 +526,20 @@ def update_world_models(world_models: Sequence[WorldModel], time: float, poses: 
         conf = float(conf)
         conf = conf if conf > 0.0 else 0.0  # max(0.0, conf), NaN to 0, without the call
         conf = conf if conf < 1.0 else 1.0  # min(1.0, conf)
-        stop = start + len(pc.robots)
+        robots = pc.robots
+        stop = start + len(robots)
         if stop > start:
-            dets.append(pc.robots)
+            dets.append(robots)
         ball = pc.ball
         if ball is None:
-            frames.append((wm._row, start, stop, time, px, py, pth, conf, pc.head_pan, 0.0, 0.0, 0.0))
+            inputs += (wm._row, start, stop, time, px, py, pth, conf, pc.head_pan, 0.0, 0.0, 0.0)
         else:
-            frames.append((wm._row, start, stop, time, px, py, pth, conf, pc.head_pan, 1.0, ball[0], ball[1]))
+            inputs += (wm._row, start, stop, time, px, py, pth, conf, pc.head_pan, 1.0, ball[0], ball[1])
+        takers.append((wm, (px, py, pth), conf, inbox))
         start = stop
-    if not frames:
+    if not takers:
         return
-    i = 0
-    for wm, pc, inbox in zip(world_models, percepts, inboxes, strict=True):
-        if pc is not None:
-            f = frames[i]
-            wm._begin_frame(time, (f[4], f[5], f[6]), f[7], inbox)
-            i += 1
+    for wm, pose, conf, inbox in takers:
+        wm._begin_frame(time, pose, conf, inbox)
     # np.concatenate copies even one array: the kernel projects the detections in place.
-    arrays.update(frames, np.concatenate(dets, dtype=np.float64) if dets else _NO_DETECTIONS)
+    arrays.update(inputs, len(takers), np.concatenate(dets, dtype=np.float64) if dets else _NO_DETECTIONS)

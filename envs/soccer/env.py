@@ -272,6 +272,13 @@ class SoccerEnv(ParallelEnv, EzPickle):
         self._inv_removal = 1.0 / max(referee.removal_duration, 1e-9)
         # Rows of the stack robots' belief rows that are the belief observers' observations.
         self._belief_obs_slots = np.array([self._stack_slot[int(i)] for i in self._groups["belief"]], dtype=np.intp)
+        # The observers of each mode that has some, with their agent indices as ints.
+        self._obs_groups = [(m, idx, idx.tolist()) for m, idx in self._groups.items() if len(idx)]
+        if self._stacks is not None:
+            # A stack robot's belief row is its game blocks, its belief blocks and the comm block,
+            # side by side: writing them writes every column.
+            span = self._stacks.encoder.span
+            assert span.start == self._game_width and span.stop + self._comm_width == self.layouts["belief"].size
         self._message_configs = [self._stack_configs[a].message for a in self.possible_agents]
         self._state_order = self._state_slots(self.layouts["state"], self._groups["state"])
 
@@ -568,19 +575,16 @@ class SoccerEnv(ParallelEnv, EzPickle):
             # skills both read it.
             lay = self.layouts["belief"]
             rows = self._belief_rows
-            rows[:] = 0.0
-            self._write_game_blocks(lay, rows, self._stacks.robots)
+            self._write_game_blocks(lay, rows, self._stacks.robots)  # every column is written: no zeroing
             self._stacks.write_beliefs(rows)
             if self._comm_width:
                 rows[:, lay.slices["comm"]] = self._comm_in[self._stacks.robots].reshape(len(rows), -1)
             clip_rows(rows, lay.low, lay.high)
         out: list = [None] * self.n  # each robot's observation, by agent index
-        for mode, idx in self._groups.items():
-            if len(idx) == 0:
-                continue
+        for mode, idx, agents in self._obs_groups:
             layout = self.layouts[mode]
             if mode == "belief":  # the stack rows above are these robots' observations
-                for i, row in zip(idx.tolist(), self._belief_rows[self._belief_obs_slots], strict=True):
+                for i, row in zip(agents, self._belief_rows[self._belief_obs_slots], strict=True):
                     out[i] = row
                 continue
             rows = np.zeros((len(idx), layout.size), dtype=np.float32)
@@ -595,12 +599,12 @@ class SoccerEnv(ParallelEnv, EzPickle):
                 rows[:, layout.slices["comm"]] = self._comm_in[idx].reshape(len(idx), -1)
             if mode == "pixels":
                 images = self._pixels.images(self._rng_camera)
-                for i, row in zip(idx.tolist(), rows, strict=True):
+                for i, row in zip(agents, rows, strict=True):
                     out[i] = {"image": images[i].copy(), "vector": row}
                 continue
             # Bounds hold by construction; this enforces them cheaply against rounding at the edges.
             clip_rows(rows, layout.low, layout.high)
-            for i, row in zip(idx.tolist(), rows, strict=True):
+            for i, row in zip(agents, rows, strict=True):
                 out[i] = row
         return dict(zip(self.possible_agents, out, strict=True))
 

@@ -15,6 +15,10 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+#: Uniform numbers the radio draws from its stream at a time (count). They are used in the order
+#: drawn, so every copy gets the numbers it would get from one draw per message.
+DRAW_BLOCK = 256
+
 
 @dataclass(frozen=True)
 class RadioConfig:
@@ -67,6 +71,8 @@ class Radio:
     def reset(self, rng: np.random.Generator) -> None:
         """Empty the air and refill every budget."""
         self.rng = rng
+        self._draws: list[float] = []  # drawn uniform numbers, used from _next_draw on
+        self._next_draw = 0
         self.tokens = [float(self.config.burst)] * self.n  # messages each robot may send now
         self.last_time = 0.0
         self._queue: list[tuple[float, int, int, int, bytes]] = []
@@ -106,9 +112,10 @@ class Radio:
         mates = self.mates[sender]
         if len(mates) == 0:
             return True
-        losses, jitters = self.rng.random((2, len(mates))).tolist()
+        m = len(mates)
+        draws = self._uniforms(2 * m)  # each copy's loss draw, then each copy's jitter draw
         payload = bytes(payload)
-        for receiver, loss, jitter in zip(mates, losses, jitters, strict=True):
+        for receiver, loss, jitter in zip(mates, draws[:m], draws[m:], strict=True):
             if loss < cfg.loss:
                 self.lost += 1
                 continue
@@ -116,6 +123,15 @@ class Radio:
             heapq.heappush(self._queue, (arrival, self._seq, receiver, sender, payload))
             self._seq += 1
         return True
+
+    def _uniforms(self, count: int) -> list[float]:
+        """The next ``count`` uniform numbers in [0, 1) of the radio's stream, drawn in blocks."""
+        i = self._next_draw
+        if i + count > len(self._draws):
+            self._draws = self._draws[i:] + self.rng.random(max(DRAW_BLOCK, count)).tolist()
+            i = 0
+        self._next_draw = i + count
+        return self._draws[i : i + count]
 
     def deliver(self, now: float) -> list[list[tuple[int, bytes]]]:
         """Messages arriving by ``now``: for each robot, ``(sender, payload)`` in arrival order."""
