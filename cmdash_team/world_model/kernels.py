@@ -224,24 +224,27 @@ def model_values(models: np.ndarray, count: int,
 
 
 @njit(cache=True)
-def pack_message(models: np.ndarray, count: int, min_samples: float, ball: np.ndarray, max_robots: int,
-                 head: np.ndarray, n_comm: int, out: bytearray) -> bool:  # pragma: no cover - compiled
-    """Pack a team message from one world model's rows into ``out`` (``messaging.pack_numbers``);
+def pack_message(models: np.ndarray, balls: np.ndarray, k: int, count: int, min_samples: float, max_robots: int,
+                 time: float, confidence: float, x: float, y: float, theta: float, sender: int, role: int, intent: int,
+                 n_comm: int, out: bytearray) -> bool:  # pragma: no cover - compiled
+    """Pack a team message from row ``k`` of a batch's world models into ``out`` (``messaging.pack_numbers``);
     False if a value is not encodable.
 
-    ``head`` is ``(time, confidence, x, y, wrapped theta, sender, role, intent)``; the numbers
-    packed are in ``messaging.pack_numbers``' order: the head's reals, the ball (its
-    position, velocity, age and std) when ``ball`` is valid, then the ``max_robots`` freshest of the first
-    ``count`` models (stable order by age, as ``WorldModel.to_message``): position, velocity (only
-    in view, else 0) and age; then the ids, and each robot's team and velocity flag.
+    The header holds ``time``, ``confidence``, the pose ``x``, ``y`` and the wrapped heading
+    ``theta``, and the ids ``sender``, ``role`` and ``intent``; the numbers packed are in
+    ``messaging.pack_numbers``' order: the header's reals, the ball (its position, velocity, age and
+    std) when row ``k``'s ball is valid, then the ``max_robots`` freshest of its first ``count``
+    models (stable order by age, as ``WorldModel.to_message``): position, velocity (only in view,
+    else 0) and age; then the ids, and each robot's team and velocity flag.
     """
+    models, ball = models[k], balls[k]
     values = model_values(models, count, min_samples)
     order = np.argsort(values[:, V_AGE], kind="mergesort")[:max_robots]
     n = len(order)
     has_ball = ball[B_VALID] != 0.0
     n_reals = 5 + (6 if has_ball else 0) + 5 * n
     numbers = np.empty(n_reals + 3 + 2 * n)
-    numbers[:5] = head[:5]
+    numbers[0], numbers[1], numbers[2], numbers[3], numbers[4] = time, confidence, x, y, theta
     at = 5
     if has_ball:
         numbers[at], numbers[at + 1], numbers[at + 2], numbers[at + 3] = ball[B_X], ball[B_Y], ball[B_VX], ball[B_VY]
@@ -251,7 +254,7 @@ def pack_message(models: np.ndarray, count: int, min_samples: float, ball: np.nd
         numbers[at], numbers[at + 1], numbers[at + 2] = values[j, V_X], values[j, V_Y], values[j, V_VX]
         numbers[at + 3], numbers[at + 4] = values[j, V_VY], values[j, V_AGE]
         at += 5
-    numbers[at:at + 3] = head[5:8]
+    numbers[at], numbers[at + 1], numbers[at + 2] = sender, role, intent
     at += 3
     for j in order:
         numbers[at], numbers[at + 1] = values[j, V_TEAM], values[j, V_HAS_VELOCITY]

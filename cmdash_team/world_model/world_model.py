@@ -450,15 +450,14 @@ class WorldModel:
         data, role, intent = None, int(role), int(intent)
         if moving_opponent_speed is None and max_robots >= 0:
             a, k = self._arrays, self._row
-            count = int(a.counts[k, K.C_COUNT])
-            has_ball = a.balls[k, K.B_VALID] != 0.0
+            count = a.counts.item(k, K.C_COUNT)
+            has_ball = a.balls.item(k, K.B_VALID) != 0.0
             out = message_buffer(self.robot_id, role, intent, has_ball, min(count, max_robots), comm, config)
             if out is not None:
                 x, y, theta = self._pose
-                head = np.array((self._time, self._confidence, x, y, wrapped_heading(theta), self.robot_id, role,
-                                 intent))
-                if K.pack_message(a.models[k], count, self._min_samples, a.balls[k], max_robots, head, len(comm),
-                                  out):
+                if K.pack_message(a.models, a.balls, k, count, self._min_samples, max_robots, self._time,
+                                  self._confidence, x, y, wrapped_heading(theta), self.robot_id, role, intent,
+                                  len(comm), out):
                     data = finish_message(out, comm)
         if data is None:  # moving opponents first, or not encodable: encode() says why
             data = encode(self.to_message(role, intent, comm, max_robots, moving_opponent_speed), config)
