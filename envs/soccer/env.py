@@ -393,11 +393,10 @@ class SoccerEnv(ParallelEnv, EzPickle):
             self._run_skills(act)
         events = ref.events
         events.clear()
-        active = ref.active
-        self._penalized_before = ~active
+        active = active_before = ref.active
 
         # Motor commands; penalized robots and robots in set/initial do not walk.
-        walk_world = motor.command(act, ref.can_walk, world.holder, world.poses)
+        walk_world = motor.command(act, ref.walkers(active), world.holder, world.poses)
         kicked = self._kicks_and_grabs(act, active) if ref.state == "playing" else ()
 
         world.step(walk_world)
@@ -415,7 +414,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
         obs = self._observations()
 
         ev = tuple(events)
-        rewards, terms = self._rewards(ev, kicked, world, ref, self._penalized_before, self.agents)
+        rewards, terms = self._rewards(ev, kicked, world, ref, active_before, self.agents)
         done = ref.finished
         trunc = self.cycle >= self.max_cycles and not done
         terminations = dict.fromkeys(self.agents, done)

@@ -78,6 +78,7 @@ class World:
         self.ball = np.zeros(2)
         self.ball_velocity = np.zeros(2)
         self.holder: int = -1  # index of the robot holding the ball, -1 for none
+        self._ball_rel = np.empty((n_robots, 2))  # what ball_in_robot_frames() returns
         self._buffer = pbatch.Buffer()
         self._build()
 
@@ -157,7 +158,6 @@ class World:
         order = {int(body_id): row for row, body_id in enumerate(ids)}
         self._robot_rows = np.array([order[b.id] for b in self.bodies], dtype=np.intp)
         self._ball_row = order[ball.id]
-        self._n_rows = len(ids)
         self.read_state()
 
     def _add_static(self, shape: pymunk.Shape) -> None:
@@ -274,27 +274,32 @@ class World:
             set_turn_rate(control, omega)
 
     def ball_in_robot_frames(self) -> np.ndarray:
-        """``(n, 2)`` the ball's position in each robot's frame (x ahead, y to the left), a new array."""
-        return _ball_in_frames(self.poses, self.ball, np.empty((self.n, 2)))
+        """``(n, 2)`` the ball's position in each robot's frame (x ahead, y to the left).
+
+        The same array every call, rewritten: keep a copy to compare frames.
+        """
+        return _ball_in_frames(self.poses, self.ball, self._ball_rel)
 
     def _roll_ball(self) -> None:
         """Carpet rolling friction: a constant deceleration, applied once per frame."""
-        vx, vy = self.ball_velocity.tolist()
+        v = self.ball_velocity
+        vx, vy = v.tolist()
         speed = math.hypot(vx, vy)
         if speed == 0.0:
             return
         new = max(0.0, speed - self.config.ball_rolling_decel * self.frame_dt)
         new = min(new, self.config.ball_max_speed)
         k = new / speed
-        self.ball_velocity *= k
-        _SET_VELOCITY(self.ball_body, (vx * k, vy * k))
+        vx, vy = vx * k, vy * k
+        v[0], v[1] = vx, vy  # two item writes cost less than a numpy multiply of two numbers
+        _SET_VELOCITY(self.ball_body, (vx, vy))
 
     def read_state(self) -> None:
         """Refresh the state arrays from pymunk in one bulk read, and check them for NaN."""
         buf = self._buffer
         buf.clear()
         pbatch.get_space_bodies(self.space, _FIELDS, buf)
-        data = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(self._n_rows, _STRIDE)
+        data = np.frombuffer(buf.float_buf(), dtype=np.float64)
         if not _unpack_state(data, self._robot_rows, self._ball_row, self.poses, self.velocities, self.ball,
                              self.ball_velocity):
             raise PhysicsFault(
@@ -322,22 +327,23 @@ def _drive_force_changes(walk_world, max_forward, stand_force, drive_force, forc
 
 @njit(cache=True)
 def _unpack_state(data, robot_rows, ball_row, poses, velocities, ball, ball_velocity):  # pragma: no cover - compiled
-    """Copy one bulk read (rows of ``_FIELDS`` per body) into the state arrays; False if any value
-    of the read is NaN or infinite. Angles are wrapped to [-pi, pi)."""
+    """Copy one bulk read (``data``: a row of ``_STRIDE`` floats of ``_FIELDS`` per body, one after
+    another) into the state arrays; False if any value of the read is NaN or infinite. Angles are
+    wrapped to [-pi, pi)."""
     for k in range(robot_rows.shape[0]):
-        row = data[robot_rows[k]]
+        row = data[robot_rows[k] * _STRIDE : (robot_rows[k] + 1) * _STRIDE]
         poses[k, 0] = row[_OFF_POS]
         poses[k, 1] = row[_OFF_POS + 1]
         poses[k, 2] = (row[_OFF_ANGLE] + np.pi) % (2 * np.pi) - np.pi
         velocities[k, 0] = row[_OFF_VEL]
         velocities[k, 1] = row[_OFF_VEL + 1]
         velocities[k, 2] = row[_OFF_ANGVEL]
-    b = data[ball_row]
+    b = data[ball_row * _STRIDE : (ball_row + 1) * _STRIDE]
     ball[0] = b[_OFF_POS]
     ball[1] = b[_OFF_POS + 1]
     ball_velocity[0] = b[_OFF_VEL]
     ball_velocity[1] = b[_OFF_VEL + 1]
-    for v in data.ravel():
+    for v in data:
         if not math.isfinite(v):
             return False
     return True

@@ -95,9 +95,13 @@ class Referee:
     @property
     def can_walk(self) -> np.ndarray:
         """Robots whose walk commands are obeyed this frame."""
+        return self.walkers(self.active)
+
+    def walkers(self, active: np.ndarray) -> np.ndarray:
+        """:attr:`can_walk` from this frame's :attr:`active` mask (for a caller that has it already)."""
         if self.state in ("initial", "set", "finished"):
             return np.zeros(self.n, dtype=bool)
-        return self.active
+        return active
 
     @property
     def finished(self) -> bool:
@@ -257,12 +261,11 @@ class Referee:
             self.penalty_reason[i] = ""
 
     def _track_touches(self, ball_rel: np.ndarray, kicked: tuple[int, ...]) -> None:
-        touching = np.zeros(self.n, dtype=bool)
+        touching = self.touching  # rewritten in place every frame
         last = _touches(ball_rel, *self._touch_box, self.penalty_left, touching)
         for i in kicked:
             touching[i] = True
             last = max(last, i)
-        self.touching = touching
         if last >= 0:
             self.last_touch_team = int(self.team[last])
             self.last_touch_time = self.time
@@ -420,12 +423,13 @@ def _field_fouls(poses, penalty_left, goalie, mirror, leaving_field, illegal_def
 
 @njit(cache=True)
 def _touches(ball_rel, half_length, half_width, penalty_left, touching):  # pragma: no cover - compiled
-    """Mark the active robots whose touch box (``|x| <= half_length``, ``|y| <= half_width`` in the
-    robot frame) holds the ball in ``touching``; return the last such robot, or -1."""
+    """Set ``touching`` to the active robots whose touch box (``|x| <= half_length``, ``|y| <=
+    half_width`` in the robot frame) holds the ball; return the last such robot, or -1."""
     last = -1
     for i in range(ball_rel.shape[0]):
-        if abs(ball_rel[i, 0]) <= half_length and abs(ball_rel[i, 1]) <= half_width and penalty_left[i] <= 0.0:
-            touching[i] = True
+        inside = abs(ball_rel[i, 0]) <= half_length and abs(ball_rel[i, 1]) <= half_width
+        touching[i] = inside and penalty_left[i] <= 0.0
+        if touching[i]:
             last = i
     return last
 

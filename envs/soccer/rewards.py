@@ -35,7 +35,7 @@ class RewardFunction:
     def reset(self) -> None:
         """Nothing carries over between episodes; kept for symmetry with the other components."""
 
-    def __call__(self, events: tuple[dict, ...], kicked: tuple[int, ...], world, referee, penalized_before: np.ndarray,
+    def __call__(self, events: tuple[dict, ...], kicked: tuple[int, ...], world, referee, active_before: np.ndarray,
                  agents: list[str]) -> tuple[dict[str, float], dict[str, dict[str, float]]]:
         """Rewards and per-term breakdowns for ``agents`` after one frame."""
         c, n = self.config, self.n
@@ -56,8 +56,8 @@ class RewardFunction:
             d = np.hypot(world.poses[:, 0] - world.ball[0], world.poses[:, 1] - world.ball[1])
             terms[2] = np.where(referee.active, c.ball_distance * d * world.frame_dt, 0.0)
         if c.penalty:
-            newly = ~penalized_before
-            terms[3] = c.penalty * (newly & ~referee.active)
+            # Newly removed: on the field before the frame and not after it.
+            terms[3] = c.penalty * (active_before & ~referee.active)
         if c.kick and kicked:
             terms[4, list(kicked)] = c.kick
         total = terms.sum(axis=0)
