@@ -253,7 +253,8 @@ class Referee:
 
     def _serve_penalties(self, world: World, dt: float) -> None:
         due = self._due
-        for i in due[: _run_down(self.penalty_left, dt, due)].tolist():
+        count = _run_down(self.penalty_left, dt, due)
+        for i in due[:count].tolist() if count else ():  # the usual frame, with nobody due: no slice and list
             self.penalty_left[i] = 0.0
             pose = self.reentry_pose(world, i)
             world.place_robot(i, pose)
@@ -356,9 +357,10 @@ class Referee:
     def _check_pushing(self, world: World, walk_world: np.ndarray, dt: float) -> None:
         cfg = self.config
         out = self._due
-        for i in out[: _pushers(world.poses, walk_world, self.team, self.penalty_left, world.ball, dt, self.push_time,
-                                cfg.pushing_contact_distance, cfg.pushing_min_speed, cfg.pushing_limit,
-                                cfg.pushing_exempt_radius, out)].tolist():
+        count = _pushers(world.poses, walk_world, self.team, self.penalty_left, world.ball, dt, self.push_time,
+                         cfg.pushing_contact_distance, cfg.pushing_min_speed, cfg.pushing_limit,
+                         cfg.pushing_exempt_radius, out)
+        for i in out[:count].tolist() if count else ():  # the usual frame, with nobody due: no slice and list
             self.penalize(world, i, "pushing")
 
     def _end_half(self, world: World) -> None:
