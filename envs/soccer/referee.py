@@ -95,9 +95,13 @@ class Referee:
     @property
     def can_walk(self) -> np.ndarray:
         """Robots whose walk commands are obeyed this frame."""
+        return self.walkers(self.active)
+
+    def walkers(self, active: np.ndarray) -> np.ndarray:
+        """:attr:`can_walk` from this frame's :attr:`active` mask (for a caller that has it already)."""
         if self.state in ("initial", "set", "finished"):
             return np.zeros(self.n, dtype=bool)
-        return self.active
+        return active
 
     @property
     def finished(self) -> bool:
@@ -249,7 +253,8 @@ class Referee:
 
     def _serve_penalties(self, world: World, dt: float) -> None:
         due = self._due
-        for i in due[: _run_down(self.penalty_left, dt, due)].tolist():
+        count = _run_down(self.penalty_left, dt, due)
+        for i in due[:count].tolist() if count else ():  # the usual frame, with nobody due: no slice and list
             self.penalty_left[i] = 0.0
             pose = self.reentry_pose(world, i)
             world.place_robot(i, pose)
@@ -257,12 +262,11 @@ class Referee:
             self.penalty_reason[i] = ""
 
     def _track_touches(self, ball_rel: np.ndarray, kicked: tuple[int, ...]) -> None:
-        touching = np.zeros(self.n, dtype=bool)
+        touching = self.touching  # rewritten in place every frame
         last = _touches(ball_rel, *self._touch_box, self.penalty_left, touching)
         for i in kicked:
             touching[i] = True
             last = max(last, i)
-        self.touching = touching
         if last >= 0:
             self.last_touch_team = int(self.team[last])
             self.last_touch_time = self.time
@@ -353,9 +357,10 @@ class Referee:
     def _check_pushing(self, world: World, walk_world: np.ndarray, dt: float) -> None:
         cfg = self.config
         out = self._due
-        for i in out[: _pushers(world.poses, walk_world, self.team, self.penalty_left, world.ball, dt, self.push_time,
-                                cfg.pushing_contact_distance, cfg.pushing_min_speed, cfg.pushing_limit,
-                                cfg.pushing_exempt_radius, out)].tolist():
+        count = _pushers(world.poses, walk_world, self.team, self.penalty_left, world.ball, dt, self.push_time,
+                         cfg.pushing_contact_distance, cfg.pushing_min_speed, cfg.pushing_limit,
+                         cfg.pushing_exempt_radius, out)
+        for i in out[:count].tolist() if count else ():  # the usual frame, with nobody due: no slice and list
             self.penalize(world, i, "pushing")
 
     def _end_half(self, world: World) -> None:
@@ -420,12 +425,13 @@ def _field_fouls(poses, penalty_left, goalie, mirror, leaving_field, illegal_def
 
 @njit(cache=True)
 def _touches(ball_rel, half_length, half_width, penalty_left, touching):  # pragma: no cover - compiled
-    """Mark the active robots whose touch box (``|x| <= half_length``, ``|y| <= half_width`` in the
-    robot frame) holds the ball in ``touching``; return the last such robot, or -1."""
+    """Set ``touching`` to the active robots whose touch box (``|x| <= half_length``, ``|y| <=
+    half_width`` in the robot frame) holds the ball; return the last such robot, or -1."""
     last = -1
     for i in range(ball_rel.shape[0]):
-        if abs(ball_rel[i, 0]) <= half_length and abs(ball_rel[i, 1]) <= half_width and penalty_left[i] <= 0.0:
-            touching[i] = True
+        inside = abs(ball_rel[i, 0]) <= half_length and abs(ball_rel[i, 1]) <= half_width
+        touching[i] = inside and penalty_left[i] <= 0.0
+        if touching[i]:
             last = i
     return last
 
