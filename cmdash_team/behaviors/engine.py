@@ -312,8 +312,10 @@ class Frame:
         self._robots, self._opponents, self._mates_seen = self._models_src
 
     def _heard(self) -> list[Mate]:
-        """A new list of the teammates' reports, before the plausibility check (the Belief's)."""
-        return list(self._mates_src)
+        """A new list of the teammates' reports (the Belief's), a ball beyond the bounds dropped."""
+        lim_x, lim_y = self._bounds
+        return [m if m.ball is None or not (abs(m.ball[0]) > lim_x or abs(m.ball[1]) > lim_y) else m._replace(ball=None)
+                for m in self._mates_src]
 
     @property
     def robots(self) -> list[tuple[float, float]]:
@@ -341,16 +343,7 @@ class Frame:
         """Teammates' reports (:class:`Mate`; empty without communication; implausible balls dropped)."""
         mates = self._mates
         if mates is None:
-            if not self._use_comm:
-                mates = []
-            else:
-                mates = self._heard()
-                lim_x, lim_y = self._bounds
-                for k, m in enumerate(mates):
-                    ball = m.ball
-                    if ball is not None and (abs(ball[0]) > lim_x or abs(ball[1]) > lim_y):
-                        mates[k] = m._replace(ball=None)
-            self._mates = mates
+            mates = self._mates = self._heard() if self._use_comm else []
         return mates
 
     def local(self, px: float, py: float) -> tuple[float, float]:
@@ -435,16 +428,21 @@ class BeliefReader:
                 (seen if v[i + 6] > 0.5 else opponents).append(pt)
         return robots, opponents, seen
 
-    def mates(self, raw: bytes, code: str) -> list[Mate]:
-        """The teammates heard from, as :class:`Mate` records, of a vector's bytes."""
+    def mates(self, raw: bytes, code: str, bounds: tuple[float, float]) -> list[Mate]:
+        """The teammates heard from, as :class:`Mate` records, of a vector's bytes.
+
+        A reported ball beyond the ``(|x|, |y|)`` ``bounds`` (m) counts as none, as in :attr:`Frame.teammates`.
+        """
         _, fields, slots = self.unpack[code]
+        lim_x, lim_y = bounds
         heard = []
         for k, at in slots:
             is_heard, tx, ty, c, s, conf, age, role, has_ball, bx, by = fields(raw, at)
             if is_heard > 0.5:
                 # tuple.__new__ makes the record without the NamedTuple's Python-level __new__.
                 heard.append(_new_tuple(Mate, (k, tx, ty, math.atan2(s, c), conf, age, round(role),
-                                               (bx, by) if has_ball > 0.5 else None)))
+                                               (bx, by) if has_ball > 0.5 and not (abs(bx) > lim_x or abs(by) > lim_y)
+                                               else None)))
         return heard
 
 
@@ -457,7 +455,7 @@ class _VectorFrame(Frame):
         self._robots, self._opponents, self._mates_seen = self._reader.models(self._raw, self._code)
 
     def _heard(self) -> list[Mate]:
-        return self._reader.mates(self._raw, self._code)
+        return self._reader.mates(self._raw, self._code, self._bounds)
 
 
 def _unpacker(offsets: Sequence[int], code: str) -> Callable[..., tuple[float, ...]]:

@@ -170,10 +170,13 @@ class RoleAssigner:
         self._since = math.inf
         # The other field players' team indices (the goalie never takes a field role).
         self._field_mates = tuple(i for i in range(1, team_size) if i != index)
-        self._home = {i: (float(DEFENDING[i][0]), float(DEFENDING[i][1]))
-                      for i in range(min(team_size, len(DEFENDING)))}
-        # What eta() reads, looked up once: it runs for every contender at every assignment.
+        home = {i: (float(DEFENDING[i][0]), float(DEFENDING[i][1])) for i in range(min(team_size, len(DEFENDING)))}
+        # Per other field player: its index and the kick-off spot it is assumed at when silent.
+        self._unheard_spots = tuple((i, *home.get(i, (0.0, 0.0))) for i in self._field_mates)
+        # What eta() and _contenders() read, looked up once: they run at every assignment.
         self._eta_constants = (robot.max_forward, robot.max_turn, config.behind_penalty, config.confidence_penalty)
+        self._contender_constants = (config.attacker_bonus, config.teammate_max_age, config.unknown_time,
+                                     config.no_ball_penalty, config.unheard_penalty, config.seen_teammate_radius ** 2)
 
     def reset(self) -> None:
         """Back to the role by index."""
@@ -246,47 +249,45 @@ class RoleAssigner:
         Hysteresis: the bonus goes to whoever this robot found to be the attacker last frame, not to
         itself, so robots with the same information give it to the same robot and still agree.
         """
-        c = self.config
         eta = self.eta
+        bonus, max_age, unknown_time, no_ball_penalty, unheard_penalty, r2 = self._contender_constants
         valid, bx, by = f.ball_valid, f.bx, f.by
-        me, last, bonus = self.index, self.last_attacker, c.attacker_bonus
-        e = eta(f.x, f.y, f.theta, f.confidence, bx, by) if valid else c.unknown_time
+        me, last = self.index, self.last_attacker
+        e = eta(f.x, f.y, f.theta, f.confidence, bx, by) if valid else unknown_time
         players = [(e - bonus if me == last else e, me, f.x, f.y)]
-        heard: dict[int, tuple[float, float]] = {}
-        max_age, unknown_time = c.teammate_max_age, c.unknown_time
         append = players.append
         for slot, tx, ty, tth, confidence, age, _, mate_ball in f.teammates:
             tid = slot if slot < me else slot + 1  # teammate_id(), written out
             if tid == 0 or age > max_age:
                 continue
-            heard[tid] = (tx, ty)
             if mate_ball is not None:
                 e = eta(tx, ty, tth, confidence, mate_ball[0], mate_ball[1])
             elif valid:
-                e = eta(tx, ty, tth, confidence, bx, by) + c.no_ball_penalty
+                e = eta(tx, ty, tth, confidence, bx, by) + no_ball_penalty
             else:
                 e = unknown_time
             e += age
             append((e - bonus if tid == last else e, tid, tx, ty))
-        if len(heard) < len(self._field_mates):  # a field player was not heard from
-            for tid in self._field_mates:
-                if tid in heard:
+        # players[1:heard] are the teammates heard from.
+        heard = len(players)
+        if heard <= len(self._field_mates):  # a field player was not heard from
+            heard_ids = [p[1] for p in players]
+            for tid, hx, hy in self._unheard_spots:
+                if tid in heard_ids:
                     continue
-                hx, hy = self._home.get(tid, (0.0, 0.0))
-                e = eta(hx, hy, None, 1.0, bx, by) + c.unheard_penalty if valid else unknown_time
+                e = eta(hx, hy, None, 1.0, bx, by) + unheard_penalty if valid else unknown_time
                 append((e - bonus if tid == last else e, tid, hx, hy))
         if valid and f.mates_seen:
             # Teammates the camera sees that no report explains: silent teammates, wherever they are.
-            r2 = c.seen_teammate_radius ** 2
-            spots = heard.values()
+            reports = players[1:heard]
             for k, (mx, my) in enumerate(f.mates_seen):
-                for hx, hy in spots:
+                for _, _, hx, hy in reports:
                     if (mx - hx) ** 2 + (my - hy) ** 2 < r2:
                         break
                 else:
                     e = eta(mx, my, None, 1.0, bx, by)
                     tid = UNIDENTIFIED + k
-                    players.append((e - bonus if tid == last else e, tid, mx, my))
+                    append((e - bonus if tid == last else e, tid, mx, my))
         return players
 
     def _other_role(self, players: list[tuple[float, int, float, float]], attacker: int, spots: RoleSpots,
