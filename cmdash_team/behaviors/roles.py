@@ -57,14 +57,24 @@ def other_roles(count: int) -> tuple[Role, ...]:
 
 # The most field players besides the attacker that share the other roles (a team of five).
 _MAX_OTHERS = len(_OTHERS)
-# Per count of those players: their roles, and per role whether its spot is the supporter's and
-# which of the role's spots it takes (the k-th defender).
-_OTHER_ROLE_SPOTS = {n: (roles, tuple((role == SUPPORTER, roles[:k].count(role)) for k, role in enumerate(roles)))
-                     for n, roles in ((n, other_roles(n)) for n in range(_MAX_OTHERS + 1))}
-# Per count n: every assignment of players to targets (perm[j] = the player at target j), with the
-# cells [i * n + j] of the walking distances it adds up, in target order.
-_ASSIGNMENTS = {n: tuple((perm, tuple(i * n + j for j, i in enumerate(perm))) for perm in permutations(range(n)))
-                for n in range(_MAX_OTHERS + 1)}
+
+
+def _other_role_table(n: int) -> tuple[tuple[Role, ...], tuple[tuple[bool, int], ...],
+                                        tuple[tuple[tuple[int, ...], tuple[int, ...]], ...]]:
+    """What :meth:`RoleAssigner._other_role` needs for ``n`` players besides the attacker.
+
+    Their roles; per role whether its spot is the supporter's and which of the role's spots it takes
+    (the k-th defender); and every assignment of players to targets (perm[j] = the player at target
+    j), with the cells [i * n + j] of the walking distances it adds up, in target order.
+    """
+    roles = other_roles(n)
+    kinds = tuple((role == SUPPORTER, roles[:k].count(role)) for k, role in enumerate(roles))
+    assignments = tuple((perm, tuple(i * n + j for j, i in enumerate(perm))) for perm in permutations(range(n)))
+    return roles, kinds, assignments
+
+
+# The tables of _other_role_table() per count of players, built once.
+_OTHER_ROLE_TABLES = tuple(_other_role_table(n) for n in range(_MAX_OTHERS + 1))
 
 
 class RoleSpots:
@@ -165,6 +175,7 @@ class RoleAssigner:
         self.index = index
         self.team_size = team_size
         self.role = self._static_role()
+        self._period = config.update_period  # s; read in every frame, looked up once
         self._players: list[tuple[float, int, float, float]] = []
         self.last_attacker: int | None = None
         self._since = math.inf
@@ -224,7 +235,7 @@ class RoleAssigner:
         """
         if dt is not None:
             self._since += dt
-            if self._since + 1e-9 < self.config.update_period:
+            if self._since + 1e-9 < self._period:
                 return self.role
         self._since = 0.0
         if self.team_size == 1:
@@ -301,14 +312,15 @@ class RoleAssigner:
         rest.sort(key=_INDEX)
         del rest[self.team_size - 2:]
         n = len(rest)
-        roles, kinds = _OTHER_ROLE_SPOTS[n]
-        targets = [spots.supporter(ball, k) if supporter else spots.defender(ball, k) for supporter, k in kinds]
+        roles, kinds, assignments = _OTHER_ROLE_TABLES[n]
+        supporter, defender = spots.supporter, spots.defender
+        targets = [supporter(ball, k) if is_supporter else defender(ball, k) for is_supporter, k in kinds]
         # Walking distance of player i to target j, once, at [i * n + j]; each assignment adds its
         # players' distances up in target order.
         hypot = math.hypot
         walk = [hypot(px - tx, py - ty) for _, _, px, py in rest for tx, ty in targets]
         best, best_cost = None, math.inf
-        for perm, cells in _ASSIGNMENTS[n]:
+        for perm, cells in assignments:
             cost = 0.0
             for cell in cells:
                 cost += walk[cell]
