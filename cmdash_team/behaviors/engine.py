@@ -38,6 +38,9 @@ _SOURCES = (_VISION, _TEAMMATE, Source.MEMORY)
 _TWO_PI = 2.0 * math.pi  # rad
 _new_tuple = tuple.__new__
 _F32 = np.dtype(np.float32)  # the motion action's dtype, and the belief observation's
+# Each game state by its one-hot in the belief vector.
+_ONE_HOT_STATES = {tuple(1.0 if k == i else 0.0 for k in range(len(GAME_STATES))): state
+                   for i, state in enumerate(GAME_STATES)}
 # The env's kick_type component: < -1/3 right head kick, > 1/3 left head kick, else forward.
 _KICK_TYPE_VALUE = {FORWARD_KICK: 0.0, LEFT_HEAD_KICK: 1.0, RIGHT_HEAD_KICK: -1.0}
 
@@ -405,11 +408,15 @@ class BeliefReader:
         (g0, g1, g2, g3, g4, pen, kick_off, pan, hold, kicking, hold_time, x, y, c, s, conf, valid, bx, by, bvx, bvy,
          age, s0, s1, s2, distance, bearing, occ, ox, oy) = self.unpack[code][0](raw)
         states = (g0, g1, g2, g3, g4)
+        # A clean one-hot is looked up; anything else is read as its (first) largest item.
+        state = _ONE_HOT_STATES.get(states)
+        if state is None:
+            state = GAME_STATES[states.index(max(states))]
         source = None
         if s0 > 0.0 or s1 > 0.0 or s2 > 0.0:
             source = _SOURCES[0 if s0 >= s1 and s0 >= s2 else (1 if s1 >= s2 else 2)]
         f = _VectorFrame.__new__(_VectorFrame)
-        f._set(GAME_STATES[states.index(max(states))], pen > 0.5, kick_off > 0.5, x, y, math.atan2(s, c), conf,
+        f._set(state, pen > 0.5, kick_off > 0.5, x, y, math.atan2(s, c), conf,
                valid > 0.5, source, bx, by, bvx, bvy, age, distance, bearing, (ox, oy) if occ > 0.5 else None,
                hold > 0.5, kicking > 0.5, hold_time, pan, use_comm, bounds)
         f._reader, f._raw, f._code = self, raw, code

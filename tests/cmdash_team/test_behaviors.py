@@ -100,6 +100,22 @@ def test_belief_reader_reads_any_float_dtype_alike_and_keeps_its_own_copy():
 
 
 
+def test_belief_reader_reads_the_game_state_as_the_one_hot_s_first_largest_item():
+    from cmdash_team.behaviors.bench import synthetic_beliefs
+    from cmdash_team.behaviors.engine import BeliefReader
+    from cmdash_team.belief import belief_layout
+    from cmdash_team.game import GAME_STATES
+
+    layout = belief_layout(4)
+    reader, block = BeliefReader(layout), layout.slices["game_state"]
+    row = synthetic_beliefs(4, 3)[-1][1].copy()
+    for hot, want in (([0.0, 0.0, 1.0, 0.0, 0.0], "set"), ([-0.0, 0.0, 0.0, 1.0, 0.0], "playing"),
+                      ([0.1, 0.7, 0.7, 0.2, 0.0], "ready"), ([0.0, 0.0, 0.0, 0.0, 0.0], "initial"),
+                      ([0.0, 0.0, 0.0, 0.0, 2.0], "finished")):
+        row[block] = hot
+        assert reader.frame(row).game_state == want == GAME_STATES[int(np.argmax(hot))]
+
+
 def test_belief_reader_unpacker_reads_the_items_at_the_offsets_and_rejects_an_unordered_layout():
     import struct
 
