@@ -38,6 +38,9 @@ _SOURCES = (_VISION, _TEAMMATE, Source.MEMORY)
 _TWO_PI = 2.0 * math.pi  # rad
 _new_tuple = tuple.__new__
 _F32 = np.dtype(np.float32)  # the motion action's dtype, and the belief observation's
+# Each game state by its one-hot in the belief vector.
+_ONE_HOT_STATES = {tuple(1.0 if k == i else 0.0 for k in range(len(GAME_STATES))): state
+                   for i, state in enumerate(GAME_STATES)}
 # The env's kick_type component: < -1/3 right head kick, > 1/3 left head kick, else forward.
 _KICK_TYPE_VALUE = {FORWARD_KICK: 0.0, LEFT_HEAD_KICK: 1.0, RIGHT_HEAD_KICK: -1.0}
 
@@ -312,8 +315,10 @@ class Frame:
         self._robots, self._opponents, self._mates_seen = self._models_src
 
     def _heard(self) -> list[Mate]:
-        """A new list of the teammates' reports, before the plausibility check (the Belief's)."""
-        return list(self._mates_src)
+        """A new list of the teammates' reports (the Belief's), a ball beyond the bounds dropped."""
+        lim_x, lim_y = self._bounds
+        return [m if m.ball is None or not (abs(m.ball[0]) > lim_x or abs(m.ball[1]) > lim_y) else m._replace(ball=None)
+                for m in self._mates_src]
 
     @property
     def robots(self) -> list[tuple[float, float]]:
@@ -341,16 +346,7 @@ class Frame:
         """Teammates' reports (:class:`Mate`; empty without communication; implausible balls dropped)."""
         mates = self._mates
         if mates is None:
-            if not self._use_comm:
-                mates = []
-            else:
-                mates = self._heard()
-                lim_x, lim_y = self._bounds
-                for k, m in enumerate(mates):
-                    ball = m.ball
-                    if ball is not None and (abs(ball[0]) > lim_x or abs(ball[1]) > lim_y):
-                        mates[k] = m._replace(ball=None)
-            self._mates = mates
+            mates = self._mates = self._heard() if self._use_comm else []
         return mates
 
     def local(self, px: float, py: float) -> tuple[float, float]:
@@ -412,11 +408,15 @@ class BeliefReader:
         (g0, g1, g2, g3, g4, pen, kick_off, pan, hold, kicking, hold_time, x, y, c, s, conf, valid, bx, by, bvx, bvy,
          age, s0, s1, s2, distance, bearing, occ, ox, oy) = self.unpack[code][0](raw)
         states = (g0, g1, g2, g3, g4)
+        # A clean one-hot is looked up; anything else is read as its (first) largest item.
+        state = _ONE_HOT_STATES.get(states)
+        if state is None:
+            state = GAME_STATES[states.index(max(states))]
         source = None
         if s0 > 0.0 or s1 > 0.0 or s2 > 0.0:
             source = _SOURCES[0 if s0 >= s1 and s0 >= s2 else (1 if s1 >= s2 else 2)]
         f = _VectorFrame.__new__(_VectorFrame)
-        f._set(GAME_STATES[states.index(max(states))], pen > 0.5, kick_off > 0.5, x, y, math.atan2(s, c), conf,
+        f._set(state, pen > 0.5, kick_off > 0.5, x, y, math.atan2(s, c), conf,
                valid > 0.5, source, bx, by, bvx, bvy, age, distance, bearing, (ox, oy) if occ > 0.5 else None,
                hold > 0.5, kicking > 0.5, hold_time, pan, use_comm, bounds)
         f._reader, f._raw, f._code = self, raw, code
@@ -435,16 +435,21 @@ class BeliefReader:
                 (seen if v[i + 6] > 0.5 else opponents).append(pt)
         return robots, opponents, seen
 
-    def mates(self, raw: bytes, code: str) -> list[Mate]:
-        """The teammates heard from, as :class:`Mate` records, of a vector's bytes."""
+    def mates(self, raw: bytes, code: str, bounds: tuple[float, float]) -> list[Mate]:
+        """The teammates heard from, as :class:`Mate` records, of a vector's bytes.
+
+        A reported ball beyond the ``(|x|, |y|)`` ``bounds`` (m) counts as none, as in :attr:`Frame.teammates`.
+        """
         _, fields, slots = self.unpack[code]
+        lim_x, lim_y = bounds
         heard = []
         for k, at in slots:
             is_heard, tx, ty, c, s, conf, age, role, has_ball, bx, by = fields(raw, at)
             if is_heard > 0.5:
                 # tuple.__new__ makes the record without the NamedTuple's Python-level __new__.
                 heard.append(_new_tuple(Mate, (k, tx, ty, math.atan2(s, c), conf, age, round(role),
-                                               (bx, by) if has_ball > 0.5 else None)))
+                                               (bx, by) if has_ball > 0.5 and not (abs(bx) > lim_x or abs(by) > lim_y)
+                                               else None)))
         return heard
 
 
@@ -457,7 +462,7 @@ class _VectorFrame(Frame):
         self._robots, self._opponents, self._mates_seen = self._reader.models(self._raw, self._code)
 
     def _heard(self) -> list[Mate]:
-        return self._reader.mates(self._raw, self._code)
+        return self._reader.mates(self._raw, self._code, self._bounds)
 
 
 def _unpacker(offsets: Sequence[int], code: str) -> Callable[..., tuple[float, ...]]:

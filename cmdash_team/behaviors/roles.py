@@ -57,14 +57,24 @@ def other_roles(count: int) -> tuple[Role, ...]:
 
 # The most field players besides the attacker that share the other roles (a team of five).
 _MAX_OTHERS = len(_OTHERS)
-# Per count of those players: their roles, and per role whether its spot is the supporter's and
-# which of the role's spots it takes (the k-th defender).
-_OTHER_ROLE_SPOTS = {n: (roles, tuple((role == SUPPORTER, roles[:k].count(role)) for k, role in enumerate(roles)))
-                     for n, roles in ((n, other_roles(n)) for n in range(_MAX_OTHERS + 1))}
-# Per count n: every assignment of players to targets (perm[j] = the player at target j), with the
-# cells [i * n + j] of the walking distances it adds up, in target order.
-_ASSIGNMENTS = {n: tuple((perm, tuple(i * n + j for j, i in enumerate(perm))) for perm in permutations(range(n)))
-                for n in range(_MAX_OTHERS + 1)}
+
+
+def _other_role_table(n: int) -> tuple[tuple[Role, ...], tuple[tuple[bool, int], ...],
+                                        tuple[tuple[tuple[int, ...], tuple[int, ...]], ...]]:
+    """What :meth:`RoleAssigner._other_role` needs for ``n`` players besides the attacker.
+
+    Their roles; per role whether its spot is the supporter's and which of the role's spots it takes
+    (the k-th defender); and every assignment of players to targets (perm[j] = the player at target
+    j), with the cells [i * n + j] of the walking distances it adds up, in target order.
+    """
+    roles = other_roles(n)
+    kinds = tuple((role == SUPPORTER, roles[:k].count(role)) for k, role in enumerate(roles))
+    assignments = tuple((perm, tuple(i * n + j for j, i in enumerate(perm))) for perm in permutations(range(n)))
+    return roles, kinds, assignments
+
+
+# The tables of _other_role_table() per count of players, built once.
+_OTHER_ROLE_TABLES = tuple(_other_role_table(n) for n in range(_MAX_OTHERS + 1))
 
 
 class RoleSpots:
@@ -165,15 +175,19 @@ class RoleAssigner:
         self.index = index
         self.team_size = team_size
         self.role = self._static_role()
+        self._period = config.update_period  # s; read in every frame, looked up once
         self._players: list[tuple[float, int, float, float]] = []
         self.last_attacker: int | None = None
         self._since = math.inf
         # The other field players' team indices (the goalie never takes a field role).
         self._field_mates = tuple(i for i in range(1, team_size) if i != index)
-        self._home = {i: (float(DEFENDING[i][0]), float(DEFENDING[i][1]))
-                      for i in range(min(team_size, len(DEFENDING)))}
-        # What eta() reads, looked up once: it runs for every contender at every assignment.
+        home = {i: (float(DEFENDING[i][0]), float(DEFENDING[i][1])) for i in range(min(team_size, len(DEFENDING)))}
+        # Per other field player: its index and the kick-off spot it is assumed at when silent.
+        self._unheard_spots = tuple((i, *home.get(i, (0.0, 0.0))) for i in self._field_mates)
+        # What eta() and _contenders() read, looked up once: they run at every assignment.
         self._eta_constants = (robot.max_forward, robot.max_turn, config.behind_penalty, config.confidence_penalty)
+        self._contender_constants = (config.attacker_bonus, config.teammate_max_age, config.unknown_time,
+                                     config.no_ball_penalty, config.unheard_penalty, config.seen_teammate_radius ** 2)
 
     def reset(self) -> None:
         """Back to the role by index."""
@@ -221,7 +235,7 @@ class RoleAssigner:
         """
         if dt is not None:
             self._since += dt
-            if self._since + 1e-9 < self.config.update_period:
+            if self._since + 1e-9 < self._period:
                 return self.role
         self._since = 0.0
         if self.team_size == 1:
@@ -246,47 +260,45 @@ class RoleAssigner:
         Hysteresis: the bonus goes to whoever this robot found to be the attacker last frame, not to
         itself, so robots with the same information give it to the same robot and still agree.
         """
-        c = self.config
         eta = self.eta
+        bonus, max_age, unknown_time, no_ball_penalty, unheard_penalty, r2 = self._contender_constants
         valid, bx, by = f.ball_valid, f.bx, f.by
-        me, last, bonus = self.index, self.last_attacker, c.attacker_bonus
-        e = eta(f.x, f.y, f.theta, f.confidence, bx, by) if valid else c.unknown_time
+        me, last = self.index, self.last_attacker
+        e = eta(f.x, f.y, f.theta, f.confidence, bx, by) if valid else unknown_time
         players = [(e - bonus if me == last else e, me, f.x, f.y)]
-        heard: dict[int, tuple[float, float]] = {}
-        max_age, unknown_time = c.teammate_max_age, c.unknown_time
         append = players.append
         for slot, tx, ty, tth, confidence, age, _, mate_ball in f.teammates:
             tid = slot if slot < me else slot + 1  # teammate_id(), written out
             if tid == 0 or age > max_age:
                 continue
-            heard[tid] = (tx, ty)
             if mate_ball is not None:
                 e = eta(tx, ty, tth, confidence, mate_ball[0], mate_ball[1])
             elif valid:
-                e = eta(tx, ty, tth, confidence, bx, by) + c.no_ball_penalty
+                e = eta(tx, ty, tth, confidence, bx, by) + no_ball_penalty
             else:
                 e = unknown_time
             e += age
             append((e - bonus if tid == last else e, tid, tx, ty))
-        if len(heard) < len(self._field_mates):  # a field player was not heard from
-            for tid in self._field_mates:
-                if tid in heard:
+        # players[1:heard] are the teammates heard from.
+        heard = len(players)
+        if heard <= len(self._field_mates):  # a field player was not heard from
+            heard_ids = [p[1] for p in players]
+            for tid, hx, hy in self._unheard_spots:
+                if tid in heard_ids:
                     continue
-                hx, hy = self._home.get(tid, (0.0, 0.0))
-                e = eta(hx, hy, None, 1.0, bx, by) + c.unheard_penalty if valid else unknown_time
+                e = eta(hx, hy, None, 1.0, bx, by) + unheard_penalty if valid else unknown_time
                 append((e - bonus if tid == last else e, tid, hx, hy))
         if valid and f.mates_seen:
             # Teammates the camera sees that no report explains: silent teammates, wherever they are.
-            r2 = c.seen_teammate_radius ** 2
-            spots = heard.values()
+            reports = players[1:heard]
             for k, (mx, my) in enumerate(f.mates_seen):
-                for hx, hy in spots:
+                for _, _, hx, hy in reports:
                     if (mx - hx) ** 2 + (my - hy) ** 2 < r2:
                         break
                 else:
                     e = eta(mx, my, None, 1.0, bx, by)
                     tid = UNIDENTIFIED + k
-                    players.append((e - bonus if tid == last else e, tid, mx, my))
+                    append((e - bonus if tid == last else e, tid, mx, my))
         return players
 
     def _other_role(self, players: list[tuple[float, int, float, float]], attacker: int, spots: RoleSpots,
@@ -300,14 +312,15 @@ class RoleAssigner:
         rest.sort(key=_INDEX)
         del rest[self.team_size - 2:]
         n = len(rest)
-        roles, kinds = _OTHER_ROLE_SPOTS[n]
-        targets = [spots.supporter(ball, k) if supporter else spots.defender(ball, k) for supporter, k in kinds]
+        roles, kinds, assignments = _OTHER_ROLE_TABLES[n]
+        supporter, defender = spots.supporter, spots.defender
+        targets = [supporter(ball, k) if is_supporter else defender(ball, k) for is_supporter, k in kinds]
         # Walking distance of player i to target j, once, at [i * n + j]; each assignment adds its
         # players' distances up in target order.
         hypot = math.hypot
         walk = [hypot(px - tx, py - ty) for _, _, px, py in rest for tx, ty in targets]
         best, best_cost = None, math.inf
-        for perm, cells in _ASSIGNMENTS[n]:
+        for perm, cells in assignments:
             cost = 0.0
             for cell in cells:
                 cost += walk[cell]
