@@ -108,15 +108,27 @@ def grid_points(config: CameraConfig, grid: ScanGridConfig, along: np.ndarray, d
 
 @njit(cache=True)
 def grid_pixels_kernel(along, down, cx, cy, step, width, height, us, vs):  # pragma: no cover - compiled
-    """Fill ``us, vs`` (``(n, rows, cols)`` int32) with the rounded grid pixels of ``n`` cameras."""
+    """Fill ``us, vs`` (``(n, rows, cols)`` int32) with the rounded grid pixels of ``n`` cameras.
+
+    A sample is ``rint(cx + c * along + r * down)`` per coordinate (column offset ``c``, row
+    offset ``r``); the sum's first part depends on the column only and is worked out once per
+    column (the same operations in the same order).
+    """
     n, gr, gc = us.shape
+    col_u = np.empty(gc)
+    col_v = np.empty(gc)
     for i in range(n):
+        for b in range(gc):
+            c = (b - (gc - 1) / 2.0) * step
+            col_u[b] = cx + c * along[i, 0]
+            col_v[b] = cy + c * along[i, 1]
         for a in range(gr):
             r = (a - (gr - 1) / 2.0) * step
+            ru = r * down[i, 0]
+            rv = r * down[i, 1]
             for b in range(gc):
-                c = (b - (gc - 1) / 2.0) * step
-                u = np.rint(cx + c * along[i, 0] + r * down[i, 0])
-                v = np.rint(cy + c * along[i, 1] + r * down[i, 1])
+                u = np.rint(col_u[b] + ru)
+                v = np.rint(col_v[b] + rv)
                 if u >= 0 and u < width and v >= 0 and v < height:
                     us[i, a, b] = np.int32(u)
                     vs[i, a, b] = np.int32(v)
