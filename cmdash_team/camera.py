@@ -111,11 +111,39 @@ def walk_wobble(config: CameraConfig, time: np.ndarray | float, walking: np.ndar
         phase: Per-robot phase offset (rad), so that robots do not rock in lockstep.
 
     Returns:
-        ``(roll, pitch)`` in radians, broadcast over the inputs.
+        ``(roll, pitch)`` in radians, broadcast over the inputs (numpy scalars when all inputs
+        are scalars).
     """
-    w = 2.0 * math.pi * config.wobble_frequency * np.asarray(time, dtype=np.float64) + np.asarray(phase)
-    amp = np.clip(np.asarray(walking, dtype=np.float64), 0.0, 1.0)
-    return amp * config.roll_amplitude * np.sin(w), amp * config.pitch_amplitude * np.sin(2.0 * w)
+    t = np.asarray(time, dtype=np.float64)
+    amp = np.asarray(walking, dtype=np.float64)
+    ph = np.asarray(phase, dtype=np.float64)
+    # The env's case (one time, a walking fraction and a phase per robot) without the general rule.
+    shape = amp.shape if t.ndim == 0 and amp.shape == ph.shape else np.broadcast_shapes(t.shape, amp.shape, ph.shape)
+    roll = np.empty(shape)
+    pitch = np.empty(shape)
+    _wobble_kernel(2.0 * math.pi * config.wobble_frequency, _flat_or_one(t, shape), _flat_or_one(amp, shape),
+                   _flat_or_one(ph, shape), config.roll_amplitude, config.pitch_amplitude, roll.reshape(-1),
+                   pitch.reshape(-1))
+    return (roll, pitch) if shape else (roll[()], pitch[()])
+
+
+def _flat_or_one(a: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """``a`` flat: its one value for a scalar, else broadcast to ``shape`` (``_wobble_kernel``'s inputs)."""
+    return a.reshape(-1) if a.ndim == 0 or a.shape == shape else np.broadcast_to(a, shape).reshape(-1)
+
+
+@njit(cache=True)
+def _wobble_kernel(scale, time, walking, phase, roll_amplitude, pitch_amplitude, roll,
+                   pitch):  # pragma: no cover - compiled
+    """:func:`walk_wobble` of flat inputs (each of the outputs' length, or of length 1 for a
+    scalar): the step angle ``scale * time + phase``, the walking fraction clipped to ``[0, 1]``
+    as ``np.clip`` does (NaN and -0.0 pass through), each amplitude times it times the sine."""
+    for i in range(roll.shape[0]):
+        w = scale * time[i if time.shape[0] > 1 else 0] + phase[i if phase.shape[0] > 1 else 0]
+        amp = walking[i if walking.shape[0] > 1 else 0]
+        amp = 0.0 if amp < 0.0 else (1.0 if amp > 1.0 else amp)
+        roll[i] = amp * roll_amplitude * math.sin(w)
+        pitch[i] = amp * pitch_amplitude * math.sin(2.0 * w)
 
 
 def rotation_matrices(yaw: np.ndarray | float, pitch: np.ndarray | float,

@@ -80,6 +80,28 @@ def test_walk_wobble_is_bounded_and_zero_when_standing():
     assert r0 == 0.0 and p0 == 0.0
 
 
+@pytest.mark.parametrize("time,walking,phase", [
+    (1.3, np.array([0.0, 0.4, 1.0, 1.7, -0.2, -0.0, np.nan, np.inf]), np.linspace(0.0, 6.0, 8)),
+    (np.linspace(0.0, 3.0, 6).reshape(2, 3), 0.5, np.array([0.0, 1.0, 2.0])),
+    (np.array([0.2]), [[0.3], [0.9]], 0.0),
+    (2.5, 0.7, 1.1),
+])
+def test_walk_wobble_is_the_clipped_amplitude_times_the_sines(time, walking, phase):
+    cfg = CameraConfig()
+    w = 2.0 * math.pi * cfg.wobble_frequency * np.asarray(time, dtype=np.float64) + np.asarray(phase)
+    amp = np.clip(np.asarray(walking, dtype=np.float64), 0.0, 1.0)
+    roll, pitch = walk_wobble(cfg, time, walking, phase)
+    for got, want in ((roll, amp * cfg.roll_amplitude * np.sin(w)), (pitch, amp * cfg.pitch_amplitude * np.sin(2.0 * w))):
+        assert np.shape(got) == np.shape(want) and type(got) is type(want)
+        # Bit for bit, the signs of zeros and NaNs included.
+        np.testing.assert_array_equal(np.asarray(got).view(np.int64), np.asarray(want).view(np.int64))
+
+
+def test_walk_wobble_rejects_shapes_that_do_not_broadcast():
+    with pytest.raises(ValueError):
+        walk_wobble(CameraConfig(), 1.0, np.ones(3), np.ones(4))
+
+
 def test_scan_grid_rows_follow_the_horizon():
     view = Camera().view(0.0, -0.3, 0.12)
     grid = ScanGrid.for_view(view, ScanGridConfig())
