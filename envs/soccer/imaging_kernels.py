@@ -492,6 +492,13 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
             best = inf
             colour = np.int64(params[P_BACKGROUND])
             ground = False
+            # The robot hit nearest so far, the axis of the face entered and the ray in the robot's
+            # frame: its colour is worked out once, after the loop, for the robot that wins (a
+            # tighter loop than colouring every hit).
+            hit_robot = -1
+            hit_face = -1
+            hit_ldx = 0.0
+            hit_ldy = 0.0
             if dz < 0.0:
                 best = -oz / dz
                 ground = True
@@ -513,6 +520,7 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
                             best = t
                             colour = C_ORANGE
                             ground = False
+                            hit_robot = -1
                 elif obj < o_cyl:
                     k = obj - 1
                     tn = -inf
@@ -537,6 +545,7 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
                         best = tn
                         colour = box_col[k]
                         ground = False
+                        hit_robot = -1
                 elif obj < o_rob:
                     k = obj - o_cyl
                     qx = ox - cyls[k, 0]
@@ -552,6 +561,7 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
                             if z >= 0.0 and z <= params[P_BEACON_Z2]:
                                 best = t
                                 ground = False
+                                hit_robot = -1
                                 if z < params[P_BEACON_Z0]:
                                     colour = cyl_cols[k, 0]
                                 elif z < params[P_BEACON_Z1]:
@@ -592,22 +602,31 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
                     if hit and tn <= tf and tn > 0.0 and tn < best:
                         best = tn
                         ground = False
-                        lx = lox + tn * ldx
-                        ly = loy + tn * ldy
-                        z = oz + tn * dz
-                        if z < params[P_LEG_H]:
-                            colour = C_BLACK
-                        elif (params[P_UNI_Z0] <= z <= params[P_UNI_Z1]
-                              and ((face == 0 and abs(ly) <= params[P_UNI_FRAC] * hw)
-                                   or (face == 1 and abs(lx) <= params[P_UNI_FRAC] * hl))):
-                            if teams[j] == 0:
-                                colour = C_RED
-                            elif blue_is_black(lx, ly, z, params[P_BLUE_CELL], params[P_BLUE_BLACK]):
-                                colour = C_BLACK
-                            else:
-                                colour = C_BLUE
-                        else:
-                            colour = C_WHITE
+                        hit_robot = j
+                        hit_face = face
+                        hit_ldx = ldx
+                        hit_ldy = ldy
+            if hit_robot >= 0:
+                j = hit_robot
+                face = hit_face
+                hl = robots[j, 4]
+                hw = robots[j, 5]
+                lx = lens_local[j, 0] + best * hit_ldx
+                ly = lens_local[j, 1] + best * hit_ldy
+                z = oz + best * dz
+                if z < params[P_LEG_H]:
+                    colour = C_BLACK
+                elif (params[P_UNI_Z0] <= z <= params[P_UNI_Z1]
+                      and ((face == 0 and abs(ly) <= params[P_UNI_FRAC] * hw)
+                           or (face == 1 and abs(lx) <= params[P_UNI_FRAC] * hl))):
+                    if teams[j] == 0:
+                        colour = C_RED
+                    elif blue_is_black(lx, ly, z, params[P_BLUE_CELL], params[P_BLUE_BLACK]):
+                        colour = C_BLACK
+                    else:
+                        colour = C_BLUE
+                else:
+                    colour = C_WHITE
             if ground:
                 gx = ox + best * dx
                 gy = oy + best * dy
