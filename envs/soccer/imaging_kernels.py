@@ -401,6 +401,8 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
     reach = 2.0 * math.sqrt(1.0 + amax * amax + bmax * bmax)
     pts = np.empty((8, 3))
     lens_local = np.empty((robots.shape[0], 2))
+    # The robots whose image box holds the pixel (the ones whose shadow its ground point may lie in).
+    in_box = np.empty(robots.shape[0], dtype=np.int64)
     # Each column's and row's ray coordinates, computed once (the same expressions).
     a_of = np.empty(u_hi - u_lo + 1)
     for ui in range(u_lo, u_hi + 1):
@@ -499,6 +501,7 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
             hit_face = -1
             hit_ldx = 0.0
             hit_ldy = 0.0
+            n_in = 0
             if dz < 0.0:
                 best = -oz / dz
                 ground = True
@@ -570,6 +573,8 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
                                     colour = cyl_cols[k, 2]
                 else:
                     j = obj - o_rob
+                    in_box[n_in] = j
+                    n_in += 1
                     c = robots[j, 2]
                     s = robots[j, 3]
                     hl = robots[j, 4]
@@ -635,11 +640,8 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
                 else:
                     colour = C_GREEN
                     shadow = False
-                    for q in range(nt):
-                        obj = tile_obj[q, tile]
-                        j = obj - o_rob
-                        if j < 0 or not inbox(bboxes, i, obj, u, v):
-                            continue
+                    for q in range(n_in):
+                        j = in_box[q]
                         c = robots[j, 2]
                         s = robots[j, 3]
                         rx = gx - robots[j, 0]
