@@ -401,6 +401,8 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
     reach = 2.0 * math.sqrt(1.0 + amax * amax + bmax * bmax)
     pts = np.empty((8, 3))
     lens_local = np.empty((robots.shape[0], 2))
+    # The robots whose image box holds the pixel (the ones whose shadow its ground point may lie in).
+    in_box = np.empty(robots.shape[0], dtype=np.int64)
     # Each column's and row's ray coordinates, computed once (the same expressions).
     a_of = np.empty(u_hi - u_lo + 1)
     for ui in range(u_lo, u_hi + 1):
@@ -492,6 +494,14 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
             best = inf
             colour = np.int64(params[P_BACKGROUND])
             ground = False
+            # The robot hit nearest so far, the axis of the face entered and the ray in the robot's
+            # frame: its colour is worked out once, after the loop, for the robot that wins (a
+            # tighter loop than colouring every hit).
+            hit_robot = -1
+            hit_face = -1
+            hit_ldx = 0.0
+            hit_ldy = 0.0
+            n_in = 0
             if dz < 0.0:
                 best = -oz / dz
                 ground = True
@@ -513,6 +523,7 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
                             best = t
                             colour = C_ORANGE
                             ground = False
+                            hit_robot = -1
                 elif obj < o_cyl:
                     k = obj - 1
                     tn = -inf
@@ -537,6 +548,7 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
                         best = tn
                         colour = box_col[k]
                         ground = False
+                        hit_robot = -1
                 elif obj < o_rob:
                     k = obj - o_cyl
                     qx = ox - cyls[k, 0]
@@ -552,6 +564,7 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
                             if z >= 0.0 and z <= params[P_BEACON_Z2]:
                                 best = t
                                 ground = False
+                                hit_robot = -1
                                 if z < params[P_BEACON_Z0]:
                                     colour = cyl_cols[k, 0]
                                 elif z < params[P_BEACON_Z1]:
@@ -560,6 +573,8 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
                                     colour = cyl_cols[k, 2]
                 else:
                     j = obj - o_rob
+                    in_box[n_in] = j
+                    n_in += 1
                     c = robots[j, 2]
                     s = robots[j, 3]
                     hl = robots[j, 4]
@@ -592,22 +607,31 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
                     if hit and tn <= tf and tn > 0.0 and tn < best:
                         best = tn
                         ground = False
-                        lx = lox + tn * ldx
-                        ly = loy + tn * ldy
-                        z = oz + tn * dz
-                        if z < params[P_LEG_H]:
-                            colour = C_BLACK
-                        elif (params[P_UNI_Z0] <= z <= params[P_UNI_Z1]
-                              and ((face == 0 and abs(ly) <= params[P_UNI_FRAC] * hw)
-                                   or (face == 1 and abs(lx) <= params[P_UNI_FRAC] * hl))):
-                            if teams[j] == 0:
-                                colour = C_RED
-                            elif blue_is_black(lx, ly, z, params[P_BLUE_CELL], params[P_BLUE_BLACK]):
-                                colour = C_BLACK
-                            else:
-                                colour = C_BLUE
-                        else:
-                            colour = C_WHITE
+                        hit_robot = j
+                        hit_face = face
+                        hit_ldx = ldx
+                        hit_ldy = ldy
+            if hit_robot >= 0:
+                j = hit_robot
+                face = hit_face
+                hl = robots[j, 4]
+                hw = robots[j, 5]
+                lx = lens_local[j, 0] + best * hit_ldx
+                ly = lens_local[j, 1] + best * hit_ldy
+                z = oz + best * dz
+                if z < params[P_LEG_H]:
+                    colour = C_BLACK
+                elif (params[P_UNI_Z0] <= z <= params[P_UNI_Z1]
+                      and ((face == 0 and abs(ly) <= params[P_UNI_FRAC] * hw)
+                           or (face == 1 and abs(lx) <= params[P_UNI_FRAC] * hl))):
+                    if teams[j] == 0:
+                        colour = C_RED
+                    elif blue_is_black(lx, ly, z, params[P_BLUE_CELL], params[P_BLUE_BLACK]):
+                        colour = C_BLACK
+                    else:
+                        colour = C_BLUE
+                else:
+                    colour = C_WHITE
             if ground:
                 gx = ox + best * dx
                 gy = oy + best * dy
@@ -616,11 +640,8 @@ def render_samples(u_lo, u_hi, v_lo, v_hi, us, vs, origins, rots, params, robots
                 else:
                     colour = C_GREEN
                     shadow = False
-                    for q in range(nt):
-                        obj = tile_obj[q, tile]
-                        j = obj - o_rob
-                        if j < 0 or not inbox(bboxes, i, obj, u, v):
-                            continue
+                    for q in range(n_in):
+                        j = in_box[q]
                         c = robots[j, 2]
                         s = robots[j, 3]
                         rx = gx - robots[j, 0]
