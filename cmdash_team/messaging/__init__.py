@@ -10,12 +10,14 @@ from cmdash_team.messaging.message import (
     BallReport,
     Intent,
     MessageConfig,
+    Received,
     RobotReport,
     Role,
     TeamMessage,
     decode,
     encode,
     encoded_size,
+    receive,
 )
 
 __all__ = [
@@ -24,10 +26,12 @@ __all__ = [
     "BallReport",
     "Intent",
     "MessageConfig",
+    "Received",
     "RobotReport",
     "Role",
     "TeamMessage",
     "decode",
     "encode",
     "encoded_size",
+    "receive",
 ]

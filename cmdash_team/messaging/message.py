@@ -507,6 +507,38 @@ def _checked(message: object, config: MessageConfig) -> TeamMessage:
 _new_tuple = tuple.__new__
 
 
+class Received(NamedTuple):
+    """A team message as a receiver takes it in: checked, with its scalar fields decoded, and the
+    rest (robot reports) decoded from its bytes only when asked (:meth:`message`).
+
+    A world model's message table needs only the scalars, and most messages are replaced by the
+    sender's next one before anybody asks for its robot reports.
+
+    Attributes:
+        sender: As :attr:`TeamMessage.sender`.
+        time: As :attr:`TeamMessage.time` (s).
+        fields: The scalars as plain numbers: sender, time (s), pose x, y (m) and theta (rad), pose
+            confidence, role, intent, then 1.0 and the ball's x, y (m), vx, vy (m/s), age (s) and
+            std (m) if the message carries a ball, else seven zeros.
+        comm: As :attr:`TeamMessage.comm`.
+        data: The received bytes.
+        config: The limits they were checked against.
+    """
+
+    sender: int
+    time: float
+    fields: tuple[float, ...]
+    comm: tuple[float, ...]
+    data: bytes
+    config: MessageConfig
+
+    def message(self) -> TeamMessage:
+        """The whole message, as :func:`decode` returns it."""
+        return _decoded(self.data, self.config, True)
+
+
+_NO_BALL_FIELDS = (0.0,) * 7
+
 
 def decode(data: bytes | bytearray | memoryview, config: MessageConfig = DEFAULT_MESSAGE_CONFIG) -> TeamMessage:
     """Decode bytes made by :func:`encode`.
@@ -521,6 +553,20 @@ def decode(data: bytes | bytearray | memoryview, config: MessageConfig = DEFAULT
     Raises:
         ValueError: The bytes are not a valid message; the text says what is wrong.
     """
+    return _decoded(data, config, True)
+
+
+def receive(data: bytes | bytearray | memoryview, config: MessageConfig = DEFAULT_MESSAGE_CONFIG) -> Received:
+    """Check bytes made by :func:`encode` as :func:`decode` does, and decode their scalars only.
+
+    Raises:
+        ValueError: As :func:`decode`, with the same text.
+    """
+    return _decoded(data, config, False)
+
+
+def _decoded(data: bytes | bytearray | memoryview, config: MessageConfig, whole: bool) -> TeamMessage | Received:
+    """:func:`decode` (``whole``) or :func:`receive`: every check, then the message or its scalars."""
     if not isinstance(data, (bytes, bytearray, memoryview)):
         raise ValueError(f"team message must be bytes, got {type(data).__name__}")
     data = bytes(data)
@@ -552,7 +598,8 @@ def decode(data: bytes | bytearray | memoryview, config: MessageConfig = DEFAULT
         bx, by, bvx, bvy, age, std = _BALL.unpack_from(data, offset)
         if min(bx, by, bvx, bvy) == -_I16 - 1:
             raise ValueError(_BEYOND.format("ball"))
-        ball = _new_tuple(BallReport, ((bx / 1000, by / 1000), (bvx / 1000, bvy / 1000), age / 1000, std / 1000))
+        bx, by, bvx, bvy, age, std = bx / 1000, by / 1000, bvx / 1000, bvy / 1000, age / 1000, std / 1000
+        ball = _new_tuple(BallReport, ((bx, by), (bvx, bvy), age, std)) if whole else (bx, by, bvx, bvy, age, std)
         offset += _BALL.size
     robots = []
     for i in range(n_robots):
@@ -570,15 +617,21 @@ def decode(data: bytes | bytearray | memoryview, config: MessageConfig = DEFAULT
             raise ValueError(f"team message robot {i} has a velocity but its velocity flag is clear")
         else:
             velocity = None
-        robots.append(_new_tuple(RobotReport, ((rx / 1000, ry / 1000), velocity, team, age / 1000)))
+        if whole:
+            robots.append(_new_tuple(RobotReport, ((rx / 1000, ry / 1000), velocity, team, age / 1000)))
     comm: tuple[float, ...] = ()
     if comm_dim:
         comm = struct.unpack_from(f"<{comm_dim}e", data, offset)
         for i, v in enumerate(comm):
             if not -1.0 <= v <= 1.0:  # also rejects NaN
                 raise ValueError(f"team message comm[{i}] = {v} is not in [-1, 1]")
-    return _received(sender, time_ms / 1000, (x / 1000, y / 1000, theta / _ANGLE_SCALE), conf / 255, ball,
-                     tuple(robots), role, intent, tuple(comm))
+    time = time_ms / 1000
+    if whole:
+        return _received(sender, time, (x / 1000, y / 1000, theta / _ANGLE_SCALE), conf / 255, ball, tuple(robots),
+                         role, intent, tuple(comm))
+    fields = (sender, time, x / 1000, y / 1000, theta / _ANGLE_SCALE, conf / 255, role, intent,
+              *(_NO_BALL_FIELDS if ball is None else (1.0, *ball)))
+    return _new_tuple(Received, (sender, time, fields, tuple(comm), data, config))
 
 
 def _received(sender: int, time: float, pose: tuple[float, float, float], pose_confidence: float,

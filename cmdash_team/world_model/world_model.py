@@ -16,6 +16,7 @@ import numpy as np
 from cmdash_team.messaging.message import (
     BallReport,
     MessageConfig,
+    Received,
     RobotReport,
     TeamMessage,
     encode,
@@ -66,7 +67,7 @@ class WorldModel:
         """Forget everything (a new episode)."""
         self._arrays.reset(self._row)
         self._views: dict[int, RobotModel] = {}
-        self._messages: dict[int, TeamMessage] = {}
+        self._messages: dict[int, TeamMessage | Received] = {}  # sender -> its latest message
         self._mate_rows: dict[int, int] = {}  # sender -> its row of the message table
         self._time = 0.0
         self._pose = (0.0, 0.0, 0.0)
@@ -82,7 +83,7 @@ class WorldModel:
 
     # -- per frame ----------------------------------------------------------------------------------
     def update(self, time: float, pose_estimate: Sequence[float] | np.ndarray, pose_confidence: float,
-               percepts: Percepts, teammate_messages: Iterable[TeamMessage] = ()) -> None:
+               percepts: Percepts, teammate_messages: Iterable[TeamMessage | Received] = ()) -> None:
         """Fold one camera frame and the newly received team messages into the model.
 
         Args:
@@ -90,7 +91,8 @@ class WorldModel:
             pose_estimate: The robot's own pose estimate ``(x, y, theta)`` (m, rad).
             pose_confidence: Localization confidence in [0, 1]; low confidence widens uncertainties.
             percepts: This frame's detections (robot frame).
-            teammate_messages: Messages delivered since the last frame (decoded).
+            teammate_messages: Messages delivered since the last frame (decoded, or checked by
+                :func:`~cmdash_team.messaging.message.receive`).
 
         Raises:
             ValueError: ``time`` went backwards, or the pose is not finite.
@@ -98,7 +100,7 @@ class WorldModel:
         update_world_models([self], time, [pose_estimate], [pose_confidence], [percepts], [teammate_messages])
 
     def _begin_frame(self, time: float, pose: tuple[float, float, float], confidence: float,
-                     teammate_messages: Iterable[TeamMessage]) -> None:
+                     teammate_messages: Iterable[TeamMessage | Received]) -> None:
         """Take a checked frame's time, pose and clamped confidence, and the new messages."""
         self._started = True
         self._frame_id += 1
@@ -113,13 +115,16 @@ class WorldModel:
                 self._messages[msg.sender] = msg
                 self._store_message(msg)
 
-    def _store_message(self, msg: TeamMessage) -> None:
+    def _store_message(self, msg: TeamMessage | Received) -> None:
         """Write a teammate's latest message into its row of the message table (kept in first-heard order)."""
         a, k = self._arrays, self._row
         i = self._mate_rows.get(msg.sender)
         if i is None:
             i = self._mate_rows[msg.sender] = int(a.counts[k, K.C_MATES])
             a.counts[k, K.C_MATES] = i + 1
+        if type(msg) is Received:
+            a.write_message(k, i, msg.fields)
+            return
         x, y, th = msg.pose
         rep = msg.ball
         if rep is None:
@@ -128,6 +133,14 @@ class WorldModel:
             (bx, by), (bvx, bvy) = rep.position, rep.velocity
             ball = (1.0, bx, by, bvx, bvy, rep.age, rep.std)
         a.write_message(k, i, (msg.sender, msg.time, x, y, th, msg.pose_confidence, msg.role, msg.intent, *ball))
+
+    def _latest_messages(self) -> Iterable[TeamMessage]:
+        """Each teammate's latest message, whole: a :class:`Received` one is decoded (once) when first asked for."""
+        messages = self._messages
+        for sender, msg in messages.items():
+            if type(msg) is Received:
+                messages[sender] = msg.message()
+        return messages.values()
 
     # -- state --------------------------------------------------------------------------------------
     @property
@@ -294,7 +307,7 @@ class WorldModel:
         limit = self.config.teammate_max_age if max_age is None else max_age
         now = self._time
         out = []
-        for msg in self._messages.values():
+        for msg in self._latest_messages():
             age = now - msg.time
             age = age if age > 0.0 else 0.0  # max(0.0, age) without the call
             if age <= limit:
@@ -336,7 +349,7 @@ class WorldModel:
         else:
             match2 = cfg.match_distance ** 2
             own_x, own_y = self._pose[0], self._pose[1]
-            msgs = [m for m in self._messages.values() if now - m.time <= cfg.teammate_max_age]
+            msgs = [m for m in self._latest_messages() if now - m.time <= cfg.teammate_max_age]
             # Teammates' own poses first: a robot knows where it is better than others see it.
             reports = []
             for msg in msgs:
@@ -498,7 +511,7 @@ def _near(x: float, y: float, rows: list[tuple], d2: float) -> bool:
 
 def update_world_models(world_models: Sequence[WorldModel], time: float, poses: Sequence[Sequence[float]],
                         confidences: Sequence[float], percepts: Sequence[Percepts | None],
-                        inboxes: Sequence[Iterable[TeamMessage]]) -> None:
+                        inboxes: Sequence[Iterable[TeamMessage | Received]]) -> None:
     """One camera frame for world models that share one :class:`WorldArrays`, in one kernel call.
 
     The batch form of :meth:`WorldModel.update` (which calls it with one world model): a world

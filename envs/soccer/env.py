@@ -22,7 +22,7 @@ from cmdash_team.belief import belief_layout
 from cmdash_team.field import FIELD, N_COLOURS, FieldSpec
 from cmdash_team.layout import Layout, game_blocks
 from cmdash_team.localization import LocalizationConfig
-from cmdash_team.messaging import TeamMessage, decode, encode
+from cmdash_team.messaging import Received, TeamMessage, encode, receive
 from cmdash_team.robot import ERS7, RobotSpec
 from cmdash_team.stack import RobotStack, StackConfig, TeamStacks
 from cmdash_team.vision.detector import VisionConfig
@@ -482,15 +482,19 @@ class SoccerEnv(ParallelEnv, EzPickle):
         self._show = agent
 
     # -- radio and stacks ---------------------------------------------------------------------------
-    def _radio_frame(self, act: np.ndarray, active: np.ndarray) -> dict[int, list[TeamMessage]]:
-        """Deliver what arrived, then let robots whose turn it is send; returns inboxes by robot."""
+    def _radio_frame(self, act: np.ndarray, active: np.ndarray) -> dict[int, list[Received]]:
+        """Deliver what arrived, then let robots whose turn it is send; returns inboxes by robot.
+
+        Each message is checked (and its scalars decoded) once per receiving config; its robot
+        reports are decoded only if somebody asks a world model for them.
+        """
         radio, ref = self._radio, self._referee
         now = ref.time
         delivered = radio.deliver(now)
-        inboxes: dict[int, list[TeamMessage]] = {}
+        inboxes: dict[int, list[Received]] = {}
         k, mcfgs = self.team_size, self._message_configs
         active = active.tolist()
-        decoded: dict[tuple[bytes, int], TeamMessage] = {}  # one broadcast reaches several teammates
+        received: dict[tuple[bytes, int], Received] = {}  # one broadcast reaches several teammates
         for i, items in enumerate(delivered):
             if not items or not active[i]:
                 continue
@@ -498,9 +502,9 @@ class SoccerEnv(ParallelEnv, EzPickle):
             msgs = []
             for _, p in items:
                 key = (p, id(mcfg))
-                msg = decoded.get(key)
+                msg = received.get(key)
                 if msg is None:
-                    msg = decoded[key] = decode(p, mcfg)
+                    msg = received[key] = receive(p, mcfg)
                 msgs.append(msg)
             inboxes[i] = msgs
             if self.comm_dim:

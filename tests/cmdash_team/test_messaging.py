@@ -15,12 +15,14 @@ from cmdash_team.messaging import (
     BallReport,
     Intent,
     MessageConfig,
+    Received,
     RobotReport,
     Role,
     TeamMessage,
     decode,
     encode,
     encoded_size,
+    receive,
 )
 
 coord = st.floats(-30.0, 30.0, allow_nan=False)
@@ -239,6 +241,33 @@ def test_corrupted_bytes_raise_clear_errors():
     struct.pack_into("<e", bad, len(bad) - 2, float("nan"))
     with pytest.raises(ValueError, match="comm"):
         decode(bytes(bad))
+
+
+@pytest.mark.parametrize("n_robots, has_ball, comm", [(4, True, ()), (0, False, (0.5, -0.25)), (2, True, (1.0,))])
+def test_receive_checks_as_decode_does_and_keeps_the_scalars(n_robots, has_ball, comm):
+    m = full_message(n_robots, comm=comm)
+    m = m if has_ball else replace(m, ball=None)
+    data = encode(m)
+    r, d = receive(data), decode(data)
+    assert isinstance(r, Received) and r.message() == d and (r.sender, r.time, r.comm) == (d.sender, d.time, d.comm)
+    b = d.ball
+    ball = (1.0, *b.position, *b.velocity, b.age, b.std) if has_ball else (0.0,) * 7
+    assert r.fields == (d.sender, d.time, *d.pose, d.pose_confidence, d.role, d.intent, *ball)
+
+
+def test_receive_raises_what_decode_raises():
+    data = bytearray(encode(full_message(2)))
+    bad = [b"", "not bytes", bytes([9]) + bytes(data[1:]), bytes(data[:-1])]
+    for at, code in ((1, 7), (18 + 12 + 10, 5), (18 + 12 + 11, 4), (18, 0)):
+        corrupt = bytearray(data)
+        corrupt[at : at + 1 + (at == 18)] = bytes([code]) if at != 18 else b"\x00\x80"  # 18: ball x = -32768
+        bad.append(bytes(corrupt))
+    for data in bad:
+        with pytest.raises(ValueError) as decoded:
+            decode(data)
+        with pytest.raises(ValueError) as received:
+            receive(data)
+        assert str(received.value) == str(decoded.value)
 
 
 def test_message_config_is_validated():

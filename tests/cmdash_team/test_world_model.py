@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cmdash_team.geometry import point_to_polar, to_robot_frame
-from cmdash_team.messaging import BallReport, MessageConfig, RobotReport, TeamMessage, decode, encode
+from cmdash_team.messaging import BallReport, MessageConfig, RobotReport, TeamMessage, decode, encode, receive
 from cmdash_team.vision.percepts import TEAM_BLUE, TEAM_RED, TEAM_UNKNOWN, Percepts
 from cmdash_team.world_model import Source, ViewWedge, WorldModel, WorldModelConfig, roll
 
@@ -448,6 +448,21 @@ def test_echoed_own_message_and_late_older_messages_are_ignored():
     wm.update(0.1, ORIGIN, 1.0, Percepts(), [ball_message(3, 0.1, (1.0, 1.0))])
     wm.update(0.2, ORIGIN, 1.0, Percepts(), [ball_message(3, 0.05, (-1.0, -1.0))])
     np.testing.assert_allclose(wm.best_ball().position, (1.0, 1.0))
+
+
+def test_received_messages_update_the_model_as_decoded_ones_do():
+    # The env hands world models checked messages whose robot reports are decoded only when asked.
+    sent = [replace(ball_message(3, 0.1, (1.0, 1.0)), robots=(RobotReport((2.0, -1.0), (0.5, 0.0), TEAM_BLUE, 0.2),)),
+            ball_message(1, 0.15, (-0.5, 0.5)), ball_message(3, 0.05, (-1.0, -1.0))]  # the last one is late
+    by_decode, by_receive = WorldModel(TEAM_RED, robot_id=2), WorldModel(TEAM_RED, robot_id=2)
+    for t, m in ((0.2, sent[0]), (0.3, sent[1]), (0.4, sent[2])):
+        by_decode.update(t, ORIGIN, 1.0, Percepts(), [decode(encode(m))])
+        by_receive.update(t, ORIGIN, 1.0, Percepts(), [receive(encode(m))])
+        assert by_receive.best_ball_values() == by_decode.best_ball_values()
+    assert by_receive.teammate_messages() == by_decode.teammate_messages()
+    assert [(e.position.tolist(), e.sender) for e in by_receive.robot_estimates()] == [
+        (e.position.tolist(), e.sender) for e in by_decode.robot_estimates()]
+    assert all(isinstance(m, TeamMessage) for m, _ in by_receive.teammate_messages())
 
 
 def test_ball_in_view_but_unseen_is_dropped_after_the_lost_frames():
