@@ -237,7 +237,7 @@ class VisionDetector:
         if on_grid:
             image = reduced  # not read
         top, counts, marks, xy, lines = _detect_frame(
-            reduced, grid.us, grid.axes, image, on_grid,
+            reduced, grid.valid, grid.axes, image, on_grid,
             (view.rotation, view.position, *view.intrinsics), *self._kernel_config(), cleared)
         _check_classes(top)
         self._last = (view, grid, None, cleared, cleared if on_grid else image.copy(), self.robot_detector.config)
@@ -288,9 +288,9 @@ def detect_grid_rows(detectors: Sequence[VisionDetector], reduced: np.ndarray, h
         head_pans: ``(n,)`` head pans (rad). tilts: ``(n,)`` head tilts (rad), default the
             camera's. rolls, pitches: ``(n,)`` walk wobble (rad).
         active: ``(n,)`` which frames to detect in (default all); the others get empty percepts.
-        offered: The renderer's grid pixels of these cameras, reused for each camera whose grid
-            they are (:func:`~cmdash_team.vision.grid.view_grid`), when made with the
-            detectors' camera and grid shape; ignored otherwise.
+        offered: The renderer's scan grids of these cameras (their valid masks), reused for each
+            camera whose grid they are (:func:`~cmdash_team.vision.grid.view_grid`), when made
+            with the detectors' camera and grid shape; ignored otherwise.
 
     Returns:
         ``n`` percepts, as each detector's ``detect_grid`` gives them, with their rows.
@@ -316,18 +316,20 @@ def detect_grid_rows(detectors: Sequence[VisionDetector], reduced: np.ndarray, h
     tilts = _fixed_tilts(camera.tilt, n) if tilts is None else per_camera(tilts, n)
     on = per_camera(True if active is None else active, n, np.bool_)
     if offered is not None and _same(offered.camera, camera) and _same(offered.config, grid_config):
-        offered_rots, offered_us = offered.rotations, offered.us
-        if offered_rots.shape != (n, 3, 3) or offered_us.shape != reduced.shape:
-            raise ValueError(f"offered grids must be rotations of shape {(n, 3, 3)} and pixels of shape "
-                             f"{reduced.shape}, got {offered_rots.shape} and {offered_us.shape}")
+        offered_rots, offered_valid = offered.rotations, offered.valid
+        if (offered_rots.shape != (n, 3, 3) or offered_valid.shape != reduced.shape
+                or offered_valid.dtype != np.bool_):
+            raise ValueError(f"offered grids must be rotations of shape {(n, 3, 3)} and bool valid masks of shape "
+                             f"{reduced.shape}, got {offered_rots.shape} and {offered_valid.dtype} "
+                             f"{offered_valid.shape}")
     else:
-        offered_rots, offered_us = np.full((n, 3, 3), np.nan), np.full(reduced.shape, -1, dtype=np.int32)
+        offered_rots, offered_valid = np.full((n, 3, 3), np.nan), np.zeros(reduced.shape, dtype=np.bool_)
     cleared = np.empty(reduced.shape, dtype=np.uint8)  # a copy: the renderer reuses its buffer
     fx, fy, cx, cy = camera.intrinsics
     top, counts, marks, xy, lines = _detect_frames(
         reduced, on, pans, tilts, rolls, pitches, first.camera.lens_position(), fx, fy, cx, cy,
         camera.image_width, camera.image_height, float(grid_config.step), np.ascontiguousarray(offered_rots),
-        np.ascontiguousarray(offered_us, dtype=np.int32), *first._kernel_config(), cleared)
+        np.ascontiguousarray(offered_valid), *first._kernel_config(), cleared)
     _check_classes(top)
     pan_list = pans.tolist()
     # What ``last`` is built from when first read (the view posed then has the kernel's rotation).
@@ -391,18 +393,16 @@ def _percepts(counts: np.ndarray, marks: np.ndarray, xy: np.ndarray, lines: np.n
 
 
 @njit(cache=True)
-def _cleared(reduced, us, valid, out):  # pragma: no cover - compiled
-    """Copy scan-grid samples to ``out`` with those outside the camera image (pixel column ``us``
-    -1) set to 0 (UNKNOWN), writing the grid's valid mask (``us >= 0``) into ``valid`` in the same
-    pass; return the largest class value of the input (inside or outside)."""
+def _cleared(reduced, valid, out):  # pragma: no cover - compiled
+    """Copy scan-grid samples (C-contiguous) to ``out`` with those outside the camera image (not
+    in the grid's ``valid`` mask) set to 0 (UNKNOWN); return the largest class value of the input
+    (inside or outside). One flat loop over the samples (measured faster than rows and columns)."""
     best = np.uint8(0)
-    for r in range(reduced.shape[0]):
-        for c in range(reduced.shape[1]):
-            v = reduced[r, c]
-            best = max(best, v)
-            inside = us[r, c] >= 0
-            valid[r, c] = inside
-            out[r, c] = v * np.uint8(inside)  # branch-free (measured faster)
+    samples, inside, cleared = reduced.ravel(), valid.ravel(), out.ravel()
+    for k in range(samples.size):
+        v = samples[k]
+        best = max(best, v)
+        cleared[k] = v * np.uint8(inside[k])  # branch-free (measured faster)
     return best
 
 
@@ -533,9 +533,9 @@ def _trimmed(top, counts, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _detect_frame(reduced, us, axes, image, on_grid, cam, robot_values, object_values, beacon_table, goal_table,
+def _detect_frame(reduced, valid, axes, image, on_grid, cam, robot_values, object_values, beacon_table, goal_table,
                   line_stride, line_max_distance, line_max_points, cleared):  # pragma: no cover - compiled
-    """One frame on the grid of pixel columns ``us`` and ``axes``: the samples cleared outside the
+    """One frame on the grid of valid mask ``valid`` and ``axes``: the samples cleared outside the
     image into ``cleared``, then :func:`_detect_in`.
     Returns ``(top, counts, marks, xy, lines)`` as :func:`_detect_frames` does for one frame (the
     limits as :meth:`VisionDetector._kernel_config` gives them)."""
@@ -543,8 +543,7 @@ def _detect_frame(reduced, us, axes, image, on_grid, cam, robot_values, object_v
     object_lim = ObjectLimits(*object_values)
     counts = np.zeros((1, 4), dtype=np.int64)
     out = _outputs(1)
-    valid = np.empty(reduced.shape, dtype=np.bool_)
-    top = _cleared(reduced, us, valid, cleared)
+    top = _cleared(reduced, valid, cleared)
     if top >= N_COLOURS:
         return _trimmed(top, counts, out)
     found = _detect_in(cleared, valid, axes, image, on_grid, cam, robot_lim, object_lim, beacon_table, goal_table,
@@ -554,14 +553,15 @@ def _detect_frame(reduced, us, axes, image, on_grid, cam, robot_values, object_v
 
 @njit(cache=True)
 def _detect_frames(images, active, pans, tilts, rolls, pitches, lens, fx, fy, cx, cy, width, height, step,
-                   offered_rots, offered_us, robot_values, object_values, beacon_table, goal_table, line_stride,
+                   offered_rots, offered_valid, robot_values, object_values, beacon_table, goal_table, line_stride,
                    line_max_distance, line_max_points, cleared):  # pragma: no cover - compiled
     """Many frames (``images``: ``(n, rows, cols)`` scan-grid samples): each active frame's
     camera posed as :meth:`Camera.view` poses it (head angles ``pans``, ``tilts``, walk wobble
     ``rolls``, ``pitches``; the lens at ``lens``), the grid of its rotation (:func:`view_grid`,
-    reusing ``offered_us`` where they are its pixels), its samples cleared outside the image into
-    ``cleared``, then :func:`_detect_in` on the grid (the limits as
-    :meth:`VisionDetector._kernel_config` gives them).
+    taking the valid mask ``offered_valid[i]`` when the grid offered for it, of rotation
+    ``offered_rots[i]``, is its grid), its samples cleared outside the image into ``cleared``,
+    then :func:`_detect_in` on the grid (the limits as :meth:`VisionDetector._kernel_config`
+    gives them).
 
     Returns ``(top, counts, marks, xy, lines)``: the largest value of the samples (when it is no
     class, of the first frame holding one, and nothing is detected); ``counts`` ``(n, 4)`` and the
@@ -570,8 +570,9 @@ def _detect_frames(images, active, pans, tilts, rolls, pitches, lens, fx, fy, cx
     robot_lim = RobotLimits(*robot_values)
     object_lim = ObjectLimits(*object_values)
     n, rows, cols = images.shape
-    # Filled for the active frames, the only ones read.
+    # Filled for the active frames, the only ones read (``valid`` only for the grids not offered).
     valid = np.empty((n, rows, cols), dtype=np.bool_)
+    own = np.zeros(n, dtype=np.bool_)  # whether frame i's mask is valid[i] (else offered_valid[i])
     axes = np.empty((n, 9))
     rots = np.empty((n, 3, 3))
     counts = np.zeros((n, 4), dtype=np.int64)
@@ -580,15 +581,17 @@ def _detect_frames(images, active, pans, tilts, rolls, pitches, lens, fx, fy, cx
     for i in range(n):
         if active[i]:
             view_rotation_into(pans[i], tilts[i], rolls[i], pitches[i], rots, i)
-            us = view_grid(rots[i], fx, fy, cx, cy, width, height, step, offered_rots[i], offered_us[i], axes[i])
-            top = max(top, _cleared(images[i], us, valid[i], cleared[i]))
+            own[i] = not view_grid(rots[i], fx, fy, cx, cy, width, height, step, offered_rots[i], axes[i], valid[i])
+            mask = valid[i] if own[i] else offered_valid[i]
+            top = max(top, _cleared(images[i], mask, cleared[i]))
             if top >= N_COLOURS:
                 return _trimmed(top, counts, out)
     scratch = _scratch((rows, cols))
     for i in range(n):
         if active[i]:
-            found = _detect_in(cleared[i], valid[i], axes[i], cleared[i], True, (rots[i], lens, fx, fy, cx, cy),
-                               robot_lim, object_lim, beacon_table, goal_table, line_stride, line_max_distance,
+            mask = valid[i] if own[i] else offered_valid[i]
+            found = _detect_in(cleared[i], mask, axes[i], cleared[i], True, (rots[i], lens, fx, fy, cx, cy), robot_lim,
+                               object_lim, beacon_table, goal_table, line_stride, line_max_distance,
                                line_max_points, scratch)
             out = _collect(i, found, counts, out)
     return _trimmed(top, counts, out)

@@ -107,8 +107,9 @@ def grid_points(config: CameraConfig, grid: ScanGridConfig, along: np.ndarray, d
 
 
 @njit(cache=True)
-def grid_pixels_kernel(along, down, cx, cy, step, width, height, us, vs):  # pragma: no cover - compiled
-    """Fill ``us, vs`` (``(n, rows, cols)`` int32) with the rounded grid pixels of ``n`` cameras.
+def grid_pixels_kernel(along, down, cx, cy, step, width, height, us, vs, inside):  # pragma: no cover - compiled
+    """Fill ``us, vs`` (``(n, rows, cols)`` int32) with the rounded grid pixels of ``n`` cameras,
+    and ``inside`` (``(n, rows, cols)`` bool) with which of them lie in the image (``us >= 0``).
 
     A sample is ``rint(cx + c * along + r * down)`` per coordinate (column offset ``c``, row
     offset ``r``); the sum's first part depends on the column only and is worked out once per
@@ -132,9 +133,11 @@ def grid_pixels_kernel(along, down, cx, cy, step, width, height, us, vs):  # pra
                 if u >= 0 and u < width and v >= 0 and v < height:
                     us[i, a, b] = np.int32(u)
                     vs[i, a, b] = np.int32(v)
+                    inside[i, a, b] = True
                 else:
                     us[i, a, b] = -1
                     vs[i, a, b] = -1
+                    inside[i, a, b] = False
 
 
 def grid_pixels(config: CameraConfig, grid: ScanGridConfig, rotations: np.ndarray,
@@ -172,7 +175,8 @@ def _axes_to_pixels(config: CameraConfig, grid: ScanGridConfig, along: np.ndarra
             raise ValueError(f"grid pixel buffers must be int32 of shape {shape}, got {us.shape} {us.dtype}, "
                              f"{vs.shape} {vs.dtype}")
     grid_pixels_kernel(np.ascontiguousarray(along), np.ascontiguousarray(down), config.cx, config.cy,
-                        float(grid.step), config.image_width, config.image_height, us, vs)
+                        float(grid.step), config.image_width, config.image_height, us, vs,
+                        np.empty(shape, dtype=np.bool_))
     return us, vs
 
 
@@ -195,20 +199,22 @@ def axes_from_pixel(axes, u, v):  # pragma: no cover - compiled
 
 
 class OfferedGrids(NamedTuple):
-    """Scan-grid pixels a caller already has for many cameras (the renderer's), for
-    :func:`view_grid` to reuse.
+    """Scan grids a caller already has for many cameras (the renderer's), for :func:`view_grid`
+    to reuse.
 
     Attributes:
-        camera: Camera intrinsics. config: Grid shape. (Those the pixels were made with.)
+        camera: Camera intrinsics. config: Grid shape. (Those the grids were made with.)
         rotations: ``(n, 3, 3)`` camera rotations they were made for (any frame: only the
             vertical row matters).
-        us: ``(n, rows, cols)`` int32 pixel columns, as :func:`grid_pixels` gives them.
+        valid: ``(n, rows, cols)`` bool: which samples lie in the image (the grids'
+            :attr:`ScanGrid.valid` masks, ``us >= 0`` of :func:`grid_pixels`' columns; the
+            renderer's compiled fast path writes them as it makes the pixels).
     """
 
     camera: CameraConfig
     config: ScanGridConfig
     rotations: np.ndarray
-    us: np.ndarray
+    valid: np.ndarray
 
 
 @njit(cache=True)
@@ -226,24 +232,25 @@ def _axes_vector(cx, cy, rows, cols, step, along, down, out):  # pragma: no cove
 
 
 @njit(cache=True)
-def view_grid(rot, fx, fy, cx, cy, width, height, step, offered_rot, offered_us, axes):  # pragma: no cover - compiled
-    """The scan grid of one camera rotation for compiled callers: its :attr:`ScanGrid.axes` into
-    ``axes``; returns its pixel columns ``(rows, cols)`` (:attr:`ScanGrid.us`, -1 outside the
-    image, so its :attr:`ScanGrid.valid` mask is ``us >= 0``), as :meth:`ScanGrid.for_view` makes
-    them. The pixels ``offered_us`` (``grid_pixels``' columns, ``(rows, cols)``) of a camera whose
-    rotation ``offered_rot`` has exactly this rotation's vertical entries
-    (:attr:`ScanGrid.vertical`) are this grid's, and are returned instead of computed."""
-    rows, cols = offered_us.shape
+def view_grid(rot, fx, fy, cx, cy, width, height, step, offered_rot, axes, valid):  # pragma: no cover - compiled
+    """The scan grid of one camera rotation for compiled callers, as :meth:`ScanGrid.for_view`
+    makes it: its :attr:`ScanGrid.axes` into ``axes``, and whether it is the grid offered for a
+    camera of rotation ``offered_rot`` (a rotation with exactly this one's vertical entries,
+    :attr:`ScanGrid.vertical`, has this grid): returns ``True`` then, so that the offered grid's
+    :attr:`ScanGrid.valid` mask is this one's; otherwise the grid's pixels are worked out, its
+    ``(rows, cols)`` mask (which samples lie in the image) is written into ``valid`` and
+    ``False`` is returned."""
+    rows, cols = valid.shape
     along = np.empty((1, 2))
     down = np.empty((1, 2))
     axes_kernel(rot.reshape(1, 3, 3), fx, fy, along, down)
     _axes_vector(cx, cy, rows, cols, step, along[0], down[0], axes)
     if offered_rot[2, 1] == rot[2, 1] and offered_rot[2, 2] == rot[2, 2]:
-        return offered_us
+        return True
     us3 = np.empty((1, rows, cols), dtype=np.int32)
     vs3 = np.empty((1, rows, cols), dtype=np.int32)
-    grid_pixels_kernel(along, down, cx, cy, step, width, height, us3, vs3)
-    return us3[0]
+    grid_pixels_kernel(along, down, cx, cy, step, width, height, us3, vs3, valid.reshape((1, rows, cols)))
+    return False
 
 
 @dataclass(frozen=True)

@@ -675,6 +675,7 @@ class Imager:
         self._grids = np.zeros((self.n,) + self.config.grid.shape(cam), dtype=np.uint8)
         self._grid_us = np.empty(self._grids.shape, dtype=np.int32)
         self._grid_vs = np.empty(self._grids.shape, dtype=np.int32)
+        self._grid_inside = np.empty(self._grids.shape, dtype=np.bool_)
         self._grid_along = np.empty((self.n, 2))
         self._grid_down = np.empty((self.n, 2))
         self._static = static_scene(self.config, field_spec, robot)
@@ -704,14 +705,25 @@ class Imager:
 
     def grid_pixels(self, scene: Scene) -> tuple[np.ndarray, np.ndarray]:
         """``(us, vs)``: ``(n, rows, cols)`` pixels of each camera's scan grid, the detector's
-        ``cmdash_team.vision.grid.grid_pixels`` (reused buffers)."""
-        return grid_pixels(self.config.camera, self.config.grid, scene.rotations, out=(self._grid_us, self._grid_vs))
+        ``cmdash_team.vision.grid.grid_pixels`` (reused buffers; :attr:`grid_inside_buffer`
+        is updated with them)."""
+        us, vs = grid_pixels(self.config.camera, self.config.grid, scene.rotations,
+                             out=(self._grid_us, self._grid_vs))
+        np.greater_equal(us, 0, out=self._grid_inside)
+        return us, vs
 
     @property
     def grid_pixel_buffers(self) -> tuple[np.ndarray, np.ndarray]:
         """``(us, vs)`` the scan-grid pixels the last :meth:`render_grids` (or :meth:`grid_pixels`)
         sampled: the reused buffers themselves, valid until the next call."""
         return self._grid_us, self._grid_vs
+
+    @property
+    def grid_inside_buffer(self) -> np.ndarray:
+        """``(n, rows, cols)`` bool: which of :attr:`grid_pixel_buffers`' samples lie in the image
+        (``us >= 0``; the scan grids' valid masks), the reused buffer itself, valid until the next
+        :meth:`render_grids` (or :meth:`grid_pixels`) call."""
+        return self._grid_inside
 
     def render_images(self, scene: Scene, rng: np.random.Generator | None = None,
                       backend: str | None = None) -> np.ndarray:
@@ -734,7 +746,8 @@ class Imager:
             us, vs = self._grid_us, self._grid_vs
             cam = self.config.camera
             K.render_grid_kernel(cam.fx, cam.fy, cam.cx, cam.cy, float(self.config.grid.step), cam.image_width,
-                                 cam.image_height, self._grid_along, self._grid_down, us, vs, *scene.kernel_args(),
+                                 cam.image_height, self._grid_along, self._grid_down, us, vs, self._grid_inside,
+                                 *scene.kernel_args(),
                                  self._grids.reshape(self.n, -1))
         else:
             us, vs = self.grid_pixels(scene)

@@ -294,12 +294,13 @@ def render_kernel(us, vs, origins, rots, params, robots, teams, cam_self, ball, 
 
 
 @njit(cache=True)
-def render_grid_kernel(fx, fy, cx, cy, step, width, height, along, down, us, vs, origins, rots, params, robots,
-                       teams, cam_self, ball, boxes, box_col, cyls, cyl_cols, segs, cell_segs, cell_circle,
+def render_grid_kernel(fx, fy, cx, cy, step, width, height, along, down, us, vs, inside, origins, rots, params,
+                       robots, teams, cam_self, ball, boxes, box_col, cyls, cyl_cols, segs, cell_segs, cell_circle,
                        cell_busy, corners, bboxes, vis_idx, n_vis, out):  # pragma: no cover - compiled
     """Every camera's scan grid in one call: its pixels into ``us, vs`` (``(n, rows, cols)``
-    int32, as ``cmdash_team.vision.grid.grid_pixels`` makes them, by its compiled kernels) and
-    their colours into ``out`` (``(n, rows * cols)`` uint8; :func:`render_samples`).
+    int32, as ``cmdash_team.vision.grid.grid_pixels`` makes them, by its compiled kernels), which
+    of them lie in the image into ``inside`` (``(n, rows, cols)`` bool, ``us >= 0``), and their
+    colours into ``out`` (``(n, rows * cols)`` uint8; :func:`render_samples`).
 
     The grid's pixels lie in the ``width x height`` image, whose extent therefore replaces the
     scan of :func:`pixel_range`. ``fx, fy, cx, cy``: intrinsics; ``step``: grid spacing
@@ -307,7 +308,7 @@ def render_grid_kernel(fx, fy, cx, cy, step, width, height, along, down, us, vs,
     :func:`render_kernel`'s.
     """
     axes_kernel(rots, fx, fy, along, down)
-    grid_pixels_kernel(along, down, cx, cy, step, width, height, us, vs)
+    grid_pixels_kernel(along, down, cx, cy, step, width, height, us, vs, inside)
     n = us.shape[0]
     render_samples(np.int64(0), np.int64(width - 1), np.int64(0), np.int64(height - 1), us.reshape((n, -1)),
                    vs.reshape((n, -1)), origins, rots, params, robots, teams, cam_self, ball, boxes, box_col, cyls,

@@ -5,8 +5,8 @@ Each frame builds the 3D scene once (:mod:`envs.soccer.imaging`), renders each c
 :class:`~cmdash_team.vision.detector.VisionDetector` on its own grid, all in one compiled call
 (:func:`~cmdash_team.vision.detector.detect_grids`). The camera rocks with the
 walk (roll and pitch wobble, by walking speed); the robot's detector is given the same posture,
-as the real robot knows it from its joints. The detectors reuse the renderer's scan-grid pixels
-rather than computing them again; each detector takes them only when its own view's rotation
+as the real robot knows it from its joints. The detectors reuse the renderer's scan grids (their
+valid masks) rather than computing them again; each detector takes them only when its own view's rotation
 gives exactly the same grid (:func:`~cmdash_team.vision.grid.view_grid`). The result is packed into the same
 :class:`~envs.soccer.geometric_camera.FrameDetections` as the geometric camera's, so observations,
 rendering and the stacks do not care which camera made them; the stacks get the detector's full
@@ -69,8 +69,8 @@ class PixelCamera:
         images = self.imager.render_grids(self.scene, rng)
         offered = None
         if self._offer_grids:
-            # The pixels render_grids just sampled (the Imager's grid_pixels buffers).
-            offered = OfferedGrids(*self._grid_args, self.scene.rotations, self.imager.grid_pixel_buffers[0])
+            # The valid masks of the grids render_grids just sampled (the Imager's buffer).
+            offered = OfferedGrids(*self._grid_args, self.scene.rotations, self.imager.grid_inside_buffer)
         pans = np.asarray(head_pan, dtype=np.float64)
         found = detect_grid_rows(self.detectors, images, pans, rolls=roll, pitches=pitch, active=active,
                                  offered=offered)

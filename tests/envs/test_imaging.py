@@ -42,11 +42,14 @@ def test_scan_grid_fast_path_equals_full_image_at_its_pixels():
     full = imager.render_images(scene).copy()
     grids = imager.render_grids(scene).copy()
     sampled_us, sampled_vs = (b.copy() for b in imager.grid_pixel_buffers)
+    sampled_inside = imager.grid_inside_buffer.copy()
     grids_ref = imager.render_grids(scene, backend="numpy").copy()
     us, vs = imager.grid_pixels(scene)
     # The compiled fast path makes its pixels in the same call: they are grid_pixels' own.
     np.testing.assert_array_equal(sampled_us, us)
     np.testing.assert_array_equal(sampled_vs, vs)
+    np.testing.assert_array_equal(sampled_inside, us >= 0)
+    np.testing.assert_array_equal(imager.grid_inside_buffer, us >= 0)  # grid_pixels updates it too
     with pytest.raises(ValueError, match="cameras"):
         Imager(len(poses) - 1).render_grids(scene)
     ok = us >= 0

@@ -138,9 +138,10 @@ def test_batched_detection_is_each_detectors_own(seed):
     cam, config = Camera(imager.config.camera), VisionConfig(grid=imager.config.grid)
     active = np.ones(n, bool)
     active[5] = False
-    us = imager.grid_pixel_buffers[0]
-    for offered in (None, OfferedGrids(cam.config, config.grid, scene.rotations, us),
-                    OfferedGrids(cam.config, config.grid, np.roll(scene.rotations, 1, axis=0), np.roll(us, 1, axis=0))):
+    valid = imager.grid_inside_buffer
+    others = np.roll(scene.rotations, 1, axis=0), np.roll(valid, 1, axis=0)  # grids of other cameras
+    for offered in (None, OfferedGrids(cam.config, config.grid, scene.rotations, valid),
+                    OfferedGrids(cam.config, config.grid, *others)):
         dets = [VisionDetector(cam, config) for _ in range(n)]
         got = detect_grids(dets, images, pans, rolls=rolls, pitches=pitches, active=active, offered=offered)
         assert len(got) == n
@@ -215,6 +216,9 @@ def test_batched_detection_rejects_bad_input():
         detect_grids(dets, images.astype(np.int32), pans)
     with pytest.raises(ValueError, match="offered grids"):
         detect_grids(dets, images, pans, offered=OfferedGrids(cam.config, config.grid, np.zeros((2, 3, 3)),
+                                                              np.zeros(images.shape, bool)))
+    with pytest.raises(ValueError, match="bool valid masks"):  # pixel columns are not a mask
+        detect_grids(dets, images, pans, offered=OfferedGrids(cam.config, config.grid, np.zeros((3, 3, 3)),
                                                               np.zeros(images.shape, np.int32)))
     assert detect_grids([], images[:0], pans[:0]) == []
     other = VisionDetector(cam, VisionConfig(grid=imager.config.grid, ball=BallConfig(min_area=5.0)))
