@@ -26,7 +26,7 @@ from cmdash_team.checks import check_thresholds
 from cmdash_team.field import FIELD, FieldSpec
 from cmdash_team.layout import Layout
 from cmdash_team.localization import BatchParticleFilter, LocalizationConfig, PoseEstimates
-from cmdash_team.messaging import MessageConfig, TeamMessage
+from cmdash_team.messaging import MessageConfig, Received, TeamMessage
 from cmdash_team.vision.percepts import PerceptRows, Percepts
 from cmdash_team.world_model import WorldArrays, WorldModel, WorldModelConfig, update_world_models
 
@@ -164,7 +164,7 @@ class TeamStacks:
         self.filter.reset_robot(k, np.asarray(hypotheses, dtype=np.float64), std_xy=std_xy, std_theta=std_theta)
 
     def update(self, time: float, odometry: np.ndarray, percepts: Sequence[Percepts | None],
-               inboxes: Sequence[Sequence[TeamMessage]], penalized: np.ndarray,
+               inboxes: Sequence[Sequence[TeamMessage | Received]], penalized: np.ndarray,
                reentry_spots: np.ndarray, batch: object | None = None) -> None:
         """One frame for every robot of the batch.
 
@@ -172,7 +172,8 @@ class TeamStacks:
             time: Game time (s).
             odometry: ``(len, 3)`` odometry of each robot this frame.
             percepts: This frame's percepts per robot (``None`` while penalized).
-            inboxes: Decoded team messages delivered to each robot this frame.
+            inboxes: Team messages delivered to each robot this frame, decoded (``decode``) or
+                received (``receive``).
             penalized: ``(len,)`` what the game controller says about each robot.
             reentry_spots: ``(2, 3)`` the two poses where the rules put a robot back (field frame).
             batch: Optionally, the rows the percepts are slices of, when they are frames of one
@@ -200,13 +201,14 @@ class TeamStacks:
         self.update_world_models(time, frames, inboxes)
 
     def update_world_models(self, time: float, percepts: Sequence[Percepts | None],
-                            inboxes: Sequence[Sequence[TeamMessage]]) -> None:
+                            inboxes: Sequence[Sequence[TeamMessage | Received]]) -> None:
         """Fold this frame into every world model (one kernel call), with the latest pose estimates.
 
         Args:
             time: Game time (s).
             percepts: This frame's percepts per robot (``None``: the robot skips the frame).
-            inboxes: Decoded team messages delivered to each robot this frame.
+            inboxes: Team messages delivered to each robot this frame, decoded (``decode``) or
+                received (``receive``).
         """
         est = self.estimates
         update_world_models(self.world_models, time, est.pose.tolist(), est.confidence.tolist(), percepts, inboxes)

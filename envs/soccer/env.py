@@ -530,7 +530,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
             radio.send(i, now, payload)
         return inboxes
 
-    def _update_stacks(self, inboxes: dict[int, list[TeamMessage]], active: np.ndarray,
+    def _update_stacks(self, inboxes: dict[int, list[Received]], active: np.ndarray,
                        events: list[dict] = ()) -> None:
         st, ref = self._stacks, self._referee
         rows = st.robots
