@@ -27,7 +27,7 @@ from cmdash_team.field import FIELD, FieldSpec
 from cmdash_team.layout import Layout
 from cmdash_team.localization import BatchParticleFilter, LocalizationConfig, PoseEstimates
 from cmdash_team.messaging import MessageConfig, Received, TeamMessage
-from cmdash_team.vision.percepts import PerceptRows, Percepts
+from cmdash_team.vision.percepts import Percepts
 from cmdash_team.world_model import WorldArrays, WorldModel, WorldModelConfig, update_world_models
 
 
@@ -165,7 +165,7 @@ class TeamStacks:
 
     def update(self, time: float, odometry: np.ndarray, percepts: Sequence[Percepts | None],
                inboxes: Sequence[Sequence[TeamMessage | Received]], penalized: np.ndarray,
-               reentry_spots: np.ndarray, batch: object | None = None) -> None:
+               reentry_spots: np.ndarray) -> None:
         """One frame for every robot of the batch.
 
         Args:
@@ -176,10 +176,6 @@ class TeamStacks:
                 received (``receive``).
             penalized: ``(len,)`` what the game controller says about each robot.
             reentry_spots: ``(2, 3)`` the two poses where the rules put a robot back (field frame).
-            batch: Optionally, the rows the percepts are slices of, when they are frames of one
-                :class:`~cmdash_team.vision.detector.GridPercepts` (anything with its ``counts``,
-                ``landmarks`` and ``lines``): each robot not penalized then has the percepts of
-                frame ``robots[k]``. The localization packs them from these rows in one pass.
         """
         # Eight flags as plain bools: cheaper than numpy masks of eight.
         now = penalized.tolist()
@@ -194,10 +190,7 @@ class TeamStacks:
             if out:
                 odo[k] = 0.0
                 frames[k] = None
-        rows = None
-        if batch is not None:
-            rows = PerceptRows(batch.counts, batch.landmarks, batch.lines, self.robots, penalized)
-        self.estimates = self.filter.update(odo, frames, rows)
+        self.estimates = self.filter.update(odo, frames)
         self.update_world_models(time, frames, inboxes)
 
     def update_world_models(self, time: float, percepts: Sequence[Percepts | None],

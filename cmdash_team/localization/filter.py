@@ -25,7 +25,6 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -45,9 +44,6 @@ from cmdash_team.localization.sensor_model import (
     pack_rows,
     percept_rows,
 )
-
-if TYPE_CHECKING:
-    from cmdash_team.vision.percepts import PerceptRows
 
 RngLike = np.random.Generator | np.random.SeedSequence | int | Sequence[np.random.Generator] | None
 PoseLike = Sequence[float] | np.ndarray
@@ -359,8 +355,7 @@ class BatchParticleFilter:
         self._avg_started[b] = False
 
     # -- the frame --------------------------------------------------------------------------------
-    def update(self, odometry: np.ndarray, percepts: Sequence[object | None],
-               rows: PerceptRows | None = None) -> PoseEstimates:
+    def update(self, odometry: np.ndarray, percepts: Sequence[object | None]) -> PoseEstimates:
         """Advance every robot's filter by one frame.
 
         Args:
@@ -368,10 +363,6 @@ class BatchParticleFilter:
                 (m, m, rad).
             percepts: B entries, each a :class:`~cmdash_team.vision.percepts.Percepts` or ``None``
                 for a robot without a camera frame. Only ``landmarks`` and ``line_points`` are used.
-            rows: Optionally, the same percepts as frames of one batch of rows (as the pixel
-                vision makes them), which the compiled backend packs in one pass instead of
-                reading each robot's arrays; the result is the same. Rows that do not fit (or
-                bad values in them) make the frame go through ``percepts``.
 
         Returns:
             The new estimates.
@@ -382,7 +373,7 @@ class BatchParticleFilter:
                 changes when this is raised.
         """
         if self._kernels is not None:
-            odom, (lm, lm_off, pts, pt_off) = self._pack_compiled(odometry, percepts, rows)
+            odom, (lm, lm_off, pts, pt_off) = self._pack_compiled(odometry, percepts)
         else:
             odom = self._check_odometry(odometry)
             obs = pack_observations(percepts, self.n_robots, self._n_ids, self.config.max_line_points)
@@ -421,10 +412,9 @@ class BatchParticleFilter:
             )
 
     def _pack_compiled(
-        self, odometry: np.ndarray, percepts: Sequence[object | None], rows: PerceptRows | None = None
+        self, odometry: np.ndarray, percepts: Sequence[object | None]
     ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
-        """The frame's odometry and packed percepts, checked by ``kernels.pack_batch`` when
-        ``rows`` are given and take (see :meth:`_pack_rows`), else by ``kernels.pack_frame``.
+        """The frame's odometry and packed percepts, checked by ``kernels.pack_frame``.
 
         The percepts are the fields of :class:`Observations` (``landmarks, lm_offsets,
         line_points, line_offsets``), except that the row arrays are buffers that may hold more
@@ -439,8 +429,6 @@ class BatchParticleFilter:
         When the kernel finds a bad value, the numpy checks run to name it (odometry first, as on
         the numpy path).
         """
-        if rows is not None and self._pack_rows(odometry, rows):
-            return odometry, (self._lm_rows, self._lm_off, self._pt_rows, self._pt_off)
         odom = self._odometry_array(odometry)
         k, max_pts = self._kernels, int(self.config.max_line_points)
         bufs = (self._lm_rows, self._lm_off, self._pt_rows, self._pt_off)
@@ -479,28 +467,6 @@ class BatchParticleFilter:
             obs = pack_rows(lm_rows, pt_rows, self._n_ids, max_pts)
             return odom, (obs.landmarks, obs.lm_offsets, obs.line_points, obs.line_offsets)
         return odom, (self._lm_rows, self._lm_off, self._pt_rows, self._pt_off)
-
-    def _pack_rows(self, odometry: np.ndarray, rows: PerceptRows) -> bool:
-        """Pack the frame from ``rows`` into the packed buffers with ``kernels.pack_batch``;
-        whether it did.
-
-        It does when ``odometry`` is a C-contiguous float64 ``(B, 3)`` array, the rows have the
-        types of a :class:`~cmdash_team.vision.detector.GridPercepts`' arrays (the kernel's
-        compiled signature checks these, so nothing is converted), and everything fits and is valid;
-        otherwise the caller packs the per-robot percepts, which names what is wrong.
-        """
-        k = self._kernels
-        bufs = (self._lm_rows, self._lm_off, self._pt_rows, self._pt_off)
-        args = (odometry, rows.counts, rows.landmarks, rows.lines, rows.frames, rows.skip, self._n_ids,
-                int(self.config.max_line_points))
-        try:
-            status = k.pack_batch(*args, *bufs)
-            if status == k.NO_ROOM:  # every row of the batch fits
-                self._lm_rows = np.zeros((len(rows.landmarks), 3))
-                status = k.pack_batch(*args, self._lm_rows, *bufs[1:])
-        except TypeError:
-            return False
-        return status == k.PACKED
 
     def _odometry_array(self, odometry: np.ndarray) -> np.ndarray:
         """``odometry`` as a C-contiguous float64 ``(B, 3)`` array (values not checked)."""

@@ -514,44 +514,32 @@ def estimate(
         factor_out[b] = min(1.0, quality[b] / conf_par[1])
 
 
-#: :func:`pack_frame`'s and :func:`pack_batch`'s results: packed; a bad value or shape somewhere;
-#: ``lm_out`` too short.
+#: :func:`pack_frame`'s results: packed; a bad value or shape somewhere; ``lm_out`` too short.
 PACKED, BAD_VALUE, NO_ROOM = 0, 1, 2
 
 _PLAIN_ROWS = numba.types.Array(numba.types.float64, 2, "C")
 _OFFSETS = numba.types.Array(numba.types.int64, 1, "C")
-_ANY_ROWS = numba.types.Array(numba.types.float64, 2, "A")  # strided too (the pixel vision's landmark rows)
-_COUNTS = numba.types.Array(numba.types.int64, 2, "C")
-_FLAGS = numba.types.Array(numba.types.boolean, 1, "C")
 
 
 def prepare_pack_frame(n_robots: int) -> None:
-    """Compile :func:`pack_frame` for B = ``n_robots`` robots' rows, and :func:`pack_batch`, and let
-    them compile nothing else.
+    """Compile :func:`pack_frame` for B = ``n_robots`` robots' rows, and let it compile nothing else.
 
-    :func:`pack_frame` is compiled for rows that are plain float64 arrays (C-contiguous, aligned,
-    writeable), so numba's own argument check does what a Python check per array would cost:
-    called with anything else (another dtype or layout, a list, a wrong number of robots) it raises
+    It is compiled for rows that are plain float64 arrays (C-contiguous, aligned, writeable), so
+    numba's own argument check does what a Python check per array would cost: called with
+    anything else (another dtype or layout, a list, a wrong number of robots) it raises
     ``TypeError`` at once instead of compiling a specialization for it (or failing to, seconds
-    later, for a tuple of mixed array types). :func:`pack_batch` likewise takes only the types of
-    a :class:`~cmdash_team.vision.detector.GridPercepts`' arrays.
+    later, for a tuple of mixed array types).
     """
     rows = numba.types.UniTuple(_PLAIN_ROWS, int(n_robots))
-    outs = (_PLAIN_ROWS, _OFFSETS, _PLAIN_ROWS, _OFFSETS)
-    _prepare(pack_frame, (_PLAIN_ROWS, rows, rows, numba.types.int64, numba.types.int64, *outs))
-    _prepare(pack_batch, (_PLAIN_ROWS, _COUNTS, _ANY_ROWS, _PLAIN_ROWS, _OFFSETS, _FLAGS, numba.types.int64,
-                          numba.types.int64, *outs))
-
-
-def _prepare(kernel: object, sig: tuple) -> None:
-    """Compile ``kernel`` for ``sig`` (once) and leave it unable to compile anything else."""
-    if sig in kernel.overloads:
+    sig = (_PLAIN_ROWS, rows, rows, numba.types.int64, numba.types.int64, _PLAIN_ROWS, _OFFSETS, _PLAIN_ROWS,
+           _OFFSETS)
+    if sig in pack_frame.overloads:
         return
-    kernel.disable_compile(False)
+    pack_frame.disable_compile(False)
     try:
-        kernel.compile(sig)
+        pack_frame.compile(sig)
     finally:
-        kernel.disable_compile(True)
+        pack_frame.disable_compile(True)
 
 
 @numba.njit(cache=True)
@@ -560,126 +548,46 @@ def pack_frame(odom, lm_rows, pt_rows, n_ids, max_pts, lm_out, lm_off, pt_out, p
 
     The compiled twin of ``sensor_model.pack_rows`` plus the odometry's finiteness check:
     ``odom`` ``(B, 3)`` must be finite; ``lm_rows``/``pt_rows`` are B arrays each, of widths 3
-    and 2, packed by :func:`_pack_robot`. Rows are written to ``lm_out`` and
+    and 2. Landmark rows need a finite bearing, a distance >= 0 and an integral id in
+    ``0 .. n_ids - 1``; every robot's line points are subsampled with the stride
+    ``ceil(P / max_pts)`` and the kept ones must be finite. Rows are written to ``lm_out`` and
     ``pt_out`` (at least ``B * max_pts`` rows) with their CSR offsets ``lm_off``, ``pt_off``
     (``(B + 1,)``); :data:`NO_ROOM` when ``lm_out`` has fewer rows than the frame's landmarks.
     Unless :data:`PACKED` is returned, the outputs are meaningless. See
     :func:`prepare_pack_frame` for the argument types.
     """
-    if not _finite_odometry(odom):
-        return BAD_VALUE
+    for b in range(odom.shape[0]):
+        for j in range(3):
+            if not math.isfinite(odom[b, j]):
+                return BAD_VALUE
     for b in range(len(lm_rows)):
         if lm_rows[b].shape[1] != 3 or pt_rows[b].shape[1] != 2:
             return BAD_VALUE
     n_lm = n_pt = 0
     lm_off[0] = pt_off[0] = 0
     for b in range(len(lm_rows)):
-        lm, pt = lm_rows[b], pt_rows[b]
-        status, n_lm, n_pt = _pack_robot(b, lm, 0, lm.shape[0], pt, 0, pt.shape[0], n_ids, max_pts, n_lm, n_pt,
-                                         lm_out, lm_off, pt_out, pt_off)
-        if status != PACKED:
-            return status
+        lm = lm_rows[b]
+        for r in range(lm.shape[0]):
+            k, d, bearing = lm[r, 0], lm[r, 1], lm[r, 2]
+            if not (0.0 <= k < n_ids and math.floor(k) == k and d >= 0.0 and math.isfinite(d)
+                    and math.isfinite(bearing)):
+                return BAD_VALUE
+            if n_lm == lm_out.shape[0]:
+                return NO_ROOM
+            lm_out[n_lm, 0], lm_out[n_lm, 1], lm_out[n_lm, 2] = k, d, bearing
+            n_lm += 1
+        lm_off[b + 1] = n_lm
+        pt = pt_rows[b]
+        k_pts, step = pt.shape[0], 1
+        if max_pts == 0:
+            k_pts = 0
+        elif k_pts > max_pts:
+            step = -(-k_pts // max_pts)
+        for r in range(0, k_pts, step):
+            x, y = pt[r, 0], pt[r, 1]
+            if not (math.isfinite(x) and math.isfinite(y)):
+                return BAD_VALUE
+            pt_out[n_pt, 0], pt_out[n_pt, 1] = x, y
+            n_pt += 1
+        pt_off[b + 1] = n_pt
     return PACKED
-
-
-@numba.njit(cache=True)
-def pack_batch(odom, counts, landmarks, lines, frames, skip, n_ids, max_pts, lm_out, lm_off, pt_out,
-               pt_off):  # pragma: no cover - compiled
-    """:func:`pack_frame` of percepts that are frames of one batch of rows, as the pixel vision
-    gives them (:class:`~cmdash_team.vision.detector.GridPercepts`): robot ``b``'s percepts are
-    frame ``frames[b]``, or none when ``skip[b]``.
-
-    ``counts`` ``(n, 4)`` per frame: ball seen (0 or 1), robots, landmarks, line points;
-    ``landmarks`` ``(M, 3)`` rows ``id, distance, bearing`` frame after frame, each frame's ball
-    (when seen), robots and then landmarks (only the last are read); ``lines`` ``(P, 2)`` the line
-    points frame after frame. Rows that do not fit these counts, a frame index out of range or
-    ``frames``/``skip`` not of length B give :data:`BAD_VALUE`, like a bad value, as does ``odom``
-    not of shape ``(B, 3)`` (B = ``len(lm_off) - 1``).
-    """
-    n_robots, n_frames = lm_off.shape[0] - 1, counts.shape[0]
-    if (odom.shape[0] != n_robots or odom.shape[1] != 3 or frames.shape[0] != n_robots
-            or skip.shape[0] != n_robots or counts.shape[1] != 4 or landmarks.shape[1] != 3 or lines.shape[1] != 2
-            or not _finite_odometry(odom)):
-        return BAD_VALUE
-    m = k = 0
-    for i in range(n_frames):
-        if min(counts[i, 0], counts[i, 1], counts[i, 2], counts[i, 3]) < 0:
-            return BAD_VALUE
-        m += counts[i, 0] + counts[i, 1] + counts[i, 2]
-        k += counts[i, 3]
-    if m > landmarks.shape[0] or k > lines.shape[0]:
-        return BAD_VALUE
-    n_lm = n_pt = 0
-    lm_off[0] = pt_off[0] = 0
-    for b in range(n_robots):
-        f = frames[b]
-        if skip[b]:
-            lm_off[b + 1], pt_off[b + 1] = n_lm, n_pt
-            continue
-        if not 0 <= f < n_frames:
-            return BAD_VALUE
-        m, k = _frame_start(counts, f)
-        m += counts[f, 0] + counts[f, 1]  # past the frame's ball and robots
-        status, n_lm, n_pt = _pack_robot(b, landmarks, m, m + counts[f, 2], lines, k, k + counts[f, 3], n_ids,
-                                         max_pts, n_lm, n_pt, lm_out, lm_off, pt_out, pt_off)
-        if status != PACKED:
-            return status
-    return PACKED
-
-
-@numba.njit(cache=True)
-def _frame_start(counts, f):  # pragma: no cover - compiled
-    """Where frame ``f``'s rows begin in a batch of frames with these ``counts`` (see
-    :func:`pack_batch`): its first row of landmarks (ball, robots, landmarks) and of line points."""
-    m = k = 0
-    for i in range(f):
-        m += counts[i, 0] + counts[i, 1] + counts[i, 2]
-        k += counts[i, 3]
-    return m, k
-
-
-@numba.njit(cache=True)
-def _finite_odometry(odom):  # pragma: no cover - compiled
-    """Whether every odometry value is finite."""
-    for b in range(odom.shape[0]):
-        for j in range(3):
-            if not math.isfinite(odom[b, j]):
-                return False
-    return True
-
-
-@numba.njit(cache=True)
-def _pack_robot(b, lm, lm_start, lm_end, pt, pt_start, pt_end, n_ids, max_pts, n_lm, n_pt, lm_out, lm_off, pt_out,
-                pt_off):  # pragma: no cover - compiled
-    """Check robot ``b``'s landmark rows ``lm[lm_start:lm_end]`` and line points
-    ``pt[pt_start:pt_end]`` and append them to the packed rows after the ``n_lm`` and ``n_pt``
-    already there; returns the status and the new counts. (Row ranges rather than slices: a
-    slice costs a reference count.)
-
-    Landmark rows need a finite bearing, a distance >= 0 and an integral id in
-    ``0 .. n_ids - 1``; the line points are subsampled with the stride ``ceil(P / max_pts)`` and
-    the kept ones must be finite. Sets ``lm_off[b + 1]``, ``pt_off[b + 1]``.
-    """
-    for r in range(lm_start, lm_end):
-        k, d, bearing = lm[r, 0], lm[r, 1], lm[r, 2]
-        if not (0.0 <= k < n_ids and math.floor(k) == k and d >= 0.0 and math.isfinite(d)
-                and math.isfinite(bearing)):
-            return BAD_VALUE, n_lm, n_pt
-        if n_lm == lm_out.shape[0]:
-            return NO_ROOM, n_lm, n_pt
-        lm_out[n_lm, 0], lm_out[n_lm, 1], lm_out[n_lm, 2] = k, d, bearing
-        n_lm += 1
-    lm_off[b + 1] = n_lm
-    k_pts, step = pt_end - pt_start, 1
-    if max_pts == 0:
-        k_pts = 0
-    elif k_pts > max_pts:
-        step = -(-k_pts // max_pts)
-    for r in range(pt_start, pt_start + k_pts, step):
-        x, y = pt[r, 0], pt[r, 1]
-        if not (math.isfinite(x) and math.isfinite(y)):
-            return BAD_VALUE, n_lm, n_pt
-        pt_out[n_pt, 0], pt_out[n_pt, 1] = x, y
-        n_pt += 1
-    pt_off[b + 1] = n_pt
-    return PACKED, n_lm, n_pt

@@ -11,7 +11,6 @@ angles in the robot frame (rad, 0 = straight ahead of the body, + = to the left)
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import NamedTuple
 
 import numpy as np
 
@@ -74,24 +73,3 @@ class Percepts:
             if np.any(self.landmarks[:, 1] < 0):
                 raise ValueError("landmark percept distances must be >= 0")
         return self
-
-
-class PerceptRows(NamedTuple):
-    """Several robots' percepts as frames of one batch of rows, as the pixel vision makes them
-    (:class:`~cmdash_team.vision.detector.GridPercepts`): what the particle filter packs in one
-    pass (``BatchParticleFilter.update``'s ``rows``).
-
-    Attributes:
-        counts: ``(n, 4)`` int64 per frame: ball seen (0 or 1), robots, landmarks, line points.
-        landmarks: ``(M, 3)`` float64 rows frame after frame: per frame its ball (when seen), its
-            robots and its landmarks; the landmark rows are ``id, distance, bearing``.
-        lines: ``(P, 2)`` float64 line points, frame after frame.
-        frames: ``(B,)`` int64: robot ``b``'s percepts are frame ``frames[b]``...
-        skip: ``(B,)`` bool: ... unless ``skip[b]`` (no percepts).
-    """
-
-    counts: np.ndarray
-    landmarks: np.ndarray
-    lines: np.ndarray
-    frames: np.ndarray
-    skip: np.ndarray

@@ -544,11 +544,10 @@ class SoccerEnv(ParallelEnv, EzPickle):
             for k, i in enumerate(robots):
                 if not removed[k]:
                     st.relocate(k, formation[i][None, :], 0.05, math.radians(5.0))
-        d = self._detections
-        see = d.percepts
+        see = self._detections.percepts
         percepts = [None if r else see(i) for r, i in zip(removed, robots, strict=True)]
         st.update(ref.time, self._motor.odometry[rows], percepts, [inboxes.get(i, ()) for i in robots], penalized,
-                  self._reentry_spots, d.batch)
+                  self._reentry_spots)
 
     def _run_skills(self, act: np.ndarray) -> None:
         """Each skills robot's chosen skill, run on its last belief, becomes its motion action."""

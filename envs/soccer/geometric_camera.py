@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -27,9 +26,6 @@ from cmdash_team.field import FieldSpec, LandmarkKind
 from cmdash_team.robot import RobotSpec
 from cmdash_team.vision.percepts import TEAM_BLUE, TEAM_RED, Percepts
 from envs.soccer.config import GeometricCameraConfig
-
-if TYPE_CHECKING:
-    from cmdash_team.vision.detector import GridPercepts
 
 # Indices into the parameter vector shared by both implementations.
 P_CAM_FORWARD, P_HALF_FOV, P_LOWER_EDGE, P_CAM_HEIGHT, P_OCC_RADIUS, P_OCC_TOP, P_NEAR_GROUND = range(7)
@@ -67,7 +63,6 @@ class FrameDetections:
         lines: ``(n, P, 3)`` rows ``present, x, y`` of robot-frame field-line points.
         head_pan: ``(n,)`` head pan of each camera.
         source: The pixel detector's Percepts per robot, when the frame came from pixel vision.
-        batch: The rows those Percepts are slices of (their ``GridPercepts``), with pixel vision.
     """
 
     ball: np.ndarray
@@ -76,7 +71,6 @@ class FrameDetections:
     lines: np.ndarray
     head_pan: np.ndarray
     source: list[Percepts] | None = None
-    batch: GridPercepts | None = None
 
     def percepts(self, i: int) -> Percepts:
         """Robot ``i``'s detections as a :class:`Percepts` (fresh arrays).

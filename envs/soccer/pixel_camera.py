@@ -76,7 +76,7 @@ class PixelCamera:
                                  offered=offered)
         self._pack(found)
         return FrameDetections(ball=self._ball, robots=self._robots, landmarks=self._lms, lines=self._lines,
-                               head_pan=pans.copy(), source=found.percepts, batch=found)
+                               head_pan=pans.copy(), source=found.percepts)
 
     def render_scene(self, poses: np.ndarray, head_pan: np.ndarray, active: np.ndarray, ball: np.ndarray) -> None:
         """Build this frame's scene without detecting (for image observations and display)."""

@@ -32,7 +32,7 @@ from cmdash_team.localization.sensor_model import (
     percept_rows,
 )
 from cmdash_team.localization.synthetic import synthetic_percepts
-from cmdash_team.vision.percepts import PerceptRows, Percepts
+from cmdash_team.vision.percepts import Percepts
 
 HX, HY = FIELD.carpet_half_length, FIELD.carpet_half_width
 
@@ -461,97 +461,6 @@ def test_packing_kernel_checks_and_subsamples():
     with pytest.raises(TypeError):  # compiled for plain float64 rows only
         kernels.pack_frame(args[0], lms, tuple(p.astype(np.float32) for p in pts), N_LANDMARKS, 5,
                            lm_out, lm_off, pt_out, pt_off)
-
-
-def _batch_of(percepts: list[Percepts | None], rng: np.random.Generator) -> tuple[PerceptRows, list[int]]:
-    """``percepts`` as frames of one batch, as the pixel vision lays them out: per frame its ball
-    (when seen), its robots, its landmarks and, apart, its line points; the frames in a shuffled
-    order, with an extra frame nobody reads. Returns the rows and each robot's frame."""
-    order = rng.permutation(len(percepts) + 1)  # frame order[j] holds robot j's percepts (the last: no robot's)
-    frames = [None] * len(order)
-    for j, f in enumerate(order):
-        frames[f] = percepts[j] if j < len(percepts) else Percepts(line_points=rng.uniform(-1, 1, (3, 2)))
-    counts, marks, lines = [], [], []
-    for p in frames:
-        p = p or Percepts()
-        seen, n_robots = int(rng.integers(0, 2)), int(rng.integers(0, 3))
-        counts.append([seen, n_robots, len(p.landmarks), len(p.line_points)])
-        marks += [rng.uniform(0, 3, (seen + n_robots, 3)), np.asarray(p.landmarks, dtype=float).reshape(-1, 3)]
-        lines.append(np.asarray(p.line_points, dtype=float).reshape(-1, 2))
-    wide = np.zeros((sum(len(m) for m in marks), 4))  # strided landmark rows, as the pixel vision's
-    wide[:, :3] = np.concatenate(marks)
-    skip = np.array([p is None for p in percepts])
-    rows = PerceptRows(np.array(counts, dtype=np.int64), wide[:, :3], np.concatenate(lines),
-                       order[: len(percepts)].astype(np.int64), skip)
-    return rows, order[: len(percepts)].tolist()
-
-
-def test_batch_packing_kernel_reads_each_robots_frame():
-    pytest.importorskip("numba")
-    from cmdash_team.localization import kernels
-
-    rng = np.random.default_rng(8)
-    kernels.prepare_pack_frame(3)
-    lms = [np.column_stack([rng.integers(0, N_LANDMARKS, k), rng.uniform(0, 5, k), rng.uniform(-3, 3, k)])
-           for k in (2, 0, 3)]
-    pts = [rng.uniform(-2, 2, (k, 2)) for k in (30, 4, 0)]
-    percepts = [Percepts(landmarks=lm, line_points=pt) for lm, pt in zip(lms, pts, strict=True)]
-    percepts[1] = None
-    rows, _ = _batch_of(percepts, rng)
-    max_pts = 5
-    lm_out, pt_out = np.zeros((5, 3)), np.zeros((3 * max_pts, 2))
-    lm_off, pt_off = np.zeros(4, dtype=np.int64), np.zeros(4, dtype=np.int64)
-    odom = np.zeros((3, 3))
-    assert kernels.pack_batch(odom, *rows, N_LANDMARKS, max_pts, lm_out, lm_off, pt_out, pt_off) == kernels.PACKED
-    # Robot 1 has no percepts; robot 0's 30 points: every 6th one.
-    np.testing.assert_array_equal(lm_off, [0, 2, 2, 5])
-    np.testing.assert_array_equal(lm_out, np.concatenate([lms[0], lms[2]]))
-    np.testing.assert_array_equal(pt_off, [0, 5, 5, 5])
-    np.testing.assert_array_equal(pt_out[:5], pts[0][::6])
-    assert kernels.pack_batch(odom, *rows, N_LANDMARKS, max_pts, lm_out[:4], lm_off, pt_out,
-                              pt_off) == kernels.NO_ROOM
-    bad_odom = odom.copy()
-    bad_odom[0, 2] = np.inf
-    bad_frames = rows._replace(frames=np.array([0, 0, len(rows.counts)]))
-    bad_counts = rows.counts.copy()
-    bad_counts[0, 3] += len(rows.lines)
-    bad_mark = rows.landmarks.copy()
-    bad_mark[rows.counts[rows.frames[0], :2].sum() + np.sum(rows.counts[: rows.frames[0], :3]), 1] = -1.0
-    for o, r in ((bad_odom, rows), (odom, bad_frames), (odom, rows._replace(counts=bad_counts)),
-                 (odom, rows._replace(landmarks=bad_mark)), (np.zeros((2, 3)), rows),
-                 (odom, rows._replace(skip=rows.skip[:2].copy()))):
-        assert kernels.pack_batch(o, *r, N_LANDMARKS, max_pts, lm_out, lm_off, pt_out, pt_off) == kernels.BAD_VALUE
-    with pytest.raises(TypeError):  # compiled for the pixel vision's array types only
-        kernels.pack_batch(odom, *rows._replace(lines=rows.lines.astype(np.float32)), N_LANDMARKS, max_pts,
-                           lm_out, lm_off, pt_out, pt_off)
-
-
-@pytest.mark.parametrize("backend", BACKENDS)
-def test_update_from_rows_is_update_from_percepts(walk, backend):
-    """The filter given the percepts' rows as one batch continues exactly as from the percepts; rows
-    it cannot take (other types, bad values) leave the frame to the percepts, and their errors."""
-    _, odom, perc = walk
-    cfg = LocalizationConfig(backend=backend)
-    a, b = BatchParticleFilter(4, cfg, rng=5), BatchParticleFilter(4, cfg, rng=5)
-    rng = np.random.default_rng(2)
-    for t in range(40):
-        frame = list(perc[t])
-        if t % 7 == 3:
-            frame[t % 4] = None
-        rows, _ = _batch_of(frame, rng)
-        if t % 10 == 9:
-            rows = rows._replace(lines=rows.lines.astype(np.float32))
-        ea, eb = a.update(odom[t], frame), b.update(odom[t], frame, rows)
-        np.testing.assert_array_equal(ea.pose, eb.pose)
-    np.testing.assert_array_equal(a.particles, b.particles)
-    np.testing.assert_array_equal(a.weights, b.weights)
-    assert [g.bit_generator.state for g in a.generators] == [g.bit_generator.state for g in b.generators]
-    bad = [Percepts(landmarks=np.array([[0.0, np.nan, 0.0]])), None, None, None]
-    rows, _ = _batch_of(bad, rng)
-    before = _state(b)
-    with pytest.raises(ValueError, match="NaN"):
-        b.update(odom[0], bad, rows)
-    np.testing.assert_array_equal(before[0], _state(b)[0])
 
 
 # -- determinism and batching -------------------------------------------------------------------------
