@@ -163,6 +163,12 @@ def wrap(a: float) -> float:
     return math.remainder(a, _TWO_PI)
 
 
+def _beyond(x: float, y: float, bounds: tuple[float, float]) -> bool:
+    """Whether a teammate's reported ball at ``(x, y)`` lies beyond the ``(|x|, |y|)`` ``bounds``
+    (m) of a plausible ball (a NaN coordinate is not beyond them)."""
+    return abs(x) > bounds[0] or abs(y) > bounds[1]
+
+
 # A frame's robot models: all of them, the opponents (and unknown), the teammates seen.
 _Models = tuple[list[tuple[float, float]], list[tuple[float, float]], list[tuple[float, float]]]
 
@@ -316,9 +322,8 @@ class Frame:
 
     def _heard(self) -> list[Mate]:
         """A new list of the teammates' reports (the Belief's), a ball beyond the bounds dropped."""
-        lim_x, lim_y = self._bounds
-        return [m if m.ball is None or not (abs(m.ball[0]) > lim_x or abs(m.ball[1]) > lim_y) else m._replace(ball=None)
-                for m in self._mates_src]
+        bounds = self._bounds
+        return [m if m.ball is None or not _beyond(*m.ball, bounds) else m._replace(ball=None) for m in self._mates_src]
 
     @property
     def robots(self) -> list[tuple[float, float]]:
@@ -441,14 +446,13 @@ class BeliefReader:
         A reported ball beyond the ``(|x|, |y|)`` ``bounds`` (m) counts as none, as in :attr:`Frame.teammates`.
         """
         _, fields, slots = self.unpack[code]
-        lim_x, lim_y = bounds
         heard = []
         for k, at in slots:
             is_heard, tx, ty, c, s, conf, age, role, has_ball, bx, by = fields(raw, at)
             if is_heard > 0.5:
                 # tuple.__new__ makes the record without the NamedTuple's Python-level __new__.
                 heard.append(_new_tuple(Mate, (k, tx, ty, math.atan2(s, c), conf, age, round(role),
-                                               (bx, by) if has_ball > 0.5 and not (abs(bx) > lim_x or abs(by) > lim_y)
+                                               (bx, by) if has_ball > 0.5 and not _beyond(bx, by, bounds)
                                                else None)))
         return heard
 
