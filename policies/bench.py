@@ -92,16 +92,35 @@ class StageTimer:
         setattr(obj, method, timed)
 
 
-def stack_stages(steps: int, policy: str, vision: str = "pixels") -> tuple[float, dict[str, float]]:
-    """Steps per second of 8 robots driven by ``policy``, and each stage's share of the time."""
+def stack_stages(steps: int, policy: str, vision: str = "pixels",
+                 shares: bool = True) -> tuple[float, dict[str, float]]:
+    """Steps per second of 8 robots driven by ``policy``, and each stage's share of the time.
+
+    The rate is timed over ``steps`` steps with nothing wrapped; the shares (when ``shares``;
+    else ``{}``) come from the next ``steps`` steps of the same game, with every stage's method
+    wrapped by a :class:`StageTimer` (whose own cost, about 17 timed calls a step, would
+    otherwise count against the rate).
+    """
     drivers = make(policy)
     env = soccer_v0.parallel_env(obs_mode=drivers.obs_mode, vision=vision, half_duration_s=600.0)
     u = env.unwrapped
     obs, _ = env.reset(seed=0)
     drivers.bind({a: u.layout(a) for a in u.possible_agents}, {a: u.action_space(a) for a in u.possible_agents})
     drivers.reset(seed=0)
-    for _ in range(30):  # warm-up
-        obs, *_ = env.step({a: drivers.act(a, obs[a]) for a in env.agents})
+
+    def run(n: int) -> float:
+        nonlocal obs
+        t = time.perf_counter()
+        for _ in range(n):
+            if not env.agents:
+                obs, _ = env.reset()
+            obs, *_ = env.step({a: drivers.act(a, obs[a]) for a in env.agents})
+        return time.perf_counter() - t
+
+    run(30)  # warm-up
+    rate = steps / run(steps)
+    if not shares:
+        return rate, {}
     timer = StageTimer()
     timer.wrap(u._world, "step", "physics")
     timer.wrap(u._referee, "update", "referee")
@@ -118,18 +137,13 @@ def stack_stages(steps: int, policy: str, vision: str = "pixels") -> tuple[float
         timer.wrap(u._stacks, "write_beliefs", "belief encoding")
     timer.wrap(u, "_radio_frame", "radio")
     timer.wrap(drivers, "act", "behaviours (policy)")
-    t = time.perf_counter()
-    for _ in range(steps):
-        if not env.agents:
-            obs, _ = env.reset()
-        obs, *_ = env.step({a: drivers.act(a, obs[a]) for a in env.agents})
-    total = time.perf_counter() - t
+    total = run(steps)
     seconds = dict(timer.seconds)
     if vision == "pixels":
         seconds["vision (detectors)"] = seconds.pop("vision") - seconds["cameras (scene and scan-grid render)"]
-    shares = {k: v / total for k, v in seconds.items()}
-    shares["other (observations, rewards, motor, env glue)"] = 1.0 - sum(shares.values())
-    return steps / total, shares
+    part = {k: v / total for k, v in seconds.items()}
+    part["other (observations, rewards, motor, env glue)"] = 1.0 - sum(part.values())
+    return rate, part
 
 
 def run_bench(steps: int = 3000, pistonball: bool = True, out: TextIO | None = None,
@@ -151,7 +165,8 @@ def run_bench(steps: int = 3000, pistonball: bool = True, out: TextIO | None = N
     stack_rate, shares = stack_stages(stack_steps, policy)
     res[f"whole stack: 8 x {policy}, pixel vision (steps/s)"] = stack_rate
     res[f"whole stack: 8 x {policy}, geometric camera (steps/s)"] = stack_stages(stack_steps, policy,
-                                                                               vision="geometric")[0]
+                                                                               vision="geometric",
+                                                                               shares=False)[0]
     if out is not None:
         phys = res["physics only (frames/s)"]
         print("| measurement | per second | ratio |", file=out)
