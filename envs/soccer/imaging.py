@@ -678,6 +678,11 @@ class Imager:
         self._grid_inside = np.empty(self._grids.shape, dtype=np.bool_)
         self._grid_along = np.empty((self.n, 2))
         self._grid_down = np.empty((self.n, 2))
+        # render_grid_kernel's arguments before and after the scene's, fixed for the imager.
+        self._grid_kernel_head = (cam.fx, cam.fy, cam.cx, cam.cy, float(self.config.grid.step), cam.image_width,
+                                  cam.image_height, self._grid_along, self._grid_down, self._grid_us, self._grid_vs,
+                                  self._grid_inside)
+        self._grid_flat = self._grids.reshape(self.n, -1)
         self._static = static_scene(self.config, field_spec, robot)
         self._table = None
         if self.config.classify == "yuv":
@@ -744,11 +749,7 @@ class Imager:
             if scene.n_cameras != self.n:
                 raise ValueError(f"scene has {scene.n_cameras} cameras, the imager {self.n}")
             us, vs = self._grid_us, self._grid_vs
-            cam = self.config.camera
-            K.render_grid_kernel(cam.fx, cam.fy, cam.cx, cam.cy, float(self.config.grid.step), cam.image_width,
-                                 cam.image_height, self._grid_along, self._grid_down, us, vs, self._grid_inside,
-                                 *scene.kernel_args(),
-                                 self._grids.reshape(self.n, -1))
+            K.render_grid_kernel(*self._grid_kernel_head, *scene.kernel_args(), self._grid_flat)
         else:
             us, vs = self.grid_pixels(scene)
             _render(us, vs, scene, self._grids, backend)
