@@ -122,14 +122,17 @@ def walk_wobble(config: CameraConfig, time: np.ndarray | float, walking: np.ndar
     roll = np.empty(shape)
     pitch = np.empty(shape)
     _wobble_kernel(2.0 * math.pi * config.wobble_frequency, _flat_or_one(t, shape), _flat_or_one(amp, shape),
-                   _flat_or_one(ph, shape), config.roll_amplitude, config.pitch_amplitude, roll.reshape(-1),
-                   pitch.reshape(-1))
+                   _flat_or_one(ph, shape), config.roll_amplitude, config.pitch_amplitude, _flat_or_one(roll, shape),
+                   _flat_or_one(pitch, shape))
     return (roll, pitch) if shape else (roll[()], pitch[()])
 
 
 def _flat_or_one(a: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
-    """``a`` flat: its one value for a scalar, else broadcast to ``shape`` (``_wobble_kernel``'s inputs)."""
-    return a.reshape(-1) if a.ndim == 0 or a.shape == shape else np.broadcast_to(a, shape).reshape(-1)
+    """``a`` flat: its one value for a scalar, else broadcast to ``shape`` (``_wobble_kernel``'s
+    inputs and outputs; a 1-D array of ``shape`` is its own flat view)."""
+    if a.shape == shape:
+        return a if a.ndim == 1 else a.reshape(-1)
+    return a.reshape(-1) if a.ndim == 0 else np.broadcast_to(a, shape).reshape(-1)
 
 
 @njit(cache=True)
@@ -450,9 +453,18 @@ def camera_frames(config: CameraConfig, poses: np.ndarray, pans: np.ndarray,
     n = len(poses)
     origins = np.empty((n, 3))
     rot = np.empty((n, 3, 3))
-    _frames_kernel(poses, per_camera(pans, n), per_camera(config.tilt if tilts is None else tilts, n),
-                   per_camera(rolls, n), per_camera(pitches, n), config.forward, config.height, origins, rot)
+    frames_into(poses, *frame_angles(config, n, pans, tilts, rolls, pitches), config.forward, config.height, origins,
+                rot)
     return origins, rot
+
+
+def frame_angles(config: CameraConfig, n: int, pans: np.ndarray, tilts: np.ndarray | float | None = None,
+                 rolls: np.ndarray | float = 0.0,
+                 pitches: np.ndarray | float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(pans, tilts, rolls, pitches)`` of :func:`camera_frames` as the ``(n,)`` float64 arrays
+    :func:`frames_into` reads (the default tilt, ``config.tilt``, as :func:`constant_per_camera`)."""
+    return (per_camera(pans, n), constant_per_camera(config.tilt, n) if tilts is None else per_camera(tilts, n),
+            per_camera(rolls, n), per_camera(pitches, n))
 
 
 def per_camera(values: np.ndarray | float, n: int, dtype: type = np.float64) -> np.ndarray:
@@ -466,11 +478,28 @@ def per_camera(values: np.ndarray | float, n: int, dtype: type = np.float64) -> 
     return np.ascontiguousarray(a)
 
 
+#: The arrays of :func:`constant_per_camera`, by value and length (a few: most calls use one tilt).
+_CONSTANTS: dict[tuple[float, int], np.ndarray] = {}
+
+
+def constant_per_camera(value: float, n: int) -> np.ndarray:
+    """A read-only ``(n,)`` float64 array of one value, kept for the next call with the same
+    value and length (the default head tilt of every camera, each frame)."""
+    key = (value, n)
+    values = _CONSTANTS.get(key)
+    if values is None:
+        if len(_CONSTANTS) > 8:
+            _CONSTANTS.clear()
+        values = _CONSTANTS[key] = np.full(n, float(value))
+        values.flags.writeable = False
+    return values
+
+
 @njit(cache=True)
-def _frames_kernel(poses, pans, tilts, rolls, pitches, forward, height, origins, rot):  # pragma: no cover - compiled
+def frames_into(poses, pans, tilts, rolls, pitches, forward, height, origins, rot):  # pragma: no cover - compiled
     """Fill ``origins`` and ``rot`` for :func:`camera_frames`: the lens ``forward`` metres ahead
     of each body centre at ``height``, and the rotation of yaw ``theta + pan``, pitch
-    ``tilt + pitch`` and roll ``roll``."""
+    ``tilt + pitch`` and roll ``roll`` (the angles as :func:`frame_angles` gives them)."""
     for i in range(poses.shape[0]):
         rotation_into(poses[i, 2] + pans[i], tilts[i] + pitches[i], rolls[i], rot, i)
         origins[i, 0] = poses[i, 0] + math.cos(poses[i, 2]) * forward

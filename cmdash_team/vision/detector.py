@@ -29,7 +29,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from cmdash_team.camera import Camera, CameraView, per_camera, view_rotation_into
+from cmdash_team.camera import Camera, CameraView, constant_per_camera, per_camera, view_rotation_into
 from cmdash_team.field import COLOUR_RGB, FIELD, N_COLOURS, FieldSpec
 from cmdash_team.vision.cmvision import Regions, find_regions
 from cmdash_team.vision.grid import OfferedGrids, ScanGrid, ScanGridConfig, view_grid
@@ -313,7 +313,7 @@ def detect_grid_rows(detectors: Sequence[VisionDetector], reduced: np.ndarray, h
     grid_config = config.grid
     _check_image(reduced, (n, *first._grid_shape()), classes=False)
     pans, rolls, pitches = (per_camera(x, n) for x in (head_pans, rolls, pitches))
-    tilts = _fixed_tilts(camera.tilt, n) if tilts is None else per_camera(tilts, n)
+    tilts = constant_per_camera(camera.tilt, n) if tilts is None else per_camera(tilts, n)
     on = per_camera(True if active is None else active, n, np.bool_)
     if offered is not None and _same(offered.camera, camera) and _same(offered.config, grid_config):
         offered_rots, offered_valid = offered.rotations, offered.valid
@@ -338,21 +338,6 @@ def detect_grid_rows(detectors: Sequence[VisionDetector], reduced: np.ndarray, h
         if detected:
             detectors[i]._last = (i, batch)
     return _percepts(counts, marks, xy, lines, pan_list)
-
-
-_TILTS: dict[tuple[float, int], np.ndarray] = {}
-
-
-def _fixed_tilts(tilt: float, n: int) -> np.ndarray:
-    """``(n,)`` read-only array of one head tilt (kept: most calls use the camera's default)."""
-    key = (tilt, n)
-    tilts = _TILTS.get(key)
-    if tilts is None:
-        if len(_TILTS) > 8:
-            _TILTS.clear()
-        tilts = _TILTS[key] = np.full(n, float(tilt))
-        tilts.flags.writeable = False
-    return tilts
 
 
 def _same(a: object, b: object) -> bool:

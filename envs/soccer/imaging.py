@@ -46,7 +46,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from cmdash_team.camera import CameraConfig, camera_frames
+from cmdash_team.camera import CameraConfig, frame_angles
 from cmdash_team.field import FIELD, N_COLOURS, Colour, FieldSpec
 from cmdash_team.robot import ERS7, RobotSpec
 from cmdash_team.checks import check_thresholds
@@ -401,12 +401,14 @@ def build_scene(poses: np.ndarray, teams: np.ndarray, head_pans: np.ndarray, act
     n = len(poses)
     teams = np.ascontiguousarray(teams, dtype=np.int64).reshape(n)
     active = np.ascontiguousarray(active, dtype=np.bool_).reshape(n)
-    origins, rots = camera_frames(cam, poses, head_pans, tilts, rolls, pitches)
+    angles = frame_angles(cam, n, head_pans, tilts, rolls, pitches)
     m = int(np.count_nonzero(active))
     has_ball = ball is not None
-    bx, by = np.asarray(ball, dtype=np.float64).reshape(2) if has_ball else (0.0, 0.0)
+    bx, by = np.asarray(ball, dtype=np.float64).reshape(2).tolist() if has_ball else (0.0, 0.0)
     st = static or static_scene(cfg, field_spec, robot)
     o = len(st.corners) + m
+    origins = np.empty((n, 3))
+    rots = np.empty((n, 3, 3))
     robots = np.empty((m, 6))
     teams_on = np.empty(m, dtype=np.int64)
     cam_self = np.empty(n, dtype=np.int64)
@@ -415,10 +417,10 @@ def build_scene(poses: np.ndarray, teams: np.ndarray, head_pans: np.ndarray, act
     bboxes = np.empty((n, o, 4))
     vis_idx = np.empty((n, o), dtype=np.int64)
     n_vis = np.empty(n, dtype=np.int64)
-    K.scene_kernel(poses, teams, active, has_ball, float(bx), float(by), field_spec.ball_radius,
+    K.scene_kernel(poses, *angles, cam.forward, cam.height, teams, active, has_ball, bx, by, field_spec.ball_radius,
                    robot.body_length / 2, robot.body_width / 2, cfg.shadow_margin, robot.body_height,
-                   st.corners, origins, rots, st.params, float(cam.image_width), float(cam.image_height),
-                   robots, teams_on, cam_self, ball_arr, corners, bboxes, vis_idx, n_vis)
+                   st.corners, st.params, float(cam.image_width), float(cam.image_height),
+                   origins, rots, robots, teams_on, cam_self, ball_arr, corners, bboxes, vis_idx, n_vis)
     return Scene(origins, rots, st.params, robots, teams_on, cam_self, ball_arr,
                  st.boxes, st.box_col, st.cyls, st.cyl_cols, st.segs, st.cell_segs, st.cell_circle, st.cell_busy, corners,
                  bboxes, vis_idx, n_vis, cfg)

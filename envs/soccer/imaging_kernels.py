@@ -19,6 +19,7 @@ import math
 import numpy as np
 from numba import njit
 
+from cmdash_team.camera import frames_into
 from cmdash_team.vision.grid import axes_kernel, grid_pixels_kernel
 
 # Indices into the packed parameter vector; imaging.py builds it with the same layout.
@@ -718,19 +719,22 @@ def robot_corners_into(corners, k, x, y, c, s, hl, hw, margin, height):  # pragm
 
 
 @njit(cache=True)
-def scene_kernel(poses, teams, active, has_ball, bx, by, ball_r, hl, hw, margin, body_h, static_corners,
-                 origins, rots, params, width, height, robots, teams_on, cam_self, ball, corners, bboxes,
-                 vis_idx, n_vis):  # pragma: no cover - compiled
-    """Gather one frame's moving objects and every camera's image boxes (``imaging.build_scene``).
+def scene_kernel(poses, pans, tilts, rolls, pitches, forward, lens_height, teams, active, has_ball, bx, by, ball_r,
+                 hl, hw, margin, body_h, static_corners, params, width, height, origins, rots, robots, teams_on,
+                 cam_self, ball, corners, bboxes, vis_idx, n_vis):  # pragma: no cover - compiled
+    """Gather one frame's cameras, moving objects and every camera's image boxes (``imaging.build_scene``).
 
     Args:
-        poses: ``(n, 3)`` robot poses. teams: ``(n,)``. active: ``(n,)`` robots on the field.
+        poses: ``(n, 3)`` robot poses. pans, tilts, rolls, pitches: ``(n,)`` head angles and walk
+            wobble; forward, lens_height: the lens's mount (``cmdash_team.camera.frame_angles``
+            and ``CameraConfig``). teams: ``(n,)``. active: ``(n,)`` robots on the field.
         has_ball, bx, by: Whether there is a ball, and where. ball_r: Its radius.
         hl, hw: Half length and width of a robot's footprint. margin: Shadow margin around it.
         body_h: Body height. static_corners: ``(1 + k + b, 8, 3)`` the static scene's corners
             (the ball's slot first, ignored).
-        origins, rots: The cameras (``cmdash_team.camera.camera_frames``). params: Packed
-            parameters. width, height: Image size (pixels).
+        params: Packed parameters. width, height: Image size (pixels).
+        origins, rots: ``(n, 3)`` and ``(n, 3, 3)`` output, the cameras
+            (``cmdash_team.camera.frames_into``, as ``camera_frames`` gives them).
         robots: ``(m, 6)`` output, the active robots ``x, y, cos, sin, hl, hw``; teams_on:
             ``(m,)`` their teams; cam_self: ``(n,)`` each camera's row in ``robots`` (-1 when
             off the field); ball: ``(4,)`` ``x, y, z, r`` (zeros without a ball);
@@ -738,6 +742,7 @@ def scene_kernel(poses, teams, active, has_ball, bx, by, ball_r, hl, hw, margin,
             bboxes, vis_idx, n_vis: their image boxes and each camera's list
             (:func:`project_bboxes_kernel`; no camera lists a missing ball or its own robot).
     """
+    frames_into(poses, pans, tilts, rolls, pitches, forward, lens_height, origins, rots)
     m = 0
     for i in range(poses.shape[0]):
         if active[i]:
