@@ -96,6 +96,15 @@ class CameraConfig:
         kernels, which every view of this camera calls)."""
         return (self.fx, self.fy, self.cx, self.cy)
 
+    @cached_property
+    def lens(self) -> np.ndarray:
+        """``(3,)`` read-only lens position in the robot frame (m): ``forward`` ahead of the body
+        centre at ``height``, worked out once per config (read by the compiled kernels that pose
+        many views at once; :meth:`Camera.lens_position` gives copies)."""
+        lens = np.array((self.forward, 0.0, self.height))
+        lens.flags.writeable = False
+        return lens
+
 
 def walk_wobble(config: CameraConfig, time: np.ndarray | float, walking: np.ndarray | float = 1.0,
                 phase: np.ndarray | float = 0.0) -> tuple[np.ndarray, np.ndarray]:
@@ -429,8 +438,7 @@ class Camera:
 
     def lens_position(self) -> np.ndarray:
         """``(3,)`` lens position in the robot frame (m), the same in every view (a new array)."""
-        c = self.config
-        return np.array((c.forward, 0.0, c.height))
+        return self.config.lens.copy()
 
 
 def camera_frames(config: CameraConfig, poses: np.ndarray, pans: np.ndarray,

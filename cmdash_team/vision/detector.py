@@ -312,13 +312,13 @@ def detect_grid_rows(detectors: Sequence[VisionDetector], reduced: np.ndarray, h
             raise ValueError("detect_grids needs detectors of one camera model, config and field map")
     grid_config = config.grid
     _check_image(reduced, (n, *first._grid_shape()), classes=False)
-    pans, rolls, pitches = (per_camera(x, n) for x in (head_pans, rolls, pitches))
+    pans, rolls, pitches = per_camera(head_pans, n), per_camera(rolls, n), per_camera(pitches, n)
     tilts = constant_per_camera(camera.tilt, n) if tilts is None else per_camera(tilts, n)
     on = per_camera(True if active is None else active, n, np.bool_)
     if offered is not None and _same(offered.camera, camera) and _same(offered.config, grid_config):
         offered_rots, offered_valid = offered.rotations, offered.valid
         if (offered_rots.shape != (n, 3, 3) or offered_valid.shape != reduced.shape
-                or offered_valid.dtype != np.bool_):
+                or offered_valid.dtype != _BOOL):
             raise ValueError(f"offered grids must be rotations of shape {(n, 3, 3)} and bool valid masks of shape "
                              f"{reduced.shape}, got {offered_rots.shape} and {offered_valid.dtype} "
                              f"{offered_valid.shape}")
@@ -327,7 +327,7 @@ def detect_grid_rows(detectors: Sequence[VisionDetector], reduced: np.ndarray, h
     cleared = np.empty(reduced.shape, dtype=np.uint8)  # a copy: the renderer reuses its buffer
     fx, fy, cx, cy = camera.intrinsics
     top, counts, marks, xy, lines = _detect_frames(
-        reduced, on, pans, tilts, rolls, pitches, first.camera.lens_position(), fx, fy, cx, cy,
+        reduced, on, pans, tilts, rolls, pitches, camera.lens, fx, fy, cx, cy,
         camera.image_width, camera.image_height, float(grid_config.step), np.ascontiguousarray(offered_rots),
         np.ascontiguousarray(offered_valid), *first._kernel_config(), cleared)
     _check_classes(top)
@@ -345,6 +345,12 @@ def _same(a: object, b: object) -> bool:
     return a is b or a == b
 
 
+#: The empty rows of percepts without robots or landmarks, and without line points (shared:
+#: nothing can be written into an empty array).
+_NO_ROWS = np.zeros((0, 3))
+_NO_POINTS = np.zeros((0, 2))
+
+
 def _percepts(counts: np.ndarray, marks: np.ndarray, xy: np.ndarray, lines: np.ndarray,
               pans: Sequence[float]) -> GridPercepts:
     """Percepts of the compiled pipeline's output (:func:`_collect`): per frame, its ``counts`` of
@@ -356,12 +362,14 @@ def _percepts(counts: np.ndarray, marks: np.ndarray, xy: np.ndarray, lines: np.n
     compiled arctan2 may differ in the last bit), and written into the free column of ``marks``
     (the kernel's distances are libm's hypot, which numpy's hypot is too): its columns ``1..3``
     are the robot rows ``distance, bearing, team`` and its columns ``0..2`` the landmark rows
-    ``id, distance, bearing``, so every percept's arrays are views of ``marks`` and ``lines``.
+    ``id, distance, bearing``, so every percept's arrays are views of ``marks`` and ``lines``
+    (or, when empty, the shared empty :data:`_NO_ROWS` and :data:`_NO_POINTS`, which save a view).
     (numpy's arctan2 takes a different, vectorized path only when its output does not overlap its
     inputs, so the points are kept apart from ``marks``.)"""
     np.arctan2(xy[:, 1], xy[:, 0], out=marks[:, 2])
     robots, landmarks = marks[:, 1:4], marks[:, 0:3]
     out = []
+    append = out.append
     m = k = 0
     flat = iter(counts.ravel().tolist())  # four numbers per frame
     for seen, n_robots, n_marks, n_lines, pan in zip(flat, flat, flat, flat, pans, strict=True):
@@ -371,7 +379,8 @@ def _percepts(counts: np.ndarray, marks: np.ndarray, xy: np.ndarray, lines: np.n
             m += 1
         mid = m + n_robots
         end = mid + n_marks
-        out.append(Percepts(ball, robots[m:mid], landmarks[mid:end], lines[k:k + n_lines], pan))
+        append(Percepts(ball, robots[m:mid] if n_robots else _NO_ROWS, landmarks[mid:end] if n_marks else _NO_ROWS,
+                        lines[k:k + n_lines] if n_lines else _NO_POINTS, pan))
         m = end
         k += n_lines
     return GridPercepts(out, counts, robots, landmarks, lines)
@@ -583,6 +592,7 @@ def _detect_frames(images, active, pans, tilts, rolls, pitches, lens, fx, fy, cx
 
 
 _UINT8 = np.dtype(np.uint8)
+_BOOL = np.dtype(np.bool_)
 
 
 def _check_image(image: np.ndarray, shape: tuple[int, ...], classes: bool = True) -> None:
