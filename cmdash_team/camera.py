@@ -126,13 +126,17 @@ def walk_wobble(config: CameraConfig, time: np.ndarray | float, walking: np.ndar
     t = np.asarray(time, dtype=np.float64)
     amp = np.asarray(walking, dtype=np.float64)
     ph = np.asarray(phase, dtype=np.float64)
-    # The env's case (one time, a walking fraction and a phase per robot) without the general rule.
-    shape = amp.shape if t.ndim == 0 and amp.shape == ph.shape else np.broadcast_shapes(t.shape, amp.shape, ph.shape)
+    scale = 2.0 * math.pi * config.wobble_frequency
+    if t.ndim == 0 and amp.ndim == 1 and amp.shape == ph.shape:
+        # The env's case (one time, a walking fraction and a phase per robot): flat already.
+        roll, pitch = np.empty(amp.shape), np.empty(amp.shape)
+        _wobble_kernel(scale, t.reshape(1), amp, ph, config.roll_amplitude, config.pitch_amplitude, roll, pitch)
+        return roll, pitch
+    shape = np.broadcast_shapes(t.shape, amp.shape, ph.shape)
     roll = np.empty(shape)
     pitch = np.empty(shape)
-    _wobble_kernel(2.0 * math.pi * config.wobble_frequency, _flat_or_one(t, shape), _flat_or_one(amp, shape),
-                   _flat_or_one(ph, shape), config.roll_amplitude, config.pitch_amplitude, _flat_or_one(roll, shape),
-                   _flat_or_one(pitch, shape))
+    _wobble_kernel(scale, _flat_or_one(t, shape), _flat_or_one(amp, shape), _flat_or_one(ph, shape),
+                   config.roll_amplitude, config.pitch_amplitude, _flat_or_one(roll, shape), _flat_or_one(pitch, shape))
     return (roll, pitch) if shape else (roll[()], pitch[()])
 
 

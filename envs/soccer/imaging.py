@@ -266,6 +266,10 @@ class StaticScene:
         cell_busy: Their summed-area table (:func:`_busy_cell_sums`).
         corners: ``(1 + k + b, 8, 3)`` bounding-box corners of ball slot (zeros), goals, beacons.
         params: The packed parameters (camera, field, robot appearance).
+        frame_constants: The constants of every frame's ``imaging_kernels.scene_kernel`` call, in
+            its order: the lens's forward offset and height, the ball radius, a robot's half
+            length and half width, the shadow margin, the body height (m), and the image width
+            and height (pixels).
     """
 
     boxes: np.ndarray
@@ -278,6 +282,7 @@ class StaticScene:
     cell_busy: np.ndarray
     corners: np.ndarray
     params: np.ndarray
+    frame_constants: tuple[float, ...]
 
 
 #: Side (m) of the carpet cells that list the field lines near them.
@@ -368,8 +373,11 @@ def static_scene(config: ImagingConfig | None = None, field_spec: FieldSpec = FI
     params[K.P_BEACON_Z1] = field_spec.beacon_white_height + field_spec.beacon_band_height
     params[K.P_BEACON_Z2] = top
     params[K.P_BACKGROUND], params[K.P_OFF_CARPET] = cfg.background, cfg.off_carpet
+    frame_constants = (float(cam.forward), float(cam.height), float(field_spec.ball_radius), robot.body_length / 2,
+                       robot.body_width / 2, float(cfg.shadow_margin), float(robot.body_height), float(cam.image_width),
+                       float(cam.image_height))
     return StaticScene(boxes, box_col, cyls, cyl_cols, np.ascontiguousarray(segs), cell_segs, cell_circle,
-                       _busy_cell_sums(cell_segs, cell_circle), corners, params)
+                       _busy_cell_sums(cell_segs, cell_circle), corners, params, frame_constants)
 
 
 def build_scene(poses: np.ndarray, teams: np.ndarray, head_pans: np.ndarray, active: np.ndarray,
@@ -417,10 +425,8 @@ def build_scene(poses: np.ndarray, teams: np.ndarray, head_pans: np.ndarray, act
     bboxes = np.empty((n, o, 4))
     vis_idx = np.empty((n, o), dtype=np.int64)
     n_vis = np.empty(n, dtype=np.int64)
-    K.scene_kernel(poses, *angles, cam.forward, cam.height, teams, active, has_ball, bx, by, field_spec.ball_radius,
-                   robot.body_length / 2, robot.body_width / 2, cfg.shadow_margin, robot.body_height,
-                   st.corners, st.params, float(cam.image_width), float(cam.image_height),
-                   origins, rots, robots, teams_on, cam_self, ball_arr, corners, bboxes, vis_idx, n_vis)
+    K.scene_kernel(poses, *angles, teams, active, has_ball, bx, by, *st.frame_constants, st.corners, st.params, origins,
+                   rots, robots, teams_on, cam_self, ball_arr, corners, bboxes, vis_idx, n_vis)
     return Scene(origins, rots, st.params, robots, teams_on, cam_self, ball_arr,
                  st.boxes, st.box_col, st.cyls, st.cyl_cols, st.segs, st.cell_segs, st.cell_circle, st.cell_busy, corners,
                  bboxes, vis_idx, n_vis, cfg)

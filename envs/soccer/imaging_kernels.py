@@ -719,20 +719,21 @@ def robot_corners_into(corners, k, x, y, c, s, hl, hw, margin, height):  # pragm
 
 
 @njit(cache=True)
-def scene_kernel(poses, pans, tilts, rolls, pitches, forward, lens_height, teams, active, has_ball, bx, by, ball_r,
-                 hl, hw, margin, body_h, static_corners, params, width, height, origins, rots, robots, teams_on,
+def scene_kernel(poses, pans, tilts, rolls, pitches, teams, active, has_ball, bx, by, forward, lens_height, ball_r,
+                 hl, hw, margin, body_h, width, height, static_corners, params, origins, rots, robots, teams_on,
                  cam_self, ball, corners, bboxes, vis_idx, n_vis):  # pragma: no cover - compiled
     """Gather one frame's cameras, moving objects and every camera's image boxes (``imaging.build_scene``).
 
     Args:
         poses: ``(n, 3)`` robot poses. pans, tilts, rolls, pitches: ``(n,)`` head angles and walk
-            wobble; forward, lens_height: the lens's mount (``cmdash_team.camera.frame_angles``
-            and ``CameraConfig``). teams: ``(n,)``. active: ``(n,)`` robots on the field.
-        has_ball, bx, by: Whether there is a ball, and where. ball_r: Its radius.
+            wobble (``cmdash_team.camera.frame_angles``). teams: ``(n,)``. active: ``(n,)``
+            robots on the field. has_ball, bx, by: Whether there is a ball, and where.
+        forward, lens_height: The lens's mount (``CameraConfig``). ball_r: The ball's radius.
         hl, hw: Half length and width of a robot's footprint. margin: Shadow margin around it.
-        body_h: Body height. static_corners: ``(1 + k + b, 8, 3)`` the static scene's corners
-            (the ball's slot first, ignored).
-        params: Packed parameters. width, height: Image size (pixels).
+        body_h: Body height. width, height: Image size (pixels). (These constants are the
+            ``imaging.StaticScene``'s ``frame_constants``.)
+        static_corners: ``(1 + k + b, 8, 3)`` the static scene's corners (the ball's slot
+            first, ignored). params: Packed parameters.
         origins, rots: ``(n, 3)`` and ``(n, 3, 3)`` output, the cameras
             (``cmdash_team.camera.frames_into``, as ``camera_frames`` gives them).
         robots: ``(m, 6)`` output, the active robots ``x, y, cos, sin, hl, hw``; teams_on:
