@@ -10,7 +10,8 @@ valid masks) rather than computing them again; each detector takes them only whe
 gives exactly the same grid (:func:`~cmdash_team.vision.grid.view_grid`). The result is packed into the same
 :class:`~envs.soccer.geometric_camera.FrameDetections` as the geometric camera's, so observations,
 rendering and the stacks do not care which camera made them; the stacks get the detector's full
-percepts (``FrameDetections.source``).
+percepts (``FrameDetections.source``), and the packing is done when its arrays are first read
+(:class:`PixelDetections`: the belief observations never read them).
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from cmdash_team.field import FieldSpec
 from cmdash_team.robot import RobotSpec
 from cmdash_team.vision.detector import GridPercepts, VisionConfig, VisionDetector, detect_grid_rows
 from cmdash_team.vision.grid import OfferedGrids
+from cmdash_team.vision.percepts import Percepts
 from envs.soccer.geometric_camera import FrameDetections
 from envs.soccer.imaging import Imager, ImagingConfig
 
@@ -59,6 +61,7 @@ class PixelCamera:
         self._robots = np.zeros((n, n, 4))
         self._lms = np.zeros((n, self.n_landmarks, 3))
         self._lines = np.zeros((n, max_line_points, 3))
+        self._unpacked: GridPercepts | None = None  # the last frame's percepts, until packed
         self.scene = None
 
     def observe(self, poses: np.ndarray, head_pan: np.ndarray, active: np.ndarray, ball: np.ndarray,
@@ -74,9 +77,8 @@ class PixelCamera:
         pans = np.asarray(head_pan, dtype=np.float64)
         found = detect_grid_rows(self.detectors, images, pans, rolls=roll, pitches=pitch, active=active,
                                  offered=offered)
-        self._pack(found)
-        return FrameDetections(ball=self._ball, robots=self._robots, landmarks=self._lms, lines=self._lines,
-                               head_pan=pans.copy(), source=found.percepts)
+        self._unpacked = found
+        return PixelDetections(self, pans.copy(), found.percepts)
 
     def render_scene(self, poses: np.ndarray, head_pan: np.ndarray, active: np.ndarray, ball: np.ndarray) -> None:
         """Build this frame's scene without detecting (for image observations and display)."""
@@ -90,11 +92,55 @@ class PixelCamera:
         """A noise-free full image of robot ``i``'s camera, for display."""
         return self.imager.render_image(self.scene, i)
 
+    def packed(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(ball, robots, landmarks, lines)``: the packed arrays of the last frame (the camera's
+        buffers, which :class:`PixelDetections` read), packed now if they were not yet."""
+        if self._unpacked is not None:
+            self._pack(self._unpacked)
+            self._unpacked = None
+        return self._ball, self._robots, self._lms, self._lines
+
     def _pack(self, found: GridPercepts) -> None:
         """Write the frame's percepts into the fixed-size arrays the observations read (one
         compiled call for all robots, from the percepts' rows: :func:`_pack_frames`)."""
         _pack_frames(found.counts, found.robots, found.landmarks, found.lines, self._ball, self._robots, self._lms,
                      self._lines)
+
+
+class PixelDetections(FrameDetections):
+    """:class:`~envs.soccer.geometric_camera.FrameDetections` of a :class:`PixelCamera` frame,
+    whose packed arrays are written when first read (:meth:`PixelCamera.packed`): the stacks read
+    the percepts (``source``), and only the detections observations the arrays. As with every
+    camera's frame, the arrays are the camera's buffers and hold its last frame's detections.
+
+    Args:
+        camera: The camera that made the frame. head_pan: ``(n,)`` head pans. source: The percepts.
+    """
+
+    def __init__(self, camera: PixelCamera, head_pan: np.ndarray, source: list[Percepts]) -> None:
+        self._camera = camera
+        self.head_pan = head_pan
+        self.source = source
+
+    @property
+    def ball(self) -> np.ndarray:
+        """``(n, 3)`` rows ``seen, distance, bearing``."""
+        return self._camera.packed()[0]
+
+    @property
+    def robots(self) -> np.ndarray:
+        """``(n, n, 4)`` robot slots ``seen, distance, bearing, reported_team`` (the detector's order)."""
+        return self._camera.packed()[1]
+
+    @property
+    def landmarks(self) -> np.ndarray:
+        """``(n, L, 3)`` rows ``seen, distance, bearing`` per landmark id."""
+        return self._camera.packed()[2]
+
+    @property
+    def lines(self) -> np.ndarray:
+        """``(n, P, 3)`` rows ``present, x, y`` of robot-frame field-line points."""
+        return self._camera.packed()[3]
 
 
 @njit(cache=True)

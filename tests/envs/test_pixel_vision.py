@@ -224,3 +224,24 @@ def test_batched_detection_rejects_bad_input():
     other = VisionDetector(cam, VisionConfig(grid=imager.config.grid, ball=BallConfig(min_area=5.0)))
     with pytest.raises(ValueError, match="one camera model"):
         detect_grids([*dets[:2], other], images, pans)
+
+
+def test_pixel_detections_are_packed_when_first_read_and_hold_the_cameras_last_frame():
+    from envs.soccer.pixel_camera import _pack_frames
+
+    env = scene(vision="pixels", obs_mode="belief", positions={"red_1": (0.0, 0.0, 0.0), "blue_1": (0.6, 0.0, math.pi)})
+    run(env, 1)
+    cam, first = env.unwrapped._pixels, env.unwrapped._detections
+    found = cam._unpacked  # the belief observations did not read the arrays
+    assert found is not None
+    want = [np.full_like(a, 7.0) for a in (cam._ball, cam._robots, cam._lms, cam._lines)]
+    _pack_frames(found.counts, found.robots, found.landmarks, found.lines, *want)
+    assert want[0][:, 0].any() or want[1][..., 0].any()  # something to compare: a ball or a robot seen
+    for got, expected in zip((first.ball, first.robots, first.landmarks, first.lines), want, strict=True):
+        np.testing.assert_array_equal(got, expected)
+    assert cam._unpacked is None
+    run(env, 1)
+    second = env.unwrapped._detections
+    # As every camera's frame: the arrays are the camera's buffers, holding its last frame.
+    assert second.ball is first.ball and second.lines is first.lines
+    np.testing.assert_array_equal(second.robots, first.robots)
