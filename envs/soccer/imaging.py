@@ -46,7 +46,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from cmdash_team.camera import CameraConfig, camera_frames
+from cmdash_team.camera import CameraConfig, frame_angles
 from cmdash_team.field import FIELD, N_COLOURS, Colour, FieldSpec
 from cmdash_team.robot import ERS7, RobotSpec
 from cmdash_team.checks import check_thresholds
@@ -266,6 +266,10 @@ class StaticScene:
         cell_busy: Their summed-area table (:func:`_busy_cell_sums`).
         corners: ``(1 + k + b, 8, 3)`` bounding-box corners of ball slot (zeros), goals, beacons.
         params: The packed parameters (camera, field, robot appearance).
+        frame_constants: The constants of every frame's ``imaging_kernels.scene_kernel`` call, in
+            its order: the lens's forward offset and height, the ball radius, a robot's half
+            length and half width, the shadow margin, the body height (m), and the image width
+            and height (pixels).
     """
 
     boxes: np.ndarray
@@ -278,6 +282,7 @@ class StaticScene:
     cell_busy: np.ndarray
     corners: np.ndarray
     params: np.ndarray
+    frame_constants: tuple[float, ...]
 
 
 #: Side (m) of the carpet cells that list the field lines near them.
@@ -368,8 +373,11 @@ def static_scene(config: ImagingConfig | None = None, field_spec: FieldSpec = FI
     params[K.P_BEACON_Z1] = field_spec.beacon_white_height + field_spec.beacon_band_height
     params[K.P_BEACON_Z2] = top
     params[K.P_BACKGROUND], params[K.P_OFF_CARPET] = cfg.background, cfg.off_carpet
+    frame_constants = (float(cam.forward), float(cam.height), float(field_spec.ball_radius), robot.body_length / 2,
+                       robot.body_width / 2, float(cfg.shadow_margin), float(robot.body_height), float(cam.image_width),
+                       float(cam.image_height))
     return StaticScene(boxes, box_col, cyls, cyl_cols, np.ascontiguousarray(segs), cell_segs, cell_circle,
-                       _busy_cell_sums(cell_segs, cell_circle), corners, params)
+                       _busy_cell_sums(cell_segs, cell_circle), corners, params, frame_constants)
 
 
 def build_scene(poses: np.ndarray, teams: np.ndarray, head_pans: np.ndarray, active: np.ndarray,
@@ -401,12 +409,14 @@ def build_scene(poses: np.ndarray, teams: np.ndarray, head_pans: np.ndarray, act
     n = len(poses)
     teams = np.ascontiguousarray(teams, dtype=np.int64).reshape(n)
     active = np.ascontiguousarray(active, dtype=np.bool_).reshape(n)
-    origins, rots = camera_frames(cam, poses, head_pans, tilts, rolls, pitches)
+    angles = frame_angles(cam, n, head_pans, tilts, rolls, pitches)
     m = int(np.count_nonzero(active))
     has_ball = ball is not None
-    bx, by = np.asarray(ball, dtype=np.float64).reshape(2) if has_ball else (0.0, 0.0)
+    bx, by = np.asarray(ball, dtype=np.float64).reshape(2).tolist() if has_ball else (0.0, 0.0)
     st = static or static_scene(cfg, field_spec, robot)
     o = len(st.corners) + m
+    origins = np.empty((n, 3))
+    rots = np.empty((n, 3, 3))
     robots = np.empty((m, 6))
     teams_on = np.empty(m, dtype=np.int64)
     cam_self = np.empty(n, dtype=np.int64)
@@ -415,10 +425,8 @@ def build_scene(poses: np.ndarray, teams: np.ndarray, head_pans: np.ndarray, act
     bboxes = np.empty((n, o, 4))
     vis_idx = np.empty((n, o), dtype=np.int64)
     n_vis = np.empty(n, dtype=np.int64)
-    K.scene_kernel(poses, teams, active, has_ball, float(bx), float(by), field_spec.ball_radius,
-                   robot.body_length / 2, robot.body_width / 2, cfg.shadow_margin, robot.body_height,
-                   st.corners, origins, rots, st.params, float(cam.image_width), float(cam.image_height),
-                   robots, teams_on, cam_self, ball_arr, corners, bboxes, vis_idx, n_vis)
+    K.scene_kernel(poses, *angles, teams, active, has_ball, bx, by, *st.frame_constants, st.corners, st.params, origins,
+                   rots, robots, teams_on, cam_self, ball_arr, corners, bboxes, vis_idx, n_vis)
     return Scene(origins, rots, st.params, robots, teams_on, cam_self, ball_arr,
                  st.boxes, st.box_col, st.cyls, st.cyl_cols, st.segs, st.cell_segs, st.cell_circle, st.cell_busy, corners,
                  bboxes, vis_idx, n_vis, cfg)
