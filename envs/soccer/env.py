@@ -252,6 +252,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
                                    localization, self.layouts["belief"], field) if len(believers) else None)
         self._stack_slot = {int(r): k for k, r in enumerate(believers)}
         self._stack_robots = believers.tolist()
+        self._no_mail = ((),) * len(believers)  # an empty inbox per stack robot
         self._belief_rows = np.zeros((len(believers), self.layouts["belief"].size), dtype=np.float32)
         self._belief_reader = BeliefReader(self.layouts["belief"])
         self._comm_in = np.zeros((self.n, max(team_size - 1, 0), comm_dim))
@@ -274,6 +275,10 @@ class SoccerEnv(ParallelEnv, EzPickle):
         self._belief_obs_slots = np.array([self._stack_slot[int(i)] for i in self._groups["belief"]], dtype=np.intp)
         # The observers of each mode that has some, with their agent indices as ints.
         self._obs_groups = [(m, idx, idx.tolist()) for m, idx in self._groups.items() if len(idx)]
+        # Whether every robot observes beliefs and runs a stack, so the stack rows are the observations in agent order.
+        self._all_belief = len(self._groups["belief"]) == self.n and self._stack_robots == list(range(self.n))
+        # The stack robots as an index into per-robot arrays: a plain slice when every robot runs one.
+        self._stack_index = slice(None) if self._stack_robots == list(range(self.n)) else believers
         if self._stacks is not None:
             # A stack robot's belief row is its game blocks, its belief blocks and the comm block,
             # side by side: writing them writes every column.
@@ -419,7 +424,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
         trunc = self.cycle >= self.max_cycles and not done
         terminations = dict.fromkeys(self.agents, done)
         truncations = dict.fromkeys(self.agents, trunc)
-        infos = {a: {"reward_terms": terms[a], "events": ev} for a in self.agents}
+        infos = {a: {"reward_terms": t, "events": ev} for a, t in terms.items()}
         if done or trunc:
             self.agents = []
         if self.render_mode == "human":
@@ -490,13 +495,12 @@ class SoccerEnv(ParallelEnv, EzPickle):
         """
         radio, ref = self._radio, self._referee
         now = ref.time
-        delivered = radio.deliver(now)
         inboxes: dict[int, list[Received]] = {}
         k, mcfgs = self.team_size, self._message_configs
         active = active.tolist()
         received: dict[tuple[bytes, int], Received] = {}  # one broadcast reaches several teammates
-        for i, items in enumerate(delivered):
-            if not items or not active[i]:
+        for i, items in radio.deliver(now).items():
+            if not active[i]:
                 continue
             mcfg = mcfgs[i]
             msgs = []
@@ -533,7 +537,7 @@ class SoccerEnv(ParallelEnv, EzPickle):
     def _update_stacks(self, inboxes: dict[int, list[Received]], active: np.ndarray,
                        events: list[dict] = ()) -> None:
         st, ref = self._stacks, self._referee
-        rows = st.robots
+        rows = self._stack_index
         penalized = ~active[rows]
         removed = penalized.tolist()
         robots = self._stack_robots
@@ -545,9 +549,12 @@ class SoccerEnv(ParallelEnv, EzPickle):
                 if not removed[k]:
                     st.relocate(k, formation[i][None, :], 0.05, math.radians(5.0))
         see = self._detections.percepts
-        percepts = [None if r else see(i) for r, i in zip(removed, robots, strict=True)]
-        st.update(ref.time, self._motor.odometry[rows], percepts, [inboxes.get(i, ()) for i in robots], penalized,
-                  self._reentry_spots)
+        if True in removed:
+            percepts = [None if r else see(i) for r, i in zip(removed, robots, strict=True)]
+        else:  # the usual frame: every stack robot is on the field
+            percepts = list(map(see, robots))
+        mail = list(map(inboxes.get, robots, self._no_mail)) if inboxes else list(self._no_mail)
+        st.update(ref.time, self._motor.odometry[rows], percepts, mail, penalized, self._reentry_spots)
 
     def _run_skills(self, act: np.ndarray) -> None:
         """Each skills robot's chosen skill, run on its last belief, becomes its motion action."""
@@ -583,6 +590,8 @@ class SoccerEnv(ParallelEnv, EzPickle):
             if self._comm_width:
                 rows[:, lay.slices["comm"]] = self._comm_in[self._stacks.robots].reshape(len(rows), -1)
             clip_rows(rows, lay.low, lay.high)
+            if self._all_belief:  # every robot observes its own stack row: one copy, split into rows
+                return dict(zip(self.possible_agents, rows.copy(), strict=True))
         out: list = [None] * self.n  # each robot's observation, by agent index
         for mode, idx, agents in self._obs_groups:
             layout = self.layouts[mode]

@@ -133,14 +133,21 @@ class Radio:
         self._next_draw = i + count
         return self._draws[i : i + count]
 
-    def deliver(self, now: float) -> list[list[tuple[int, bytes]]]:
-        """Messages arriving by ``now``: for each robot, ``(sender, payload)`` in arrival order."""
-        inbox: list[list[tuple[int, bytes]]] = [[] for _ in range(self.n)]
+    def deliver(self, now: float) -> dict[int, list[tuple[int, bytes]]]:
+        """Messages arriving by ``now``: ``(sender, payload)`` in arrival order, for each robot that gets any.
+
+        Most frames deliver to few robots or none, so only those robots have an inbox here.
+        """
+        inbox: dict[int, list[tuple[int, bytes]]] = {}
         q = self._queue
         due = now + 1e-9
         while q and q[0][0] <= due:
             _, _, receiver, sender, payload = heapq.heappop(q)
-            inbox[receiver].append((sender, payload))
+            items = inbox.get(receiver)
+            if items is None:
+                inbox[receiver] = [(sender, payload)]
+            else:
+                items.append((sender, payload))
             self.delivered += 1
         return inbox
 

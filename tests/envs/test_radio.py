@@ -13,7 +13,8 @@ def _run(config, seed=0, frames=3000, send_every=6):
     delays, arrivals = [], []
     for f in range(frames):
         now = f / 30
-        for receiver, items in enumerate(radio.deliver(now)):
+        for receiver, items in radio.deliver(now).items():
+            assert items  # only robots that get mail have an inbox
             for sender, payload in items:
                 assert TEAM[sender] == TEAM[receiver] and sender != receiver
                 sent_at = int.from_bytes(payload[:4], "little") / 30
