@@ -275,10 +275,11 @@ class SoccerEnv(ParallelEnv, EzPickle):
         self._belief_obs_slots = np.array([self._stack_slot[int(i)] for i in self._groups["belief"]], dtype=np.intp)
         # The observers of each mode that has some, with their agent indices as ints.
         self._obs_groups = [(m, idx, idx.tolist()) for m, idx in self._groups.items() if len(idx)]
-        # Whether every robot observes beliefs and runs a stack, so the stack rows are the observations in agent order.
-        self._all_belief = len(self._groups["belief"]) == self.n and self._stack_robots == list(range(self.n))
         # The stack robots as an index into per-robot arrays: a plain slice when every robot runs one.
-        self._stack_index = slice(None) if self._stack_robots == list(range(self.n)) else believers
+        self._every_robot_stacks = self._stack_robots == list(range(self.n))
+        self._stack_index = slice(None) if self._every_robot_stacks else believers
+        # Whether every robot observes beliefs, so the stack rows are the observations in agent order.
+        self._all_belief = len(self._groups["belief"]) == self.n and self._every_robot_stacks
         if self._stacks is not None:
             # A stack robot's belief row is its game blocks, its belief blocks and the comm block,
             # side by side: writing them writes every column.
@@ -548,11 +549,13 @@ class SoccerEnv(ParallelEnv, EzPickle):
             for k, i in enumerate(robots):
                 if not removed[k]:
                     st.relocate(k, formation[i][None, :], 0.05, math.radians(5.0))
-        see = self._detections.percepts
+        dets = self._detections
         if True in removed:
-            percepts = [None if r else see(i) for r, i in zip(removed, robots, strict=True)]
+            percepts = [None if r else dets.percepts(i) for r, i in zip(removed, robots, strict=True)]
+        elif dets.source is not None and self._every_robot_stacks:
+            percepts = dets.source  # pixel vision's Percepts of every robot, as percepts(i) gives them
         else:  # the usual frame: every stack robot is on the field
-            percepts = list(map(see, robots))
+            percepts = list(map(dets.percepts, robots))
         mail = list(map(inboxes.get, robots, self._no_mail)) if inboxes else list(self._no_mail)
         st.update(ref.time, self._motor.odometry[rows], percepts, mail, penalized, self._reentry_spots)
 
