@@ -288,7 +288,7 @@ def message_buffer(sender: int, role: int, intent: int, has_ball: bool, n_robots
     """The zeroed buffer that a message with these ids and contents is packed into (see
     :func:`pack_numbers`), or None if its ids, robot count, comm types or size cannot be encoded."""
     if not (n_robots <= config.max_robots and 0 <= sender < config.max_team_size and 0 <= role <= 255
-            and 0 <= intent <= 255) or {*map(type, comm)} - _FLOAT_ONLY:
+            and 0 <= intent <= 255) or (comm and {*map(type, comm)} - _FLOAT_ONLY):  # (no sets for no comm)
         return None
     size = encoded_size(has_ball, n_robots, len(comm))
     return bytearray(size) if size <= config.max_bytes else None
