@@ -134,13 +134,25 @@ class TeamStacks:
         ]
         self.encoder = BeliefEncoder(layout, self.world_models)
         self.filter = BatchParticleFilter(m, localization, rng=np.random.default_rng(0), field=field)
-        self.estimates: PoseEstimates = self.filter.reset()
+        self._reset_estimates(self.filter.reset())
         self._was_penalized = [False] * m
         self._odometry = np.zeros((m, 3))
         self.views = [RobotStack(self, k) for k in range(m)]
 
     def __len__(self) -> int:
         return len(self.robots)
+
+    @property
+    def estimates(self) -> PoseEstimates:
+        """The pose estimates of the latest frame (made on first use after it)."""
+        if self._estimates is None:
+            self._estimates = self.filter.estimates()
+        return self._estimates
+
+    def _reset_estimates(self, estimates: PoseEstimates) -> None:
+        """Take the estimates of a filter reset as the latest."""
+        self._estimates = estimates
+        self._latest = (estimates.pose, estimates.covariance, estimates.confidence)
 
     def reset(self, rngs: Sequence[np.random.Generator], start_poses: np.ndarray | None) -> None:
         """New episode: fresh world models; particles at the start poses (if known) or uniform.
@@ -156,11 +168,12 @@ class TeamStacks:
             initial.append(start_poses[k] if (cfg.known_start_pose and start_poses is not None) else None)
         self.filter = BatchParticleFilter(len(self), self.filter.config, rng=list(rngs), field=self.field,
                                           initial_poses=initial)
-        self.estimates = self.filter.reset(initial_poses=initial)
+        self._reset_estimates(self.filter.reset(initial_poses=initial))
         self._was_penalized = [False] * len(self)
 
     def relocate(self, k: int, hypotheses: np.ndarray, std_xy: float, std_theta: float) -> None:
         """Tell robot ``k``'s localization it was placed at one of ``hypotheses`` (the rules say so)."""
+        self.estimates  # noqa: B018 - the latest frame's estimates, made before the reset changes the filter
         self.filter.reset_robot(k, np.asarray(hypotheses, dtype=np.float64), std_xy=std_xy, std_theta=std_theta)
 
     def update(self, time: float, odometry: np.ndarray, percepts: Sequence[Percepts | None],
@@ -190,7 +203,9 @@ class TeamStacks:
             if out:
                 odo[k] = 0.0
                 frames[k] = None
-        self.estimates = self.filter.update(odo, frames)
+        # The filter's own arrays of pose, covariance and confidence, overwritten by its next frame.
+        self._latest = self.filter.step(odo, frames)
+        self._estimates = None
         self.update_world_models(time, frames, inboxes)
 
     def update_world_models(self, time: float, percepts: Sequence[Percepts | None],
@@ -203,12 +218,12 @@ class TeamStacks:
             inboxes: Team messages delivered to each robot this frame, decoded (``decode``) or
                 received (``receive``).
         """
-        est = self.estimates
-        update_world_models(self.world_models, time, est.pose.tolist(), est.confidence.tolist(), percepts, inboxes)
+        pose, _, confidence = self._latest
+        update_world_models(self.world_models, time, pose, confidence, percepts, inboxes)
 
     def write_beliefs(self, rows: np.ndarray) -> None:
         """Write each robot's belief blocks into ``rows`` (``(len, layout.size)``), in one compiled call."""
-        self.encoder.write(rows, self.estimates.covariance)
+        self.encoder.write(rows, self._latest[1])
 
     def message(self, k: int, comm: Sequence[float] = (), role: int = 0, intent: int = 0) -> bytes:
         """Robot ``k``'s team message, encoded, announcing ``role`` and ``intent``."""

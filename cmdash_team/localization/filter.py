@@ -189,6 +189,7 @@ class BatchParticleFilter:
         self._mean = np.zeros((b, 3))
         self._cov = np.zeros((b, 3, 3))
         self._resultant = np.zeros(b)
+        self._conf = np.zeros(b)  # the confidence of the latest estimates (see _update_confidence)
         self._conf_par = np.array([cfg.confidence_pos_scale, cfg.reset_threshold])
         self._ones = np.ones(b)  # the confidence's upper bound, per robot
         self._resetting = cfg.method == "sensor_resetting"
@@ -277,7 +278,8 @@ class BatchParticleFilter:
         entries = self._check_initial_poses(initial_poses)
         for b, pose in enumerate(entries):
             self._init_robot(b, pose, None, None)
-        return self._estimate(np.zeros(self.n_robots, dtype=np.int64))
+        self._n_inject[:] = 0
+        return self._estimate()
 
     def reset_robot(
         self,
@@ -356,6 +358,18 @@ class BatchParticleFilter:
 
     # -- the frame --------------------------------------------------------------------------------
     def update(self, odometry: np.ndarray, percepts: Sequence[object | None]) -> PoseEstimates:
+        """Advance every robot's filter by one frame (:meth:`step`) and return the new estimates."""
+        self.step(odometry, percepts)
+        return self.estimates()
+
+    def estimates(self) -> PoseEstimates:
+        """The estimates of the latest frame or reset, as new arrays."""
+        # Positional: a frozen dataclass takes them faster than keywords.
+        return PoseEstimates(self._mean.copy(), self._cov.copy(), self._conf.copy(), self._quality.copy(),
+                             self._n_inject.copy())
+
+    def step(self, odometry: np.ndarray, percepts: Sequence[object | None]) -> tuple[np.ndarray, np.ndarray,
+                                                                                    np.ndarray]:
         """Advance every robot's filter by one frame.
 
         Args:
@@ -365,7 +379,9 @@ class BatchParticleFilter:
                 for a robot without a camera frame. Only ``landmarks`` and ``line_points`` are used.
 
         Returns:
-            The new estimates.
+            The new estimates' ``pose`` ``(B, 3)``, ``covariance`` ``(B, 3, 3)`` and ``confidence``
+            ``(B,)`` (see :class:`PoseEstimates`) as the filter's own arrays, which the next frame
+            or reset overwrites: read them, do not write them (:meth:`estimates` copies them all).
 
         Raises:
             ValueError: Bad odometry (shape, NaN, infinity) or bad percepts (shape, NaN distance,
@@ -388,7 +404,8 @@ class BatchParticleFilter:
             self._draw_poses(lm, lm_off)
             self._phase_b_numpy()
             self._estimate_numpy()
-        return self._estimates(self._n_inject.copy())
+        self._update_confidence()
+        return self._mean, self._cov, self._conf
 
     def _frame_compiled(
         self, odom: np.ndarray, lm: np.ndarray, lm_off: np.ndarray, pts: np.ndarray, pt_off: np.ndarray
@@ -420,9 +437,9 @@ class BatchParticleFilter:
         line_points, line_offsets``), except that the row arrays are buffers that may hold more
         rows than the frame's: the offsets say which rows are.
 
-        The percepts' arrays go to the kernel as they are when they are plain float64 arrays (the
-        usual case, which numba's argument check confirms), strided ones as contiguous copies;
-        otherwise ``percept_rows`` checks
+        The percepts' arrays go to the kernel as they are when they are plain float64 arrays,
+        strided or not (the usual case, which numba's argument check confirms); otherwise
+        ``percept_rows`` checks
         their shapes and copies them. As numba takes long to reject arguments, after a frame that
         was not plain the next ones go through ``percept_rows`` until one that the fast path takes
         (plain or strided) comes again.
@@ -435,12 +452,8 @@ class BatchParticleFilter:
         status = None
         if self._plain_rows:
             try:
-                # Contiguous copies of strided rows (e.g. views of a wider array, as the pixel
-                # vision's landmark rows are) keep them off numba's slow rejection; a contiguous
-                # array comes back as it is.
-                contiguous = np.ascontiguousarray
-                lm_rows = tuple([NO_LANDMARKS if p is None else contiguous(p.landmarks) for p in percepts])
-                pt_rows = tuple([NO_LINE_POINTS if p is None else contiguous(p.line_points) for p in percepts])
+                lm_rows = tuple([NO_LANDMARKS if p is None else p.landmarks for p in percepts])
+                pt_rows = tuple([NO_LINE_POINTS if p is None else p.line_points for p in percepts])
                 status = k.pack_frame(odom, lm_rows, pt_rows, self._n_ids, max_pts, *bufs)
             # Not Percepts, not a sequence, not plain rows (numba cannot type an empty list: ValueError),
             # not B of them.
@@ -611,7 +624,7 @@ class BatchParticleFilter:
         self._particles[rs] = new[rs]
         self._weights[rs] = 1.0 / n
 
-    def _estimate(self, n_injected: np.ndarray) -> PoseEstimates:
+    def _estimate(self) -> PoseEstimates:
         """Compute the estimates of the current clouds and return them."""
         if self._kernels is not None:
             self._kernels.estimate(
@@ -620,25 +633,22 @@ class BatchParticleFilter:
             )
         else:
             self._estimate_numpy()
-        return self._estimates(n_injected)
+        self._update_confidence()
+        return self.estimates()
 
-    def _estimates(self, n_injected: np.ndarray) -> PoseEstimates:
-        """The estimates last computed, as new arrays."""
-        # Positional: a frozen dataclass takes them faster than keywords.
-        return PoseEstimates(self._mean.copy(), self._cov.copy(), self._confidence(), self._quality.copy(), n_injected)
-
-    def _confidence(self) -> np.ndarray:
-        """``(B,)`` confidence: ``exp(-spread / scale) * resultant * min(1, likelihood / P)`` in [0, 1].
+    def _update_confidence(self) -> None:
+        """Compute the ``(B,)`` confidence ``exp(-spread / scale) * resultant * min(1, likelihood / P)``
+        in [0, 1] into ``_conf``.
 
         The exponent and the last factor are ``_conf_exponent`` and ``_conf_factor``, computed with
         the estimate.
         """
-        conf = np.exp(self._conf_exponent)
+        conf = np.exp(self._conf_exponent, out=self._conf)
         conf *= self._resultant
         conf *= self._conf_factor
         # Only the upper bound needs enforcing: each factor is +0 or more (an exponential, a
         # length, a ratio of sums of non-negative terms), so the product is too.
-        return np.minimum(conf, self._ones, out=conf)  # an array of ones: a float 1.0 is converted on every call
+        np.minimum(conf, self._ones, out=conf)  # an array of ones: a float 1.0 is converted on every call
 
     def _estimate_numpy(self) -> None:
         """Reference path of ``kernels.estimate`` (mean, covariance, resultant, confidence terms)."""
@@ -725,7 +735,7 @@ class ParticleFilter:
 
 
 def _compiled_takes(rows: object) -> bool:
-    """Whether the fast path of ``_pack_compiled`` takes ``rows`` as they come or as a contiguous
-    copy: a 2-D, aligned, writeable, native float64 array, strided or not."""
+    """Whether the fast path of ``_pack_compiled`` takes ``rows`` as they come: a 2-D, aligned,
+    writeable, native float64 array, strided or not."""
     return (type(rows) is np.ndarray and rows.dtype == np.float64 and rows.ndim == 2
             and rows.flags.aligned and rows.flags.writeable)

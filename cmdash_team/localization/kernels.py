@@ -518,19 +518,20 @@ def estimate(
 PACKED, BAD_VALUE, NO_ROOM = 0, 1, 2
 
 _PLAIN_ROWS = numba.types.Array(numba.types.float64, 2, "C")
+_STRIDED_ROWS = numba.types.Array(numba.types.float64, 2, "A")  # contiguous or not (e.g. views of wider rows)
 _OFFSETS = numba.types.Array(numba.types.int64, 1, "C")
 
 
 def prepare_pack_frame(n_robots: int) -> None:
     """Compile :func:`pack_frame` for B = ``n_robots`` robots' rows, and let it compile nothing else.
 
-    It is compiled for rows that are plain float64 arrays (C-contiguous, aligned, writeable), so
-    numba's own argument check does what a Python check per array would cost: called with
-    anything else (another dtype or layout, a list, a wrong number of robots) it raises
+    It is compiled for rows that are plain float64 arrays (aligned, writeable, contiguous or
+    strided), so numba's own argument check does what a Python check per array would cost: called
+    with anything else (another dtype or dimension, a list, a wrong number of robots) it raises
     ``TypeError`` at once instead of compiling a specialization for it (or failing to, seconds
     later, for a tuple of mixed array types).
     """
-    rows = numba.types.UniTuple(_PLAIN_ROWS, int(n_robots))
+    rows = numba.types.UniTuple(_STRIDED_ROWS, int(n_robots))
     sig = (_PLAIN_ROWS, rows, rows, numba.types.int64, numba.types.int64, _PLAIN_ROWS, _OFFSETS, _PLAIN_ROWS,
            _OFFSETS)
     if sig in pack_frame.overloads:

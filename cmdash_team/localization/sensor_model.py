@@ -162,7 +162,7 @@ def _pad(rows: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]
 
 _FLOAT64 = np.dtype(np.float64)
 #: numpy flag bits (``ndarray.flags.num``) of a C-contiguous, aligned, writeable array: with
-#: float64 values, the one array type ``kernels.pack_frame`` is compiled for.
+#: float64 values, an array type ``kernels.pack_frame`` takes.
 _PLAIN_FLAGS = 0x0001 | 0x0100 | 0x0400
 #: The rows of a robot without a camera frame (shared, empty, so never written).
 NO_LANDMARKS = np.zeros((0, 3))

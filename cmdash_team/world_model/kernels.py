@@ -55,9 +55,15 @@ N_PARAMS = 29
 # -- per-frame input columns -------------------------------------------------------------------------
 F_TIME, F_X, F_Y, F_THETA, F_CONFIDENCE, F_PAN, F_HAS_BALL, F_BALL_DISTANCE, F_BALL_BEARING = range(9)
 N_FRAME_FIELDS = 9
-# An input row of update_world_models: the state row, its detections' range, then its frame.
-I_SLOT, I_DET_START, I_DET_STOP, I_FRAME = range(4)
-N_INPUT_FIELDS = I_FRAME + N_FRAME_FIELDS
+# An input row of update_world_models: the state row, its detections' range, the row of its pose
+# estimate and confidence, then the rest of its frame (head pan and ball percept, as F_PAN on).
+I_SLOT, I_DET_START, I_DET_STOP, I_POSE, I_PAN, I_HAS_BALL, I_BALL_DISTANCE, I_BALL_BEARING = range(8)
+N_INPUT_FIELDS = 8
+#: What update_world_models returns when it has run every input; for a bad input it returns
+#: ``bad_input(input, reason)`` with one of the reasons below (see :func:`bad_input_of`).
+DONE = -1
+TIME_BACKWARDS, POSE_NOT_FINITE = 0, 1
+_N_REASONS = 2
 
 TEAM_UNKNOWN_ = -1  # the percept code for an undecided team colour (cmdash_team.vision.percepts)
 TEAM_RED_ = 0
@@ -613,32 +619,64 @@ def _update_one(p: np.ndarray, f: np.ndarray, det: np.ndarray, models: np.ndarra
 
 
 @njit(cache=True)
-def update_world_models(inputs: np.ndarray, detections: np.ndarray, params: np.ndarray, frames: np.ndarray,
-                        models: np.ndarray, hist: np.ndarray, counts: np.ndarray,
-                        balls: np.ndarray) -> int:  # pragma: no cover - compiled
-    """One camera frame for some world models of a batch (rows of the state arrays).
+def bad_input(s: int, reason: int) -> int:  # pragma: no cover - compiled
+    """:func:`update_world_models`' result for input ``s`` rejected for ``reason`` (a negative number below ``DONE``)."""
+    return DONE - 1 - (s * _N_REASONS + reason)
+
+
+def bad_input_of(result: int) -> tuple[int, int]:
+    """``(input, reason)`` of a :func:`bad_input` result."""
+    return divmod(DONE - 1 - result, _N_REASONS)
+
+
+@njit(cache=True)
+def update_world_models(inputs: np.ndarray, time: float, poses: np.ndarray, confidences: np.ndarray,
+                        detections: np.ndarray, params: np.ndarray, frames: np.ndarray, models: np.ndarray,
+                        hist: np.ndarray, counts: np.ndarray, balls: np.ndarray) -> int:  # pragma: no cover - compiled
+    """One camera frame at ``time`` (s) for some world models of a batch (rows of the state arrays).
+
+    Every input is checked before any row changes: the frame must not be older than the row's
+    latest one, and the pose estimate must be finite. Each row's frame (``frames``) then takes the
+    time, the pose, the confidence clamped to [0, 1] (NaN to 0) and the input's head pan and ball
+    percept.
 
     Args:
         inputs: ``(m, N_INPUT_FIELDS)`` one row per world model to update: its row in the state
-            arrays, where its robot percepts start and stop in ``detections``, and its frame
-            (``N_FRAME_FIELDS`` values from ``I_FRAME``: time, pose, confidence, head pan, ball percept).
+            arrays, where its robot percepts start and stop in ``detections``, the row of its pose
+            estimate in ``poses`` and ``confidences``, its head pan and ball percept (flag,
+            distance, bearing).
+        poses: ``(n, 3)`` pose estimates ``x, y, theta`` (m, rad); confidences: ``(n,)`` their
+            localization confidences.
         detections: ``(D, 3)`` robot percepts ``distance, bearing, team`` of all of them; a scratch
             copy: each is overwritten with its field-frame ``x, y, team``.
         params, frames, models, hist, counts, balls: The state (see
-            :class:`~cmdash_team.world_model.store.WorldArrays`); ``frames`` takes each input's frame.
+            :class:`~cmdash_team.world_model.store.WorldArrays`).
 
     Returns:
-        -1 when done, or the input at which it stopped untouched because that row's model table
-        could not hold all its detections (grow the tables and call again from there).
+        ``DONE``; a :func:`bad_input` result, with nothing changed; or the input at which it
+        stopped untouched because that row's model table could not hold all its detections (grow
+        the tables and call again from there).
     """
+    for s in range(inputs.shape[0]):
+        k, i = int(inputs[s, I_SLOT]), int(inputs[s, I_POSE])
+        if counts[k, C_FRAME] > 0 and time < frames[k, F_TIME]:
+            return bad_input(s, TIME_BACKWARDS)
+        if not (math.isfinite(poses[i, 0]) and math.isfinite(poses[i, 1]) and math.isfinite(poses[i, 2])):
+            return bad_input(s, POSE_NOT_FINITE)
     cap = models.shape[1]
     for s in range(inputs.shape[0]):
         k, start, stop = int(inputs[s, I_SLOT]), int(inputs[s, I_DET_START]), int(inputs[s, I_DET_STOP])
         if counts[k, C_COUNT] + (stop - start) > cap:
             return s
-        frames[k] = inputs[s, I_FRAME:]
-        _update_one(params[k], frames[k], detections[start:stop], models[k], hist[k], counts[k], balls[k])
-    return -1
+        i, f = int(inputs[s, I_POSE]), frames[k]
+        conf = confidences[i]
+        conf = conf if conf > 0.0 else 0.0  # max(0.0, conf), NaN to 0
+        f[F_TIME], f[F_X], f[F_Y], f[F_THETA] = time, poses[i, 0], poses[i, 1], poses[i, 2]
+        f[F_CONFIDENCE] = conf if conf < 1.0 else 1.0  # min(1.0, conf)
+        f[F_PAN], f[F_HAS_BALL] = inputs[s, I_PAN], inputs[s, I_HAS_BALL]
+        f[F_BALL_DISTANCE], f[F_BALL_BEARING] = inputs[s, I_BALL_DISTANCE], inputs[s, I_BALL_BEARING]
+        _update_one(params[k], f, detections[start:stop], models[k], hist[k], counts[k], balls[k])
+    return DONE
 
 
 # -- the hierarchy: ball -----------------------------------------------------------------------------

@@ -129,23 +129,39 @@ class WorldArrays:
         # struct writes Python floats into the array's memory about twice as fast as numpy converts them.
         struct.pack_into(_MESSAGE_FORMAT, self._mates_bytes, (k * self.mates.shape[1] + i) * _MESSAGE_BYTES, *fields)
 
-    def update(self, inputs: Sequence[float], count: int, detections: np.ndarray) -> None:
-        """Run one frame for ``count`` rows: ``inputs`` holds one ``N_INPUT_FIELDS`` row of values per
-        row to update (which row, its detections and its frame), one after another.
+    def update(self, inputs: Sequence[float], count: int, time: float, poses: np.ndarray, confidences: np.ndarray,
+               detections: np.ndarray) -> None:
+        """Run one frame at ``time`` (s) for ``count`` rows: ``inputs`` holds one ``N_INPUT_FIELDS``
+        row of values per row to update (which row, its detections, its row of ``poses`` (``(n, 3)``)
+        and ``confidences`` (``(n,)``), and the rest of its frame), one after another.
 
         See :func:`.kernels.update_world_models` for the fields and the detections.
+
+        Raises:
+            ValueError: The frame is older than a row's latest, or a pose estimate is not finite
+                (nothing changes).
         """
         _input_rows_format(count).pack_into(self._inputs_bytes, 0, *inputs)
         inputs = self._inputs[:count]
         done = 0
         while True:
-            stopped = K.update_world_models(inputs[done:], detections, self.params, self.frames, self.models,
-                                            self.hist, self.counts, self.balls)
-            if stopped < 0:
+            stopped = K.update_world_models(inputs[done:], time, poses, confidences, detections, self.params,
+                                            self.frames, self.models, self.hist, self.counts, self.balls)
+            if stopped == K.DONE:
                 return
+            if stopped < K.DONE:
+                self._reject(inputs[done:], time, poses, *K.bad_input_of(stopped))
             # A row's table could overflow with this frame's detections: grow the tables, go on from it.
             done += stopped
             self.make_room(int(inputs[done, K.I_DET_STOP] - inputs[done, K.I_DET_START]))
+
+    def _reject(self, inputs: np.ndarray, time: float, poses: np.ndarray, s: int, reason: int) -> None:
+        """Raise the error of input ``s``, rejected by the kernel for ``reason``."""
+        if reason == K.TIME_BACKWARDS:
+            last = self.frames.item(int(inputs[s, K.I_SLOT]), K.F_TIME)
+            raise ValueError(f"world model time went backwards ({time} < {last}); call reset() first")
+        pose = tuple(poses[int(inputs[s, K.I_POSE])].tolist())
+        raise ValueError(f"pose estimate must be finite, got {pose}")
 
 
 _MESSAGE_FORMAT = f"={K.N_MESSAGE_FIELDS}d"  # native doubles, as numpy's float64

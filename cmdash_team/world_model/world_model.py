@@ -69,11 +69,6 @@ class WorldModel:
         self._views: dict[int, RobotModel] = {}
         self._messages: dict[int, TeamMessage | Received] = {}  # sender -> its latest message
         self._mate_rows: dict[int, int] = {}  # sender -> its row of the message table
-        self._time = 0.0
-        self._pose = (0.0, 0.0, 0.0)
-        self._confidence = 0.0
-        self._started = False
-        self._frame_id = 0
         self._rows_key: tuple[int, bool] | None = None
         self._rows: list[tuple] = []
         self._mate_balls_frame = -1
@@ -99,14 +94,8 @@ class WorldModel:
         """
         update_world_models([self], time, [pose_estimate], [pose_confidence], [percepts], [teammate_messages])
 
-    def _begin_frame(self, time: float, pose: tuple[float, float, float], confidence: float,
-                     teammate_messages: Iterable[TeamMessage | Received]) -> None:
-        """Take a checked frame's time, pose and clamped confidence, and the new messages."""
-        self._started = True
-        self._frame_id += 1
-        self._time = time
-        self._pose = pose
-        self._confidence = confidence
+    def _take_messages(self, teammate_messages: Iterable[TeamMessage | Received]) -> None:
+        """Take the messages delivered with a frame the world model took."""
         for msg in teammate_messages:
             if msg.sender == self.robot_id:
                 continue
@@ -143,6 +132,24 @@ class WorldModel:
         return messages.values()
 
     # -- state --------------------------------------------------------------------------------------
+    # The latest frame's time, pose and confidence live in the arrays' frame row (the kernel writes
+    # them), and its count of frames taken tells cached per-frame values when they are stale.
+    @property
+    def _time(self) -> float:
+        return self._arrays.frames.item(self._row, K.F_TIME)
+
+    @property
+    def _pose(self) -> tuple[float, float, float]:
+        return tuple(self._arrays.frames[self._row, K.F_X : K.F_THETA + 1].tolist())
+
+    @property
+    def _confidence(self) -> float:
+        return self._arrays.frames.item(self._row, K.F_CONFIDENCE)
+
+    @property
+    def _frame_id(self) -> int:
+        return self._arrays.counts.item(self._row, K.C_FRAME)
+
     @property
     def time(self) -> float:
         """Time of the latest update (s)."""
@@ -467,10 +474,9 @@ class WorldModel:
             has_ball = a.balls.item(k, K.B_VALID) != 0.0
             out = message_buffer(self.robot_id, role, intent, has_ball, min(count, max_robots), comm, config)
             if out is not None:
-                x, y, theta = self._pose
-                if K.pack_message(a.models, a.balls, k, count, self._min_samples, max_robots, self._time,
-                                  self._confidence, x, y, wrapped_heading(theta), self.robot_id, role, intent,
-                                  len(comm), out):
+                time, x, y, theta, confidence = a.frames[k, K.F_TIME : K.F_CONFIDENCE + 1].tolist()
+                if K.pack_message(a.models, a.balls, k, count, self._min_samples, max_robots, time, confidence,
+                                  x, y, wrapped_heading(theta), self.robot_id, role, intent, len(comm), out):
                     data = finish_message(out, comm)
         if data is None:  # moving opponents first, or not encodable: encode() says why
             data = encode(self.to_message(role, intent, comm, max_robots, moving_opponent_speed), config)
@@ -509,49 +515,63 @@ def _near(x: float, y: float, rows: list[tuple], d2: float) -> bool:
     return False
 
 
-def update_world_models(world_models: Sequence[WorldModel], time: float, poses: Sequence[Sequence[float]],
-                        confidences: Sequence[float], percepts: Sequence[Percepts | None],
-                        inboxes: Sequence[Iterable[TeamMessage | Received]]) -> None:
+def update_world_models(world_models: Sequence[WorldModel], time: float,
+                        poses: Sequence[Sequence[float]] | np.ndarray, confidences: Sequence[float] | np.ndarray,
+                        percepts: Sequence[Percepts | None], inboxes: Sequence[Iterable[TeamMessage | Received]]) -> None:
     """One camera frame for world models that share one :class:`WorldArrays`, in one kernel call.
 
     The batch form of :meth:`WorldModel.update` (which calls it with one world model): a world
     model whose percepts are ``None`` (a penalized robot) skips the frame. Every input is checked
     before any world model changes.
 
+    Args:
+        world_models: The world models, rows of one ``WorldArrays``.
+        time: Frame time (s).
+        poses: ``(n, 3)`` each one's pose estimate (m, rad); confidences: ``(n,)`` their
+            localization confidences (clamped to [0, 1]). Arrays of float64 are read as they are.
+        percepts: Each one's percepts, or ``None``.
+        inboxes: The messages delivered to each one.
+
     Raises:
         ValueError: ``time`` went backwards for one of them, or a pose is not finite.
     """
-    arrays = world_models[0]._arrays
-    time = float(time)
+    n = len(world_models)
+    poses = _float_rows(poses, (n, 3), "pose estimates")
+    confidences = _float_rows(confidences, (n,), "confidences")
     inputs: list[float] = []  # the kernel's input rows, one after another
-    takers = []  # (world model, pose, confidence, messages) of each world model that takes the frame
+    mail = []  # (world model, messages) of each world model that takes the frame with messages
     dets, start = [], 0
-    for wm, pose, conf, pc, inbox in zip(world_models, poses, confidences, percepts, inboxes, strict=True):
+    for i, (wm, pc, inbox) in enumerate(zip(world_models, percepts, inboxes, strict=True)):
         if pc is None:
             continue
-        if wm._started and time < wm._time:
-            raise ValueError(f"world model time went backwards ({time} < {wm._time}); call reset() first")
-        px, py, pth = pose.tolist() if isinstance(pose, np.ndarray) else pose
-        px, py, pth = float(px), float(py), float(pth)
-        if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(pth)):
-            raise ValueError(f"pose estimate must be finite, got {(px, py, pth)}")
-        conf = float(conf)
-        conf = conf if conf > 0.0 else 0.0  # max(0.0, conf), NaN to 0, without the call
-        conf = conf if conf < 1.0 else 1.0  # min(1.0, conf)
         robots = pc.robots
         stop = start + len(robots)
         if stop > start:
             dets.append(robots)
         ball = pc.ball
         if ball is None:
-            inputs += (wm._row, start, stop, time, px, py, pth, conf, pc.head_pan, 0.0, 0.0, 0.0)
+            inputs += (wm._row, start, stop, i, pc.head_pan, 0.0, 0.0, 0.0)
         else:
-            inputs += (wm._row, start, stop, time, px, py, pth, conf, pc.head_pan, 1.0, ball[0], ball[1])
-        takers.append((wm, (px, py, pth), conf, inbox))
+            inputs += (wm._row, start, stop, i, pc.head_pan, 1.0, ball[0], ball[1])
+        if inbox:
+            mail.append((wm, inbox))
         start = stop
-    if not takers:
+    count = len(inputs) // K.N_INPUT_FIELDS
+    if not count:
         return
-    for wm, pose, conf, inbox in takers:
-        wm._begin_frame(time, pose, conf, inbox)
     # np.concatenate copies even one array: the kernel projects the detections in place.
-    arrays.update(inputs, len(takers), np.concatenate(dets, dtype=np.float64) if dets else _NO_DETECTIONS)
+    world_models[0]._arrays.update(inputs, count, float(time), poses, confidences,
+                                   np.concatenate(dets, dtype=np.float64) if dets else _NO_DETECTIONS)
+    for wm, inbox in mail:
+        wm._take_messages(inbox)
+
+
+def _float_rows(values: object, shape: tuple[int, ...], name: str) -> np.ndarray:
+    """``values`` as a C-contiguous float64 array of ``shape`` (an array that is one comes back as it is)."""
+    try:
+        out = np.ascontiguousarray(values, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} are not numeric: {exc}") from None
+    if out.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {out.shape}")
+    return out
