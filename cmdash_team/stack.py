@@ -191,18 +191,20 @@ class TeamStacks:
             reentry_spots: ``(2, 3)`` the two poses where the rules put a robot back (field frame).
         """
         # Eight flags as plain bools: cheaper than numpy masks of eight.
-        now = penalized.tolist()
-        for k, (was, cfg) in enumerate(zip(self._was_penalized, self.configs, strict=True)):
-            if was and not now[k] and cfg.reentry_hint:
-                self.relocate(k, reentry_spots, 0.15, math.radians(8.0))
+        now, was = penalized.tolist(), self._was_penalized
+        if len(now) != len(was):
+            raise ValueError(f"penalized must have {len(was)} flags, got {len(now)}")
         self._was_penalized = now
-        odo = self._odometry
-        odo[:] = odometry
-        frames = list(percepts)
-        for k, out in enumerate(now):
-            if out:
-                odo[k] = 0.0
-                frames[k] = None
+        odo, frames = odometry, percepts
+        if True in now or True in was:  # the usual frame has nobody serving or ending a removal
+            odo, frames = self._odometry, list(percepts)
+            odo[:] = odometry
+            for k, (before, out, cfg) in enumerate(zip(was, now, self.configs, strict=True)):
+                if before and not out and cfg.reentry_hint:
+                    self.relocate(k, reentry_spots, 0.15, math.radians(8.0))
+                if out:
+                    odo[k] = 0.0
+                    frames[k] = None
         # The filter's own arrays of pose, covariance and confidence, overwritten by its next frame.
         self._latest = self.filter.step(odo, frames)
         self._estimates = None

@@ -620,7 +620,7 @@ def _update_one(p: np.ndarray, f: np.ndarray, det: np.ndarray, models: np.ndarra
 
 @njit(cache=True)
 def bad_input(s: int, reason: int) -> int:  # pragma: no cover - compiled
-    """:func:`update_world_models`' result for input ``s`` rejected for ``reason`` (a negative number below ``DONE``)."""
+    """:func:`update_world_models`' result for input ``s`` rejected for ``reason`` (a number below ``DONE``)."""
     return DONE - 1 - (s * _N_REASONS + reason)
 
 

@@ -85,6 +85,7 @@ class WorldArrays:
         self.balls = np.zeros((n, K.N_BALL_FIELDS))
         self.frames = np.zeros((n, K.N_FRAME_FIELDS))
         self.mates = np.zeros((n, INITIAL_MATE_CAPACITY, K.N_MESSAGE_FIELDS))
+        self._mate_capacity = INITIAL_MATE_CAPACITY  # self.mates.shape[1], read per message
         self._mates_bytes = memoryview(self.mates).cast("B")
         self._inputs = np.zeros((n, K.N_INPUT_FIELDS))
         self._inputs_bytes = memoryview(self._inputs).cast("B")
@@ -118,16 +119,23 @@ class WorldArrays:
         hist[:, :old] = self.hist
         self.models, self.hist = models, hist
 
+    def add_mate(self, k: int) -> int:
+        """A new row of row ``k``'s message table (the next one), for a teammate heard first."""
+        i = int(self.counts[k, K.C_MATES])
+        self.counts[k, K.C_MATES] = i + 1
+        return i
+
     def write_message(self, k: int, i: int, fields: Sequence[float]) -> None:
         """Write ``N_MESSAGE_FIELDS`` values into row ``k``'s message row ``i`` (the table grows to hold it)."""
-        cap = self.mates.shape[1]
+        cap = self._mate_capacity
         if i >= cap:
-            mates = np.zeros((len(self), max(2 * cap, i + 1), K.N_MESSAGE_FIELDS))
-            mates[:, :cap] = self.mates
+            self._mate_capacity = cap = max(2 * cap, i + 1)
+            mates = np.zeros((len(self), cap, K.N_MESSAGE_FIELDS))
+            mates[:, : self.mates.shape[1]] = self.mates
             self.mates = mates
             self._mates_bytes = memoryview(mates).cast("B")
         # struct writes Python floats into the array's memory about twice as fast as numpy converts them.
-        struct.pack_into(_MESSAGE_FORMAT, self._mates_bytes, (k * self.mates.shape[1] + i) * _MESSAGE_BYTES, *fields)
+        _MESSAGE_ROW.pack_into(self._mates_bytes, (k * cap + i) * _MESSAGE_ROW.size, *fields)
 
     def update(self, inputs: Sequence[float], count: int, time: float, poses: np.ndarray, confidences: np.ndarray,
                detections: np.ndarray) -> None:
@@ -164,8 +172,7 @@ class WorldArrays:
         raise ValueError(f"pose estimate must be finite, got {pose}")
 
 
-_MESSAGE_FORMAT = f"={K.N_MESSAGE_FIELDS}d"  # native doubles, as numpy's float64
-_MESSAGE_BYTES = struct.calcsize(_MESSAGE_FORMAT)
+_MESSAGE_ROW = struct.Struct(f"={K.N_MESSAGE_FIELDS}d")  # a message row: native doubles, as numpy's float64
 _INPUT_ROWS_FORMATS: dict[int, struct.Struct] = {}
 
 

@@ -95,33 +95,20 @@ class WorldModel:
         update_world_models([self], time, [pose_estimate], [pose_confidence], [percepts], [teammate_messages])
 
     def _take_messages(self, teammate_messages: Iterable[TeamMessage | Received]) -> None:
-        """Take the messages delivered with a frame the world model took."""
+        """Take the messages delivered with a frame the world model took: each teammate's latest is
+        written into its row of the message table (rows in first-heard order)."""
+        messages, rows, me = self._messages, self._mate_rows, self.robot_id
         for msg in teammate_messages:
-            if msg.sender == self.robot_id:
+            sender = msg.sender
+            if sender == me:
                 continue
-            old = self._messages.get(msg.sender)
+            old = messages.get(sender)
             if old is None or msg.time >= old.time:  # a late, older message must not replace a newer one
-                self._messages[msg.sender] = msg
-                self._store_message(msg)
-
-    def _store_message(self, msg: TeamMessage | Received) -> None:
-        """Write a teammate's latest message into its row of the message table (kept in first-heard order)."""
-        a, k = self._arrays, self._row
-        i = self._mate_rows.get(msg.sender)
-        if i is None:
-            i = self._mate_rows[msg.sender] = int(a.counts[k, K.C_MATES])
-            a.counts[k, K.C_MATES] = i + 1
-        if type(msg) is Received:
-            a.write_message(k, i, msg.fields)
-            return
-        x, y, th = msg.pose
-        rep = msg.ball
-        if rep is None:
-            ball = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-        else:
-            (bx, by), (bvx, bvy) = rep.position, rep.velocity
-            ball = (1.0, bx, by, bvx, bvy, rep.age, rep.std)
-        a.write_message(k, i, (msg.sender, msg.time, x, y, th, msg.pose_confidence, msg.role, msg.intent, *ball))
+                messages[sender] = msg
+                i = rows.get(sender)
+                if i is None:
+                    i = rows[sender] = self._arrays.add_mate(self._row)
+                self._arrays.write_message(self._row, i, msg.fields if type(msg) is Received else _message_fields(msg))
 
     def _latest_messages(self) -> Iterable[TeamMessage]:
         """Each teammate's latest message, whole: a :class:`Received` one is decoded (once) when first asked for."""
@@ -506,6 +493,18 @@ class WorldModel:
         return rows[:max_robots]
 
 
+def _message_fields(msg: TeamMessage) -> tuple[float, ...]:
+    """A decoded message's row of the message table (as :attr:`Received.fields`)."""
+    x, y, th = msg.pose
+    rep = msg.ball
+    if rep is None:
+        ball = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    else:
+        (bx, by), (bvx, bvy) = rep.position, rep.velocity
+        ball = (1.0, bx, by, bvx, bvy, rep.age, rep.std)
+    return (msg.sender, msg.time, x, y, th, msg.pose_confidence, msg.role, msg.intent, *ball)
+
+
 def _near(x: float, y: float, rows: list[tuple], d2: float) -> bool:
     """Whether any row's position (its first two items) lies closer than sqrt(d2) to (x, y)."""
     for r in rows:
@@ -517,7 +516,8 @@ def _near(x: float, y: float, rows: list[tuple], d2: float) -> bool:
 
 def update_world_models(world_models: Sequence[WorldModel], time: float,
                         poses: Sequence[Sequence[float]] | np.ndarray, confidences: Sequence[float] | np.ndarray,
-                        percepts: Sequence[Percepts | None], inboxes: Sequence[Iterable[TeamMessage | Received]]) -> None:
+                        percepts: Sequence[Percepts | None],
+                        inboxes: Sequence[Iterable[TeamMessage | Received]]) -> None:
     """One camera frame for world models that share one :class:`WorldArrays`, in one kernel call.
 
     The batch form of :meth:`WorldModel.update` (which calls it with one world model): a world
