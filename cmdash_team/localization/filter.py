@@ -45,6 +45,17 @@ from cmdash_team.localization.sensor_model import (
     percept_rows,
 )
 
+#: The filter's per-robot numbers, the rows of its ``_robot_numbers`` (in ``kernels.ROBOT_NUMBERS``' order):
+#: the frame's mean per-landmark likelihood and effective sample size, the running likelihood
+#: (quality), Augmented MCL's slow and fast averages, the resampling offsets, the headings'
+#: resultant lengths and the confidence's exponent and factor.
+_ROBOT_NUMBERS = ("_p", "_ess", "_quality", "_w_slow", "_w_fast", "_offsets", "_resultant", "_conf_exponent",
+                  "_conf_factor")
+#: Its per-robot flags, the rows of ``_robot_flags`` (``kernels.ROBOT_FLAGS``' order): whether the
+#: kept cosines and sines are valid, whether the robot resamples this frame, whether its
+#: Augmented MCL averages have started.
+_ROBOT_FLAGS = ("_trig_ok", "_resample", "_avg_started")
+
 RngLike = np.random.Generator | np.random.SeedSequence | int | Sequence[np.random.Generator] | None
 PoseLike = Sequence[float] | np.ndarray
 
@@ -169,8 +180,11 @@ class BatchParticleFilter:
         self._noise = np.zeros((b, n, 3))  # the numpy path's motion noise (the kernels draw their own)
         self._noise_rows = list(self._noise)  # robot b's (N, 3) view, filled by its Generator
         self._ll = np.zeros((b, n))
-        self._p = np.zeros(b)
-        self._ess = np.zeros(b)
+        # The per-robot numbers and flags (attributes named in _ROBOT_NUMBERS and _ROBOT_FLAGS) are
+        # the rows of two arrays, which kernels.frame takes as two arguments.
+        self._robot_numbers = np.zeros((len(_ROBOT_NUMBERS), b))
+        self._robot_flags = np.zeros((len(_ROBOT_FLAGS), b), dtype=np.bool_)
+        self._bind_robot_rows()
         self._inject = np.zeros((b, n, 3))
         self._scratch = np.zeros((n, 5))
         # The compiled path's packed percepts (see kernels.pack_frame); the landmark rows grow as needed.
@@ -182,13 +196,9 @@ class BatchParticleFilter:
         # Cosine and sine of each particle's heading, kept by the numba kernels (see kernels.py);
         # _trig_ok[b] is cleared whenever robot b's particles are set outside them.
         self._trig = np.zeros((b, n, 2))
-        self._trig_ok = np.zeros(b, dtype=np.bool_)
-        self._offsets = np.zeros(b)
         self._n_inject = np.zeros(b, dtype=np.int64)
-        self._resample = np.zeros(b, dtype=np.bool_)
         self._mean = np.zeros((b, 3))
         self._cov = np.zeros((b, 3, 3))
-        self._resultant = np.zeros(b)
         self._conf = np.zeros(b)  # the confidence of the latest estimates (see _update_confidence)
         self._conf_par = np.array([cfg.confidence_pos_scale, cfg.reset_threshold])
         self._ones = np.ones(b)  # the confidence's upper bound, per robot
@@ -197,12 +207,6 @@ class BatchParticleFilter:
         self._alpha = np.array([cfg.alpha_slow, cfg.alpha_fast])  # Augmented MCL's averaging rates (1)
         ess_limit = math.inf if cfg.resample_ess_fraction >= 1.0 else cfg.resample_ess_fraction * n
         self._decide_par = np.array([cfg.reset_likelihood_smoothing, cfg.reset_threshold, ess_limit])
-        self._conf_exponent = np.zeros(b)
-        self._conf_factor = np.zeros(b)
-        self._quality = np.zeros(b)
-        self._w_slow = np.zeros(b)
-        self._w_fast = np.zeros(b)
-        self._avg_started = np.zeros(b, dtype=np.bool_)
         self._kernels = self._load_kernels()
         if self._kernels is not None:
             self._frame_par = self._kernels.frame_parameters(
@@ -219,14 +223,23 @@ class BatchParticleFilter:
         state = self.__dict__.copy()
         state["_kernels"] = None
         del state["_noise_rows"]  # views of _noise would come back as copies
+        for name in _ROBOT_NUMBERS + _ROBOT_FLAGS:  # so would the rows of _robot_numbers and _robot_flags
+            del state[name]
         del state["_bit_generators"]  # addresses of the original's Generators, not of the copies'
         return state
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
         self._noise_rows = list(self._noise)
+        self._bind_robot_rows()
         self._kernels = self._load_kernels()
         self._set_generators(self._rngs)
+
+    def _bind_robot_rows(self) -> None:
+        """Name each row of ``_robot_numbers`` and ``_robot_flags`` (``_p``, ``_quality``, ...)."""
+        for rows, names in ((self._robot_numbers, _ROBOT_NUMBERS), (self._robot_flags, _ROBOT_FLAGS)):
+            for name, row in zip(names, rows, strict=True):
+                setattr(self, name, row)
 
     def _load_kernels(self) -> object | None:
         """The compiled kernels' module, ready for this batch, or ``None`` on the numpy backend."""
@@ -235,6 +248,8 @@ class BatchParticleFilter:
         # Imported lazily so numpy-only users never pay numba's import and compile time.
         from cmdash_team.localization import kernels
 
+        if (kernels.ROBOT_NUMBERS, kernels.ROBOT_FLAGS) != (_ROBOT_NUMBERS, _ROBOT_FLAGS):
+            raise RuntimeError("kernels.frame's per-robot rows are not the filter's")
         kernels.prepare_pack_frame(self.n_robots)
         return kernels
 
@@ -415,10 +430,8 @@ class BatchParticleFilter:
         k, grid = self._kernels, self._grid
         done = k.frame(
             self._particles, self._weights, odom, self._bit_generators, self._frame_par, lm, lm_off, self._positions,
-            pts, pt_off, grid.codes, grid.levels, self._trig, self._trig_ok, self._ll, self._p, self._ess,
-            self._quality, self._n_inject, self._resample, self._w_slow, self._w_fast, self._avg_started,
-            self._offsets, self._scratch, self._inject, self._mean, self._cov, self._resultant, self._conf_exponent,
-            self._conf_factor,
+            pts, pt_off, grid.codes, grid.levels, self._trig, self._ll, self._robot_numbers, self._robot_flags,
+            self._n_inject, self._scratch, self._inject, self._mean, self._cov,
         )
         if not done:
             self._draw_poses(lm, lm_off)
@@ -443,23 +456,25 @@ class BatchParticleFilter:
         their shapes and copies them. As numba takes long to reject arguments, after a frame that
         was not plain the next ones go through ``percept_rows`` until one that the fast path takes
         (plain or strided) comes again.
+        The fast path passes the odometry as it is too (numba's check takes a plain float64 array,
+        the kernel checks its shape); anything else goes through :meth:`_odometry_array`.
         When the kernel finds a bad value, the numpy checks run to name it (odometry first, as on
         the numpy path).
         """
-        odom = self._odometry_array(odometry)
         k, max_pts = self._kernels, int(self.config.max_line_points)
         bufs = (self._lm_rows, self._lm_off, self._pt_rows, self._pt_off)
-        status = None
+        status, odom = None, odometry
         if self._plain_rows:
             try:
                 lm_rows = tuple([NO_LANDMARKS if p is None else p.landmarks for p in percepts])
                 pt_rows = tuple([NO_LINE_POINTS if p is None else p.line_points for p in percepts])
                 status = k.pack_frame(odom, lm_rows, pt_rows, self._n_ids, max_pts, *bufs)
             # Not Percepts, not a sequence, not plain rows (numba cannot type an empty list: ValueError),
-            # not B of them.
+            # not B of them, odometry not a plain array.
             except (AttributeError, TypeError, ValueError):
                 self._plain_rows = False
         if status is None:
+            odom = self._odometry_array(odometry)
             try:
                 lm_rows, pt_rows = percept_rows(percepts, self.n_robots)
             except ValueError:

@@ -314,23 +314,37 @@ def frame_parameters(
     return np.concatenate(blocks, dtype=np.float64)
 
 
+#: The rows of :func:`frame`'s ``numbers`` and ``flags``: the per-robot arrays of the filter's
+#: attributes of these names (``filter.BatchParticleFilter`` keeps them as the rows of two arrays).
+ROBOT_NUMBERS = ("_p", "_ess", "_quality", "_w_slow", "_w_fast", "_offsets", "_resultant", "_conf_exponent",
+                 "_conf_factor")
+ROBOT_FLAGS = ("_trig_ok", "_resample", "_avg_started")
+_N_P, _N_ESS, _N_QUALITY, _N_W_SLOW, _N_W_FAST, _N_OFFSETS, _N_RESULTANT, _N_EXPONENT, _N_FACTOR = range(9)
+_F_TRIG_OK, _F_RESAMPLE, _F_AVG_STARTED = range(3)
+
+
 @numba.njit(cache=True)
 def frame(
     particles, weights, odom, bit_generators, par, lm_rows, lm_off, positions, pts, pt_off, grid_codes, grid_levels,
-    trig, trig_ok, ll_out, p_out, ess_out, quality, n_inject, resample, w_slow, w_fast, avg_started, offsets, scratch,
-    inject, mean_out, cov_out, resultant_out, exponent_out, factor_out,
+    trig, ll_out, numbers, flags, n_inject, scratch, inject, mean_out, cov_out,
 ):  # pragma: no cover - compiled
     """A whole frame for every robot, unless a robot injects poses; returns whether the frame is done.
 
     :func:`phase_a`, then the random draws that follow the decisions (:func:`_draw`), then, if no
     robot injects poses, :func:`phase_b_and_estimate`. If one does (``False`` is returned), its
     poses are drawn in Python (``filter.BatchParticleFilter._draw_poses``) into ``inject``, and
-    :func:`phase_b_and_estimate` finishes the frame. ``par`` is :func:`frame_parameters`; the other
-    arguments are as in those functions.
+    :func:`phase_b_and_estimate` finishes the frame. ``par`` is :func:`frame_parameters`;
+    ``numbers`` ``(9, B)`` and ``flags`` ``(3, B)`` hold the per-robot arrays named in
+    :data:`ROBOT_NUMBERS` and :data:`ROBOT_FLAGS`, one per row (each argument of a compiled call
+    costs about 0.1 us to pass); the other arguments are as in those functions.
     """
     motion, lm_par, grid_par = par[_P_MOTION:_P_LM], par[_P_LM:_P_GRID], par[_P_GRID:_P_CARPET]
     carpet, decide_par, conf_par = par[_P_CARPET:_P_DECIDE], par[_P_DECIDE:_P_CONF], par[_P_CONF:_P_ALPHA]
     alpha, resetting, augmented = par[_P_ALPHA:_P_RESETTING], par[_P_RESETTING] != 0.0, par[_P_AUGMENTED] != 0.0
+    p_out, ess_out, quality = numbers[_N_P], numbers[_N_ESS], numbers[_N_QUALITY]
+    w_slow, w_fast, offsets = numbers[_N_W_SLOW], numbers[_N_W_FAST], numbers[_N_OFFSETS]
+    resultant_out, exponent_out, factor_out = numbers[_N_RESULTANT], numbers[_N_EXPONENT], numbers[_N_FACTOR]
+    trig_ok, resample, avg_started = flags[_F_TRIG_OK], flags[_F_RESAMPLE], flags[_F_AVG_STARTED]
     phase_a(particles, weights, odom, bit_generators, motion, lm_rows, lm_off, positions, lm_par, pts, pt_off,
             grid_codes, grid_levels, grid_par, carpet, trig, trig_ok, ll_out, p_out, ess_out, decide_par, resetting,
             quality, n_inject, resample)
@@ -547,8 +561,8 @@ def prepare_pack_frame(n_robots: int) -> None:
 def pack_frame(odom, lm_rows, pt_rows, n_ids, max_pts, lm_out, lm_off, pt_out, pt_off):  # pragma: no cover
     """Check a frame's values and pack its percepts for :func:`phase_a`; returns :data:`PACKED` or why not.
 
-    The compiled twin of ``sensor_model.pack_rows`` plus the odometry's finiteness check:
-    ``odom`` ``(B, 3)`` must be finite; ``lm_rows``/``pt_rows`` are B arrays each, of widths 3
+    The compiled twin of ``sensor_model.pack_rows`` plus the odometry's shape and finiteness
+    check: ``odom`` must be ``(B, 3)`` and finite; ``lm_rows``/``pt_rows`` are B arrays each, of widths 3
     and 2. Landmark rows need a finite bearing, a distance >= 0 and an integral id in
     ``0 .. n_ids - 1``; every robot's line points are subsampled with the stride
     ``ceil(P / max_pts)`` and the kept ones must be finite. Rows are written to ``lm_out`` and
@@ -557,6 +571,8 @@ def pack_frame(odom, lm_rows, pt_rows, n_ids, max_pts, lm_out, lm_off, pt_out, p
     Unless :data:`PACKED` is returned, the outputs are meaningless. See
     :func:`prepare_pack_frame` for the argument types.
     """
+    if odom.shape[0] != len(lm_rows) or odom.shape[1] != 3:
+        return BAD_VALUE
     for b in range(odom.shape[0]):
         for j in range(3):
             if not math.isfinite(odom[b, j]):
