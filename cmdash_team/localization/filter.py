@@ -656,9 +656,18 @@ class BatchParticleFilter:
         in [0, 1] into ``_conf``.
 
         The exponent and the last factor are ``_conf_exponent`` and ``_conf_factor``, computed with
-        the estimate.
+        the estimate. The exponential is numpy's on both paths (the C library's, which numba
+        calls, differs from it in the last bit for some inputs); ``kernels.scale_confidence``
+        does the rest on the compiled path, :meth:`_scale_confidence_numpy` on the numpy path.
         """
         conf = np.exp(self._conf_exponent, out=self._conf)
+        if self._kernels is not None:
+            self._kernels.scale_confidence(conf, self._robot_numbers)
+        else:
+            self._scale_confidence_numpy(conf)
+
+    def _scale_confidence_numpy(self, conf: np.ndarray) -> None:
+        """Reference path of ``kernels.scale_confidence``: ``conf`` times the resultants and factors, at most 1."""
         conf *= self._resultant
         conf *= self._conf_factor
         # Only the upper bound needs enforcing: each factor is +0 or more (an exponential, a

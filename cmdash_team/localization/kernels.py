@@ -357,6 +357,19 @@ def frame(
 
 
 @numba.njit(cache=True)
+def scale_confidence(conf, numbers):  # pragma: no cover - compiled
+    """``conf[b] = min(conf[b] * resultant[b] * factor[b], 1)`` (``filter._scale_confidence_numpy``):
+    ``conf`` holds ``exp`` of each robot's confidence exponent, ``numbers`` is :func:`frame`'s.
+
+    Multiplied in the same order, and NaN kept, as numpy's in-place products and ``np.minimum``.
+    """
+    for b in range(conf.shape[0]):
+        c = conf[b] * numbers[_N_RESULTANT, b]
+        c = c * numbers[_N_FACTOR, b]
+        conf[b] = 1.0 if c > 1.0 else c
+
+
+@numba.njit(cache=True)
 def _draw(bit_generators, lm_off, p, augmented, alpha, w_slow, w_fast, avg_started, n, n_inject, resample,
           offsets):  # pragma: no cover - compiled
     """The draws after the decisions (``filter.BatchParticleFilter._draw_numpy``); returns whether a

@@ -655,3 +655,20 @@ def test_estimate_and_confidence(walk):
 def test_bench_runs():
     ms = bench_localization(n_robots=2, n_particles=20, frames=10, repeats=1)
     assert ms > 0 and math.isfinite(ms)
+
+
+def test_scale_confidence_kernel_is_numpys_products_and_minimum():
+    """The compiled confidence scaling equals numpy's ``minimum(e * r * f, 1)`` bit for bit, NaN and infinity included."""
+    from cmdash_team.localization import kernels
+
+    rng = np.random.default_rng(7)
+    n = 200_000
+    e, r, f = np.exp(rng.uniform(-30.0, 3.0, n)), rng.uniform(0.0, 1.0, n), rng.uniform(0.0, 2.5, n)
+    e[:5], r[5:10], f[10:15] = np.nan, np.inf, 0.0
+    numbers = np.zeros((len(kernels.ROBOT_NUMBERS), n))
+    numbers[kernels.ROBOT_NUMBERS.index("_resultant")] = r
+    numbers[kernels.ROBOT_NUMBERS.index("_conf_factor")] = f
+    got = e.copy()
+    kernels.scale_confidence(got, numbers)
+    expected = np.minimum(e * r * f, 1.0)
+    assert got.tobytes() == expected.tobytes()
