@@ -113,7 +113,7 @@ def stack_stages(steps: int, policy: str, vision: str = "pixels") -> tuple[float
     else:
         timer.wrap(u._camera, "observe", "cameras and vision")
     if u._stacks is not None:
-        timer.wrap(u._stacks.filter, "update", "localization")
+        timer.wrap(u._stacks.filter, "step", "localization")
         timer.wrap(u._stacks, "update_world_models", "world model")
         timer.wrap(u._stacks, "write_beliefs", "belief encoding")
     timer.wrap(u, "_radio_frame", "radio")
