@@ -45,6 +45,17 @@ from cmdash_team.localization.sensor_model import (
     percept_rows,
 )
 
+#: The filter's per-robot numbers, the rows of its ``_robot_numbers`` (in ``kernels.ROBOT_NUMBERS``' order):
+#: the frame's mean per-landmark likelihood and effective sample size, the running likelihood
+#: (quality), Augmented MCL's slow and fast averages, the resampling offsets, the headings'
+#: resultant lengths and the confidence's exponent and factor.
+_ROBOT_NUMBERS = ("_p", "_ess", "_quality", "_w_slow", "_w_fast", "_offsets", "_resultant", "_conf_exponent",
+                  "_conf_factor")
+#: Its per-robot flags, the rows of ``_robot_flags`` (``kernels.ROBOT_FLAGS``' order): whether the
+#: kept cosines and sines are valid, whether the robot resamples this frame, whether its
+#: Augmented MCL averages have started.
+_ROBOT_FLAGS = ("_trig_ok", "_resample", "_avg_started")
+
 RngLike = np.random.Generator | np.random.SeedSequence | int | Sequence[np.random.Generator] | None
 PoseLike = Sequence[float] | np.ndarray
 
@@ -169,8 +180,11 @@ class BatchParticleFilter:
         self._noise = np.zeros((b, n, 3))  # the numpy path's motion noise (the kernels draw their own)
         self._noise_rows = list(self._noise)  # robot b's (N, 3) view, filled by its Generator
         self._ll = np.zeros((b, n))
-        self._p = np.zeros(b)
-        self._ess = np.zeros(b)
+        # The per-robot numbers and flags (attributes named in _ROBOT_NUMBERS and _ROBOT_FLAGS) are
+        # the rows of two arrays, which kernels.frame takes as two arguments.
+        self._robot_numbers = np.zeros((len(_ROBOT_NUMBERS), b))
+        self._robot_flags = np.zeros((len(_ROBOT_FLAGS), b), dtype=np.bool_)
+        self._bind_robot_rows()
         self._inject = np.zeros((b, n, 3))
         self._scratch = np.zeros((n, 5))
         # The compiled path's packed percepts (see kernels.pack_frame); the landmark rows grow as needed.
@@ -182,13 +196,10 @@ class BatchParticleFilter:
         # Cosine and sine of each particle's heading, kept by the numba kernels (see kernels.py);
         # _trig_ok[b] is cleared whenever robot b's particles are set outside them.
         self._trig = np.zeros((b, n, 2))
-        self._trig_ok = np.zeros(b, dtype=np.bool_)
-        self._offsets = np.zeros(b)
         self._n_inject = np.zeros(b, dtype=np.int64)
-        self._resample = np.zeros(b, dtype=np.bool_)
         self._mean = np.zeros((b, 3))
         self._cov = np.zeros((b, 3, 3))
-        self._resultant = np.zeros(b)
+        self._conf = np.zeros(b)  # the confidence of the latest estimates (see _update_confidence)
         self._conf_par = np.array([cfg.confidence_pos_scale, cfg.reset_threshold])
         self._ones = np.ones(b)  # the confidence's upper bound, per robot
         self._resetting = cfg.method == "sensor_resetting"
@@ -196,12 +207,6 @@ class BatchParticleFilter:
         self._alpha = np.array([cfg.alpha_slow, cfg.alpha_fast])  # Augmented MCL's averaging rates (1)
         ess_limit = math.inf if cfg.resample_ess_fraction >= 1.0 else cfg.resample_ess_fraction * n
         self._decide_par = np.array([cfg.reset_likelihood_smoothing, cfg.reset_threshold, ess_limit])
-        self._conf_exponent = np.zeros(b)
-        self._conf_factor = np.zeros(b)
-        self._quality = np.zeros(b)
-        self._w_slow = np.zeros(b)
-        self._w_fast = np.zeros(b)
-        self._avg_started = np.zeros(b, dtype=np.bool_)
         self._kernels = self._load_kernels()
         if self._kernels is not None:
             self._frame_par = self._kernels.frame_parameters(
@@ -218,14 +223,23 @@ class BatchParticleFilter:
         state = self.__dict__.copy()
         state["_kernels"] = None
         del state["_noise_rows"]  # views of _noise would come back as copies
+        for name in _ROBOT_NUMBERS + _ROBOT_FLAGS:  # so would the rows of _robot_numbers and _robot_flags
+            del state[name]
         del state["_bit_generators"]  # addresses of the original's Generators, not of the copies'
         return state
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
         self._noise_rows = list(self._noise)
+        self._bind_robot_rows()
         self._kernels = self._load_kernels()
         self._set_generators(self._rngs)
+
+    def _bind_robot_rows(self) -> None:
+        """Name each row of ``_robot_numbers`` and ``_robot_flags`` (``_p``, ``_quality``, ...)."""
+        for rows, names in ((self._robot_numbers, _ROBOT_NUMBERS), (self._robot_flags, _ROBOT_FLAGS)):
+            for name, row in zip(names, rows, strict=True):
+                setattr(self, name, row)
 
     def _load_kernels(self) -> object | None:
         """The compiled kernels' module, ready for this batch, or ``None`` on the numpy backend."""
@@ -234,6 +248,8 @@ class BatchParticleFilter:
         # Imported lazily so numpy-only users never pay numba's import and compile time.
         from cmdash_team.localization import kernels
 
+        if (kernels.ROBOT_NUMBERS, kernels.ROBOT_FLAGS) != (_ROBOT_NUMBERS, _ROBOT_FLAGS):
+            raise RuntimeError("kernels.frame's per-robot rows are not the filter's")
         kernels.prepare_pack_frame(self.n_robots)
         return kernels
 
@@ -277,7 +293,8 @@ class BatchParticleFilter:
         entries = self._check_initial_poses(initial_poses)
         for b, pose in enumerate(entries):
             self._init_robot(b, pose, None, None)
-        return self._estimate(np.zeros(self.n_robots, dtype=np.int64))
+        self._n_inject[:] = 0
+        return self._estimate()
 
     def reset_robot(
         self,
@@ -356,6 +373,18 @@ class BatchParticleFilter:
 
     # -- the frame --------------------------------------------------------------------------------
     def update(self, odometry: np.ndarray, percepts: Sequence[object | None]) -> PoseEstimates:
+        """Advance every robot's filter by one frame (:meth:`step`) and return the new estimates."""
+        self.step(odometry, percepts)
+        return self.estimates()
+
+    def estimates(self) -> PoseEstimates:
+        """The estimates of the latest frame or reset, as new arrays."""
+        # Positional: a frozen dataclass takes them faster than keywords.
+        return PoseEstimates(self._mean.copy(), self._cov.copy(), self._conf.copy(), self._quality.copy(),
+                             self._n_inject.copy())
+
+    def step(self, odometry: np.ndarray, percepts: Sequence[object | None]) -> tuple[np.ndarray, np.ndarray,
+                                                                                    np.ndarray]:
         """Advance every robot's filter by one frame.
 
         Args:
@@ -365,7 +394,9 @@ class BatchParticleFilter:
                 for a robot without a camera frame. Only ``landmarks`` and ``line_points`` are used.
 
         Returns:
-            The new estimates.
+            The new estimates' ``pose`` ``(B, 3)``, ``covariance`` ``(B, 3, 3)`` and ``confidence``
+            ``(B,)`` (see :class:`PoseEstimates`) as the filter's own arrays, which the next frame
+            or reset overwrites: read them, do not write them (:meth:`estimates` copies them all).
 
         Raises:
             ValueError: Bad odometry (shape, NaN, infinity) or bad percepts (shape, NaN distance,
@@ -388,7 +419,8 @@ class BatchParticleFilter:
             self._draw_poses(lm, lm_off)
             self._phase_b_numpy()
             self._estimate_numpy()
-        return self._estimates(self._n_inject.copy())
+        self._update_confidence()
+        return self._mean, self._cov, self._conf
 
     def _frame_compiled(
         self, odom: np.ndarray, lm: np.ndarray, lm_off: np.ndarray, pts: np.ndarray, pt_off: np.ndarray
@@ -398,10 +430,8 @@ class BatchParticleFilter:
         k, grid = self._kernels, self._grid
         done = k.frame(
             self._particles, self._weights, odom, self._bit_generators, self._frame_par, lm, lm_off, self._positions,
-            pts, pt_off, grid.codes, grid.levels, self._trig, self._trig_ok, self._ll, self._p, self._ess,
-            self._quality, self._n_inject, self._resample, self._w_slow, self._w_fast, self._avg_started,
-            self._offsets, self._scratch, self._inject, self._mean, self._cov, self._resultant, self._conf_exponent,
-            self._conf_factor,
+            pts, pt_off, grid.codes, grid.levels, self._trig, self._ll, self._robot_numbers, self._robot_flags,
+            self._n_inject, self._scratch, self._inject, self._mean, self._cov,
         )
         if not done:
             self._draw_poses(lm, lm_off)
@@ -420,33 +450,31 @@ class BatchParticleFilter:
         line_points, line_offsets``), except that the row arrays are buffers that may hold more
         rows than the frame's: the offsets say which rows are.
 
-        The percepts' arrays go to the kernel as they are when they are plain float64 arrays (the
-        usual case, which numba's argument check confirms), strided ones as contiguous copies;
-        otherwise ``percept_rows`` checks
+        The percepts' arrays go to the kernel as they are when they are plain float64 arrays,
+        strided or not (the usual case, which numba's argument check confirms); otherwise
+        ``percept_rows`` checks
         their shapes and copies them. As numba takes long to reject arguments, after a frame that
         was not plain the next ones go through ``percept_rows`` until one that the fast path takes
         (plain or strided) comes again.
+        The fast path passes the odometry as it is too (numba's check takes a plain float64 array,
+        the kernel checks its shape); anything else goes through :meth:`_odometry_array`.
         When the kernel finds a bad value, the numpy checks run to name it (odometry first, as on
         the numpy path).
         """
-        odom = self._odometry_array(odometry)
         k, max_pts = self._kernels, int(self.config.max_line_points)
         bufs = (self._lm_rows, self._lm_off, self._pt_rows, self._pt_off)
-        status = None
+        status, odom = None, odometry
         if self._plain_rows:
             try:
-                # Contiguous copies of strided rows (e.g. views of a wider array, as the pixel
-                # vision's landmark rows are) keep them off numba's slow rejection; a contiguous
-                # array comes back as it is.
-                contiguous = np.ascontiguousarray
-                lm_rows = tuple([NO_LANDMARKS if p is None else contiguous(p.landmarks) for p in percepts])
-                pt_rows = tuple([NO_LINE_POINTS if p is None else contiguous(p.line_points) for p in percepts])
+                lm_rows = tuple([NO_LANDMARKS if p is None else p.landmarks for p in percepts])
+                pt_rows = tuple([NO_LINE_POINTS if p is None else p.line_points for p in percepts])
                 status = k.pack_frame(odom, lm_rows, pt_rows, self._n_ids, max_pts, *bufs)
             # Not Percepts, not a sequence, not plain rows (numba cannot type an empty list: ValueError),
-            # not B of them.
+            # not B of them, odometry not a plain array.
             except (AttributeError, TypeError, ValueError):
                 self._plain_rows = False
         if status is None:
+            odom = self._odometry_array(odometry)
             try:
                 lm_rows, pt_rows = percept_rows(percepts, self.n_robots)
             except ValueError:
@@ -611,7 +639,7 @@ class BatchParticleFilter:
         self._particles[rs] = new[rs]
         self._weights[rs] = 1.0 / n
 
-    def _estimate(self, n_injected: np.ndarray) -> PoseEstimates:
+    def _estimate(self) -> PoseEstimates:
         """Compute the estimates of the current clouds and return them."""
         if self._kernels is not None:
             self._kernels.estimate(
@@ -620,25 +648,31 @@ class BatchParticleFilter:
             )
         else:
             self._estimate_numpy()
-        return self._estimates(n_injected)
+        self._update_confidence()
+        return self.estimates()
 
-    def _estimates(self, n_injected: np.ndarray) -> PoseEstimates:
-        """The estimates last computed, as new arrays."""
-        # Positional: a frozen dataclass takes them faster than keywords.
-        return PoseEstimates(self._mean.copy(), self._cov.copy(), self._confidence(), self._quality.copy(), n_injected)
-
-    def _confidence(self) -> np.ndarray:
-        """``(B,)`` confidence: ``exp(-spread / scale) * resultant * min(1, likelihood / P)`` in [0, 1].
+    def _update_confidence(self) -> None:
+        """Compute the ``(B,)`` confidence ``exp(-spread / scale) * resultant * min(1, likelihood / P)``
+        in [0, 1] into ``_conf``.
 
         The exponent and the last factor are ``_conf_exponent`` and ``_conf_factor``, computed with
-        the estimate.
+        the estimate. The exponential is numpy's on both paths (the C library's, which numba
+        calls, differs from it in the last bit for some inputs); ``kernels.scale_confidence``
+        does the rest on the compiled path, :meth:`_scale_confidence_numpy` on the numpy path.
         """
-        conf = np.exp(self._conf_exponent)
+        conf = np.exp(self._conf_exponent, out=self._conf)
+        if self._kernels is not None:
+            self._kernels.scale_confidence(conf, self._robot_numbers)
+        else:
+            self._scale_confidence_numpy(conf)
+
+    def _scale_confidence_numpy(self, conf: np.ndarray) -> None:
+        """Reference path of ``kernels.scale_confidence``: ``conf`` times the resultants and factors, at most 1."""
         conf *= self._resultant
         conf *= self._conf_factor
         # Only the upper bound needs enforcing: each factor is +0 or more (an exponential, a
         # length, a ratio of sums of non-negative terms), so the product is too.
-        return np.minimum(conf, self._ones, out=conf)  # an array of ones: a float 1.0 is converted on every call
+        np.minimum(conf, self._ones, out=conf)  # an array of ones: a float 1.0 is converted on every call
 
     def _estimate_numpy(self) -> None:
         """Reference path of ``kernels.estimate`` (mean, covariance, resultant, confidence terms)."""
@@ -725,7 +759,7 @@ class ParticleFilter:
 
 
 def _compiled_takes(rows: object) -> bool:
-    """Whether the fast path of ``_pack_compiled`` takes ``rows`` as they come or as a contiguous
-    copy: a 2-D, aligned, writeable, native float64 array, strided or not."""
+    """Whether the fast path of ``_pack_compiled`` takes ``rows`` as they come: a 2-D, aligned,
+    writeable, native float64 array, strided or not."""
     return (type(rows) is np.ndarray and rows.dtype == np.float64 and rows.ndim == 2
             and rows.flags.aligned and rows.flags.writeable)
