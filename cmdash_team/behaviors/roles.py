@@ -308,17 +308,25 @@ class RoleAssigner:
         The players other than the attacker split the remaining roles by least total walking
         distance to their spots.
         """
-        rest = [p for p in players if p[1] != attacker and p[1] < UNIDENTIFIED]
+        # Plain loops, not comprehensions: for a handful of items they cost less on Python 3.11.
+        rest = []
+        for p in players:
+            if p[1] != attacker and p[1] < UNIDENTIFIED:
+                rest.append(p)
         rest.sort(key=_INDEX)
         del rest[self.team_size - 2:]
         n = len(rest)
         roles, kinds, assignments = _OTHER_ROLE_TABLES[n]
-        supporter, defender = spots.supporter, spots.defender
-        targets = [supporter(ball, k) if is_supporter else defender(ball, k) for is_supporter, k in kinds]
-        # Walking distance of player i to target j, once, at [i * n + j]; each assignment adds its
-        # players' distances up in target order.
+        # Walking distance of player i to target j, once, at [i * n + j] (filled target by target);
+        # each assignment adds its players' distances up in target order.
         hypot = math.hypot
-        walk = [hypot(px - tx, py - ty) for _, _, px, py in rest for tx, ty in targets]
+        walk = [0.0] * (n * n)
+        for j, (is_supporter, k) in enumerate(kinds):
+            tx, ty = spots.supporter(ball, k) if is_supporter else spots.defender(ball, k)
+            cell = j
+            for _, _, px, py in rest:
+                walk[cell] = hypot(px - tx, py - ty)
+                cell += n
         best, best_cost = None, math.inf
         for perm, cells in assignments:
             cost = 0.0
