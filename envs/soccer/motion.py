@@ -12,7 +12,9 @@ import math
 
 import numpy as np
 from numba import njit
+from numba.np.random.distributions import random_standard_normal
 
+from cmdash_team.localization.kernels import _bit_generator, bit_generator_table
 from cmdash_team.robot import RobotSpec
 from envs.soccer.actions import (
     FORWARD_KICK,
@@ -45,7 +47,13 @@ class MotorSystem:
         self.head_pan = np.zeros(n)
         self.kick_timer = np.zeros(n)  # seconds left of the current kick motion
         self.odometry = np.zeros((n, 3))  # last frame's odometry (robot frame)
-        self._bias = 1.0 + np.array([odometry.systematic_forward, odometry.systematic_sideways, odometry.systematic_turn])
+        bias = 1.0 + np.array([odometry.systematic_forward, odometry.systematic_sideways, odometry.systematic_turn])
+        # The odometry kernel's constants, in _odometry's order: dt (s), the three biases, the noise
+        # scales (translation, its floor (m), rotation, its floor (rad)).
+        self._odometry_par = np.array([self.dt, *bias, odometry.noise_translation, odometry.noise_floor_translation,
+                                       odometry.noise_rotation, odometry.noise_floor_rotation])
+        self._odometry_rng: np.random.Generator | None = None  # the Generator _odometry_bits points into
+        self._odometry_bits = np.zeros(4, dtype=np.uintp)
         self._walk_world = np.zeros((n, 3))
         self._accel = np.array([robot.max_linear_accel, robot.max_linear_accel, robot.max_angular_accel]) * self.dt
         self._limits = np.array([robot.max_forward, robot.max_sideways, robot.max_turn])
@@ -53,6 +61,12 @@ class MotorSystem:
         self._walk_share = np.zeros(n)
         self.kicking = np.zeros(n, dtype=bool)  # robots requesting a kick (see requests())
         self.wanting = np.zeros(n, dtype=bool)  # robots requesting to hold the ball (see requests())
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state["_odometry_rng"] = None  # the addresses are the original Generator's, not a copy's
+        state["_odometry_bits"] = np.zeros(4, dtype=np.uintp)
+        return state
 
     def reset(self) -> None:
         """Stand still, head straight."""
@@ -112,11 +126,15 @@ class MotorSystem:
         return kind, np.array([speed * math.cos(heading), speed * math.sin(heading)])
 
     def update_odometry(self, active: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """Odometry for this frame: executed walk x dt, biased and noisy; zero for inactive robots."""
-        o = self.odo
-        noise = rng.standard_normal((self.n, 3))
-        _odometry(self.walk, self.dt, self._bias, o.noise_translation, o.noise_floor_translation, o.noise_rotation,
-                  o.noise_floor_rotation, noise, active, self.odometry)
+        """Odometry for this frame: executed walk x dt, biased and noisy; zero for inactive robots.
+
+        The noise is ``rng.standard_normal((n, 3))``'s numbers (every robot's, active or not), drawn
+        in the kernel from ``rng``'s bit generator (see ``cmdash_team.localization.kernels``).
+        """
+        if rng is not self._odometry_rng:
+            self._odometry_bits = bit_generator_table([rng])[0]
+            self._odometry_rng = rng  # kept, so the addresses stay valid
+        _odometry(self.walk, self._odometry_par, self._odometry_bits, active, self.odometry)
         return self.odometry
 
 
@@ -161,22 +179,33 @@ def _stop_removed(active, walk, kick_timer):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _odometry(walk, dt, bias, noise_t, floor_t, noise_r, floor_r, noise, active, out):  # pragma: no cover - compiled
+def _odometry(walk, par, bits, active, out):  # pragma: no cover - compiled
     """This frame's odometry into ``out``: the walk x ``dt``, biased, plus translation- and
-    rotation-scaled normal ``noise`` (with a floor while moving); zero for inactive robots."""
+    rotation-scaled standard normal noise (with a floor while moving); zero for inactive robots.
+
+    ``par`` = (dt, forward, sideways and turn bias, translation noise, its floor, rotation noise, its
+    floor). The noise is drawn from the Generator whose bit generator ``bits`` addresses (a row of
+    ``bit_generator_table``), three numbers per robot in robot order, inactive robots included:
+    the numbers of ``Generator.standard_normal((n, 3))``.
+    """
+    dt = par[0]
+    g = _bit_generator(bits[0], bits[1], bits[2], bits[3])
     for i in range(walk.shape[0]):
-        d0 = walk[i, 0] * dt * bias[0]
-        d1 = walk[i, 1] * dt * bias[1]
-        d2 = walk[i, 2] * dt * bias[2]
+        n0 = random_standard_normal(g)
+        n1 = random_standard_normal(g)
+        n2 = random_standard_normal(g)
+        d0 = walk[i, 0] * dt * par[1]
+        d1 = walk[i, 1] * dt * par[2]
+        d2 = walk[i, 2] * dt * par[3]
         trans = math.hypot(d0, d1)
         rot = abs(d2)
         moving = 1.0 if (trans > 0 or rot > 0) else 0.0
-        sd_t = noise_t * trans + floor_t * moving
-        sd_r = noise_r * rot + floor_r * moving
+        sd_t = par[4] * trans + par[5] * moving
+        sd_r = par[6] * rot + par[7] * moving
         if active[i]:
-            out[i, 0] = d0 + sd_t * noise[i, 0]
-            out[i, 1] = d1 + sd_t * noise[i, 1]
-            out[i, 2] = d2 + sd_r * noise[i, 2]
+            out[i, 0] = d0 + sd_t * n0
+            out[i, 1] = d1 + sd_t * n1
+            out[i, 2] = d2 + sd_r * n2
         else:
             out[i, 0] = 0.0
             out[i, 1] = 0.0
