@@ -45,6 +45,9 @@ _SET_VELOCITY = pymunk.Body.velocity.fset
 _SET_TURN_RATE = pymunk.Body.angular_velocity.fset
 _SET_MAX_FORCE = pymunk.Constraint.max_force.fset
 
+# The most robots a world holds: _drive_force_changes reports them as bits of one int64.
+_MAX_ROBOTS = 63
+
 # Collision types, so the ball can be told apart in contact queries.
 _CT_ROBOT, _CT_BALL, _CT_WALL = 1, 2, 3
 
@@ -67,6 +70,8 @@ class World:
     """
 
     def __init__(self, n_robots: int, field: FieldSpec, robot: RobotSpec, config: PhysicsConfig) -> None:
+        if not 0 < n_robots <= _MAX_ROBOTS:
+            raise ValueError(f"a world holds 1 to {_MAX_ROBOTS} robots, got {n_robots}")
         self.n = n_robots
         self.field = field
         self.robot = robot
@@ -79,6 +84,7 @@ class World:
         self.ball_velocity = np.zeros(2)
         self.holder: int = -1  # index of the robot holding the ball, -1 for none
         self._ball_rel = np.empty((n_robots, 2))  # what ball_in_robot_frames() returns
+        self._ball_rel_current = False  # whether _ball_rel is the ball in the robots' frames now
         self._buffer = pbatch.Buffer()
         self._build()
 
@@ -156,9 +162,9 @@ class World:
         pbatch.get_space_bodies(space, pbatch.BodyFields.BODY_ID, buf)
         ids = np.frombuffer(buf.int_buf(), dtype=np.int64)
         order = {int(body_id): row for row, body_id in enumerate(ids)}
-        self._robot_rows = np.array([order[b.id] for b in self.bodies], dtype=np.intp)
-        self._ball_row = order[ball.id]
-        self.read_state()
+        # The robots' rows, then the ball's.
+        self._rows = np.array([order[b.id] for b in self.bodies] + [order[ball.id]], dtype=np.intp)
+        self._read_state()
 
     def _add_static(self, shape: pymunk.Shape) -> None:
         shape.friction = 0.5
@@ -178,6 +184,7 @@ class World:
         self.space.reindex_shapes_for_body(self.bodies[i])
         self.poses[i] = (x, y, th)
         self.velocities[i] = 0.0
+        self._ball_rel_current = False
         if self.holder == i:
             self.release_ball()
 
@@ -192,12 +199,14 @@ class World:
         self.space.reindex_shapes_for_body(self.ball_body)
         self.ball[:] = xy
         self.ball_velocity[:] = v
+        self._ball_rel_current = False
 
     def grab_ball(self, i: int) -> None:
         """Robot ``i`` takes the ball under its chin; the ball stops colliding while held."""
         self.holder = i
         self.ball_shape.sensor = True
         self._snap_held_ball()
+        self._ball_rel_current = False
 
     def release_ball(self, extra_velocity: np.ndarray | None = None) -> None:
         """Drop a held ball in front of its holder, optionally with a kick's velocity added."""
@@ -227,15 +236,14 @@ class World:
         return v
 
     def _snap_held_ball(self) -> None:
-        i = self.holder
-        x, y, th = self.poses[i].tolist()
-        d = self.robot.chin_offset
-        bx, by = x + d * math.cos(th), y + d * math.sin(th)
-        vx, vy = self.velocities[i, :2].tolist()
-        _SET_POSITION(self.ball_body, (bx, by))
-        _SET_VELOCITY(self.ball_body, (vx, vy))
-        self.ball[:] = (bx, by)
-        self.ball_velocity[:] = (vx, vy)
+        """Put the held ball under its holder's chin, moving with it (arrays and pymunk)."""
+        _held_ball(self.poses, self.velocities, self.holder, self.robot.chin_offset, self.ball, self.ball_velocity)
+        self._write_held_ball()
+
+    def _write_held_ball(self) -> None:
+        """Give pymunk's ball the position and velocity of the held ball's state arrays."""
+        _SET_POSITION(self.ball_body, self.ball.tolist())
+        _SET_VELOCITY(self.ball_body, self.ball_velocity.tolist())
 
     # -- stepping ---------------------------------------------------------------------------------
     def step(self, walk_world: np.ndarray) -> None:
@@ -247,17 +255,22 @@ class World:
         cfg = self.config
         # Only touch a joint when its force changed noticeably: each pymunk attribute write costs.
         force = self._force
-        for i in _drive_force_changes(walk_world, self.robot.max_forward, cfg.robot_stand_force,
-                                      cfg.robot_drive_force, force):
+        changed = _drive_force_changes(walk_world, self.robot.max_forward, cfg.robot_stand_force,
+                                       cfg.robot_drive_force, force)
+        while changed:  # a bit per robot, lowest first
+            i = (changed & -changed).bit_length() - 1
             _SET_MAX_FORCE(self.pivots[i], float(force[i]))
+            changed &= changed - 1
         space = self.space
         self._drive_controls(walk_world)
-        for _ in range(self.config.substeps):
+        for _ in range(cfg.substeps):
             space.step(self.sub_dt)
-        self.read_state()
-        self._roll_ball()
+        self._read_state()  # a held ball's arrays are already under its holder's chin
         if self.holder >= 0:
-            self._snap_held_ball()
+            self._write_held_ball()  # (the held ball does not roll: it moves with its holder)
+        else:
+            self._roll_ball()
+        self._ball_rel_current = True
 
     def _drive_controls(self, walk_world: np.ndarray) -> None:
         """Set the control bodies' velocities and turn rates to the walk commands.
@@ -276,9 +289,12 @@ class World:
     def ball_in_robot_frames(self) -> np.ndarray:
         """``(n, 2)`` the ball's position in each robot's frame (x ahead, y to the left).
 
-        The same array every call, rewritten: keep a copy to compare frames.
+        The same array every call, rewritten: keep a copy to compare frames. :meth:`step` works it
+        out with the bulk read, so right after a step this only returns it.
         """
-        return _ball_in_frames(self.poses, self.ball, self._ball_rel)
+        if not self._ball_rel_current:
+            _ball_in_frames(self.poses, self.ball, self._ball_rel)
+        return self._ball_rel
 
     def _roll_ball(self) -> None:
         """Carpet rolling friction: a constant deceleration, applied once per frame."""
@@ -294,14 +310,16 @@ class World:
         v[0], v[1] = vx, vy  # two item writes cost less than a numpy multiply of two numbers
         _SET_VELOCITY(self.ball_body, (vx, vy))
 
-    def read_state(self) -> None:
-        """Refresh the state arrays from pymunk in one bulk read, and check them for NaN."""
+    def _read_state(self) -> None:
+        """Refresh the state arrays from pymunk in one bulk read, and check them for NaN; a held
+        ball's arrays are put under its holder's chin (not pymunk's ball: see
+        :meth:`_write_held_ball`) and the ball in the robots' frames is worked out."""
         buf = self._buffer
         buf.clear()
         pbatch.get_space_bodies(self.space, _FIELDS, buf)
         data = np.frombuffer(buf.float_buf(), dtype=np.float64)
-        if not _unpack_state(data, self._robot_rows, self._ball_row, self.poses, self.velocities, self.ball,
-                             self.ball_velocity):
+        if not _unpack_state(data, self._rows, self.holder, self.robot.chin_offset, self.poses, self.velocities,
+                             self.ball, self.ball_velocity, self._ball_rel):
             raise PhysicsFault(
                 "NaN or infinity in the physics state after a step; this is a simulator bug, "
                 f"please report it with the seed and actions (robots: {self.poses.tolist()}, ball: {self.ball.tolist()})"
@@ -310,35 +328,40 @@ class World:
 
 @njit(cache=True)
 def _drive_force_changes(walk_world, max_forward, stand_force, drive_force, force):  # pragma: no cover - compiled
-    """Robots whose walk force moved by more than 0.5 N; their new force is written into ``force``.
+    """Robots whose walk force moved by more than 0.5 N, as a bit mask (bit ``i`` for robot ``i``);
+    their new force is written into ``force``.
 
     A robot's force grows linearly from ``stand_force`` at rest to ``drive_force`` at (and above)
     the full forward speed ``max_forward`` of its commanded field-frame velocity.
     """
-    changed = []
+    changed = 0
     for i in range(walk_world.shape[0]):
         speed = math.hypot(walk_world[i, 0], walk_world[i, 1]) / max_forward
         f = stand_force + (drive_force - stand_force) * min(speed, 1.0)
         if abs(f - force[i]) > 0.5:
             force[i] = f
-            changed.append(i)
+            changed |= 1 << i
     return changed
 
 
 @njit(cache=True)
-def _unpack_state(data, robot_rows, ball_row, poses, velocities, ball, ball_velocity):  # pragma: no cover - compiled
+def _unpack_state(data, rows, holder, chin_offset, poses, velocities, ball, ball_velocity,
+                  ball_rel):  # pragma: no cover - compiled
     """Copy one bulk read (``data``: a row of ``_STRIDE`` floats of ``_FIELDS`` per body, one after
-    another) into the state arrays; False if any value of the read is NaN or infinite. Angles are
-    wrapped to [-pi, pi)."""
-    for k in range(robot_rows.shape[0]):
-        row = data[robot_rows[k] * _STRIDE : (robot_rows[k] + 1) * _STRIDE]
+    another; ``rows``: the robots' rows, then the ball's) into the state arrays; False if any value
+    of the read is NaN or infinite. Angles are wrapped to [-pi, pi). Then the ball held by robot
+    ``holder`` (none if -1) is put under its chin (:func:`_held_ball`) and the ball's position in
+    each robot's frame is written into ``ball_rel``."""
+    n = poses.shape[0]
+    for k in range(n):
+        row = data[rows[k] * _STRIDE : (rows[k] + 1) * _STRIDE]
         poses[k, 0] = row[_OFF_POS]
         poses[k, 1] = row[_OFF_POS + 1]
         poses[k, 2] = (row[_OFF_ANGLE] + np.pi) % (2 * np.pi) - np.pi
         velocities[k, 0] = row[_OFF_VEL]
         velocities[k, 1] = row[_OFF_VEL + 1]
         velocities[k, 2] = row[_OFF_ANGVEL]
-    b = data[ball_row * _STRIDE : (ball_row + 1) * _STRIDE]
+    b = data[rows[n] * _STRIDE : (rows[n] + 1) * _STRIDE]
     ball[0] = b[_OFF_POS]
     ball[1] = b[_OFF_POS + 1]
     ball_velocity[0] = b[_OFF_VEL]
@@ -346,7 +369,20 @@ def _unpack_state(data, robot_rows, ball_row, poses, velocities, ball, ball_velo
     for v in data:
         if not math.isfinite(v):
             return False
+    if holder >= 0:
+        _held_ball(poses, velocities, holder, chin_offset, ball, ball_velocity)
+    _ball_in_frames(poses, ball, ball_rel)
     return True
+
+
+@njit(cache=True)
+def _held_ball(poses, velocities, holder, chin_offset, ball, ball_velocity):  # pragma: no cover - compiled
+    """The ball held by robot ``holder``: ``chin_offset`` ahead of it, with its velocity."""
+    x, y, th = poses[holder, 0], poses[holder, 1], poses[holder, 2]
+    ball[0] = x + chin_offset * math.cos(th)
+    ball[1] = y + chin_offset * math.sin(th)
+    ball_velocity[0] = velocities[holder, 0]
+    ball_velocity[1] = velocities[holder, 1]
 
 
 @njit(cache=True)
