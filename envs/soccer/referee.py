@@ -58,7 +58,7 @@ class Referee:
         assert field.goal_x("blue") == -field.goal_x("red")
         self._own_area_mirror = np.where(self.team == 0, 1.0, -1.0)
         self._red_area = (field.goal_x("red"), field.penalty_area_depth, field.penalty_area_width / 2)
-        self._carpet = (field.carpet_half_length, field.carpet_half_width)
+        self._foul_par = _foul_parameters(config, (field.carpet_half_length, field.carpet_half_width), self._red_area)
         self._fouls = np.zeros(self.n, dtype=np.int8)  # this frame's field foul of each robot (a _FOUL_ code)
         self._due = np.zeros(self.n, dtype=np.intp)  # robots a kernel picked out (removals ending, pushers)
         reach = field.ball_radius + 0.015
@@ -238,8 +238,7 @@ class Referee:
             return
 
         self.clock = max(0.0, self.clock - dt)
-        self._serve_penalties(world, dt)
-        self._track_touches(ball_rel, kicked)
+        self._serve_penalties_and_track_touches(world, dt, ball_rel, kicked)
         if self._check_ball(world):
             return
         self._check_fouls(world, walk_world, dt)
@@ -251,19 +250,21 @@ class Referee:
         if self.clock <= 0.0:
             self._end_half(world)
 
-    def _serve_penalties(self, world: World, dt: float) -> None:
-        due = self._due
-        count = _run_down(self.penalty_left, dt, due)
-        for i in due[:count].tolist() if count else ():  # the usual frame, with nobody due: no slice and list
-            self.penalty_left[i] = 0.0
-            pose = self.reentry_pose(world, i)
-            world.place_robot(i, pose)
-            self._event("reentry", agent=self.agents[i], pose=[round(v, 4) for v in pose])
-            self.penalty_reason[i] = ""
-
-    def _track_touches(self, ball_rel: np.ndarray, kicked: tuple[int, ...]) -> None:
+    def _serve_penalties_and_track_touches(self, world: World, dt: float, ball_rel: np.ndarray,
+                                           kicked: tuple[int, ...]) -> None:
+        """Run the removal clocks down, put back the robots whose removal ended, then find the
+        robots touching the ball (one kernel call on a frame nobody comes back)."""
         touching = self.touching  # rewritten in place every frame
-        last = _touches(ball_rel, *self._touch_box, self.penalty_left, touching)
+        due = self._due
+        count, last = _clocks_and_touches(self.penalty_left, dt, due, ball_rel, *self._touch_box, touching)
+        if count:
+            for i in due[:count].tolist():
+                self.penalty_left[i] = 0.0
+                pose = self.reentry_pose(world, i)
+                world.place_robot(i, pose)
+                self._event("reentry", agent=self.agents[i], pose=[round(v, 4) for v in pose])
+                self.penalty_reason[i] = ""
+            last = _touches(ball_rel, *self._touch_box, self.penalty_left, touching)
         for i in kicked:
             touching[i] = True
             last = max(last, i)
@@ -329,38 +330,19 @@ class Referee:
         self._event("ball_out", line=line, last_touch=last, placed=[round(xy[0], 4), round(xy[1], 4)])
 
     def _check_fouls(self, world: World, walk_world: np.ndarray, dt: float) -> None:
-        cfg = self.config
-        poses = world.poses
-        # Ball holding.
-        if world.holder >= 0:
-            i = world.holder
-            self.hold_time[i] += dt
-            # Only the goalie's limit depends on where it holds the ball (its x mirrored for blue).
-            in_area = self.goalie[i] and point_in_penalty_area(float(poses[i, 0] * self._own_area_mirror[i]),
-                                                               float(poses[i, 1]), *self._red_area)
-            limit = cfg.goalie_holding_limit if in_area else cfg.ball_holding_limit
-            if cfg.ball_holding and self.hold_time[i] > limit:
-                self.penalize(world, i, "ball_holding")
-        held = self.hold_time[world.holder] if world.holder >= 0 else 0.0  # a holding penalty just released it
-        self.hold_time[:] = 0.0
-        if world.holder >= 0:
-            self.hold_time[world.holder] = held
-
-        if (cfg.leaving_field or cfg.illegal_defender) and _field_fouls(
-                poses, self.penalty_left, self.goalie, self._own_area_mirror, cfg.leaving_field, cfg.illegal_defender,
-                *self._carpet, *self._red_area, self._fouls):
+        """Ball holding, then leaving the field and illegal defenders, then pushing (one kernel call
+        on a frame nobody is removed; after a removal the kernel goes on from the next rule)."""
+        args = (world.poses, walk_world, world.ball, self.penalty_left, self.hold_time, self.push_time, self.goalie,
+                self._own_area_mirror, self.team, dt, self._foul_par, self._fouls, self._due)
+        rule, count = _foul_rules(_HOLDING, world.holder, *args)
+        if rule == _HOLDING:
+            self.penalize(world, world.holder, "ball_holding")
+            rule, count = _foul_rules(_FIELD, world.holder, *args)
+        if rule == _FIELD:
             for i in np.flatnonzero(self._fouls):
                 self.penalize(world, int(i), _FOUL_REASONS[self._fouls[i]])
-        if cfg.pushing:
-            self._check_pushing(world, walk_world, dt)
-
-    def _check_pushing(self, world: World, walk_world: np.ndarray, dt: float) -> None:
-        cfg = self.config
-        out = self._due
-        count = _pushers(world.poses, walk_world, self.team, self.penalty_left, world.ball, dt, self.push_time,
-                         cfg.pushing_contact_distance, cfg.pushing_min_speed, cfg.pushing_limit,
-                         cfg.pushing_exempt_radius, out)
-        for i in out[:count].tolist() if count else ():  # the usual frame, with nobody due: no slice and list
+            rule, count = _foul_rules(_PUSHING, world.holder, *args)
+        for i in self._due[:count].tolist() if count else ():  # the usual frame, with nobody due: no slice and list
             self.penalize(world, i, "pushing")
 
     def _end_half(self, world: World) -> None:
@@ -380,6 +362,17 @@ class Referee:
 
 
 @njit(cache=True)
+def _clocks_and_touches(penalty_left, dt, due, ball_rel, half_length, half_width,
+                        touching):  # pragma: no cover - compiled
+    """:func:`_run_down`, and when no removal ended, :func:`_touches`; returns how many removals
+    ended and the last robot touching the ball (-1 for none; not looked for when removals ended)."""
+    count = _run_down(penalty_left, dt, due)
+    if count:
+        return count, -1
+    return 0, _touches(ball_rel, half_length, half_width, penalty_left, touching)
+
+
+@njit(cache=True)
 def _run_down(penalty_left, dt, due):  # pragma: no cover - compiled
     """Run every serving robot's removal clock (``penalty_left > 0``) down by ``dt``; the robots
     whose clock reached zero (``<= 1e-9`` s) go into ``due`` in index order; returns how many."""
@@ -396,6 +389,59 @@ def _run_down(penalty_left, dt, due):  # pragma: no cover - compiled
 #: Codes of the field fouls :func:`_field_fouls` finds, indexing their penalty reasons.
 _NO_FOUL, _LEAVING_FIELD, _ILLEGAL_DEFENDER = 0, 1, 2
 _FOUL_REASONS = ("", "leaving_field", "illegal_defender")
+
+#: The foul rules in the order :func:`_foul_rules` applies them.
+_HOLDING, _FIELD, _PUSHING = 0, 1, 2
+
+#: Items of the rules' parameters (see :func:`_foul_parameters`): switches (1.0 on, 0.0 off),
+#: holding limits (s), the carpet's half sizes (m), red's penalty area (goal line x, depth, half
+#: width; m), and the pushing rule's contact distance (m), speed (m/s), limit (s), exempt radius (m).
+(_P_BALL_HOLDING, _P_GOALIE_LIMIT, _P_HOLDING_LIMIT, _P_LEAVING_FIELD, _P_ILLEGAL_DEFENDER, _P_CARPET_X, _P_CARPET_Y,
+ _P_GOAL_X, _P_AREA_DEPTH, _P_AREA_Y, _P_PUSHING, _P_CONTACT, _P_PUSH_SPEED, _P_PUSH_LIMIT, _P_EXEMPT) = range(15)
+
+
+def _foul_parameters(cfg: RefereeConfig, carpet: tuple[float, float], red_area: tuple[float, float, float]) -> np.ndarray:
+    """The foul rules' parameters as one array, in the order of the ``_P_`` indices."""
+    return np.array([cfg.ball_holding, cfg.goalie_holding_limit, cfg.ball_holding_limit, cfg.leaving_field,
+                     cfg.illegal_defender, *carpet, *red_area, cfg.pushing, cfg.pushing_contact_distance,
+                     cfg.pushing_min_speed, cfg.pushing_limit, cfg.pushing_exempt_radius], dtype=np.float64)
+
+
+@njit(cache=True)
+def _foul_rules(rule, holder, poses, walk_world, ball, penalty_left, hold_time, push_time, goalie, mirror, team, dt,
+                par, fouls, pushers):  # pragma: no cover - compiled
+    """The foul rules of one frame, from ``rule`` on; returns the rule that removes robots (or
+    ``_PUSHING`` when none does) and, for pushing, how many.
+
+    ``_HOLDING``: the ``holder``'s (-1: nobody's) hold time grows by ``dt``; past its limit (the
+    goalie's in its own penalty area, the field player's otherwise) it is removed: the caller
+    penalizes it and calls again from ``_FIELD``. ``_FIELD``: every hold time but the holder's
+    restarts at zero; the field fouls go into ``fouls`` (:func:`_field_fouls`); when there are
+    any, the caller penalizes them and calls again from ``_PUSHING``. ``_PUSHING``: the robots
+    to remove for pushing go into ``pushers`` (:func:`_pushers`). ``par`` holds the rules'
+    switches and sizes (see :func:`_foul_parameters`).
+    """
+    if rule == _HOLDING and holder >= 0:
+        hold_time[holder] += dt
+        # Only the goalie's limit depends on where it holds the ball (its x mirrored for blue).
+        in_area = goalie[holder] and point_in_penalty_area(poses[holder, 0] * mirror[holder], poses[holder, 1],
+                                                           par[_P_GOAL_X], par[_P_AREA_DEPTH], par[_P_AREA_Y])
+        limit = par[_P_GOALIE_LIMIT] if in_area else par[_P_HOLDING_LIMIT]
+        if par[_P_BALL_HOLDING] != 0.0 and hold_time[holder] > limit:
+            return _HOLDING, 0
+    if rule <= _FIELD:
+        for i in range(hold_time.shape[0]):
+            if i != holder:
+                hold_time[i] = 0.0
+        leaving, illegal = par[_P_LEAVING_FIELD] != 0.0, par[_P_ILLEGAL_DEFENDER] != 0.0
+        if (leaving or illegal) and _field_fouls(poses, penalty_left, goalie, mirror, leaving, illegal,
+                                                 par[_P_CARPET_X], par[_P_CARPET_Y], par[_P_GOAL_X],
+                                                 par[_P_AREA_DEPTH], par[_P_AREA_Y], fouls):
+            return _FIELD, 0
+    if par[_P_PUSHING] == 0.0:
+        return _PUSHING, 0
+    return _PUSHING, _pushers(poses, walk_world, team, penalty_left, ball, dt, push_time, par[_P_CONTACT],
+                              par[_P_PUSH_SPEED], par[_P_PUSH_LIMIT], par[_P_EXEMPT], pushers)
 
 
 @njit(cache=True)
