@@ -55,9 +55,14 @@ class MotorSystem:
         self._odometry_rng: np.random.Generator | None = None  # the Generator _odometry_bits points into
         self._odometry_bits = np.zeros(4, dtype=np.uintp)
         self._walk_world = np.zeros((n, 3))
-        self._accel = np.array([robot.max_linear_accel, robot.max_linear_accel, robot.max_angular_accel]) * self.dt
+        accel = np.array([robot.max_linear_accel, robot.max_linear_accel, robot.max_angular_accel]) * self.dt
         self._limits = np.array([robot.max_forward, robot.max_sideways, robot.max_turn])
-        self._pan_step = robot.head_pan_speed * self.dt
+        # The walk kernel's constants, at the _W_ indices: speed limits (m/s, m/s, rad/s), the
+        # backward limit (m/s), the holder's speed factor, the per-frame speed steps (m/s, m/s,
+        # rad/s), the head pan's limit and per-frame step (rad), the frame time (s).
+        self._walk_par = np.array([*self._limits, robot.max_backward, robot.held_speed_factor, *accel,
+                                   robot.head_pan_limit, robot.head_pan_speed * self.dt, self.dt])
+        assert self._walk_par.shape == (_W_DT + 1,)
         self._walk_share = np.zeros(n)
         self.kicking = np.zeros(n, dtype=bool)  # robots requesting a kick (see requests())
         self.wanting = np.zeros(n, dtype=bool)  # robots requesting to hold the ball (see requests())
@@ -88,10 +93,8 @@ class MotorSystem:
             holder: The robot holding the ball (it walks slower), -1 for none.
             poses: ``(n, 3)`` true poses, to turn robot-frame commands into field-frame ones.
         """
-        r = self.robot
-        _walk_commands(actions, can_walk, holder, poses, self._limits, r.max_backward, r.held_speed_factor,
-                       self._accel, r.head_pan_limit, self._pan_step, self.dt, self.walk, self.head_pan,
-                       self.kick_timer, self._walk_world)
+        _walk_commands(actions, can_walk, holder, poses, self._walk_par, self.walk, self.head_pan, self.kick_timer,
+                       self._walk_world)
         return self._walk_world
 
     def walk_fractions(self) -> np.ndarray:
@@ -138,27 +141,36 @@ class MotorSystem:
         return self.odometry
 
 
+#: Items of the walk kernel's constants (see MotorSystem._walk_par): the first of the three speed
+#: limits, the backward limit, the holder's factor, the first of the three speed steps, the head
+#: pan's limit and step, the frame time.
+_W_LIMITS, _W_BACKWARD, _W_HELD, _W_ACCEL, _W_PAN_LIMIT, _W_PAN_STEP, _W_DT = 0, 3, 4, 5, 8, 9, 10
+
+
 @njit(cache=True)
-def _walk_commands(actions, can_walk, holder, poses, limits, max_backward, held_factor, accel, pan_limit, pan_step,
-                   dt, walk, head_pan, kick_timer, walk_world):  # pragma: no cover - compiled
+def _walk_commands(actions, can_walk, holder, poses, par, walk, head_pan, kick_timer,
+                   walk_world):  # pragma: no cover - compiled
     """One frame of the walk and head for every robot, in place; ``walk_world`` gets the field-frame command.
 
     Per robot: the target walk is the action scaled by the speed limits (backward by the slower
-    backward limit, the ``holder``'s translation by ``held_factor``), zero for a robot that may not walk
-    or is mid-kick; the executed walk and the head pan move towards their targets by at most
-    ``accel`` and ``pan_step``; the kick timer runs down by ``dt`` to zero; the walk is turned into
-    the field frame by the robot's heading.
+    backward limit, the ``holder``'s translation by the held factor), zero for a robot that may not
+    walk or is mid-kick; the executed walk and the head pan move towards their targets by at most
+    their per-frame steps; the kick timer runs down by the frame time to zero; the walk is turned
+    into the field frame by the robot's heading. ``par``: the constants at the ``_W_`` indices.
     """
+    max_backward, held_factor, pan_limit, pan_step, dt = (par[_W_BACKWARD], par[_W_HELD], par[_W_PAN_LIMIT],
+                                                          par[_W_PAN_STEP], par[_W_DT])
     for i in range(walk.shape[0]):
         free = can_walk[i] and kick_timer[i] <= 0.0
         for j in range(3):
             a = actions[i, j]
-            t = a * max_backward if j == 0 and a < 0 else a * limits[j]
+            t = a * max_backward if j == 0 and a < 0 else a * par[_W_LIMITS + j]
             if j < 2 and i == holder:
                 t *= held_factor
             if not free:
                 t = 0.0
-            delta = min(max(t - walk[i, j], -accel[j]), accel[j])
+            accel = par[_W_ACCEL + j]
+            delta = min(max(t - walk[i, j], -accel), accel)
             walk[i, j] += delta
         pan = min(max(actions[i, 3] * pan_limit - head_pan[i], -pan_step), pan_step)
         head_pan[i] += pan

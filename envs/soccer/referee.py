@@ -61,6 +61,11 @@ class Referee:
         self._foul_par = _foul_parameters(config, (field.carpet_half_length, field.carpet_half_width), self._red_area)
         self._fouls = np.zeros(self.n, dtype=np.int8)  # this frame's field foul of each robot (a _FOUL_ code)
         self._due = np.zeros(self.n, dtype=np.intp)  # robots a kernel picked out (removals ending, pushers)
+        r = field.ball_radius
+        # Where the ball (its centre, m) has left the centre circle, crossed the goal line, is
+        # between the posts (|y|) and crossed a side line.
+        self._ball_lines = (field.centre_circle_radius + r, field.half_length + r, field.goal_width / 2,
+                            field.half_width + r)
         reach = field.ball_radius + 0.015
         self._touch_box = (robot.body_length / 2 + reach, robot.body_width / 2 + reach)
         self.reset("red")
@@ -279,11 +284,11 @@ class Referee:
         """Goals and ball out; returns True when play restarted."""
         f = self.field
         bx, by = world.ball.tolist()
-        r = f.ball_radius
-        if self.kickoff_pending and math.hypot(bx, by) > f.centre_circle_radius + r:
+        circle, goal_line, posts, side_line = self._ball_lines
+        if self.kickoff_pending and math.hypot(bx, by) > circle:
             self.kickoff_pending = False
-        over_goal_line = abs(bx) > f.half_length + r
-        if over_goal_line and abs(by) < f.goal_width / 2:
+        over_goal_line = abs(bx) > goal_line
+        if over_goal_line and abs(by) < posts:
             scorer = "red" if bx > 0 else "blue"
             conceder = "blue" if scorer == "red" else "red"
             if self.kickoff_shot:
@@ -299,7 +304,7 @@ class Referee:
             return True
         if not self.config.ball_out:
             return False
-        if abs(by) > f.half_width + r:
+        if abs(by) > side_line:
             # Side line: onto the throw-in line, 1 m back towards the last toucher's own goal.
             back = 1.0 if self.last_touch_team < 0 else -self._attack_sign_of(self.last_touch_team)
             x = float(np.clip(bx + back * 1.0, -f.throw_in_x, f.throw_in_x))
