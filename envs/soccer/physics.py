@@ -78,12 +78,11 @@ class World:
         self.config = config
         self.frame_dt = robot.frame_dt
         self.sub_dt = self.frame_dt / config.substeps
-        self.poses = np.zeros((n_robots, 3))
-        self.velocities = np.zeros((n_robots, 3))
-        self.ball = np.zeros(2)
-        self.ball_velocity = np.zeros(2)
+        # The state arrays are views of one block, which the bulk read's kernel takes as one array.
+        self._state = np.zeros(_state_size(n_robots))
+        self.poses, self.velocities, self.ball, self.ball_velocity, self._ball_rel = _state_views(self._state, n_robots)
         self.holder: int = -1  # index of the robot holding the ball, -1 for none
-        self._ball_rel = np.empty((n_robots, 2))  # what ball_in_robot_frames() returns
+        # self._ball_rel is what ball_in_robot_frames() returns
         self._ball_rel_current = False  # whether _ball_rel is the ball in the robots' frames now
         self._buffer = pbatch.Buffer()
         self._build()
@@ -318,8 +317,7 @@ class World:
         buf.clear()
         pbatch.get_space_bodies(self.space, _FIELDS, buf)
         data = np.frombuffer(buf.float_buf(), dtype=np.float64)
-        if not _unpack_state(data, self._rows, self.holder, self.robot.chin_offset, self.poses, self.velocities,
-                             self.ball, self.ball_velocity, self._ball_rel):
+        if not _unpack_state(data, self._rows, self.holder, self.robot.chin_offset, self._state):
             raise PhysicsFault(
                 "NaN or infinity in the physics state after a step; this is a simulator bug, "
                 f"please report it with the seed and actions (robots: {self.poses.tolist()}, ball: {self.ball.tolist()})"
@@ -345,14 +343,28 @@ def _drive_force_changes(walk_world, max_forward, stand_force, drive_force, forc
 
 
 @njit(cache=True)
-def _unpack_state(data, rows, holder, chin_offset, poses, velocities, ball, ball_velocity,
-                  ball_rel):  # pragma: no cover - compiled
+def _state_size(n):  # pragma: no cover - compiled
+    """Floats in the state block of ``n`` robots (see :func:`_state_views`)."""
+    return 8 * n + 4
+
+
+@njit(cache=True)
+def _state_views(state, n):  # pragma: no cover - compiled
+    """The arrays in the state block of ``n`` robots, one after another: poses ``(n, 3)``, velocities
+    ``(n, 3)``, the ball ``(2,)``, its velocity ``(2,)`` and the ball in each robot's frame ``(n, 2)``."""
+    return (state[: 3 * n].reshape((n, 3)), state[3 * n : 6 * n].reshape((n, 3)), state[6 * n : 6 * n + 2],
+            state[6 * n + 2 : 6 * n + 4], state[6 * n + 4 : 8 * n + 4].reshape((n, 2)))
+
+
+@njit(cache=True)
+def _unpack_state(data, rows, holder, chin_offset, state):  # pragma: no cover - compiled
     """Copy one bulk read (``data``: a row of ``_STRIDE`` floats of ``_FIELDS`` per body, one after
-    another; ``rows``: the robots' rows, then the ball's) into the state arrays; False if any value
-    of the read is NaN or infinite. Angles are wrapped to [-pi, pi). Then the ball held by robot
-    ``holder`` (none if -1) is put under its chin (:func:`_held_ball`) and the ball's position in
-    each robot's frame is written into ``ball_rel``."""
-    n = poses.shape[0]
+    another; ``rows``: the robots' rows, then the ball's) into the state block (see
+    :func:`_state_views`); False if any value of the read is NaN or infinite. Angles are wrapped to
+    [-pi, pi). Then the ball held by robot ``holder`` (none if -1) is put under its chin
+    (:func:`_held_ball`) and the ball's position in each robot's frame is worked out."""
+    n = rows.shape[0] - 1
+    poses, velocities, ball, ball_velocity, ball_rel = _state_views(state, n)
     for k in range(n):
         row = data[rows[k] * _STRIDE : (rows[k] + 1) * _STRIDE]
         poses[k, 0] = row[_OFF_POS]

@@ -59,8 +59,13 @@ class Referee:
         self._own_area_mirror = np.where(self.team == 0, 1.0, -1.0)
         self._red_area = (field.goal_x("red"), field.penalty_area_depth, field.penalty_area_width / 2)
         self._foul_par = _foul_parameters(config, (field.carpet_half_length, field.carpet_half_width), self._red_area)
-        self._fouls = np.zeros(self.n, dtype=np.int8)  # this frame's field foul of each robot (a _FOUL_ code)
-        self._due = np.zeros(self.n, dtype=np.intp)  # robots a kernel picked out (removals ending, pushers)
+        # Per robot, for the foul kernel: whether it is a goalie (1.0 or 0.0), its penalty-area mirror
+        # and its team.
+        self._roster = np.array([self.goalie, self._own_area_mirror, self.team], dtype=np.float64)
+        # The kernels' outputs: this frame's field foul of each robot (a _FOUL_ code), and the robots
+        # a kernel picked out (removals ending, pushers).
+        self._scratch = np.zeros((2, self.n), dtype=np.intp)
+        self._fouls, self._due = self._scratch
         r = field.ball_radius
         # Where the ball (its centre, m) has left the centre circle, crossed the goal line, is
         # between the posts (|y|) and crossed a side line.
@@ -337,8 +342,8 @@ class Referee:
     def _check_fouls(self, world: World, walk_world: np.ndarray, dt: float) -> None:
         """Ball holding, then leaving the field and illegal defenders, then pushing (one kernel call
         on a frame nobody is removed; after a removal the kernel goes on from the next rule)."""
-        args = (world.poses, walk_world, world.ball, self.penalty_left, self.hold_time, self.push_time, self.goalie,
-                self._own_area_mirror, self.team, dt, self._foul_par, self._fouls, self._due)
+        args = (world.poses, walk_world, world.ball, self.penalty_left, self.hold_time, self.push_time, self._roster,
+                dt, self._foul_par, self._scratch)
         rule, count = _foul_rules(_HOLDING, world.holder, *args)
         if rule == _HOLDING:
             self.penalize(world, world.holder, "ball_holding")
@@ -413,23 +418,25 @@ def _foul_parameters(cfg: RefereeConfig, carpet: tuple[float, float], red_area: 
 
 
 @njit(cache=True)
-def _foul_rules(rule, holder, poses, walk_world, ball, penalty_left, hold_time, push_time, goalie, mirror, team, dt,
-                par, fouls, pushers):  # pragma: no cover - compiled
+def _foul_rules(rule, holder, poses, walk_world, ball, penalty_left, hold_time, push_time, roster, dt, par,
+                scratch):  # pragma: no cover - compiled
     """The foul rules of one frame, from ``rule`` on; returns the rule that removes robots (or
     ``_PUSHING`` when none does) and, for pushing, how many.
 
     ``_HOLDING``: the ``holder``'s (-1: nobody's) hold time grows by ``dt``; past its limit (the
     goalie's in its own penalty area, the field player's otherwise) it is removed: the caller
     penalizes it and calls again from ``_FIELD``. ``_FIELD``: every hold time but the holder's
-    restarts at zero; the field fouls go into ``fouls`` (:func:`_field_fouls`); when there are
-    any, the caller penalizes them and calls again from ``_PUSHING``. ``_PUSHING``: the robots
-    to remove for pushing go into ``pushers`` (:func:`_pushers`). ``par`` holds the rules'
-    switches and sizes (see :func:`_foul_parameters`).
+    restarts at zero; the field fouls go into ``scratch[0]`` (:func:`_field_fouls`); when there
+    are any, the caller penalizes them and calls again from ``_PUSHING``. ``_PUSHING``: the robots
+    to remove for pushing go into ``scratch[1]`` (:func:`_pushers`). ``roster`` holds each robot's
+    goalie flag, penalty-area mirror and team, one row each; ``par`` the rules' switches and sizes
+    (see :func:`_foul_parameters`).
     """
+    goalie, mirror, team = roster[0], roster[1], roster[2]
     if rule == _HOLDING and holder >= 0:
         hold_time[holder] += dt
         # Only the goalie's limit depends on where it holds the ball (its x mirrored for blue).
-        in_area = goalie[holder] and point_in_penalty_area(poses[holder, 0] * mirror[holder], poses[holder, 1],
+        in_area = goalie[holder] != 0.0 and point_in_penalty_area(poses[holder, 0] * mirror[holder], poses[holder, 1],
                                                            par[_P_GOAL_X], par[_P_AREA_DEPTH], par[_P_AREA_Y])
         limit = par[_P_GOALIE_LIMIT] if in_area else par[_P_HOLDING_LIMIT]
         if par[_P_BALL_HOLDING] != 0.0 and hold_time[holder] > limit:
@@ -441,12 +448,12 @@ def _foul_rules(rule, holder, poses, walk_world, ball, penalty_left, hold_time, 
         leaving, illegal = par[_P_LEAVING_FIELD] != 0.0, par[_P_ILLEGAL_DEFENDER] != 0.0
         if (leaving or illegal) and _field_fouls(poses, penalty_left, goalie, mirror, leaving, illegal,
                                                  par[_P_CARPET_X], par[_P_CARPET_Y], par[_P_GOAL_X],
-                                                 par[_P_AREA_DEPTH], par[_P_AREA_Y], fouls):
+                                                 par[_P_AREA_DEPTH], par[_P_AREA_Y], scratch[0]):
             return _FIELD, 0
     if par[_P_PUSHING] == 0.0:
         return _PUSHING, 0
     return _PUSHING, _pushers(poses, walk_world, team, penalty_left, ball, dt, push_time, par[_P_CONTACT],
-                              par[_P_PUSH_SPEED], par[_P_PUSH_LIMIT], par[_P_EXEMPT], pushers)
+                              par[_P_PUSH_SPEED], par[_P_PUSH_LIMIT], par[_P_EXEMPT], scratch[1])
 
 
 @njit(cache=True)
