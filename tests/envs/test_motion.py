@@ -37,3 +37,24 @@ def test_odometry_is_the_biased_walk_with_the_generators_normals_bit_for_bit():
     got = motor.update_odometry(active, other)
     assert got.tobytes() == _odometry_formula(walk, active, robot.frame_dt, odo, other_twin.standard_normal((8, 3))).tobytes()
     assert rng.bit_generator.state == twin.bit_generator.state
+
+
+def test_walk_fractions_follow_every_change_of_the_walk():
+    robot = RobotSpec()
+    motor = MotorSystem(8, robot, PhysicsConfig(), OdometryConfig())
+    limits = np.array([robot.max_forward, robot.max_sideways, robot.max_turn])
+    draw = np.random.default_rng(5)
+
+    def formula():
+        return np.max(np.abs(motor.walk) / limits, axis=1)
+
+    poses = np.zeros((8, 3))
+    for _ in range(40):
+        motor.command(draw.uniform(-1, 1, (8, 7)), np.ones(8, dtype=bool), -1, poses)
+        assert np.array_equal(motor.walk_fractions(), formula())
+        motor.stop_removed(draw.random(8) < 0.8)
+        assert np.array_equal(motor.walk_fractions(), formula())
+    motor.kick_velocity(int(np.argmax(formula())), 0.0, poses[0], draw)
+    assert np.array_equal(motor.walk_fractions(), formula())
+    motor.reset()
+    assert not motor.walk_fractions().any()
