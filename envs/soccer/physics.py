@@ -78,12 +78,12 @@ class World:
         self.config = config
         self.frame_dt = robot.frame_dt
         self.sub_dt = self.frame_dt / config.substeps
-        # The state arrays are views of one block, which the bulk read's kernel takes as one array.
+        # The state arrays, and _ball_rel (what ball_in_robot_frames() returns), are views of one
+        # block, which the bulk read's kernel takes as one array.
         self._state = np.zeros(_state_size(n_robots))
         self.poses, self.velocities, self.ball, self.ball_velocity, self._ball_rel = _state_views(self._state, n_robots)
-        self.holder: int = -1  # index of the robot holding the ball, -1 for none
-        # self._ball_rel is what ball_in_robot_frames() returns
         self._ball_rel_current = False  # whether _ball_rel is the ball in the robots' frames now
+        self.holder: int = -1  # index of the robot holding the ball, -1 for none
         self._buffer = pbatch.Buffer()
         self._build()
 
@@ -296,7 +296,7 @@ class World:
         return self._ball_rel
 
     def _roll_ball(self) -> None:
-        """Carpet rolling friction: a constant deceleration, applied once per frame."""
+        """Carpet rolling friction of a free ball: a constant deceleration, applied once per frame."""
         v = self.ball_velocity
         vx, vy = v.tolist()
         speed = math.hypot(vx, vy)
