@@ -12,7 +12,9 @@ import math
 
 import numpy as np
 from numba import njit
+from numba.np.random.distributions import random_standard_normal
 
+from cmdash_team.localization.kernels import _bit_generator, bit_generator_table
 from cmdash_team.robot import RobotSpec
 from envs.soccer.actions import (
     FORWARD_KICK,
@@ -45,14 +47,32 @@ class MotorSystem:
         self.head_pan = np.zeros(n)
         self.kick_timer = np.zeros(n)  # seconds left of the current kick motion
         self.odometry = np.zeros((n, 3))  # last frame's odometry (robot frame)
-        self._bias = 1.0 + np.array([odometry.systematic_forward, odometry.systematic_sideways, odometry.systematic_turn])
+        bias = 1.0 + np.array([odometry.systematic_forward, odometry.systematic_sideways, odometry.systematic_turn])
+        # The odometry kernel's constants, in _odometry's order: dt (s), the three biases, the noise
+        # scales (translation, its floor (m), rotation, its floor (rad)).
+        self._odometry_par = np.array([self.dt, *bias, odometry.noise_translation, odometry.noise_floor_translation,
+                                       odometry.noise_rotation, odometry.noise_floor_rotation])
+        self._odometry_rng: np.random.Generator | None = None  # the Generator _odometry_bits points into
+        self._odometry_bits = np.zeros(4, dtype=np.uintp)
         self._walk_world = np.zeros((n, 3))
-        self._accel = np.array([robot.max_linear_accel, robot.max_linear_accel, robot.max_angular_accel]) * self.dt
+        accel = np.array([robot.max_linear_accel, robot.max_linear_accel, robot.max_angular_accel]) * self.dt
         self._limits = np.array([robot.max_forward, robot.max_sideways, robot.max_turn])
-        self._pan_step = robot.head_pan_speed * self.dt
-        self._walk_share = np.zeros(n)
+        # The walk kernel's constants, at the _W_ indices: speed limits (m/s, m/s, rad/s), the
+        # backward limit (m/s), the holder's speed factor, the per-frame speed steps (m/s, m/s,
+        # rad/s), the head pan's limit and per-frame step (rad), the frame time (s).
+        self._walk_par = np.array([*self._limits, robot.max_backward, robot.held_speed_factor, *accel,
+                                   robot.head_pan_limit, robot.head_pan_speed * self.dt, self.dt])
+        assert self._walk_par.shape == (_W_DT + 1,)
+        self._walk_share = np.zeros(n)  # what walk_fractions() returns
+        self._walk_share_current = False  # whether _walk_share is the executed walk's now
         self.kicking = np.zeros(n, dtype=bool)  # robots requesting a kick (see requests())
         self.wanting = np.zeros(n, dtype=bool)  # robots requesting to hold the ball (see requests())
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state["_odometry_rng"] = None  # the addresses are the original Generator's, not a copy's
+        state["_odometry_bits"] = np.zeros(4, dtype=np.uintp)
+        return state
 
     def reset(self) -> None:
         """Stand still, head straight."""
@@ -60,10 +80,16 @@ class MotorSystem:
         self.head_pan[:] = 0.0
         self.kick_timer[:] = 0.0
         self.odometry[:] = 0.0
+        self._walk_share_current = False
 
     def stop_removed(self, active: np.ndarray) -> None:
-        """Stop every robot not ``active`` at once (picked up by the referee): no walk, no kick."""
-        _stop_removed(active, self.walk, self.kick_timer)
+        """Stop every robot not ``active`` at once (picked up by the referee): no walk, no kick.
+
+        Also works out :meth:`walk_fractions` for the walk that results, which the frame's camera
+        reads after this.
+        """
+        _stop_removed(active, self.walk, self.kick_timer, self._limits, self._walk_share)
+        self._walk_share_current = True
 
     def command(self, actions: np.ndarray, can_walk: np.ndarray, holder: int, poses: np.ndarray) -> np.ndarray:
         """Apply walk and head actions; return field-frame velocity commands ``(n, 3)``.
@@ -74,15 +100,20 @@ class MotorSystem:
             holder: The robot holding the ball (it walks slower), -1 for none.
             poses: ``(n, 3)`` true poses, to turn robot-frame commands into field-frame ones.
         """
-        r = self.robot
-        _walk_commands(actions, can_walk, holder, poses, self._limits, r.max_backward, r.held_speed_factor,
-                       self._accel, r.head_pan_limit, self._pan_step, self.dt, self.walk, self.head_pan,
-                       self.kick_timer, self._walk_world)
+        _walk_commands(actions, can_walk, holder, poses, self._walk_par, self.walk, self.head_pan, self.kick_timer,
+                       self._walk_world)
+        self._walk_share_current = False
         return self._walk_world
 
     def walk_fractions(self) -> np.ndarray:
-        """``(n,)`` each robot's executed walk as its largest share of a speed limit (0 standing, 1 flat out)."""
-        return _walk_fractions(self.walk, self._limits, self._walk_share)
+        """``(n,)`` each robot's executed walk as its largest share of a speed limit (0 standing, 1 flat out).
+
+        The same array every call, rewritten; :meth:`stop_removed` works it out, so after it this
+        only returns it.
+        """
+        if not self._walk_share_current:
+            _walk_fractions(self.walk, self._limits, self._walk_share)
+        return self._walk_share
 
     def nearest_in_zone(self, ball_rel: np.ndarray, candidates: np.ndarray, reach: float, half_width: float) -> int:
         """The candidate robot nearest the ball among those with the ball (robot-frame ``(n, 2)``)
@@ -109,38 +140,52 @@ class MotorSystem:
         heading = pose[2] + angle
         self.kick_timer[i] = p.kick_duration
         self.walk[i] = 0.0
+        self._walk_share_current = False
         return kind, np.array([speed * math.cos(heading), speed * math.sin(heading)])
 
     def update_odometry(self, active: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """Odometry for this frame: executed walk x dt, biased and noisy; zero for inactive robots."""
-        o = self.odo
-        noise = rng.standard_normal((self.n, 3))
-        _odometry(self.walk, self.dt, self._bias, o.noise_translation, o.noise_floor_translation, o.noise_rotation,
-                  o.noise_floor_rotation, noise, active, self.odometry)
+        """Odometry for this frame: executed walk x dt, biased and noisy; zero for inactive robots.
+
+        The noise is ``rng.standard_normal((n, 3))``'s numbers (every robot's, active or not), drawn
+        in the kernel from ``rng``'s bit generator (see ``cmdash_team.localization.kernels``).
+        """
+        if rng is not self._odometry_rng:
+            self._odometry_bits = bit_generator_table([rng])[0]
+            self._odometry_rng = rng  # kept, so the addresses stay valid
+        _odometry(self.walk, self._odometry_par, self._odometry_bits, active, self.odometry)
         return self.odometry
 
 
+#: Items of the walk kernel's constants (see MotorSystem._walk_par): the first of the three speed
+#: limits, the backward limit, the holder's factor, the first of the three speed steps, the head
+#: pan's limit and step, the frame time.
+_W_LIMITS, _W_BACKWARD, _W_HELD, _W_ACCEL, _W_PAN_LIMIT, _W_PAN_STEP, _W_DT = 0, 3, 4, 5, 8, 9, 10
+
+
 @njit(cache=True)
-def _walk_commands(actions, can_walk, holder, poses, limits, max_backward, held_factor, accel, pan_limit, pan_step,
-                   dt, walk, head_pan, kick_timer, walk_world):  # pragma: no cover - compiled
+def _walk_commands(actions, can_walk, holder, poses, par, walk, head_pan, kick_timer,
+                   walk_world):  # pragma: no cover - compiled
     """One frame of the walk and head for every robot, in place; ``walk_world`` gets the field-frame command.
 
     Per robot: the target walk is the action scaled by the speed limits (backward by the slower
-    backward limit, the ``holder``'s translation by ``held_factor``), zero for a robot that may not walk
-    or is mid-kick; the executed walk and the head pan move towards their targets by at most
-    ``accel`` and ``pan_step``; the kick timer runs down by ``dt`` to zero; the walk is turned into
-    the field frame by the robot's heading.
+    backward limit, the ``holder``'s translation by the held factor), zero for a robot that may not
+    walk or is mid-kick; the executed walk and the head pan move towards their targets by at most
+    their per-frame steps; the kick timer runs down by the frame time to zero; the walk is turned
+    into the field frame by the robot's heading. ``par``: the constants at the ``_W_`` indices.
     """
+    max_backward, held_factor, pan_limit, pan_step, dt = (par[_W_BACKWARD], par[_W_HELD], par[_W_PAN_LIMIT],
+                                                          par[_W_PAN_STEP], par[_W_DT])
     for i in range(walk.shape[0]):
         free = can_walk[i] and kick_timer[i] <= 0.0
         for j in range(3):
             a = actions[i, j]
-            t = a * max_backward if j == 0 and a < 0 else a * limits[j]
+            t = a * max_backward if j == 0 and a < 0 else a * par[_W_LIMITS + j]
             if j < 2 and i == holder:
                 t *= held_factor
             if not free:
                 t = 0.0
-            delta = min(max(t - walk[i, j], -accel[j]), accel[j])
+            accel = par[_W_ACCEL + j]
+            delta = min(max(t - walk[i, j], -accel), accel)
             walk[i, j] += delta
         pan = min(max(actions[i, 3] * pan_limit - head_pan[i], -pan_step), pan_step)
         head_pan[i] += pan
@@ -152,31 +197,44 @@ def _walk_commands(actions, can_walk, holder, poses, limits, max_backward, held_
 
 
 @njit(cache=True)
-def _stop_removed(active, walk, kick_timer):  # pragma: no cover - compiled
-    """Zero the executed walk and the kick timer of every robot not ``active``."""
+def _stop_removed(active, walk, kick_timer, limits, walk_share):  # pragma: no cover - compiled
+    """Zero the executed walk and the kick timer of every robot not ``active``; then the walk's
+    shares of the speed ``limits`` into ``walk_share`` (:func:`_walk_fractions`)."""
     for i in range(active.shape[0]):
         if not active[i]:
             walk[i, :] = 0.0
             kick_timer[i] = 0.0
+    _walk_fractions(walk, limits, walk_share)
 
 
 @njit(cache=True)
-def _odometry(walk, dt, bias, noise_t, floor_t, noise_r, floor_r, noise, active, out):  # pragma: no cover - compiled
+def _odometry(walk, par, bits, active, out):  # pragma: no cover - compiled
     """This frame's odometry into ``out``: the walk x ``dt``, biased, plus translation- and
-    rotation-scaled normal ``noise`` (with a floor while moving); zero for inactive robots."""
+    rotation-scaled standard normal noise (with a floor while moving); zero for inactive robots.
+
+    ``par`` = (dt, forward, sideways and turn bias, translation noise, its floor, rotation noise, its
+    floor). The noise is drawn from the Generator whose bit generator ``bits`` addresses (a row of
+    ``bit_generator_table``), three numbers per robot in robot order, inactive robots included:
+    the numbers of ``Generator.standard_normal((n, 3))``.
+    """
+    dt = par[0]
+    g = _bit_generator(bits[0], bits[1], bits[2], bits[3])
     for i in range(walk.shape[0]):
-        d0 = walk[i, 0] * dt * bias[0]
-        d1 = walk[i, 1] * dt * bias[1]
-        d2 = walk[i, 2] * dt * bias[2]
+        n0 = random_standard_normal(g)
+        n1 = random_standard_normal(g)
+        n2 = random_standard_normal(g)
+        d0 = walk[i, 0] * dt * par[1]
+        d1 = walk[i, 1] * dt * par[2]
+        d2 = walk[i, 2] * dt * par[3]
         trans = math.hypot(d0, d1)
         rot = abs(d2)
         moving = 1.0 if (trans > 0 or rot > 0) else 0.0
-        sd_t = noise_t * trans + floor_t * moving
-        sd_r = noise_r * rot + floor_r * moving
+        sd_t = par[4] * trans + par[5] * moving
+        sd_r = par[6] * rot + par[7] * moving
         if active[i]:
-            out[i, 0] = d0 + sd_t * noise[i, 0]
-            out[i, 1] = d1 + sd_t * noise[i, 1]
-            out[i, 2] = d2 + sd_r * noise[i, 2]
+            out[i, 0] = d0 + sd_t * n0
+            out[i, 1] = d1 + sd_t * n1
+            out[i, 2] = d2 + sd_r * n2
         else:
             out[i, 0] = 0.0
             out[i, 1] = 0.0
