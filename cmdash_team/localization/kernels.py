@@ -16,24 +16,22 @@ particles outside these kernels must clear ``trig_ok`` for that robot.
 The motion noise is drawn inside :func:`phase_a`, from each robot's own Generator, by numba's
 implementation of ``Generator.standard_normal`` (the same ziggurat as numpy's C code, calling the
 same bit generator through its C function pointers, so the streams are numpy's bit for bit). The
-kernel reaches a robot's bit generator through the addresses in :func:`bit_generator_table`:
-numba can take a Generator as an argument, but its unboxing costs microseconds per Generator
-(three ``ctypes.cast`` calls), more than the draws themselves.
+kernel reaches a robot's bit generator through the addresses in
+:func:`cmdash_team.random_streams.bit_generator_table`.
 """
 
 from __future__ import annotations
 
-import ctypes
 import itertools
 import math
 from collections.abc import Sequence
 
 import numba
 import numpy as np
-from numba.core import cgutils, types
-from numba.core.extending import intrinsic
 from numba.np.random.distributions import random_standard_normal
 from numba.np.random.generator_core import next_double
+
+from cmdash_team.random_streams import bit_generator, bit_generator_table
 
 _TWO_PI = 2.0 * math.pi
 
@@ -79,41 +77,6 @@ def _fmod_positive(x: float, y: float) -> float:
             x -= z
         z *= 0.5
     return x
-
-
-#: The bit generator's fields that :func:`bit_generator_table` stores, in its columns' order.
-_BIT_GENERATOR_FIELDS = ("state_address", "next_uint64", "next_uint32", "next_double")
-_BIT_GENERATOR = types.NumPyRandomBitGeneratorType("bit_generator")
-
-
-def bit_generator_table(generators: Sequence[np.random.Generator]) -> np.ndarray:
-    """``(B, 4)`` addresses of each Generator's bit generator: its state, and its ``next_uint64``,
-    ``next_uint32`` and ``next_double`` C functions (see :func:`_bit_generator`).
-
-    The addresses stay valid while the Generators live (the filter keeps them); a copied or
-    unpickled filter has new Generators and needs a new table.
-    """
-    table = np.zeros((len(generators), len(_BIT_GENERATOR_FIELDS)), dtype=np.uintp)
-    for b, g in enumerate(generators):
-        c = g.bit_generator.ctypes
-        table[b, 0] = c.state_address
-        for j, name in enumerate(_BIT_GENERATOR_FIELDS[1:], start=1):
-            table[b, j] = ctypes.cast(getattr(c, name), ctypes.c_void_p).value
-    return table
-
-
-@intrinsic
-def _bit_generator(typingctx, state, next_uint64, next_uint32, next_double):  # pragma: no cover - compiled
-    """numba's bit generator value (what unboxing a Generator's ``bit_generator`` gives) built from
-    a row of :func:`bit_generator_table`, for numba's ``random_standard_normal`` and ``next_double``."""
-    sig = _BIT_GENERATOR(types.uintp, types.uintp, types.uintp, types.uintp)
-
-    def codegen(context, builder, signature, args):
-        bitgen = cgutils.create_struct_proxy(_BIT_GENERATOR)(context, builder)  # zero-filled: no Python parent
-        bitgen.state, bitgen.fnptr_next_uint64, bitgen.fnptr_next_uint32, bitgen.fnptr_next_double = args
-        return bitgen._getvalue()
-
-    return sig, codegen
 
 
 @numba.njit(cache=True)
@@ -221,7 +184,7 @@ def phase_a(
         sxy = motion[0] * trans + motion[1] * rot + motion[4]
         sth = motion[2] * rot + motion[3] * trans + motion[5]
         known = trig_ok[b]
-        g = _bit_generator(bit_generators[b, 0], bit_generators[b, 1], bit_generators[b, 2], bit_generators[b, 3])
+        g = bit_generator(bit_generators[b, 0], bit_generators[b, 1], bit_generators[b, 2], bit_generators[b, 3])
         for i in range(n):
             dx = dx0 + sxy * random_standard_normal(g)
             dy = dy0 + sxy * random_standard_normal(g)
@@ -381,7 +344,7 @@ def _draw(bit_generators, lm_off, p, augmented, alpha, w_slow, w_fast, avg_start
     """
     need_poses = False
     for b in range(len(p)):
-        g = _bit_generator(bit_generators[b, 0], bit_generators[b, 1], bit_generators[b, 2], bit_generators[b, 3])
+        g = bit_generator(bit_generators[b, 0], bit_generators[b, 1], bit_generators[b, 2], bit_generators[b, 3])
         if augmented and lm_off[b + 1] > lm_off[b]:
             k = _augmented_injections(g, b, p[b], alpha, w_slow, w_fast, avg_started, n)
             n_inject[b] = k

@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit
 from numba.np.random.distributions import random_standard_normal
 
-from cmdash_team.localization.kernels import _bit_generator, bit_generator_table
+from cmdash_team.random_streams import bit_generator, bit_generator_table
 from cmdash_team.robot import RobotSpec
 from envs.soccer.actions import (
     FORWARD_KICK,
@@ -147,7 +147,7 @@ class MotorSystem:
         """Odometry for this frame: executed walk x dt, biased and noisy; zero for inactive robots.
 
         The noise is ``rng.standard_normal((n, 3))``'s numbers (every robot's, active or not), drawn
-        in the kernel from ``rng``'s bit generator (see ``cmdash_team.localization.kernels``).
+        in the kernel from ``rng``'s bit generator (see ``cmdash_team.random_streams``).
         """
         if rng is not self._odometry_rng:
             self._odometry_bits = bit_generator_table([rng])[0]
@@ -218,7 +218,7 @@ def _odometry(walk, par, bits, active, out):  # pragma: no cover - compiled
     the numbers of ``Generator.standard_normal((n, 3))``.
     """
     dt = par[0]
-    g = _bit_generator(bits[0], bits[1], bits[2], bits[3])
+    g = bit_generator(bits[0], bits[1], bits[2], bits[3])
     for i in range(walk.shape[0]):
         n0 = random_standard_normal(g)
         n1 = random_standard_normal(g)
