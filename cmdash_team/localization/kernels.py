@@ -24,14 +24,14 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Sequence
 
 import numba
 import numpy as np
 from numba.np.random.distributions import random_standard_normal
 from numba.np.random.generator_core import next_double
 
-from cmdash_team.random_streams import bit_generator, bit_generator_table
+# bit_generator_table is re-exported: the filter loads this module only when numba is there.
+from cmdash_team.random_streams import bit_generator, bit_generator_table  # noqa: F401
 
 _TWO_PI = 2.0 * math.pi
 

@@ -410,7 +410,8 @@ _HOLDING, _FIELD, _PUSHING = 0, 1, 2
  _P_GOAL_X, _P_AREA_DEPTH, _P_AREA_Y, _P_PUSHING, _P_CONTACT, _P_PUSH_SPEED, _P_PUSH_LIMIT, _P_EXEMPT) = range(15)
 
 
-def _foul_parameters(cfg: RefereeConfig, carpet: tuple[float, float], red_area: tuple[float, float, float]) -> np.ndarray:
+def _foul_parameters(cfg: RefereeConfig, carpet: tuple[float, float],
+                     red_area: tuple[float, float, float]) -> np.ndarray:
     """The foul rules' parameters as one array, in the order of the ``_P_`` indices."""
     return np.array([cfg.ball_holding, cfg.goalie_holding_limit, cfg.ball_holding_limit, cfg.leaving_field,
                      cfg.illegal_defender, *carpet, *red_area, cfg.pushing, cfg.pushing_contact_distance,

@@ -632,7 +632,8 @@ def test_bench_runs():
 
 
 def test_scale_confidence_kernel_is_numpys_products_and_minimum():
-    """The compiled confidence scaling equals numpy's ``minimum(e * r * f, 1)`` bit for bit, NaN and infinity included."""
+    """The compiled confidence scaling equals numpy's ``minimum(e * r * f, 1)`` bit for bit, NaN and
+    infinity included."""
     from cmdash_team.localization import kernels
 
     rng = np.random.default_rng(7)

@@ -35,7 +35,8 @@ def test_odometry_is_the_biased_walk_with_the_generators_normals_bit_for_bit():
     # A new Generator (a copied env's) is drawn from, not the old one's addresses.
     other, other_twin = np.random.default_rng(9), np.random.default_rng(9)
     got = motor.update_odometry(active, other)
-    assert got.tobytes() == _odometry_formula(walk, active, robot.frame_dt, odo, other_twin.standard_normal((8, 3))).tobytes()
+    want = _odometry_formula(walk, active, robot.frame_dt, odo, other_twin.standard_normal((8, 3)))
+    assert got.tobytes() == want.tobytes()
     assert rng.bit_generator.state == twin.bit_generator.state
 
 
