@@ -434,3 +434,30 @@ def test_field_horizon_is_the_highest_start_of_a_green_run(seed):
         g = img == Colour.GREEN
         starts = [r for r in range(h - run + 1) if g[r:r + run].all(axis=0).any()]
         assert _field_horizon(green, run) == (starts[0] if starts else -1)
+
+
+@pytest.mark.parametrize("cols", [1, 5, 61, 63, 64, 65, 127, 128, 130])
+def test_class_masks_are_the_rows_white_and_green_bits(cols):
+    """The row masks (a vector compare per word) hold bit b of word j where column 64 j + b is
+    white (2) or green (1), nothing past the last column, and the copy is the image."""
+    from cmdash_team.vision.bits import WORD_BITS, class_masks
+
+    rng = np.random.default_rng(cols)
+    frames = rng.integers(0, 4, (3, 7, cols), dtype=np.uint8)  # rows of one buffer, back to back
+    frames[0, 0] = 255  # values that are no class are neither
+    words = (cols + WORD_BITS - 1) // WORD_BITS
+    for img in frames:
+        out = np.full_like(img, 77)
+        white = np.zeros((img.shape[0], words), np.uint64)
+        green = np.zeros_like(white)
+        class_masks(img, out, white, green)
+        for code, masks in ((2, white), (1, green)):
+            want = [[sum(1 << b for b in range(WORD_BITS) if WORD_BITS * j + b < cols and row[WORD_BITS * j + b] == code)
+                     for j in range(words)] for row in img.tolist()]
+            assert masks.tolist() == want
+        assert np.array_equal(out, img)
+    strided = frames[:, :, ::2]  # a view that is not C-contiguous is read as its values
+    out = np.empty(strided.shape[1:], np.uint8)
+    white = np.zeros((strided.shape[1], (strided.shape[2] + WORD_BITS - 1) // WORD_BITS), np.uint64)
+    class_masks(strided[1], out, white, white.copy())
+    assert np.array_equal(out, strided[1])
