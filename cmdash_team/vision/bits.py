@@ -86,20 +86,37 @@ def class_masks(img, out, white, green):  # pragma: no cover - compiled
 @njit(cache=True)
 def left_set(masks, r, j):  # pragma: no cover - compiled
     """Word ``j`` of row ``r`` with bit ``b`` set where column ``64 j + b - 1`` is set (each
-    column's left neighbour)."""
-    m = masks[r, j] << np.uint64(1)
-    if j > 0:
-        m |= masks[r, j - 1] >> np.uint64(WORD_BITS - 1)
-    return m
+    column's left neighbour). The words are read here and the shift is scalar (:func:`_from_left`):
+    a helper taking the array with a branch in it keeps numba's reference counting of the array
+    (two atomic calls) in every caller's row loop."""
+    return _from_left(masks[r, j], masks[r, max(j - 1, 0)], j > 0)
 
 
 @njit(cache=True)
 def right_set(masks, r, j):  # pragma: no cover - compiled
     """Word ``j`` of row ``r`` with bit ``b`` set where column ``64 j + b + 1`` is set (each
-    column's right neighbour)."""
-    m = masks[r, j] >> np.uint64(1)
-    if j + 1 < masks.shape[1]:
-        m |= masks[r, j + 1] << np.uint64(WORD_BITS - 1)
+    column's right neighbour); as :func:`left_set`."""
+    words = masks.shape[1]
+    return _from_right(masks[r, j], masks[r, min(j + 1, words - 1)], j + 1 < words)
+
+
+@njit(cache=True)
+def _from_left(word, lower, carry):  # pragma: no cover - compiled
+    """``word`` shifted up a bit, with the top bit of the word below (``lower``) carried in when
+    ``carry``."""
+    m = word << np.uint64(1)
+    if carry:
+        m |= lower >> np.uint64(WORD_BITS - 1)
+    return m
+
+
+@njit(cache=True)
+def _from_right(word, upper, carry):  # pragma: no cover - compiled
+    """``word`` shifted down a bit, with the bottom bit of the word above (``upper``) carried in
+    when ``carry``."""
+    m = word >> np.uint64(1)
+    if carry:
+        m |= upper << np.uint64(WORD_BITS - 1)
     return m
 
 
