@@ -177,7 +177,8 @@ def _regions(image, wanted, runs):  # pragma: no cover - compiled
     return ints, floats
 
 
-@njit(cache=True)
+# Inlined into its callers: a call's reference counting of its arrays costs about as much as its work.
+@njit(cache=True, inline="always")
 def region_arrays(image, wanted, runs):  # pragma: no cover - compiled
     """The regions of the colours ``wanted`` (a 256-entry table) for compiled callers: the fields
     of :class:`Regions` in its order, ``colour, area, xmin, xmax, ymin, ymax, cx, cy, bounds``
@@ -188,7 +189,8 @@ def region_arrays(image, wanted, runs):  # pragma: no cover - compiled
             floats[1], floats[2], ints[5 * m:])
 
 
-@njit(cache=True)
+# Inlined into its callers: a call's reference counting of its arrays costs about as much as its work.
+@njit(cache=True, inline="always")
 def span_kernel(bounds, area, colour, min_area):  # pragma: no cover - compiled
     """:meth:`Regions.span` for compiled callers."""
     if colour < 0 or colour > 255:

@@ -392,7 +392,8 @@ def _percepts(counts: np.ndarray, marks: np.ndarray, xy: np.ndarray, lines: np.n
     return GridPercepts(out, counts, robots, landmarks, lines)
 
 
-@njit(cache=True)
+# Inlined into its callers: a call's reference counting of its arrays costs about as much as its work.
+@njit(cache=True, inline="always")
 def _cleared(reduced, valid, out):  # pragma: no cover - compiled
     """Copy scan-grid samples (C-contiguous) to ``out`` with those outside the camera image (not
     in the grid's ``valid`` mask) set to 0 (UNKNOWN); return the largest class value of the input
@@ -484,7 +485,8 @@ def _append_marks(marks, xy, n, rows):  # pragma: no cover - compiled
     return marks, xy, n + k
 
 
-@njit(cache=True)
+# Inlined into its callers: a call's reference counting of its arrays costs about as much as its work.
+@njit(cache=True, inline="always")
 def _put_mark(marks, xy, j, code, x, y):  # pragma: no cover - compiled
     """Row ``j`` of the outputs (which have room for it): ``code, distance, -, code`` in ``marks``
     (the distance ``hypot(x, y)``; the third column is left for the bearing) and ``x, y`` in

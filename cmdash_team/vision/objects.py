@@ -11,6 +11,11 @@ finds the regions and the ball, beacons and goals of one source in one call (the
 field map as an :class:`ObjectTables`), and :func:`detect_line_points` scans for line points. The
 one-sample camera helpers they share (``_ray``, ``_ground``, built on the camera's ``ray_kernel``
 and ``ground_kernel``) are also :class:`Source`'s methods.
+
+The helpers that take arrays and run once or more per frame (the ray and ground helpers, the
+border and share tests, the ball, beacon and goal steps) are inlined into their callers
+(``inline="always"``): numba counts the references of a call's array arguments with atomic
+operations, which cost about as much as such a helper's own work.
 """
 
 from __future__ import annotations
@@ -51,7 +56,7 @@ IMAGE_AXES = np.array([0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 1.0])
 IMAGE_AXES.flags.writeable = False
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _ray(axes, rot, fx, fy, cx, cy, row, col):  # pragma: no cover - compiled
     """:meth:`Source.ray` compiled."""
     u, v = axes_to_pixel(axes, row, col)
@@ -59,7 +64,7 @@ def _ray(axes, rot, fx, fy, cx, cy, row, col):  # pragma: no cover - compiled
     return dx, dy, dz, math.hypot(dx, dy)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _ground(axes, rot, pos, fx, fy, cx, cy, row, col, z):  # pragma: no cover - compiled
     """:meth:`Source.ground` compiled."""
     u, v = axes_to_pixel(axes, row, col)
@@ -67,7 +72,7 @@ def _ground(axes, rot, pos, fx, fy, cx, cy, row, col, z):  # pragma: no cover - 
     return x, y, math.hypot(x - pos[0], y - pos[1]) if hit else -1.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _touches_border(valid, r0, r1, c0, c1, sides):  # pragma: no cover - compiled
     h, w = valid.shape
     for k in range(4):
@@ -81,7 +86,7 @@ def _touches_border(valid, r0, r1, c0, c1, sides):  # pragma: no cover - compile
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _share(classes, r0, r1, c0, c1, table):  # pragma: no cover - compiled
     """Share of the samples in rows ``r0..r1``, columns ``c0..c1`` whose class is in ``table``."""
     n = 0
@@ -328,7 +333,7 @@ _ORANGE, _PINK, _YELLOW, _SKYBLUE = int(ORANGE), int(PINK), int(YELLOW), int(SKY
 _GOAL_CODES = tuple(int(c) for c in _GOAL_COLOURS)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _put(out, n, landmark, x, y):  # pragma: no cover - compiled
     """Write row ``n`` of a landmark table: ``landmark id, x, y``; return the next row."""
     out[n, 0] = landmark
@@ -337,7 +342,7 @@ def _put(out, n, landmark, x, y):  # pragma: no cover - compiled
     return n + 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _ball(valid, axes, scale, cam, reg, lim):  # pragma: no cover - compiled
     """Robot-frame ground position ``(seen, x, y)`` of the ball's centre.
 
@@ -376,7 +381,7 @@ def _ball(valid, axes, scale, cam, reg, lim):  # pragma: no cover - compiled
     return True, x, y
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _beacon_pairs(reg, lim):  # pragma: no cover - compiled
     """``(P, 2)`` (upper, lower) region pairs that form a pink-and-goal-colour beacon: each pink
     region (largest first) takes the first yellow or sky-blue region not taken yet that overlaps
@@ -453,7 +458,7 @@ def _beacon_base_distance(classes, valid, axes, cam, row, col, lim):  # pragma: 
     return -1.0 if dist < 0.0 else dist
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _beacons(classes, valid, axes, cam, reg, lim, table):  # pragma: no cover - compiled
     """Beacons seen: ``(M, 3)`` rows ``landmark id, x, y`` (robot-frame centres) and the mask of
     the regions they used.
@@ -564,7 +569,7 @@ def _goal_feet(classes, valid, colour, x0, x1, y0, y1, reach, occluders, max_occ
     return True, lr, lc, rr, rc
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _goals(classes, valid, axes, cam, reg, lim, table, exclude):  # pragma: no cover - compiled
     """Goals and posts seen: ``(M, 3)`` rows ``landmark id, x, y`` (robot-frame points).
 

@@ -284,7 +284,8 @@ _I_COL0, _I_COL1, _I_REASON, _I_RED_TEAM, _I_RED = range(5)
 _F_ROW0, _F_ROW1, _F_LENGTH, _F_X, _F_Y, _F_DISTANCE, _F_WHITE = range(7)
 
 
-@njit(cache=True)
+# Inlined into its callers: a call's reference counting of its arrays costs about as much as its work.
+@njit(cache=True, inline="always")
 def _grid_ground(rot, pos, fx, fy, cx, cy, axes, row, col):  # pragma: no cover - compiled
     """Robot-frame ground point ``(x, y, hit)`` of fractional grid coordinates ``(row, col)``
     (``axes``: the grid's :attr:`ScanGrid.axes`): the ray through that pixel meets the ground."""
