@@ -647,6 +647,7 @@ def _line_points(classes, valid, axes, stride, scan_axes, horizon, boxes, rot, p
     if out.shape[0] < h * w or out.shape[1] != 2:
         raise ValueError("point buffer smaller than the image")
     words = white.shape[1]
+    sure_in, sure_out = _range_bounds(max_distance)
     n = 0
     for r in range(h):
         # The scan-grid row is affine along a source row, so its largest value is at one end; a
@@ -679,7 +680,7 @@ def _line_points(classes, valid, axes, stride, scan_axes, horizon, boxes, rot, p
                     continue
                 u, v = axes_to_pixel(axes, float(r), float(c))
                 x, y, hit = ground_kernel(rot, pos, fx, fy, cx, cy, u, v, 0.0)
-                if hit and math.hypot(x - pos[0], y - pos[1]) <= max_distance:
+                if hit and _within(x - pos[0], y - pos[1], max_distance, sure_in, sure_out):
                     out[n, 0] = x
                     out[n, 1] = y
                     n += 1
@@ -693,6 +694,38 @@ def _line_points(classes, valid, axes, stride, scan_axes, horizon, boxes, rot, p
         picked[i, 0] = out[k, 0]
         picked[i, 1] = out[k, 1]
     return picked
+
+
+#: Relative margin of :func:`_within`'s squared-length test around the squared limit: far wider
+#: than the rounding of ``a * a + b * b`` (a few units in the last place, 1e-16) and of hypot
+#: (under one), so a length outside it is on the side its square says.
+_RANGE_MARGIN = 1e-9
+#: Limits outside these (m) take no squared-length test (their squares could under- or overflow).
+_RANGE_LIMITS = (1e-100, 1e100)
+
+
+@njit(cache=True)
+def _range_bounds(limit):  # pragma: no cover - compiled
+    """``(near, far)`` squared lengths for :func:`_within`: a squared length at most ``near`` is in
+    range, one at least ``far`` is not; ``(-1, nan)`` (neither test holds, so hypot decides) for a
+    limit that is not between :data:`_RANGE_LIMITS`."""
+    if not (_RANGE_LIMITS[0] <= limit <= _RANGE_LIMITS[1]):
+        return -1.0, math.nan
+    square = limit * limit
+    return square * (1.0 - _RANGE_MARGIN), square * (1.0 + _RANGE_MARGIN)
+
+
+@njit(cache=True, inline="always")
+def _within(a, b, limit, near, far):  # pragma: no cover - compiled
+    """``math.hypot(a, b) <= limit``, with ``(near, far)`` of :func:`_range_bounds`: the squared
+    length decides unless it lies between them, so hypot (a libm call) is taken only for the
+    lengths within a hair of the limit."""
+    square = a * a + b * b
+    if square <= near:
+        return True
+    if square >= far:
+        return False
+    return math.hypot(a, b) <= limit
 
 
 @njit(cache=True)

@@ -284,3 +284,24 @@ def test_compiled_mark_distances_are_numpys_hypot():
     with np.errstate(over="ignore"):  # the largest values' lengths overflow to infinity
         want = np.hypot(x, y)
     np.testing.assert_array_equal(marks[:, 1], want)
+
+
+@pytest.mark.parametrize("limit", [2.5, 7.0, 1e-3, 0.0, -1.0, 1e-200, 1e200, math.inf, math.nan])
+def test_range_test_is_hypot_against_the_limit(limit):
+    """The line points' range test (squared length first, hypot only near the limit) decides as
+    the compiled ``math.hypot(a, b) <= limit`` does (libm's hypot, which numpy's is; Python's
+    differs in the last bit): random lengths, lengths a hair from the limit, tiny, huge and zero
+    ones."""
+    from cmdash_team.vision.objects import _range_bounds, _within
+
+    rng = np.random.default_rng(7)
+    scale = limit if math.isfinite(limit) and limit > 0 else 1.0
+    angle = rng.uniform(0, 2 * np.pi, 20000)
+    length = np.concatenate([rng.uniform(0, 2 * scale, 10000),
+                             scale * (1 + rng.uniform(-1e-8, 1e-8, 5000)),
+                             scale * (1 + rng.integers(-40, 40, 5000) * 2.0 ** -52)])
+    pairs = list(zip((length * np.cos(angle)).tolist(), (length * np.sin(angle)).tolist(), strict=True))
+    pairs += [(0.0, 0.0), (1e-170, 1e-170), (1e170, 1e170), (-1e-160, 3e-155), (1e300, 0.0), (0.0, -scale)]
+    sure_in, sure_out = _range_bounds(limit)
+    for a, b in pairs:
+        assert _within(a, b, limit, sure_in, sure_out) == (np.hypot(a, b) <= limit), (a, b)
