@@ -247,7 +247,9 @@ class Horizon:
         return (np.asarray(u) - self.point[0]) * self.down[0] + (np.asarray(v) - self.point[1]) * self.down[1]
 
 
-@njit(cache=True)
+# Inlined into its callers (the detectors' per-sample loops): a call's reference counting of its arrays costs
+# about as much as its work.
+@njit(cache=True, inline="always")
 def ray_kernel(rot, fx, fy, cx, cy, u, v):  # pragma: no cover - compiled
     """Unit robot-frame ray ``(dx, dy, dz)`` through pixel ``(u, v)``: :meth:`CameraView.pixel_to_ray`
     for one pixel, callable from compiled detectors (``rot`` is the view's rotation)."""
@@ -260,7 +262,9 @@ def ray_kernel(rot, fx, fy, cx, cy, u, v):  # pragma: no cover - compiled
     return dx / n, dy / n, dz / n
 
 
-@njit(cache=True)
+# Inlined into its callers (the detectors' per-sample loops): a call's reference counting of its arrays costs
+# about as much as its work.
+@njit(cache=True, inline="always")
 def ground_kernel(rot, pos, fx, fy, cx, cy, u, v, z):  # pragma: no cover - compiled
     """Robot-frame point ``(x, y, hit)`` where the ray through ``(u, v)`` meets the plane at
     height ``z``: :meth:`CameraView.pixel_to_ground` for one pixel (``x, y`` are NaN on a miss)."""
