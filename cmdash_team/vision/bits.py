@@ -14,8 +14,8 @@ instruction each), instead of a compare, shift and or per sample.
 
 from __future__ import annotations
 
-from llvmlite import ir
 import numpy as np
+from llvmlite import ir
 from numba import njit, types
 from numba.core import cgutils, errors
 from numba.cpython.unsafe.numbers import trailing_zeros
@@ -57,12 +57,14 @@ def _word_masks(typingctx, img, out, r, start, count):  # pragma: no cover - com
         lane_mask = builder.bitcast(used, lanes)
         load = cgutils.get_or_insert_function(builder.module, ir.FunctionType(vector, [pointer, align, lanes, vector]),
                                               "llvm.masked.load.v64i8.p0")
-        store = cgutils.get_or_insert_function(
-            builder.module, ir.FunctionType(ir.VoidType(), [vector, pointer, align, lanes]), "llvm.masked.store.v64i8.p0")
+        store = cgutils.get_or_insert_function(builder.module,
+                                               ir.FunctionType(ir.VoidType(), [vector, pointer, align, lanes]),
+                                               "llvm.masked.store.v64i8.p0")
         samples = builder.call(load, [src_ptr, ir.Constant(align, 1), lane_mask, ir.Constant(vector, None)])
         builder.call(store, [samples, dst_ptr, ir.Constant(align, 1), lane_mask])
-        masks = [builder.and_(builder.bitcast(builder.icmp_unsigned("==", samples, ir.Constant(vector, [code] * WORD_BITS)),
-                                              word), used) for code in (_WHITE, _GREEN)]
+        codes = (_WHITE, _GREEN)
+        equal = [builder.icmp_unsigned("==", samples, ir.Constant(vector, [code] * WORD_BITS)) for code in codes]
+        masks = [builder.and_(builder.bitcast(lanes_equal, word), used) for lanes_equal in equal]
         return context.make_tuple(builder, signature.return_type, masks)
 
     return sig, codegen

@@ -452,7 +452,7 @@ def test_class_masks_are_the_rows_white_and_green_bits(cols):
         green = np.zeros_like(white)
         class_masks(img, out, white, green)
         for code, masks in ((2, white), (1, green)):
-            want = [[sum(1 << b for b in range(WORD_BITS) if WORD_BITS * j + b < cols and row[WORD_BITS * j + b] == code)
+            want = [[sum(1 << b for b in range(min(WORD_BITS, cols - WORD_BITS * j)) if row[WORD_BITS * j + b] == code)
                      for j in range(words)] for row in img.tolist()]
             assert masks.tolist() == want
         assert np.array_equal(out, img)
