@@ -89,6 +89,7 @@ class Referee:
         self.kickoff_pending = False
         self.kickoff_shot = False
         self.penalty_left = np.zeros(self.n)
+        self._active: np.ndarray | None = None  # the cached active mask; None when it must be worked out
         self.penalty_reason: list[str] = [""] * self.n
         self.hold_time = np.zeros(self.n)
         self.push_time = np.zeros(self.n)
@@ -99,8 +100,17 @@ class Referee:
 
     @property
     def active(self) -> np.ndarray:
-        """Robots on the field (not serving a removal)."""
-        return self.penalty_left <= 0.0
+        """Robots on the field (not serving a removal): ``penalty_left <= 0``.
+
+        Worked out once and kept until a removal starts or ends (every write of a removal clock
+        that can change the mask drops it), so the frames' several readers share one array. A new
+        mask is a new array: a caller may keep the one it got (the env keeps the mask from before
+        the frame's rules) but must not write to it.
+        """
+        active = self._active
+        if active is None:
+            active = self._active = self.penalty_left <= 0.0
+        return active
 
     @property
     def can_walk(self) -> np.ndarray:
@@ -194,6 +204,7 @@ class Referee:
         if world.holder == i:
             world.release_ball()
         self.penalty_left[i] = self.config.removal_duration
+        self._active = None
         self.penalty_reason[i] = reason
         self.hold_time[i] = 0.0
         self.push_time[i] = 0.0
@@ -270,6 +281,7 @@ class Referee:
         if count:
             for i in due[:count].tolist():
                 self.penalty_left[i] = 0.0
+                self._active = None  # the clocks ran down and this one is back on
                 pose = self.reentry_pose(world, i)
                 world.place_robot(i, pose)
                 self._event("reentry", agent=self.agents[i], pose=[round(v, 4) for v in pose])

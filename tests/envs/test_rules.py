@@ -94,6 +94,20 @@ def test_holding_the_ball_past_three_seconds_removes_the_robot_for_thirty_second
     assert "red_1" not in t.penalized
 
 
+def test_the_referees_active_mask_follows_removals_and_returns_and_a_kept_mask_stays():
+    env = scene(positions={"red_1": (0.0, 0.8, 0.0)}, ball=(0.2, 0.8), referee=RefereeConfig(game_stuck=False))
+    ref = env.unwrapped._referee
+    kept = ref.active
+    assert kept.all() and ref.active is kept  # read again without a change: the same array
+    events = run(env, 120, {"red_1": GRAB})
+    assert len(of_type(events, "penalty")) == 1
+    np.testing.assert_array_equal(ref.active, ref.penalty_left <= 0.0)
+    assert not ref.active[1] and kept.all()  # the removal made a new mask; the kept one is as it was
+    during = ref.active
+    assert len(of_type(run(env, 30 * 30), "reentry")) == 1
+    assert ref.active.all() and not during[1]
+
+
 def test_goalie_may_hold_the_ball_five_seconds_in_its_own_area():
     env = scene(positions={"red_0": (-2.4, 0.0, 0.0)}, ball=(-2.2, 0.0))
     events = run(env, 200, {"red_0": GRAB})
