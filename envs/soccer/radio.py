@@ -86,7 +86,7 @@ class Radio:
         dt = now - self.last_time
         if dt > 0:
             gain, burst = dt * self.config.rate, float(self.config.burst)
-            self.tokens = [min(t + gain, burst) for t in self.tokens]
+            self.tokens = [burst if burst < t + gain else t + gain for t in self.tokens]  # min(t + gain, burst)
             self.last_time = now
 
     def send(self, sender: int, now: float, payload: bytes) -> bool:
@@ -98,30 +98,33 @@ class Radio:
         Raises:
             ValueError: the payload is not bytes or is over the size cap (nothing is sent).
         """
+        cfg = self.config
         if not isinstance(payload, (bytes, bytearray)):
             raise ValueError(f"radio payload must be bytes, got {type(payload).__name__}")
-        if len(payload) > self.config.max_bytes:
-            raise ValueError(f"message of {len(payload)} bytes is over the radio's cap of {self.config.max_bytes}")
+        if len(payload) > cfg.max_bytes:
+            raise ValueError(f"message of {len(payload)} bytes is over the radio's cap of {cfg.max_bytes}")
         self._refill(now)
-        if self.tokens[sender] < 1.0 - 1e-9:
+        tokens = self.tokens
+        if tokens[sender] < 1.0 - 1e-9:
             self.over_budget += 1
             return False
-        self.tokens[sender] -= 1.0
+        tokens[sender] -= 1.0
         self.sent += 1
-        cfg = self.config
         mates = self.mates[sender]
-        if len(mates) == 0:
-            return True
         m = len(mates)
+        if m == 0:
+            return True
         draws = self._uniforms(2 * m)  # each copy's loss draw, then each copy's jitter draw
         payload = bytes(payload)
-        for receiver, loss, jitter in zip(mates, draws[:m], draws[m:], strict=True):
-            if loss < cfg.loss:
+        loss, earliest, jitter = cfg.loss, now + cfg.latency, cfg.latency_jitter  # earliest: arrival with no jitter
+        queue, seq = self._queue, self._seq
+        for j, receiver in enumerate(mates):
+            if draws[j] < loss:
                 self.lost += 1
                 continue
-            arrival = now + cfg.latency + cfg.latency_jitter * jitter
-            heapq.heappush(self._queue, (arrival, self._seq, receiver, sender, payload))
-            self._seq += 1
+            heapq.heappush(queue, (earliest + jitter * draws[m + j], seq, receiver, sender, payload))
+            seq += 1
+        self._seq = seq
         return True
 
     def _uniforms(self, count: int) -> list[float]:
