@@ -230,18 +230,19 @@ def model_values(models: np.ndarray, count: int,
 
 
 @njit(cache=True)
-def pack_message(models: np.ndarray, balls: np.ndarray, k: int, count: int, min_samples: float, max_robots: int,
-                 time: float, confidence: float, x: float, y: float, theta: float, sender: int, role: int, intent: int,
-                 n_comm: int, out: bytearray) -> bool:  # pragma: no cover - compiled
+def pack_message(models: np.ndarray, balls: np.ndarray, frames: np.ndarray, k: int, count: int, min_samples: float,
+                 max_robots: int, theta: float, sender: int, role: int, intent: int, n_comm: int,
+                 out: bytearray) -> bool:  # pragma: no cover - compiled
     """Pack a team message from row ``k`` of a batch's world models into ``out`` (``messaging.pack_numbers``);
     False if a value is not encodable.
 
-    The header holds ``time``, ``confidence``, the pose ``x``, ``y`` and the wrapped heading
-    ``theta``, and the ids ``sender``, ``role`` and ``intent``; the numbers packed are in
-    ``messaging.pack_numbers``' order: the header's reals, the ball (its position, velocity, age and
-    std) when row ``k``'s ball is valid, then the ``max_robots`` freshest of its first ``count``
-    models (stable order by age, as ``WorldModel.to_message``): position, velocity (only in view,
-    else 0) and age; then the ids, and each robot's team and velocity flag.
+    The header holds row ``k``'s latest frame's time, confidence and pose ``x``, ``y`` (from
+    ``frames``) with the wrapped heading ``theta``, and the ids ``sender``, ``role`` and
+    ``intent``; the numbers packed are in ``messaging.pack_numbers``' order: the header's reals,
+    the ball (its position, velocity, age and std) when row ``k``'s ball is valid, then the
+    ``max_robots`` freshest of its first ``count`` models (stable order by age, as
+    ``WorldModel.to_message``): position, velocity (only in view, else 0) and age; then the ids,
+    and each robot's team and velocity flag.
     """
     models, ball = models[k], balls[k]
     values = model_values(models, count, min_samples)
@@ -250,7 +251,9 @@ def pack_message(models: np.ndarray, balls: np.ndarray, k: int, count: int, min_
     has_ball = ball[B_VALID] != 0.0
     n_reals = 5 + (6 if has_ball else 0) + 5 * n
     numbers = np.empty(n_reals + 3 + 2 * n)
-    numbers[0], numbers[1], numbers[2], numbers[3], numbers[4] = time, confidence, x, y, theta
+    frame = frames[k]
+    numbers[0], numbers[1], numbers[2] = frame[F_TIME], frame[F_CONFIDENCE], frame[F_X]
+    numbers[3], numbers[4] = frame[F_Y], theta
     at = 5
     if has_ball:
         numbers[at], numbers[at + 1], numbers[at + 2], numbers[at + 3] = ball[B_X], ball[B_Y], ball[B_VX], ball[B_VY]

@@ -461,9 +461,9 @@ class WorldModel:
             has_ball = a.balls.item(k, K.B_VALID) != 0.0
             out = message_buffer(self.robot_id, role, intent, has_ball, min(count, max_robots), comm, config)
             if out is not None:
-                time, x, y, theta, confidence = a.frames[k, K.F_TIME : K.F_CONFIDENCE + 1].tolist()
-                if K.pack_message(a.models, a.balls, k, count, self._min_samples, max_robots, time, confidence,
-                                  x, y, wrapped_heading(theta), self.robot_id, role, intent, len(comm), out):
+                theta = wrapped_heading(a.frames.item(k, K.F_THETA))
+                if K.pack_message(a.models, a.balls, a.frames, k, count, self._min_samples, max_robots, theta,
+                                  self.robot_id, role, intent, len(comm), out):
                     data = finish_message(out, comm)
         if data is None:  # moving opponents first, or not encodable: encode() says why
             data = encode(self.to_message(role, intent, comm, max_robots, moving_opponent_speed), config)
