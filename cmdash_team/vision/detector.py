@@ -411,7 +411,9 @@ def _scratch(shape):  # pragma: no cover - compiled
     return clean, starts, lengths, ints, floats, masks, np.empty((size, 4), dtype=np.int64), np.empty((size, 2))
 
 
-@njit(cache=True)
+# Inlined into its callers (the frames' kernels): the frame's views and its result's arrays are then not
+# reference-counted with atomic calls at the call (measured faster).
+@njit(cache=True, inline="always")
 def _detect_in(reduced, valid, axes, image, on_grid, cam, robot_lim, object_lim, beacon_table, goal_table,
                line_stride, line_max_distance, line_max_points, scratch):  # pragma: no cover - compiled
     """The pipeline on one frame's cleared scan-grid samples (``valid`` mask, grid ``axes``):
@@ -447,7 +449,8 @@ def _detect_in(reduced, valid, axes, image, on_grid, cam, robot_lim, object_lim,
     return seen, bx, by, robots, marks, lines
 
 
-@njit(cache=True)
+# Inlined into its callers: a call's reference counting of its arrays costs about as much as its work.
+@njit(cache=True, inline="always")
 def _room(buf, n, k):  # pragma: no cover - compiled
     """``buf``, or a bigger copy of its first ``n`` rows when it has no room for ``k`` more."""
     if n + k <= buf.shape[0]:
@@ -457,7 +460,8 @@ def _room(buf, n, k):  # pragma: no cover - compiled
     return bigger
 
 
-@njit(cache=True)
+# Inlined into its callers: a call's reference counting of its arrays costs about as much as its work.
+@njit(cache=True, inline="always")
 def _append(buf, n, rows):  # pragma: no cover - compiled
     """``rows`` written after the first ``n`` rows of ``buf`` (a bigger copy when it is full):
     returns the buffer and its new row count."""
@@ -467,7 +471,8 @@ def _append(buf, n, rows):  # pragma: no cover - compiled
     return buf, n + k
 
 
-@njit(cache=True)
+# Inlined into its callers: a call's reference counting of its arrays costs about as much as its work.
+@njit(cache=True, inline="always")
 def _append_marks(marks, xy, n, rows):  # pragma: no cover - compiled
     """Rows ``code, x, y`` written after the first ``n`` rows of the outputs as :func:`_put_mark`
     writes them (bigger copies when they are full). Returns both and their new row count."""
@@ -492,7 +497,8 @@ def _put_mark(marks, xy, j, code, x, y):  # pragma: no cover - compiled
     xy[j, 1] = y
 
 
-@njit(cache=True)
+# Inlined into its callers: a call's reference counting of its arrays costs about as much as its work.
+@njit(cache=True, inline="always")
 def _collect(i, found, counts, out):  # pragma: no cover - compiled
     """Append frame ``i``'s :func:`_detect_in` result to the output ``out`` = ``(marks, xy,
     marks' rows, lines, lines' rows)``: ``counts[i]`` = ball seen, robots, landmarks, line points;

@@ -612,7 +612,9 @@ def _goals(classes, valid, axes, cam, reg, lim, table, exclude):  # pragma: no c
     return out[:n]
 
 
-@njit(cache=True)
+# Inlined into its callers (the detector's frame kernel): its regions' arrays and its results are then
+# not reference-counted with atomic calls at the call (measured faster).
+@njit(cache=True, inline="always")
 def find_objects(classes, valid, axes, scale, cam, lim, beacon_table, goal_table,
                  runs):  # pragma: no cover - compiled
     """The ball, beacons and goals of one source image (``classes``, its ``valid`` mask, its
