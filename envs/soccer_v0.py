@@ -37,7 +37,7 @@ Arguments (keyword-only; an unknown one raises ``TypeError``)
   (``cmdash-team calibrate-camera``; the committed file ``envs/soccer/data/geometric_camera.json``).
   ``"pixels"`` renders every robot's colour-segmented camera image and runs the CMDash'07 detectors
   on it (``imaging=ImagingConfig(...)``, ``detector=VisionConfig(...)``); in belief mode it measured
-  51 % of ``"geometric"``'s speed (``cmdash-team bench``: 1,163 against 2,302 steps/s).
+  59 % of ``"geometric"``'s speed (``cmdash-team bench``: 1,402 against 2,387 steps/s).
 - ``action_mode`` (default ``"motion"``): the motion action below, or ``"skills"``: ``Discrete(7)``, the
   index of a CMDash skill (go_to_ball, dodge_and_shoot, kick_to_goal, pass, go_to_role_position,
   search_ball, block_goal; :mod:`cmdash_team.behaviors.skills`) that the env runs for the frame on
