@@ -127,11 +127,6 @@ def walk_wobble(config: CameraConfig, time: np.ndarray | float, walking: np.ndar
     amp = np.asarray(walking, dtype=np.float64)
     ph = np.asarray(phase, dtype=np.float64)
     scale = 2.0 * math.pi * config.wobble_frequency
-    if t.ndim == 0 and amp.ndim == 1 and amp.shape == ph.shape:
-        # The env's case (one time, a walking fraction and a phase per robot): flat already.
-        roll, pitch = np.empty(amp.shape), np.empty(amp.shape)
-        _wobble_kernel(scale, t.reshape(1), amp, ph, config.roll_amplitude, config.pitch_amplitude, roll, pitch)
-        return roll, pitch
     shape = np.broadcast_shapes(t.shape, amp.shape, ph.shape)
     roll = np.empty(shape)
     pitch = np.empty(shape)

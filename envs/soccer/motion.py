@@ -64,7 +64,6 @@ class MotorSystem:
                                    robot.head_pan_limit, robot.head_pan_speed * self.dt, self.dt])
         assert self._walk_par.shape == (_W_DT + 1,)
         self._walk_share = np.zeros(n)  # what walk_fractions() returns
-        self._walk_share_current = False  # whether _walk_share is the executed walk's now
         self.kicking = np.zeros(n, dtype=bool)  # robots requesting a kick (see requests())
         self.wanting = np.zeros(n, dtype=bool)  # robots requesting to hold the ball (see requests())
 
@@ -80,16 +79,10 @@ class MotorSystem:
         self.head_pan[:] = 0.0
         self.kick_timer[:] = 0.0
         self.odometry[:] = 0.0
-        self._walk_share_current = False
 
     def stop_removed(self, active: np.ndarray) -> None:
-        """Stop every robot not ``active`` at once (picked up by the referee): no walk, no kick.
-
-        Also works out :meth:`walk_fractions` for the walk that results, which the frame's camera
-        reads after this.
-        """
-        _stop_removed(active, self.walk, self.kick_timer, self._limits, self._walk_share)
-        self._walk_share_current = True
+        """Stop every robot not ``active`` at once (picked up by the referee): no walk, no kick."""
+        _stop_removed(active, self.walk, self.kick_timer)
 
     def command(self, actions: np.ndarray, can_walk: np.ndarray, holder: int, poses: np.ndarray) -> np.ndarray:
         """Apply walk and head actions; return field-frame velocity commands ``(n, 3)``.
@@ -102,18 +95,14 @@ class MotorSystem:
         """
         _walk_commands(actions, can_walk, holder, poses, self._walk_par, self.walk, self.head_pan, self.kick_timer,
                        self._walk_world)
-        self._walk_share_current = False
         return self._walk_world
 
     def walk_fractions(self) -> np.ndarray:
         """``(n,)`` each robot's executed walk as its largest share of a speed limit (0 standing, 1 flat out).
 
-        The same array every call, rewritten; :meth:`stop_removed` works it out, so after it this
-        only returns it.
+        The same array every call, rewritten.
         """
-        if not self._walk_share_current:
-            _walk_fractions(self.walk, self._limits, self._walk_share)
-        return self._walk_share
+        return _walk_fractions(self.walk, self._limits, self._walk_share)
 
     def nearest_in_zone(self, ball_rel: np.ndarray, candidates: np.ndarray, reach: float, half_width: float) -> int:
         """The candidate robot nearest the ball among those with the ball (robot-frame ``(n, 2)``)
@@ -140,7 +129,6 @@ class MotorSystem:
         heading = pose[2] + angle
         self.kick_timer[i] = p.kick_duration
         self.walk[i] = 0.0
-        self._walk_share_current = False
         return kind, np.array([speed * math.cos(heading), speed * math.sin(heading)])
 
     def update_odometry(self, active: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -197,14 +185,12 @@ def _walk_commands(actions, can_walk, holder, poses, par, walk, head_pan, kick_t
 
 
 @njit(cache=True)
-def _stop_removed(active, walk, kick_timer, limits, walk_share):  # pragma: no cover - compiled
-    """Zero the executed walk and the kick timer of every robot not ``active``; then the walk's
-    shares of the speed ``limits`` into ``walk_share`` (:func:`_walk_fractions`)."""
+def _stop_removed(active, walk, kick_timer):  # pragma: no cover - compiled
+    """Zero the executed walk and the kick timer of every robot not ``active``."""
     for i in range(active.shape[0]):
         if not active[i]:
             walk[i, :] = 0.0
             kick_timer[i] = 0.0
-    _walk_fractions(walk, limits, walk_share)
 
 
 @njit(cache=True)
